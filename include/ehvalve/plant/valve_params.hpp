@@ -1,0 +1,179 @@
+// The nominal valve of SPEC.md §8 as documented defaults (SI units): every plant model and every
+// example starts from these, and every value can be overridden.
+#pragma once
+#include <array>
+#include <cmath>
+#include <concepts>
+#include <cstddef>
+#include <numbers>
+
+#include <ehvalve/numeric.hpp>
+#include <ehvalve/status.hpp>
+
+namespace ehvalve {
+
+// Current regulator seen from the position loop (eq. 1): a pure delay plus bounded jitter.
+template <std::floating_point S>
+struct CurrentLoopParams {
+  S delay_s = S(0.2e-3);        // tau, 0.2 ms
+  S jitter_a = S(1.5e-3);       // |e_t| bound, uniform, redrawn each tick
+  S max_current_a = S(3);       // I_max; the current is clamped to [0, I_max]
+  S slew_rate_a_per_s = S(0);   // dI/dt limit; 0 turns it off (about 800 A/s when on)
+};
+
+// Magnetic hysteresis (eq. 6): play operator of total width w, then a first-order lag.
+template <std::floating_point S>
+struct HysteresisParams {
+  S dead_band_width_a = S(0.3);      // w, total width (±w/2), unit-slope edges
+  S lag_time_constant_s = S(1.5e-3); // tau_a, 1-2 ms
+};
+
+// Solenoid, plunger and spool (eq. 2-3, 5): mass-spring with the spring preload balanced by
+// phi*I_0 at x = 0 (friction aside).
+template <std::floating_point S>
+struct SpoolParams {
+  S mass_kg = S(0.1);
+  S natural_frequency_hz = S(50);         // f_o = sqrt(K/m)/(2 pi)
+  S force_per_current_n_per_a = S(35);    // phi
+  S bias_current_a = S(1.5);              // I_0, balances the preload at x = 0
+  S min_position_m = S(-2.5e-3);          // X_min, rest stop
+  S max_position_m = S(1.25e-3);          // X_max, end stop
+
+  [[nodiscard]] constexpr S spring_stiffness_n_per_m() const noexcept {
+    const S w = S(2) * std::numbers::pi_v<S> * natural_frequency_hz;
+    return mass_kg * w * w;
+  }
+  // X_0 = phi*I_0/K (eq. 5).
+  [[nodiscard]] constexpr S preload_deflection_m() const noexcept {
+    return force_per_current_n_per_a * bias_current_a / spring_stiffness_n_per_m();
+  }
+  // b = K/phi: the current that moves the spool by one metre in steady state, A/m.
+  [[nodiscard]] constexpr S current_per_position_a_per_m() const noexcept {
+    return spring_stiffness_n_per_m() / force_per_current_n_per_a;
+  }
+};
+
+// LuGre friction (Canudas de Wit et al. 1995); sigma1 = sqrt(sigma0*m).
+template <std::floating_point S>
+struct FrictionParams {
+  S coulomb_n = S(0.5);                       // F_c
+  S stiction_n = S(0.8);                      // F_st
+  S stribeck_velocity_m_per_s = S(5e-3);      // v_s
+  S bristle_stiffness_n_per_m = S(5e5);       // sigma0
+  S bristle_damping_n_s_per_m = S(224);       // sigma1
+  S viscous_n_s_per_m = S(5);                 // sigma2
+};
+
+// Flow force closing the valve (Merritt): steady k_f = 0.43*w_f*dp beyond the lap, capped at
+// full opening, and transient damping b_f = 2*L_d*C_d*w_f*sqrt(rho*dp). Both vanish at dp = 0.
+template <std::floating_point S>
+struct FlowForceParams {
+  S pressure_drop_pa = S(20e5);           // dp, 20 bar (the paper's P_s); 100 bar is "high"
+  S area_gradient_m = S(2.5e-3);          // w_f
+  S lap_m = S(0.05e-3);                   // overlap around the hydraulic zero
+  S damping_length_m = S(5e-3);           // L_d
+  S discharge_coefficient = S(0.61);      // C_d
+  S oil_density_kg_per_m3 = S(870);       // rho
+
+  [[nodiscard]] constexpr S steady_stiffness_n_per_m() const noexcept {
+    return S(0.43) * area_gradient_m * pressure_drop_pa;
+  }
+  [[nodiscard]] S damping_n_s_per_m() const noexcept {
+    using std::sqrt;
+    return S(2) * damping_length_m * discharge_coefficient * area_gradient_m *
+           sqrt(oil_density_kg_per_m3 * pressure_drop_pa);
+  }
+};
+
+// LVDT (eq. 7): first-order low-pass, gain K_s(1 + dK_s), bias, saturation; input-referred
+// white noise of one-sided density A_n and ripple at harmonics k*f_s of the excitation.
+template <std::floating_point S>
+struct SensorParams {
+  static constexpr std::size_t ripple_harmonics = 3;
+  S gain_v_per_m = S(3300);                        // K_s
+  S gain_error = S(0.005);                         // dK_s, +0.5 %
+  S bias_v = S(5e-3);                              // b_0
+  S bandwidth_hz = S(500);                         // 1/(2 pi tau_s)
+  S saturation_v = S(10);                          // V_m,max
+  S noise_density_m_per_sqrt_hz = S(0.04e-6);      // A_n, input-referred (times K_s in volts)
+  S excitation_frequency_hz = S(4800);             // f_s, "close to 5 kHz"
+  std::array<S, ripple_harmonics> ripple_amplitude_v = {S(10e-3), S(3e-3), S(1e-3)};  // E_k
+};
+
+// The whole valve plus the loop timing: control tick T and plant sub-steps per tick.
+template <std::floating_point S>
+struct ValveParams {
+  S tick_s = S(100e-6);          // T, 10 kHz
+  unsigned substeps = 20;        // plant steps per tick (5 us by default)
+  CurrentLoopParams<S> current{};
+  HysteresisParams<S> hysteresis{};
+  SpoolParams<S> spool{};
+  FrictionParams<S> friction{};
+  FlowForceParams<S> flow{};
+  SensorParams<S> sensor{};
+
+  [[nodiscard]] constexpr S step_s() const noexcept { return tick_s / static_cast<S>(substeps); }
+
+  // The same valve at another pressure drop, in bar.
+  [[nodiscard]] constexpr ValveParams at_pressure_bar(S bar) const noexcept {
+    ValveParams p = *this;
+    p.flow.pressure_drop_pa = bar * S(1e5);
+    return p;
+  }
+
+  // Names the first field outside its physical range (or not finite).
+  [[nodiscard]] constexpr Validation validate() const noexcept;
+};
+
+template <std::floating_point S>
+constexpr Validation ValveParams<S>::validate() const noexcept {
+  struct Rule { S value; S low; S high; bool low_open; const char* name; };
+  const S inf = S(1e30);
+  const Rule rules[] = {
+      {tick_s, S(0), S(1e-2), true, "tick_s"},
+      {current.delay_s, S(0), S(0.5e-3), false, "current.delay_s"},
+      {current.jitter_a, S(0), S(0.1), false, "current.jitter_a"},
+      {current.max_current_a, S(0), S(100), true, "current.max_current_a"},
+      {current.slew_rate_a_per_s, S(0), inf, false, "current.slew_rate_a_per_s"},
+      {hysteresis.dead_band_width_a, S(0), current.max_current_a, false, "hysteresis.dead_band_width_a"},
+      {hysteresis.lag_time_constant_s, S(0), S(1), false, "hysteresis.lag_time_constant_s"},
+      {spool.mass_kg, S(0), S(100), true, "spool.mass_kg"},
+      {spool.natural_frequency_hz, S(0), S(1e4), true, "spool.natural_frequency_hz"},
+      {spool.force_per_current_n_per_a, S(0), S(1e4), true, "spool.force_per_current_n_per_a"},
+      {spool.bias_current_a, S(0), current.max_current_a, true, "spool.bias_current_a"},
+      {spool.min_position_m, S(-1), S(0), false, "spool.min_position_m"},
+      {spool.max_position_m, S(0), S(1), true, "spool.max_position_m"},
+      {friction.coulomb_n, S(0), inf, false, "friction.coulomb_n"},
+      {friction.stiction_n, friction.coulomb_n, inf, false, "friction.stiction_n"},
+      {friction.stribeck_velocity_m_per_s, S(0), inf, true, "friction.stribeck_velocity_m_per_s"},
+      {friction.bristle_stiffness_n_per_m, S(0), inf, true, "friction.bristle_stiffness_n_per_m"},
+      {friction.bristle_damping_n_s_per_m, S(0), inf, false, "friction.bristle_damping_n_s_per_m"},
+      {friction.viscous_n_s_per_m, S(0), inf, false, "friction.viscous_n_s_per_m"},
+      {flow.pressure_drop_pa, S(0), S(500e5), false, "flow.pressure_drop_pa"},
+      {flow.area_gradient_m, S(0), S(1), false, "flow.area_gradient_m"},
+      {flow.lap_m, S(0), spool.max_position_m, false, "flow.lap_m"},
+      {flow.damping_length_m, S(0), S(1), false, "flow.damping_length_m"},
+      {flow.discharge_coefficient, S(0), S(1), false, "flow.discharge_coefficient"},
+      {flow.oil_density_kg_per_m3, S(0), S(2e3), true, "flow.oil_density_kg_per_m3"},
+      {sensor.gain_v_per_m, S(0), inf, true, "sensor.gain_v_per_m"},
+      {sensor.gain_error, S(-0.5), S(0.5), false, "sensor.gain_error"},
+      {sensor.bias_v, -sensor.saturation_v, sensor.saturation_v, false, "sensor.bias_v"},
+      {sensor.bandwidth_hz, S(0), inf, true, "sensor.bandwidth_hz"},
+      {sensor.saturation_v, S(0), inf, true, "sensor.saturation_v"},
+      {sensor.noise_density_m_per_sqrt_hz, S(0), S(1e-3), false, "sensor.noise_density_m_per_sqrt_hz"},
+      {sensor.excitation_frequency_hz, S(0), inf, true, "sensor.excitation_frequency_hz"},
+      {sensor.ripple_amplitude_v[0], S(0), sensor.saturation_v, false, "sensor.ripple_amplitude_v"},
+      {sensor.ripple_amplitude_v[1], S(0), sensor.saturation_v, false, "sensor.ripple_amplitude_v"},
+      {sensor.ripple_amplitude_v[2], S(0), sensor.saturation_v, false, "sensor.ripple_amplitude_v"},
+  };
+  for (const Rule& r : rules) {
+    if (!is_finite(r.value)) return reject(Status::not_finite, r.name);
+    const bool above_low = r.low_open ? r.value > r.low : r.value >= r.low;
+    if (!above_low || r.value > r.high) return reject(Status::out_of_range, r.name);
+  }
+  if (substeps == 0 || substeps > 1000) return reject(Status::out_of_range, "substeps");
+  if (spool.min_position_m >= spool.max_position_m) return reject(Status::out_of_range, "spool.min_position_m");
+  return {};
+}
+
+}  // namespace ehvalve

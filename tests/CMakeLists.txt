@@ -1,0 +1,25 @@
+find_package(Catch2 2.13 REQUIRED)
+include(Catch)
+
+# Shared by every test binary: Catch2's main and the allocation counter (global operator new
+# and, outside sanitizer builds, malloc), so any test can prove a block allocates nothing.
+add_library(ehvalve_test_support OBJECT support/test_main.cpp support/allocation_counter.cpp)
+target_link_libraries(ehvalve_test_support PUBLIC ehvalve::ehvalve Catch2::Catch2 ehvalve_warnings)
+target_include_directories(ehvalve_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# Eigen asserts if it would allocate while set_is_malloc_allowed(false) is in force.
+target_compile_definitions(ehvalve_test_support PUBLIC EIGEN_RUNTIME_NO_MALLOC
+  EHVALVE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+
+# One test binary per block: tests/test_<block>.cpp.
+file(GLOB ehvalve_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(source IN LISTS ehvalve_test_sources)
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE ehvalve_test_support)
+  catch_discover_tests(${name} TEST_PREFIX "${name}: ")
+endforeach()
+
+# The whole library must compile for firmware: no exceptions, no RTTI.
+add_library(ehvalve_firmware_flags_check OBJECT firmware_flags_check.cpp)
+target_link_libraries(ehvalve_firmware_flags_check PRIVATE ehvalve::ehvalve ehvalve_warnings)
+target_compile_options(ehvalve_firmware_flags_check PRIVATE -fno-exceptions -fno-rtti)

@@ -1,0 +1,6 @@
+// Compiled with -fno-exceptions -fno-rtti: the umbrella header must build as firmware would.
+#include <ehvalve/ehvalve.hpp>
+
+#if defined(__cpp_exceptions) || defined(__GXX_RTTI)
+#error "this translation unit must be compiled with -fno-exceptions -fno-rtti"
+#endif

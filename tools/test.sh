@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# The whole test suite: Release and sanitizer builds (warnings as errors), the firmware-flags
+# translation unit (built as part of each), and a consumer built through find_package(ehvalve).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash tools/install-deps.sh
+jobs=$(nproc)
+
+cmake --preset release >/dev/null
+cmake --build --preset release -j "$jobs"
+ctest --preset release -j "$jobs"
+
+cmake --preset sanitize >/dev/null
+cmake --build --preset sanitize -j "$jobs"
+ctest --preset sanitize -j "$jobs"
+
+# Install to a throw-away prefix and build a downstream project against it.
+prefix=$(mktemp -d)
+trap 'rm -rf "$prefix"' EXIT
+cmake --install build/release --prefix "$prefix/usr" >/dev/null
+cmake -S tests/consumer -B "$prefix/consumer" -G Ninja -DCMAKE_PREFIX_PATH="$prefix/usr" >/dev/null
+cmake --build "$prefix/consumer"
+"$prefix/consumer/consumer"
+echo "consumer: find_package(ehvalve) from an install prefix works"
