@@ -1,0 +1,125 @@
+// The valve plant (SPEC §2): current loop (eq. 1), dead band and lag (eq. 6), spool (eq. 2) and
+// LVDT (eq. 7), advanced together one plant step h = T/N at a time.
+#pragma once
+#include <concepts>
+#include <cstddef>
+#include <cstdint>
+
+#include <ehvalve/plant/current_loop.hpp>
+#include <ehvalve/plant/first_order_lag.hpp>
+#include <ehvalve/plant/lvdt.hpp>
+#include <ehvalve/plant/play_operator.hpp>
+#include <ehvalve/plant/spool.hpp>
+#include <ehvalve/plant/valve_params.hpp>
+#include <ehvalve/status.hpp>
+
+namespace ehvalve {
+
+// Which effects the plant models; the default is all of them. Tests turn single ones off.
+struct PlantOptions {
+  bool friction = true;
+  bool flow_force = true;
+  bool current_jitter = true;
+  bool sensor_noise = true;
+  bool sensor_ripple = true;
+
+  // Every physical effect, no random or periodic disturbance.
+  [[nodiscard]] static constexpr PlantOptions noiseless() noexcept {
+    return PlantOptions{.current_jitter = false, .sensor_noise = false, .sensor_ripple = false};
+  }
+};
+
+// One sub-step: the current loop (jitter redrawn at the first sub-step of every tick, counted
+// from construction or reset_at) -> play operator -> exact lag -> spool, driven by the lag's mean
+// over the step (trapezoid) -> LVDT, driven by the spool's mean position over the step.
+// Constructed powered off: I = 0, c_b = -w/2, c = 0, resting on X_min.
+template <std::floating_point S>
+class ValvePlant {
+ public:
+  // Delay-line capacity in plant steps: tau = 0.2 ms fits down to h = 0.2 us (N = 500).
+  static constexpr std::size_t delay_capacity = 1024;
+
+  explicit ValvePlant(const ValveParams<S>& params, std::uint64_t seed = 1) noexcept
+      : ValvePlant(params, PlantOptions{}, seed) {}
+
+  ValvePlant(const ValveParams<S>& params, const PlantOptions& options, std::uint64_t seed = 1) noexcept
+      : params_(params),
+        current_(jitter_params(params, options), params.step_s(), stream_seed(seed, 1)),
+        play_(params.hysteresis.dead_band_width_a, -S(0.5) * params.hysteresis.dead_band_width_a),
+        lag_(params.hysteresis.lag_time_constant_s, params.step_s()),
+        spool_(params.spool, params.friction, flow_params(params, options), params.step_s(), options.friction),
+        sensor_(sensor_params(params, options), params.step_s(), stream_seed(seed, 2)) {
+    sensor_.reset(spool_.position_m());
+  }
+
+  // The parameters' verdict, or current.delay_s when tau/h needs more than delay_capacity steps.
+  [[nodiscard]] constexpr Validation validation() const noexcept {
+    const Validation v = params_.validate();
+    return v.ok() ? current_.validation() : v;
+  }
+
+  // Advances one plant step (params().step_s()) with the current reference held; returns V_m.
+  S substep(S current_reference_a) noexcept {
+    if (substep_in_tick_ == 0) current_.draw_jitter();
+    substep_in_tick_ = substep_in_tick_ + 1 == params_.substeps ? 0 : substep_in_tick_ + 1;
+    const S dead_band_a = play_.step(current_.step(current_reference_a));
+    const S lagged_before_a = lag_.output();
+    const S lagged_a = lag_.step(dead_band_a);
+    const S position_before_m = spool_.position_m();
+    spool_.step(S(0.5) * (lagged_before_a + lagged_a));
+    return sensor_.step(S(0.5) * (position_before_m + spool_.position_m()));
+  }
+
+  // Static equilibrium at `position_m` (clamped to the stops): spring and flow force balanced by
+  // phi*c, bristles relaxed, the dead band on its rising-current edge (I = c + w/2), the delay line
+  // full of that current, the sensor settled; the next sub-step starts a tick.
+  void reset_at(S position_m) noexcept {
+    spool_.reset(position_m);
+    const S lagged_a = spool_.holding_current_a(spool_.position_m());
+    lag_.reset(lagged_a);
+    play_.reset(lagged_a);
+    equilibrium_current_a_ = lagged_a + S(0.5) * params_.hysteresis.dead_band_width_a;
+    current_.reset(equilibrium_current_a_);
+    sensor_.reset(spool_.position_m());
+    substep_in_tick_ = 0;
+  }
+
+  // The current reference that holds reset_at's position (may exceed I_max at very high dp).
+  [[nodiscard]] constexpr S equilibrium_current_a() const noexcept { return equilibrium_current_a_; }
+
+  [[nodiscard]] constexpr S position_m() const noexcept { return spool_.position_m(); }
+  [[nodiscard]] constexpr S velocity_m_per_s() const noexcept { return spool_.velocity_m_per_s(); }
+  [[nodiscard]] constexpr S coil_current_a() const noexcept { return current_.current_a(); }
+  [[nodiscard]] constexpr S lagged_current_a() const noexcept { return lag_.output(); }
+  [[nodiscard]] constexpr S sensor_voltage_v() const noexcept { return sensor_.output_v(); }
+  [[nodiscard]] constexpr const ValveParams<S>& params() const noexcept { return params_; }
+
+ private:
+  static constexpr CurrentLoopParams<S> jitter_params(const ValveParams<S>& p, const PlantOptions& o) noexcept {
+    CurrentLoopParams<S> c = p.current;
+    if (!o.current_jitter) c.jitter_a = S(0);
+    return c;
+  }
+  static constexpr FlowForceParams<S> flow_params(const ValveParams<S>& p, const PlantOptions& o) noexcept {
+    FlowForceParams<S> f = p.flow;
+    if (!o.flow_force) f.pressure_drop_pa = S(0);  // k_f = b_f = 0
+    return f;
+  }
+  static constexpr SensorParams<S> sensor_params(const ValveParams<S>& p, const PlantOptions& o) noexcept {
+    SensorParams<S> s = p.sensor;
+    if (!o.sensor_noise) s.noise_density_m_per_sqrt_hz = S(0);
+    if (!o.sensor_ripple) s.ripple_amplitude_v.fill(S(0));
+    return s;
+  }
+
+  ValveParams<S> params_;
+  CurrentLoop<S, delay_capacity> current_;
+  PlayOperator<S> play_;
+  FirstOrderLag<S> lag_;
+  Spool<S> spool_;
+  Lvdt<S> sensor_;
+  S equilibrium_current_a_ = S(0);
+  unsigned substep_in_tick_ = 0;
+};
+
+}  // namespace ehvalve
