@@ -1,0 +1,190 @@
+// The multi-rate closed loop (SPEC.md §1, §2.5; issue 3 item 3): a controller at the tick T
+// against a plant integrated at T/N, recording one TickSample per tick into a caller's sink.
+// Host-side: the loop itself neither allocates nor dispatches virtually; a sink may allocate.
+#pragma once
+#include <algorithm>
+#include <concepts>
+#include <cstddef>
+#include <initializer_list>
+#include <vector>
+
+namespace ehvalve {
+
+// A digital controller: step(reference_m, measurement_v) once per tick T, the measurement being
+// the tick-mean sensor voltage; the result is I_ref in A, held over the next tick.
+template <class C, class S>
+concept TickController = std::floating_point<S> && requires(C c, S r, S y) {
+  { c.step(r, y) } -> std::convertible_to<S>;
+};
+
+// A continuous-time (analogue) controller: substep(reference_m, sensor_voltage_v) once per plant
+// step with the raw sensor voltage, returning I_ref in A for that step.
+template <class C, class S>
+concept SubstepController = std::floating_point<S> && requires(C c, S r, S v) {
+  { c.substep(r, v) } -> std::convertible_to<S>;
+};
+
+// A controller that can start so that its first output equals current_a (SPEC §4.4).
+template <class C, class S>
+concept BumplessController = requires(C c, S r, S v, S i) { c.reset_bumpless(r, v, i); };
+
+// A plant seen by the loop (plant/valve.hpp's ValvePlant): substep(I_ref) advances one plant step
+// and returns the sensor voltage; the timing and the nominal sensor come from params().
+template <class P, class S>
+concept Plant = std::floating_point<S> && requires(P p, const P cp, S i) {
+  { p.substep(i) } -> std::convertible_to<S>;
+  { cp.position_m() } -> std::convertible_to<S>;
+  { cp.velocity_m_per_s() } -> std::convertible_to<S>;
+  { cp.coil_current_a() } -> std::convertible_to<S>;
+  { cp.sensor_voltage_v() } -> std::convertible_to<S>;
+  { cp.equilibrium_current_a() } -> std::convertible_to<S>;
+  { cp.params().tick_s } -> std::convertible_to<S>;
+  { cp.params().substeps } -> std::convertible_to<unsigned>;
+  { cp.params().sensor.gain_v_per_m } -> std::convertible_to<S>;
+  { cp.params().sensor.bias_v } -> std::convertible_to<S>;
+};
+
+// A reference position in metres as a function of the time in seconds (sim/reference.hpp).
+template <class R, class S>
+concept ReferenceSignal = requires(const R r, S t) {
+  { r(t) } -> std::convertible_to<S>;
+};
+
+// What the loop records at each tick instant t_k = k*T. Everything but i_ref_a is the state up to
+// t_k; i_ref_a is computed at t_k and held over [t_k, t_{k+1}).
+template <std::floating_point S>
+struct TickSample {
+  S t_s;                 // t_k
+  S r_m;                 // the reference as given, r(t_k)
+  S x_m;                 // true spool position x(t_k)
+  S y_m;                 // measured position the controller saw: (V̄ - b_0)/K_s, nominal K_s, b_0
+  S i_ref_a;             // current reference from t_k (for a substep controller: its first value)
+  S i_a;                 // coil current at t_k
+  S v_m_per_s;           // true velocity at t_k
+  S peak_speed_m_per_s;  // max |ẋ| over the plant steps of (t_{k-1}, t_k]
+};
+
+template <class K, class S>
+concept TickSink = requires(K k, const TickSample<S>& s) { k.record(s); };
+
+// A sink that keeps every column (struct of arrays, ready for sim/metrics.hpp); reserve() first
+// and recording allocates nothing.
+template <std::floating_point S>
+struct Trace {
+  std::vector<S> t_s, r_m, x_m, y_m, i_ref_a, i_a, v_m_per_s, peak_speed_m_per_s;
+
+  void reserve(std::size_t ticks) {
+    for (std::vector<S>* c : {&t_s, &r_m, &x_m, &y_m, &i_ref_a, &i_a, &v_m_per_s, &peak_speed_m_per_s}) {
+      c->reserve(ticks);
+    }
+  }
+  void record(const TickSample<S>& s) {
+    t_s.push_back(s.t_s);
+    r_m.push_back(s.r_m);
+    x_m.push_back(s.x_m);
+    y_m.push_back(s.y_m);
+    i_ref_a.push_back(s.i_ref_a);
+    i_a.push_back(s.i_a);
+    v_m_per_s.push_back(s.v_m_per_s);
+    peak_speed_m_per_s.push_back(s.peak_speed_m_per_s);
+  }
+  [[nodiscard]] std::size_t size() const noexcept { return t_s.size(); }
+};
+
+// Runs controller C against plant P (both referenced, not copied) from the plant's present state,
+// which is t = 0. Timing (SPEC §1): the measurement of tick k is the mean of the N sensor voltages
+// the plant returns during (t_{k-1}, t_k] (integrate-and-dump at the plant step); at k = 0, when
+// there is no past tick, it is the plant's present sensor voltage. I_ref(k) = step(r(t_k), that
+// mean) is held over the N plant steps of [t_k, t_{k+1}). A substep controller is instead called
+// before every plant step with r(t) and the latest sensor voltage. A BumplessController is reset
+// at construction with r(0), the first measurement and the plant's equilibrium current.
+// run() may be called again: the loop continues where it stopped.
+template <std::floating_point S, Plant<S> P, class C>
+  requires TickController<C, S> || SubstepController<C, S>
+class ClosedLoop {
+ public:
+  template <ReferenceSignal<S> R>
+  ClosedLoop(P& plant, C& controller, const R& reference)
+      : plant_(plant),
+        controller_(controller),
+        tick_s_(plant.params().tick_s),
+        step_s_(plant.params().tick_s / static_cast<S>(plant.params().substeps)),
+        substeps_(plant.params().substeps),
+        gain_v_per_m_(plant.params().sensor.gain_v_per_m),
+        bias_v_(plant.params().sensor.bias_v),
+        measurement_v_(plant.sensor_voltage_v()),
+        peak_speed_m_per_s_(abs_of(plant.velocity_m_per_s())) {
+    if constexpr (BumplessController<C, S>) {
+      controller_.reset_bumpless(static_cast<S>(reference(S(0))), measurement_v_,
+                                 static_cast<S>(plant.equilibrium_current_a()));
+    }
+  }
+
+  // Advances `ticks` ticks, recording one sample per tick (at its start) into `sink`.
+  template <ReferenceSignal<S> R, TickSink<S> K>
+  void run(const R& reference, std::size_t ticks, K& sink) {
+    for (std::size_t n = 0; n < ticks; ++n, ++tick_) {
+      const S t0 = static_cast<S>(tick_) * tick_s_;
+      const S r0 = static_cast<S>(reference(t0));
+      TickSample<S> sample{t0,
+                           r0,
+                           static_cast<S>(plant_.position_m()),
+                           (measurement_v_ - bias_v_) / gain_v_per_m_,
+                           S(0),
+                           static_cast<S>(plant_.coil_current_a()),
+                           static_cast<S>(plant_.velocity_m_per_s()),
+                           peak_speed_m_per_s_};
+      S sum_v = S(0);
+      S peak = S(0);
+      if constexpr (TickController<C, S>) {
+        const S i_ref = static_cast<S>(controller_.step(r0, measurement_v_));
+        sample.i_ref_a = i_ref;
+        for (unsigned j = 0; j < substeps_; ++j) {
+          sum_v += static_cast<S>(plant_.substep(i_ref));
+          peak = std::max(peak, abs_of(plant_.velocity_m_per_s()));
+        }
+      } else {
+        S v = static_cast<S>(plant_.sensor_voltage_v());
+        for (unsigned j = 0; j < substeps_; ++j) {
+          const S t = t0 + static_cast<S>(j) * step_s_;
+          const S i_ref = static_cast<S>(controller_.substep(static_cast<S>(reference(t)), v));
+          if (j == 0) sample.i_ref_a = i_ref;
+          v = static_cast<S>(plant_.substep(i_ref));
+          sum_v += v;
+          peak = std::max(peak, abs_of(plant_.velocity_m_per_s()));
+        }
+      }
+      sink.record(sample);
+      measurement_v_ = sum_v / static_cast<S>(substeps_);
+      peak_speed_m_per_s_ = peak;
+    }
+  }
+
+  // Time of the next tick to run, s.
+  [[nodiscard]] S time_s() const noexcept { return static_cast<S>(tick_) * tick_s_; }
+
+ private:
+  [[nodiscard]] static S abs_of(S v) noexcept { return v < S(0) ? -v : v; }
+
+  P& plant_;
+  C& controller_;
+  S tick_s_, step_s_;
+  unsigned substeps_;
+  S gain_v_per_m_, bias_v_;
+  S measurement_v_;       // the tick-mean voltage the next step() receives
+  S peak_speed_m_per_s_;  // max |ẋ| over the last tick's plant steps
+  std::size_t tick_ = 0;
+};
+
+// Runs `ticks` ticks from the plant's present state and returns the whole trace.
+template <std::floating_point S, Plant<S> P, class C, ReferenceSignal<S> R>
+  requires TickController<C, S> || SubstepController<C, S>
+[[nodiscard]] Trace<S> simulate(P& plant, C& controller, const R& reference, std::size_t ticks) {
+  Trace<S> trace;
+  trace.reserve(ticks);
+  ClosedLoop<S, P, C> loop(plant, controller, reference);
+  loop.run(reference, ticks, trace);
+  return trace;
+}
+
+}  // namespace ehvalve
