@@ -108,7 +108,8 @@ TEMPLATE_TEST_CASE("measurement is the tick mean; the current is held from the n
 
   const unsigned n = plant.p.substeps;
   const S a = plant.decay();
-  const S mean_factor = a * (S(1) - std::pow(a, static_cast<S>(n))) / ((S(1) - a) * static_cast<S>(n));
+  // the trapezoidal tick mean of d a^j over the plant steps j = 1..N, relative to d
+  const S mean_factor = (S(1) + a) * (S(1) - std::pow(a, static_cast<S>(n))) / (S(2) * (S(1) - a) * static_cast<S>(n));
   S x = S(0.3e-3);
   S expected_v = plant.voltage(x);  // k = 0: the present sensor voltage
   S expected_i = plant.p.spool.bias_current_a;

@@ -8,6 +8,8 @@
 #include <initializer_list>
 #include <vector>
 
+#include <ehvalve/plant/anti_aliasing.hpp>
+
 namespace ehvalve {
 
 // A digital controller: step(reference_m, measurement_v) once per tick T, the measurement being
@@ -92,9 +94,9 @@ struct Trace {
 };
 
 // Runs controller C against plant P (both referenced, not copied) from the plant's present state,
-// which is t = 0. Timing (SPEC §1): the measurement of tick k is the mean of the N sensor voltages
-// the plant returns during (t_{k-1}, t_k] (integrate-and-dump at the plant step); at k = 0, when
-// there is no past tick, it is the plant's present sensor voltage. I_ref(k) = step(r(t_k), that
+// which is t = 0. Timing (SPEC §1): the measurement of tick k is the mean of V_m over
+// [t_{k-1}, t_k) (plant/anti_aliasing.hpp's trapezoidal integrate-and-dump of the plant-step
+// samples); at k = 0, with no past tick, it is the plant's present sensor voltage. I_ref(k) = step(r(t_k), that
 // mean) is held over the N plant steps of [t_k, t_{k+1}). A substep controller is instead called
 // before every plant step with r(t) and the latest sensor voltage. A BumplessController is reset
 // at construction with r(0), the first measurement and the plant's equilibrium current.
@@ -112,7 +114,8 @@ class ClosedLoop {
         substeps_(plant.params().substeps),
         gain_v_per_m_(plant.params().sensor.gain_v_per_m),
         bias_v_(plant.params().sensor.bias_v),
-        measurement_v_(plant.sensor_voltage_v()),
+        anti_aliasing_(static_cast<S>(plant.sensor_voltage_v())),
+        measurement_v_(static_cast<S>(plant.sensor_voltage_v())),
         peak_speed_m_per_s_(abs_of(plant.velocity_m_per_s())) {
     if constexpr (BumplessController<C, S>) {
       controller_.reset_bumpless(static_cast<S>(reference(S(0))), measurement_v_,
@@ -134,13 +137,12 @@ class ClosedLoop {
                            static_cast<S>(plant_.coil_current_a()),
                            static_cast<S>(plant_.velocity_m_per_s()),
                            peak_speed_m_per_s_};
-      S sum_v = S(0);
       S peak = S(0);
       if constexpr (TickController<C, S>) {
         const S i_ref = static_cast<S>(controller_.step(r0, measurement_v_));
         sample.i_ref_a = i_ref;
         for (unsigned j = 0; j < substeps_; ++j) {
-          sum_v += static_cast<S>(plant_.substep(i_ref));
+          anti_aliasing_.accumulate(static_cast<S>(plant_.substep(i_ref)));
           peak = std::max(peak, abs_of(plant_.velocity_m_per_s()));
         }
       } else {
@@ -150,12 +152,12 @@ class ClosedLoop {
           const S i_ref = static_cast<S>(controller_.substep(static_cast<S>(reference(t)), v));
           if (j == 0) sample.i_ref_a = i_ref;
           v = static_cast<S>(plant_.substep(i_ref));
-          sum_v += v;
+          anti_aliasing_.accumulate(v);
           peak = std::max(peak, abs_of(plant_.velocity_m_per_s()));
         }
       }
       sink.record(sample);
-      measurement_v_ = sum_v / static_cast<S>(substeps_);
+      measurement_v_ = anti_aliasing_.dump();
       peak_speed_m_per_s_ = peak;
     }
   }
@@ -171,6 +173,7 @@ class ClosedLoop {
   S tick_s_, step_s_;
   unsigned substeps_;
   S gain_v_per_m_, bias_v_;
+  IntegrateAndDump<S> anti_aliasing_;
   S measurement_v_;       // the tick-mean voltage the next step() receives
   S peak_speed_m_per_s_;  // max |ẋ| over the last tick's plant steps
   std::size_t tick_ = 0;
