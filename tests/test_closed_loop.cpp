@@ -200,3 +200,91 @@ TEMPLATE_TEST_CASE("a run continued equals one run; recording into a reserved tr
   CHECK(parts.i_ref_a == whole.i_ref_a);
   CHECK(parts.peak_speed_m_per_s == whole.peak_speed_m_per_s);
 }
+
+#include <algorithm>
+
+#include <ehvalve/plant/valve.hpp>
+#include <ehvalve/sim/metrics.hpp>
+
+namespace {
+
+// A stable tick controller for the valve, only good enough to settle a square wave: feedforward
+// b*r from the equilibrium, PID on the measured position (derivative on the measurement, for the
+// 50 Hz spring), and the play inverse of SPEC §4.3 driven by the direction of the control current
+// (a narrow play of eps_a sets the direction), so that the 0.3 A dead band does not stall it.
+template <class S>
+struct SettlingPid {
+  S b_a_per_m, gain_v_per_m, bias_v, tick_s, dead_band_a;
+  S kp = S(0.5), ki_per_tick = S(0.002), kd_s = S(4e-3), eps_a = S(0.02);
+  S lagged_a = S(0), integral_a = S(0), u_prev_a = S(0), direction = S(1), y_prev_m = S(0);
+
+  void reset_bumpless(S, S v, S current_a) {  // at rest on the rising edge: c = I - w/2
+    lagged_a = current_a - S(0.5) * dead_band_a;
+    u_prev_a = lagged_a;
+    direction = S(1);
+    integral_a = S(0);
+    y_prev_m = (v - bias_v) / gain_v_per_m;
+  }
+  S step(S r, S v) {
+    const S y = (v - bias_v) / gain_v_per_m, e = r - y;
+    integral_a += ki_per_tick * b_a_per_m * e;
+    const S u = lagged_a + b_a_per_m * (r + kp * e - kd_s * (y - y_prev_m) / tick_s) + integral_a;
+    y_prev_m = y;
+    direction = std::clamp(direction + (u - u_prev_a) / eps_a, S(-1), S(1));
+    u_prev_a = u;
+    return std::clamp(u + S(0.5) * dead_band_a * direction, S(0), S(3));
+  }
+};
+
+// SPEC §5's metrics of a 0.5 s, 50 % stroke, 10 Hz square-wave run of the noiseless valve.
+template <class S>
+std::vector<double> square_wave_metrics(unsigned substeps) {
+  ValveParams<S> p{};
+  p.substeps = substeps;
+  ehvalve::ValvePlant<S> plant(p, ehvalve::PlantOptions::noiseless());
+  plant.reset_at(S(0));
+  SettlingPid<S> pid{p.spool.current_per_position_a_per_m(), p.sensor.gain_v_per_m, p.sensor.bias_v, p.tick_s,
+                     p.hysteresis.dead_band_width_a};
+  const auto ref = ehvalve::Reference<S>::from_stroke(ehvalve::Waveform::square, S(0.5), S(10), p.spool.max_position_m);
+  const Trace<S> tr = ehvalve::simulate<S>(plant, pid, ref, 5000);
+  const auto x = ehvalve::tracking<S>(tr.r_m, tr.x_m, p.tick_s, ref.period_s());
+  const auto y = ehvalve::tracking<S>(tr.r_m, tr.y_m, p.tick_s, ref.period_s());
+  const auto s = ehvalve::slew_rate<S>(tr.r_m, tr.x_m, tr.peak_speed_m_per_s, p.tick_s);
+  REQUIRE(x.delay.status == ehvalve::Status::ok);
+  REQUIRE(s.status == ehvalve::Status::ok);
+  CHECK(s.transitions == 9);
+  // settled: the last 10 ms of a half period within 1 % of the stroke amplitude
+  for (std::size_t k = 4400; k < 4500; ++k) CHECK(std::abs(tr.x_m[k] - tr.r_m[k]) < S(0.01) * ref.amplitude_m);
+  return {x.delay.delay_s, x.residual.rms, x.residual.max_abs, x.eq9.max_abs, y.delay.delay_s, y.residual.rms,
+          y.residual.max_abs, s.slew_rate_m_per_s, s.transit_10_90_s, s.t10_s, s.t90_s, s.peak_speed_m_per_s};
+}
+
+}  // namespace
+
+static_assert(ehvalve::Plant<ehvalve::ValvePlant<float>, float>);
+
+TEMPLATE_TEST_CASE("halving the plant step changes the square-wave metrics by less than 1 %",
+                   "[closed_loop][valve]", float, double) {
+  const std::vector<double> n20 = square_wave_metrics<TestType>(20);
+  const std::vector<double> n40 = square_wave_metrics<TestType>(40);
+  for (std::size_t i = 0; i < n20.size(); ++i) {
+    INFO("metric " << i << ": " << n20[i] << " at N = 20, " << n40[i] << " at N = 40");
+    CHECK(std::abs(n40[i] - n20[i]) < 0.01 * std::abs(n40[i]));
+  }
+}
+
+TEMPLATE_TEST_CASE("the closed loop with the valve allocates nothing per tick", "[closed_loop][valve]", float,
+                   double) {
+  using S = TestType;
+  const ValveParams<S> p{};
+  ehvalve::ValvePlant<S> plant(p);
+  plant.reset_at(S(0));
+  SettlingPid<S> pid{p.spool.current_per_position_a_per_m(), p.sensor.gain_v_per_m, p.sensor.bias_v, p.tick_s,
+                     p.hysteresis.dead_band_width_a};
+  const auto ref = ehvalve::Reference<S>::from_stroke(ehvalve::Waveform::sine, S(0.05), S(20), p.spool.max_position_m);
+  ehvalve::ClosedLoop<S, ehvalve::ValvePlant<S>, SettlingPid<S>> loop(plant, pid, ref);
+  Trace<S> trace;
+  trace.reserve(1000);
+  CHECK(ehvalve::test::allocations_during([&] { loop.run(ref, 1000, trace); }) == 0);
+  CHECK(trace.size() == 1000);
+}
