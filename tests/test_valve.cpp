@@ -136,3 +136,30 @@ TEMPLATE_TEST_CASE("the plant reports a current delay that does not fit its dela
   p.spool.mass_kg = S(-1);
   REQUIRE(std::string(ValvePlant<S>(p).validation().field) == "spool.mass_kg");
 }
+
+TEMPLATE_TEST_CASE("halving the plant step barely changes an open-loop response", "[valve]", double) {
+  using S = TestType;
+  // Friction, flow force and the current jitter on (the jitter is per tick: the same draws at
+  // either step); the sensor noise and ripple off, since their realisation depends on the step.
+  PlantOptions options = PlantOptions::noiseless();
+  options.current_jitter = true;
+  ValveParams<S> coarse_params{}, fine_params{};
+  fine_params.substeps = 40;
+  ValvePlant<S> coarse(coarse_params, options, 8), fine(fine_params, options, 8);
+  coarse.reset_at(S(0));
+  fine.reset_at(S(0));
+  const S hold = coarse.equilibrium_current_a();
+  S worst_m = S(0), worst_v = S(0), peak_m = S(0);
+  for (int tick = 0; tick < 2000; ++tick) {  // 0.2 s: a 20 Hz square of ±0.4 A about the hold
+    const S reference = (tick / 250) % 2 == 0 ? hold + S(0.4) : hold - S(0.4);
+    S coarse_v{}, fine_v{};
+    for (int k = 0; k < 20; ++k) coarse_v = coarse.substep(reference);
+    for (int k = 0; k < 40; ++k) fine_v = fine.substep(reference);
+    worst_m = std::max(worst_m, std::abs(coarse.position_m() - fine.position_m()));
+    worst_v = std::max(worst_v, std::abs(coarse_v - fine_v));
+    peak_m = std::max(peak_m, std::abs(coarse.position_m()));
+  }
+  REQUIRE(peak_m > S(0.5e-3));
+  REQUIRE(worst_m < S(1e-3) * peak_m);
+  REQUIRE(worst_v < S(1e-3) * S(3300) * peak_m);
+}

@@ -29,9 +29,11 @@ struct PlantOptions {
   }
 };
 
-// One sub-step: the current loop (jitter redrawn at the first sub-step of every tick, counted
-// from construction or reset_at) -> play operator -> exact lag -> spool, driven by the lag's mean
-// over the step (trapezoid) -> LVDT, driven by the spool's mean position over the step.
+// One sub-step [t_n, t_n+1): the current loop (jitter redrawn at the first sub-step of every
+// tick, counted from construction or reset_at) -> play operator -> exact lag -> spool, kicked by
+// the lagged current at t_n (the staggered reading of semi-implicit Euler, x at t_n and v at
+// t_n+1/2, keeps it second order where the forces are smooth) -> LVDT, driven by the spool's mean
+// position over the step. Halving the step changes an open-loop response by ~2e-4 of its size.
 // Constructed powered off: I = 0, c_b = -w/2, c = 0, resting on X_min.
 template <std::floating_point S>
 class ValvePlant {
@@ -63,10 +65,10 @@ class ValvePlant {
     if (substep_in_tick_ == 0) current_.draw_jitter();
     substep_in_tick_ = substep_in_tick_ + 1 == params_.substeps ? 0 : substep_in_tick_ + 1;
     const S dead_band_a = play_.step(current_.step(current_reference_a));
-    const S lagged_before_a = lag_.output();
-    const S lagged_a = lag_.step(dead_band_a);
+    const S lagged_at_start_a = lag_.output();
+    lag_.step(dead_band_a);
     const S position_before_m = spool_.position_m();
-    spool_.step(S(0.5) * (lagged_before_a + lagged_a));
+    spool_.step(lagged_at_start_a);
     return sensor_.step(S(0.5) * (position_before_m + spool_.position_m()));
   }
 
