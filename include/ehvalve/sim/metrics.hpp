@@ -209,9 +209,10 @@ template <std::floating_point S>
   if (n < 2) return out;
   const auto [lo, hi] = std::minmax_element(reference_m.begin(), reference_m.begin() + static_cast<std::ptrdiff_t>(n));
   const W threshold = W(0.75) * (W(*hi) - W(*lo));
+  if (!(threshold > W(0))) return out;
   std::vector<std::size_t> jumps;
   for (std::size_t k = 1; k < n; ++k) {
-    if (threshold > W(0) && std::abs(W(reference_m[k]) - W(reference_m[k - 1])) > threshold) jumps.push_back(k);
+    if (std::abs(W(reference_m[k]) - W(reference_m[k - 1])) > threshold) jumps.push_back(k);
   }
   std::vector<W> slews, transits, t10s, t90s;
   for (std::size_t j = 0; j < jumps.size(); ++j) {
