@@ -79,6 +79,8 @@ class TustinPidd2 {
   void reset_bumpless(S reference_m, S measurement_v, S current_a) noexcept {
     u_ << reference_v(reference_m), input_v(measurement_v);
     x_ = pidd2_rest_state(p_, u_(0), u_(1), (current_a - p_.bias_current_a) * p_.resistance_ohm);
+    // The first step's trapezoid moves only x_i (the rest is at rest): start it that much earlier.
+    x_(0) -= (P_.row(0) * x_)(0, 0) + (Q_.row(0) * (u_ + u_))(0, 0) - x_(0);
   }
 
   // One tick: measurement_v is the tick-mean sensor voltage; returns I_ref, A.
