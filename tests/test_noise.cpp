@@ -97,3 +97,26 @@ TEMPLATE_TEST_CASE("gaussian draws have mean 0, variance 1 and kurtosis 3", "[no
   REQUIRE(m2 == Approx(1).margin(5 * 2.3e-3));
   REQUIRE(m4 == Approx(3).margin(5 * 1.6e-2));
 }
+
+TEMPLATE_TEST_CASE("gaussian draws follow the normal CDF, tails included", "[noise]", float, double) {
+  using S = TestType;
+  Noise<S> noise(17);
+  constexpr int n = 1000000;
+  // Counts below each point, against Phi(x) = erfc(-x/sqrt 2)/2; 3.5 and 4 lie beyond the
+  // ziggurat's base layer (r = 3.44), so its tail sampler is checked too.
+  constexpr std::array<double, 9> points = {-4.0, -3.5, -2.0, -1.0, 0.0, 0.5, 1.5, 3.5, 4.0};
+  std::array<int, points.size()> below{};
+  for (int i = 0; i < n; ++i) {
+    const double g = static_cast<double>(noise.gaussian());
+    for (std::size_t k = 0; k < points.size(); ++k) below[k] += g < points[k] ? 1 : 0;
+  }
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    const double p = 0.5 * std::erfc(-points[k] / std::sqrt(2.0));
+    const double standard_error = std::sqrt(p * (1 - p) / n);
+    REQUIRE(static_cast<double>(below[k]) / n == Approx(p).margin(5 * standard_error + 1e-7));
+  }
+  // The same seed gives the same normals in float and in double (computed in double, rounded).
+  Noise<float> single(99);
+  Noise<double> twice(99);
+  for (int i = 0; i < 1000; ++i) REQUIRE(identical(single.gaussian(), static_cast<float>(twice.gaussian())));
+}

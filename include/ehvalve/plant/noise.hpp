@@ -1,10 +1,12 @@
 // Seeded, reproducible noise for the plant models: xoshiro256** seeded by splitmix64, with
 // uniform and Gaussian draws. The integer stream and the uniforms are bit-identical on every
-// platform; the Gaussians (Marsaglia's polar method) also rely on std::log and std::sqrt.
+// platform; the Gaussians (a ziggurat) also rely on std::exp and std::log for their tables and
+// rare slow path, so they match where libm rounds alike (glibc, musl, Apple: in practice).
 #pragma once
 #include <array>
 #include <cmath>
 #include <concepts>
+#include <cstddef>
 #include <cstdint>
 #include <limits>
 
@@ -53,16 +55,51 @@ class Xoshiro256StarStar {
   return splitmix64(state);
 }
 
+// The 128-layer ziggurat of the standard normal (Marsaglia and Tsang 2000): layer i spans
+// |x| < x_i with f(x_i) = e^{-x_i^2/2}; threshold[i] = 2^31*x_{i-1}/x_i decides acceptance in the
+// layer's rectangle from a 31-bit magnitude alone, width[i] = x_i/2^31 scales it.
+struct NormalZiggurat {
+  static constexpr int layers = 128;
+  static constexpr double tail_start = 3.442619855899;       // x_127 = r
+  static constexpr double layer_area = 9.91256303526217e-3;  // v
+  std::array<std::uint32_t, layers> threshold{};
+  std::array<double, layers> width{};
+  std::array<double, layers> density{};
+
+  NormalZiggurat() noexcept {
+    constexpr double m = 2147483648.0;  // 2^31
+    double x = tail_start, previous = tail_start;
+    const double base = layer_area / std::exp(-0.5 * x * x);  // layer 0's width, tail included
+    threshold[0] = static_cast<std::uint32_t>(x / base * m);
+    threshold[1] = 0;
+    width[0] = base / m;
+    width[layers - 1] = x / m;
+    density[0] = 1;
+    density[layers - 1] = std::exp(-0.5 * x * x);
+    for (int i = layers - 2; i >= 1; --i) {
+      x = std::sqrt(-2 * std::log(layer_area / x + std::exp(-0.5 * x * x)));
+      const auto u = static_cast<std::size_t>(i);
+      threshold[u + 1] = static_cast<std::uint32_t>(x / previous * m);
+      previous = x;
+      density[u] = std::exp(-0.5 * x * x);
+      width[u] = x / m;
+    }
+  }
+
+  // The one table of the program (built on first use; no heap).
+  static const NormalZiggurat& instance() noexcept {
+    static const NormalZiggurat table;
+    return table;
+  }
+};
+
 // Uniform and standard-normal draws of type S from one xoshiro256** stream.
 template <std::floating_point S>
 class Noise {
  public:
-  constexpr explicit Noise(std::uint64_t seed = 1) noexcept : rng_(seed) {}
+  explicit Noise(std::uint64_t seed = 1) noexcept : rng_(seed), ziggurat_(&NormalZiggurat::instance()) {}
 
-  constexpr void reseed(std::uint64_t seed) noexcept {
-    rng_.reseed(seed);
-    has_spare_ = false;
-  }
+  constexpr void reseed(std::uint64_t seed) noexcept { rng_.reseed(seed); }
 
   // Uniform on [0, 1): the top `digits` bits of one draw, so every value is exact in S.
   constexpr S uniform() noexcept {
@@ -74,28 +111,44 @@ class Noise {
   // Uniform on [low, high).
   constexpr S uniform(S low, S high) noexcept { return low + (high - low) * uniform(); }
 
-  // Standard normal (Marsaglia polar method; the second value of each pair is kept).
+  // Standard normal from the ziggurat: one draw and one compare 99 % of the time. The layer
+  // comes from the low 7 bits and the signed value from the top 32, so they are independent
+  // (the flaw of the original, which shared bits, noted by Doornik 2005). Computed in double:
+  // a float and a double stream with the same seed give the same normals, rounded.
   S gaussian() noexcept {
-    if (has_spare_) {
-      has_spare_ = false;
-      return spare_;
+    const NormalZiggurat& z = *ziggurat_;
+    for (;;) {
+      const std::uint64_t bits = rng_.next();
+      const auto layer = static_cast<std::size_t>(bits & 127U);
+      const auto value = static_cast<std::int32_t>(bits >> 32);
+      const auto magnitude = static_cast<std::uint32_t>(value < 0 ? -static_cast<std::int64_t>(value) : value);
+      const double x = static_cast<double>(value) * z.width[layer];
+      if (magnitude < z.threshold[layer]) return static_cast<S>(x);
+      if (layer == 0) return static_cast<S>(tail(value < 0));
+      // The wedge between the layer's rectangle and the curve: accept under the density.
+      const double y = z.density[layer] + open_uniform() * (z.density[layer - 1] - z.density[layer]);
+      if (y < std::exp(-0.5 * x * x)) return static_cast<S>(x);
     }
-    S u{}, v{}, s{};
-    do {
-      u = uniform(S(-1), S(1));
-      v = uniform(S(-1), S(1));
-      s = u * u + v * v;
-    } while (s >= S(1) || !(s > S(0)));
-    const S factor = std::sqrt(S(-2) * std::log(s) / s);
-    spare_ = v * factor;
-    has_spare_ = true;
-    return u * factor;
   }
 
  private:
+  // Uniform on (0, 1), never 0, for the logarithms.
+  double open_uniform() noexcept {
+    return (static_cast<double>(rng_.next() >> 11) + 0.5) * (1.0 / 9007199254740992.0);
+  }
+  // Beyond r (Marsaglia 1964): x = r + e1/r with e1, e2 exponential, accepted if 2*e2 > e1^2/r^2.
+  double tail(bool negative) noexcept {
+    constexpr double r = NormalZiggurat::tail_start;
+    double x{}, y{};
+    do {
+      x = -std::log(open_uniform()) / r;
+      y = -std::log(open_uniform());
+    } while (y + y < x * x);
+    return negative ? -(r + x) : r + x;
+  }
+
   Xoshiro256StarStar rng_;
-  S spare_ = S(0);
-  bool has_spare_ = false;
+  const NormalZiggurat* ziggurat_;
 };
 
 }  // namespace ehvalve
