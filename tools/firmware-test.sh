@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# Firmware readiness (issue 6): builds the Cortex-M4F image of firmware/ and the host build of the
+# same scenario, runs their CTest tests (the image in qemu-system-arm, the comparison with the
+# host, the symbol check) and prints the size figures. Run as root on Debian to install what lacks.
+#   tools/firmware-test.sh            the CI job (well under 3 minutes once installed)
+#   tools/firmware-test.sh --report   also traces the tick in QEMU: instructions, cycles, budget
+set -euo pipefail
+cd "$(dirname "$0")/.."
+report=false
+case "${1:-}" in
+  "") ;;
+  --report) report=true ;;
+  *) echo "usage: $0 [--report]" >&2; exit 2 ;;
+esac
+
+packages=(cmake ninja-build g++ libeigen3-dev python3 gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib
+          libnewlib-arm-none-eabi qemu-system-arm)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "installing: ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+build=build/firmware
+image=$build/ehvalve-fw.elf
+tick=_ZN2fw15controller_tickEff
+cmake -S firmware --preset firmware >/dev/null
+cmake --build "$build" -j "$(nproc)" >/dev/null
+ctest --test-dir "$build" --output-on-failure -j "$(nproc)"
+
+# Sizes: the whole image, then the controller alone (the functions of its translation unit and
+# the statically allocated controller object, whose size is sizeof(PositionController<float, 4>)).
+echo
+echo "image ($image):"
+arm-none-eabi-size "$image"
+tick_object=$(find "$build/CMakeFiles/fw_tick.dir" -name 'controller_tick.cpp.obj')
+controller_symbols=$(arm-none-eabi-nm --defined-only "$tick_object" | awk '$2 ~ /[TtDdBb]/ {print $3}')
+echo "controller, as linked (arm-none-eabi-nm -S -t d -C $image):"
+arm-none-eabi-nm -S -t d "$image" | awk -v list="$controller_symbols" '
+  BEGIN { n = split(list, names, "\n"); for (i = 1; i <= n; i++) wanted[names[i]] = 1 }
+  ($4 in wanted) { section[$3] += $2; printf "%6d B  %s %s\n", $2, $3, $4 }
+  END {
+    text = section["T"] + section["t"]; data = section["D"] + section["d"]; bss = section["B"] + section["b"]
+    printf "controller: .text %d B, .data %d B, .bss %d B\n", text, data, bss
+  }' | arm-none-eabi-c++filt
+echo "sizeof(fw::Controller) = sizeof(ehvalve::PositionController<float, 4>) =" \
+  "$(arm-none-eabi-nm -S -t d "$image" | awk '$4 == "_ZN2fw12_GLOBAL__N_110controllerE" {print $2 + 0}') B"
+echo "tick: $(arm-none-eabi-nm -S -t d "$image" | awk -v s=$tick '$4 == s {print $2 + 0}') B of code," \
+  "$(arm-none-eabi-objdump -d --no-show-raw-insn --disassemble=$tick "$image" | grep -cE '^ +[0-9a-f]+:') instructions"
+
+if $report; then
+  # Every executed instruction of the tick, one per translation block (-singlestep), filtered to
+  # the tick's address range; the scenario's 3000 ticks take a few seconds.
+  read -r start size < <(arm-none-eabi-nm -S "$image" | awk -v s=$tick '$4 == s {print $1, $2}')
+  end=$(printf '0x%x' $((16#$start + 16#$size - 1)))
+  log=$build/tick-exec.log
+  arm-none-eabi-objdump -d --no-show-raw-insn --disassemble=$tick "$image" > "$build/tick.dis"
+  qemu-system-arm -M mps2-an386 -nographic -monitor none -serial none -chardev stdio,id=semihosting \
+    -semihosting-config enable=on,target=native,chardev=semihosting \
+    -singlestep -d exec,nochain -dfilter "0x$start..$end" -D "$log" -kernel "$image" >/dev/null
+  echo
+  /usr/bin/python3 firmware/scripts/tick_cost.py "$build/tick.dis" "$log"
+fi
