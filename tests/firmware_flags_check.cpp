@@ -4,3 +4,6 @@
 #if defined(__cpp_exceptions) || defined(__GXX_RTTI)
 #error "this translation unit must be compiled with -fno-exceptions -fno-rtti"
 #endif
+
+// Instantiate the firmware blocks in float so that their bodies are compiled too.
+template class ehvalve::EmcPredictor<float, 4>;

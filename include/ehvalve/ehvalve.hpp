@@ -1,7 +1,32 @@
 // ehvalve: digital position control of proportional electro-hydraulic valves.
-// The umbrella header: every public block of the library.
+// The umbrella header: every public block of the library. Firmware that wants only the
+// real-time blocks includes <ehvalve/firmware.hpp>.
 #pragma once
 
-#include <ehvalve/numeric.hpp>
-#include <ehvalve/status.hpp>
+#include <ehvalve/firmware.hpp>
+
+// Continuous-time reference controller, simulated at the plant step.
+#include <ehvalve/control/analog_pidd2.hpp>
+
+// Design maths.
+#include <ehvalve/design/analog_design.hpp>
+#include <ehvalve/design/linear_valve.hpp>
+#include <ehvalve/design/predictor_design.hpp>
+
+// Plant models.
+#include <ehvalve/plant/anti_aliasing.hpp>
+#include <ehvalve/plant/current_loop.hpp>
+#include <ehvalve/plant/first_order_lag.hpp>
+#include <ehvalve/plant/flow_force.hpp>
+#include <ehvalve/plant/lugre_friction.hpp>
+#include <ehvalve/plant/lvdt.hpp>
+#include <ehvalve/plant/noise.hpp>
+#include <ehvalve/plant/play_operator.hpp>
+#include <ehvalve/plant/spool.hpp>
+#include <ehvalve/plant/valve.hpp>
 #include <ehvalve/plant/valve_params.hpp>
+
+// Host-side simulation and metrics.
+#include <ehvalve/sim/closed_loop.hpp>
+#include <ehvalve/sim/metrics.hpp>
+#include <ehvalve/sim/reference.hpp>
