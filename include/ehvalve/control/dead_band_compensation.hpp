@@ -1,0 +1,138 @@
+// Dead-band and friction compensation, policies of the digital law (SPEC §4.3): what the law adds
+// to its current reference so that the solenoid's play operator (eq. 6) and Coulomb friction
+// (eq. 2) are inverted. Firmware block: no libm, no heap, bounded work.
+#pragma once
+#include <concepts>
+#include <cstdint>
+
+#include <ehvalve/control/smooth_gain.hpp>
+#include <ehvalve/numeric.hpp>
+#include <ehvalve/plant/play_operator.hpp>
+#include <ehvalve/status.hpp>
+
+namespace ehvalve {
+
+enum class DeadBandPolicy : std::uint8_t {
+  none,           // no compensation: the integral alone crosses the dead band
+  paper_literal,  // the paper's: a steep K_dp(e) around zero whose step supplies w/2 (eq. 12, 32)
+  play_inverse,   // +w/2 while the smoothed control current rises, -w/2 while it falls
+};
+
+[[nodiscard]] constexpr const char* to_string(DeadBandPolicy p) noexcept {
+  switch (p) {
+    case DeadBandPolicy::none: return "none";
+    case DeadBandPolicy::paper_literal: return "paper_literal";
+    case DeadBandPolicy::play_inverse: return "play_inverse";
+  }
+  return "unknown";
+}
+
+template <std::floating_point S>
+struct DeadBandCompensationParams {
+  DeadBandPolicy policy = DeadBandPolicy::play_inverse;
+  S dead_band_width_a = S(0.3);        // w of the valve's play operator (total width)
+  // play_inverse: the smoothed current must turn by this much for the compensation to swap sign
+  // (a play of this width detects the direction; the swap follows a C¹ cubic over it).
+  S transition_width_a = S(0.05);
+  S smoothing_time_constant_s = S(0);  // first-order low-pass on the current before the play
+  // paper_literal: the knee of the steep part of K_dp (the step is set to supply w/2).
+  S knee_v = S(16.7e-3) * S(2.93);     // the analogue knee times G = K_s/(R·b) of SPEC §4.3
+
+  [[nodiscard]] constexpr Validation validate() const noexcept {
+    if (!is_finite(dead_band_width_a)) return reject(Status::not_finite, "dead_band_width_a");
+    if (!is_finite(transition_width_a)) return reject(Status::not_finite, "transition_width_a");
+    if (!is_finite(smoothing_time_constant_s))
+      return reject(Status::not_finite, "smoothing_time_constant_s");
+    if (!is_finite(knee_v)) return reject(Status::not_finite, "knee_v");
+    if (policy != DeadBandPolicy::none && policy != DeadBandPolicy::paper_literal &&
+        policy != DeadBandPolicy::play_inverse)
+      return reject(Status::not_supported, "policy");
+    if (!(dead_band_width_a >= S(0))) return reject(Status::out_of_range, "dead_band_width_a");
+    if (!(transition_width_a > S(0))) return reject(Status::out_of_range, "transition_width_a");
+    if (!(smoothing_time_constant_s >= S(0)))
+      return reject(Status::out_of_range, "smoothing_time_constant_s");
+    if (!(knee_v > S(0))) return reject(Status::out_of_range, "knee_v");
+    return {};
+  }
+};
+
+// The K_dp the law uses under a policy: paper_literal raises the inner slope so that the step
+// (inner - outer)·knee, times b/K_s, is the half width w/2 (SPEC §3's (40 - 4)·16.7 mV = R·w/2);
+// the other policies keep `base`. b in A/m, K_s in V/m.
+template <std::floating_point S>
+[[nodiscard]] constexpr SmoothGainParams<S> proportional_gain_under(
+    const DeadBandCompensationParams<S>& c, const SmoothGainParams<S>& base,
+    S length_to_current_a_per_m, S sensor_gain_v_per_m) noexcept {
+  if (c.policy != DeadBandPolicy::paper_literal) return base;
+  const S step_v = S(0.5) * c.dead_band_width_a * sensor_gain_v_per_m / length_to_current_a_per_m;
+  return {base.outer_slope + step_v / c.knee_v, base.outer_slope, c.knee_v};
+}
+
+// Inverse of the play operator driven by the direction of the control current u (A):
+// u_f = low-pass(u); p = P_ε(u_f) (a play of width ε); ξ = 2(u_f - p)/ε ∈ [-1, 1];
+// compensation = (w/2)·(3ξ - ξ³)/2, i.e. +w/2 after a rise of ε, -w/2 after a fall of ε, a C¹
+// cubic between (its slope in u at most 1.5·(w/2)·2/ε: the transition's extra loop gain).
+// Under the other policies it adds nothing.
+template <std::floating_point S>
+class DeadBandCompensation {
+ public:
+  constexpr DeadBandCompensation(const DeadBandCompensationParams<S>& p, S tick_s) noexcept
+      : active_(p.policy == DeadBandPolicy::play_inverse),
+        half_width_a_(S(0.5) * p.dead_band_width_a),
+        inverse_half_transition_(S(2) / p.transition_width_a),
+        smoothing_(p.smoothing_time_constant_s > S(0)
+                       ? tick_s / (tick_s + p.smoothing_time_constant_s)
+                       : S(1)),
+        play_(p.transition_width_a, S(0)) {}
+
+  // The current to add to the law's output u this tick, A.
+  constexpr S step(S control_current_a) noexcept {
+    if (!active_) return S(0);
+    filtered_a_ += smoothing_ * (control_current_a - filtered_a_);
+    const S xi = (filtered_a_ - play_.step(filtered_a_)) * inverse_half_transition_;
+    return half_width_a_ * S(0.5) * xi * (S(3) - xi * xi);
+  }
+
+  // What step(control_current_a) would return without advancing (for a bumpless preset).
+  [[nodiscard]] constexpr S peek(S control_current_a) const noexcept {
+    DeadBandCompensation copy = *this;
+    return copy.step(control_current_a);
+  }
+
+  // Steady state at control_current_a as after a rising current (+w/2), the plant's default.
+  constexpr void reset(S control_current_a) noexcept {
+    filtered_a_ = control_current_a;
+    play_.reset(control_current_a - S(0.5) * play_.width_a());
+  }
+
+ private:
+  bool active_;
+  S half_width_a_;
+  S inverse_half_transition_;
+  S smoothing_;
+  PlayOperator<S> play_;
+  S filtered_a_ = S(0);
+};
+
+// Coulomb friction feedforward (SPEC §4.3: 0.5 N is a large share of a 5 % signal's force):
+// i_f = (F_c/φ)·sat(ṙ_x/v_s), sat the C² smooth saturation of smooth_gain.hpp, driven by the
+// rate of the filtered reference so that sensor noise cannot chatter it. 0 A turns it off.
+template <std::floating_point S>
+struct FrictionCompensationParams {
+  S current_a = S(0);                     // F_c/φ, A
+  S velocity_scale_m_per_s = S(2e-3);     // ṙ_x at which sat() has reached ~78 %
+
+  [[nodiscard]] constexpr Validation validate() const noexcept {
+    if (!is_finite(current_a)) return reject(Status::not_finite, "current_a");
+    if (!is_finite(velocity_scale_m_per_s)) return reject(Status::not_finite, "velocity_scale_m_per_s");
+    if (!(current_a >= S(0))) return reject(Status::out_of_range, "current_a");
+    if (!(velocity_scale_m_per_s > S(0))) return reject(Status::out_of_range, "velocity_scale_m_per_s");
+    return {};
+  }
+
+  [[nodiscard]] constexpr S current_for(S reference_rate_m_per_s) const noexcept {
+    return current_a * smooth_saturation(reference_rate_m_per_s / velocity_scale_m_per_s);
+  }
+};
+
+}  // namespace ehvalve

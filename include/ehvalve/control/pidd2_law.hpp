@@ -1,0 +1,161 @@
+// The digital PIDD² control law of eq. 31 with the signs of SPEC §4.3, its integral anti-windup,
+// the dead-band and friction compensation policies and the current clamp. Firmware block: no libm,
+// no heap, no virtual, bounded work.
+#pragma once
+#include <concepts>
+
+#include <ehvalve/control/dead_band_compensation.hpp>
+#include <ehvalve/control/smooth_gain.hpp>
+#include <ehvalve/numeric.hpp>
+#include <ehvalve/status.hpp>
+
+namespace ehvalve {
+
+// Gains of eq. 31. b turns a length into a current (its natural value is K/φ ≈ 282 A/m, not
+// Table 2's 0.035, SPEC §7); rates are per tick and accelerations per tick², like v̂ and â.
+// reference_rate and reference_acceleration extend eq. 31 with the feedforward of the filtered
+// reference's derivatives (a model inverse; 0 gives the paper's law), and error_delay_s compares
+// x̂ with the reference as delayed by the loop (current delay, hold, sensor): see Pidd2Law.
+template <std::floating_point S>
+struct Pidd2Params {
+  S tick_s = S(100e-6);                  // T
+  S bias_current_a = S(1.5);             // I_0
+  S max_current_a = S(3);                // I_max: I_ref is clamped to [0, I_max]
+  S length_to_current_a_per_m = S(282);  // b
+  S sensor_gain_v_per_m = S(3300);       // K_s: K_dp acts on K_s·e_x in volts
+  S feedforward = S(1);                  // K_dr, either sign
+  S reference_rate = S(0);               // on ṙ_x in m/tick, either sign
+  S reference_acceleration = S(0);       // on r̈_x in m/tick², either sign
+  S reference_jerk = S(0);               // on the jerk of r_x in m/tick³, either sign
+  S error_delay_s = S(0);                // d ≥ 0 of the reference the error compares x̂ with
+  S integral = S(0.01);                  // K_di > 0, per tick
+  S rate = S(10);                        // K_dv ≥ 0, on v̂ in m/tick
+  S acceleration = S(100);               // K_da ≥ 0, on â in m/tick²
+  SmoothGainParams<S> proportional{};    // K_dp(·), V/V (before the policy's reshaping)
+  DeadBandCompensationParams<S> dead_band{};
+  FrictionCompensationParams<S> friction{};
+
+  // Every gain finite, the feedback gains positive (each term stabilising), 0 ≤ I_0 ≤ I_max.
+  [[nodiscard]] constexpr Validation validate() const noexcept {
+    const struct { S value; const char* name; } finite[] = {
+        {tick_s, "tick_s"}, {bias_current_a, "bias_current_a"}, {max_current_a, "max_current_a"},
+        {length_to_current_a_per_m, "length_to_current_a_per_m"},
+        {sensor_gain_v_per_m, "sensor_gain_v_per_m"}, {feedforward, "feedforward"},
+        {reference_rate, "reference_rate"}, {reference_acceleration, "reference_acceleration"},
+        {reference_jerk, "reference_jerk"},
+        {error_delay_s, "error_delay_s"}, {integral, "integral"}, {rate, "rate"},
+        {acceleration, "acceleration"}};
+    for (const auto& f : finite)
+      if (!is_finite(f.value)) return reject(Status::not_finite, f.name);
+    if (!(tick_s > S(0))) return reject(Status::out_of_range, "tick_s");
+    if (!(max_current_a > S(0))) return reject(Status::out_of_range, "max_current_a");
+    if (!(bias_current_a >= S(0) && bias_current_a <= max_current_a))
+      return reject(Status::out_of_range, "bias_current_a");
+    if (!(length_to_current_a_per_m > S(0))) return reject(Status::out_of_range, "length_to_current_a_per_m");
+    if (!(sensor_gain_v_per_m > S(0))) return reject(Status::out_of_range, "sensor_gain_v_per_m");
+    if (!(error_delay_s >= S(0) && error_delay_s <= S(100) * tick_s))
+      return reject(Status::out_of_range, "error_delay_s");
+    if (!(integral > S(0))) return reject(Status::out_of_range, "integral");
+    if (!(rate >= S(0))) return reject(Status::out_of_range, "rate");
+    if (!(acceleration >= S(0))) return reject(Status::out_of_range, "acceleration");
+    if (const auto v = proportional.validate(); !v) return v;
+    if (const auto v = dead_band.validate(); !v) return v;
+    return friction.validate();
+  }
+};
+
+// What the law reads each tick: the filtered reference and its derivatives (reference_filter.hpp)
+// and the predictor's estimates (emc_predictor.hpp), all per tick.
+template <std::floating_point S>
+struct Pidd2Inputs {
+  S reference_m;                          // r_x
+  S reference_rate_m_per_tick;            // ṙ_x·T
+  S reference_acceleration_m_per_tick2;   // r̈_x·T²
+  S reference_jerk_m_per_tick3;           // its jerk·T³
+  S position_m;                           // x̂
+  S rate_m_per_tick;                      // v̂
+  S acceleration_m_per_tick2;             // â
+};
+
+// Eq. 31 (SPEC §4.3), per tick, with the delayed reference r_d = r_x - D·ṙ_x + (D²/2)·r̈_x
+// (D = error_delay_s/T ticks, a Taylor shift) and e_x = r_d - x̂:
+//   u     = I_0 + b·(K_dr·r_x + K_rv·ṙ_x + K_ra·r̈_x + K_rj·r⃛_x + K_di·x_i + K_dp(K_s·e_x)/K_s
+//                    - K_dv·v̂ - K_da·â) + i_f(ṙ_x)
+//   I_ref = clamp(u + i_db(u), 0, I_max)      (i_db: the dead-band policy, i_f: friction)
+//   x_i  ← x_i + e_x, unless (u + i_db > I_max and e_x > 0) or (u + i_db < 0 and e_x < 0)
+// i.e. conditional integration: the integral freezes while the current is clamped and the error
+// pushes further into the limit, so it cannot wind up. A NaN never passes the clamp (it gives 0)
+// and a non-finite error leaves the integral untouched.
+template <std::floating_point S>
+class Pidd2Law {
+ public:
+  constexpr explicit Pidd2Law(const Pidd2Params<S>& p) noexcept
+      : bias_(p.bias_current_a),
+        max_(p.max_current_a),
+        b_(p.length_to_current_a_per_m),
+        ks_(p.sensor_gain_v_per_m),
+        inverse_ks_(S(1) / p.sensor_gain_v_per_m),
+        kr_(p.feedforward),
+        krv_(p.reference_rate),
+        kra_(p.reference_acceleration),
+        krj_(p.reference_jerk),
+        delay_ticks_(p.error_delay_s / p.tick_s),
+        ki_(p.integral),
+        kv_(p.rate),
+        ka_(p.acceleration),
+        inverse_tick_(S(1) / p.tick_s),
+        kp_(proportional_gain_under(p.dead_band, p.proportional, p.length_to_current_a_per_m,
+                                    p.sensor_gain_v_per_m)),
+        dead_band_(p.dead_band, p.tick_s),
+        friction_(p.friction) {}
+
+  // One tick; returns I_ref in A.
+  constexpr S step(const Pidd2Inputs<S>& in) noexcept {
+    const S error = delayed_reference(in) - in.position_m;
+    const S u = control_current(in, error);
+    const S demand = u + dead_band_.step(u);
+    const bool pushes_high = demand > max_ && error > S(0);
+    const bool pushes_low = demand < S(0) && error < S(0);
+    if (is_finite(error) && !pushes_high && !pushes_low) integral_ += error;
+    return clamp_or_low(demand, S(0), max_);
+  }
+
+  // Bumpless start: the next step() with these inputs returns current_a (within [0, I_max]);
+  // the integral absorbs the difference and the dead-band compensation starts as after a rise.
+  constexpr void reset_bumpless(const Pidd2Inputs<S>& in, S current_a) noexcept {
+    integral_ = S(0);
+    const S u0 = control_current(in, delayed_reference(in) - in.position_m);
+    const S target = clamp_or_low(current_a, S(0), max_);
+    dead_band_.reset(target);
+    const S u = target - dead_band_.peek(target);  // at rest after a rise, i_db(u) = +w/2
+    dead_band_.reset(u);
+    integral_ = (u - u0) / (b_ * ki_);
+    if (!is_finite(integral_)) integral_ = S(0);
+  }
+
+  [[nodiscard]] constexpr S integral_m() const noexcept { return integral_; }
+
+ private:
+  constexpr S delayed_reference(const Pidd2Inputs<S>& in) const noexcept {
+    return in.reference_m - delay_ticks_ * in.reference_rate_m_per_tick +
+           S(0.5) * delay_ticks_ * delay_ticks_ * in.reference_acceleration_m_per_tick2;
+  }
+
+  constexpr S control_current(const Pidd2Inputs<S>& in, S error) const noexcept {
+    const S feedback = kp_(ks_ * error) * inverse_ks_;
+    return bias_ +
+           b_ * (kr_ * in.reference_m + krv_ * in.reference_rate_m_per_tick +
+                 kra_ * in.reference_acceleration_m_per_tick2 + krj_ * in.reference_jerk_m_per_tick3 +
+                 ki_ * integral_ + feedback -
+                 kv_ * in.rate_m_per_tick - ka_ * in.acceleration_m_per_tick2) +
+           friction_.current_for(in.reference_rate_m_per_tick * inverse_tick_);
+  }
+
+  S bias_, max_, b_, ks_, inverse_ks_, kr_, krv_, kra_, krj_, delay_ticks_, ki_, kv_, ka_, inverse_tick_;
+  SmoothGain<S> kp_;
+  DeadBandCompensation<S> dead_band_;
+  FrictionCompensationParams<S> friction_;
+  S integral_ = S(0);  // x_i, m·tick
+};
+
+}  // namespace ehvalve

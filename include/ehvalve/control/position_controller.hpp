@@ -1,0 +1,168 @@
+// The EMC digital position controller (SPEC §4.4): input stage (sensor volts to metres), state
+// predictor (eqs. 13-17), reference pre-filter and PIDD² law (eq. 31) as one block, one step per
+// tick. Firmware block: float or double, no heap, no virtual, no libm, bounded work.
+#pragma once
+#include <concepts>
+#include <cstddef>
+
+#include <ehvalve/control/emc_predictor.hpp>
+#include <ehvalve/control/pidd2_law.hpp>
+#include <ehvalve/control/reference_filter.hpp>
+#include <ehvalve/numeric.hpp>
+#include <ehvalve/status.hpp>
+
+namespace ehvalve {
+
+// The controller's view of the LVDT: y_x = (V_m - b_0)/K_s (SPEC §2.5), with its own K_s, b_0.
+template <std::floating_point S>
+struct InputStageParams {
+  S sensor_gain_v_per_m = S(3300);  // K_s
+  S sensor_bias_v = S(5e-3);        // b_0
+
+  [[nodiscard]] constexpr Validation validate() const noexcept {
+    if (!is_finite(sensor_gain_v_per_m)) return reject(Status::not_finite, "sensor_gain_v_per_m");
+    if (!is_finite(sensor_bias_v)) return reject(Status::not_finite, "sensor_bias_v");
+    if (!(sensor_gain_v_per_m > S(0))) return reject(Status::out_of_range, "sensor_gain_v_per_m");
+    return {};
+  }
+};
+
+// Everything the controller needs; a literal type, so a design can be constexpr and checked with
+// static_assert(params.validate().ok()) (design/gain_design.hpp builds one from a valve).
+template <std::floating_point S, std::size_t Order = 4>
+struct PositionControllerParams {
+  InputStageParams<S> input{};
+  PredictorGains<S, Order> predictor{};
+  ReferenceFilterParams<S> reference{};
+  Pidd2Params<S> law{};
+
+  // The parts' own checks, then the predictor's stability: every eigenvalue of its closed loop
+  // inside the unit circle (Jury's test on the characteristic polynomial, arithmetic only).
+  [[nodiscard]] constexpr Validation validate() const noexcept {
+    if (const auto v = input.validate(); !v) return v;
+    if (const auto v = predictor.validate(); !v) return v;
+    if (const auto v = reference.validate(); !v) return v;
+    if (const auto v = law.validate(); !v) return v;
+    if (reference.tick_s > law.tick_s || reference.tick_s < law.tick_s)
+      return reject(Status::out_of_range, "reference.tick_s");  // one tick for every part
+    if (!predictor_is_stable()) return reject(Status::unstable, "predictor");
+    return {};
+  }
+
+  // The predictor's error dynamics (eq. 16 closed by e_m = y - x̂ with y = 0) have the
+  // characteristic polynomial det(zI - A); Jury's table decides |z| < 1 without roots.
+  [[nodiscard]] constexpr bool predictor_is_stable() const noexcept {
+    constexpr std::size_t n = Order;
+    // State order [x̂, v̂, d̂_1 … d̂_(n-3), q]; e_m = -x̂.
+    S a[n][n] = {};
+    a[0][0] = S(1);
+    a[0][1] = S(1);
+    a[1][0] = -predictor.l_a;
+    a[1][1] = S(1);
+    if constexpr (n > 3) a[1][2] = S(1);
+    a[1][n - 1] = predictor.m_a;
+    for (std::size_t k = 0; k + 3 < n; ++k) {
+      a[2 + k][0] = -predictor.l_d[k];
+      a[2 + k][2 + k] = S(1);
+      if (k + 4 < n) a[2 + k][3 + k] = S(1);
+      a[2 + k][n - 1] = predictor.m_d[k];
+    }
+    a[n - 1][0] = S(-1);
+    a[n - 1][n - 1] = S(1) - predictor.beta;
+    // Characteristic polynomial by the Faddeev-LeVerrier recursion: c[0] = 1, z^n + c1 z^(n-1)…
+    S c[n + 1] = {};
+    c[0] = S(1);
+    S m[n][n] = {};
+    for (std::size_t k = 1; k <= n; ++k) {
+      S am[n][n] = {};
+      for (std::size_t i = 0; i < n; ++i)
+        for (std::size_t j = 0; j < n; ++j) {
+          S sum = S(0);
+          for (std::size_t l = 0; l < n; ++l) sum += a[i][l] * (m[l][j] + (l == j ? c[k - 1] : S(0)));
+          am[i][j] = sum;
+        }
+      S trace = S(0);
+      for (std::size_t i = 0; i < n; ++i) trace += am[i][i];
+      c[k] = -trace / static_cast<S>(k);
+      for (std::size_t i = 0; i < n; ++i)
+        for (std::size_t j = 0; j < n; ++j) m[i][j] = am[i][j];
+    }
+    return schur_cohn_stable(c);
+  }
+
+ private:
+  // Schur-Cohn (Jury) recursion on p(z) = c0 z^n + … + cn: all roots inside |z| < 1 iff every
+  // reflection coefficient has magnitude below one.
+  [[nodiscard]] static constexpr bool schur_cohn_stable(const S (&coefficients)[Order + 1]) noexcept {
+    S p[Order + 1] = {};
+    for (std::size_t i = 0; i <= Order; ++i) p[i] = coefficients[i];
+    for (std::size_t len = Order + 1; len > 1; --len) {
+      const S k = p[len - 1] / p[0];
+      if (!(k > S(-1) && k < S(1))) return false;
+      S next[Order + 1] = {};
+      for (std::size_t i = 0; i + 1 < len; ++i) next[i] = (p[i] - k * p[len - 1 - i]) / (S(1) - k * k);
+      for (std::size_t i = 0; i <= Order; ++i) p[i] = next[i];
+    }
+    return true;
+  }
+};
+
+// step(r, V_m): y_x = (V_m - b_0)/K_s; (x̂, v̂, â) = predictor(y_x); (r_x, ṙ_x, r̈_x, r⃛_x) = filter(r);
+// I_ref = law(r_x, ṙ_x·T, r̈_x·T², r⃛_x·T³, x̂, v̂, â). A non-finite reference holds the last finite one; a
+// non-finite measurement is replaced by the predictor's own
+// prediction x̂(i+1) = x̂ + v̂ (the model error is then zero: it coasts), so NaN never enters a
+// state; I_ref stays in [0, I_max] whatever the inputs.
+template <std::floating_point S, std::size_t Order = 4>
+class PositionController {
+ public:
+  using Params = PositionControllerParams<S, Order>;
+
+  constexpr explicit PositionController(const Params& p) noexcept
+      : tick_s_(p.law.tick_s),
+        inverse_gain_(S(1) / p.input.sensor_gain_v_per_m),
+        bias_v_(p.input.sensor_bias_v),
+        predictor_(p.predictor),
+        reference_(p.reference),
+        law_(p.law) {}
+
+  // One tick: the reference position (m) and the tick-mean sensor voltage (V); returns I_ref (A).
+  constexpr S step(S reference_m, S measurement_v) noexcept {
+    if (is_finite(reference_m)) last_reference_m_ = reference_m;
+    const auto r = reference_.step(last_reference_m_);
+    const S y = (measurement_v - bias_v_) * inverse_gain_;
+    const auto e = predictor_.update(is_finite(y) ? y : next_prediction_m_);
+    next_prediction_m_ = e.position_m + e.rate_m_per_tick;
+    const S t = tick_s_;
+    return law_.step({r.position_m, r.rate_m_per_s * t, r.acceleration_m_per_s2 * t * t,
+                      r.jerk_m_per_s3 * t * t * t, e.position_m, e.rate_m_per_tick,
+                      e.acceleration_m_per_tick2});
+  }
+
+  // Bumpless start (SPEC §4.4): the filter and predictor at rest at the present reference and
+  // measurement, the integral preset so that the next step(reference_m, measurement_v) returns
+  // current_a.
+  constexpr void reset_bumpless(S reference_m, S measurement_v, S current_a) noexcept {
+    const S r = is_finite(reference_m) ? reference_m : S(0);
+    S y = (measurement_v - bias_v_) * inverse_gain_;
+    if (!is_finite(y)) y = r;
+    reference_.reset(r);
+    last_reference_m_ = r;
+    predictor_.reset(y);
+    next_prediction_m_ = y;
+    law_.reset_bumpless({r, S(0), S(0), S(0), y, S(0), S(0)}, current_a);
+  }
+
+  [[nodiscard]] constexpr const Pidd2Law<S>& law() const noexcept { return law_; }
+
+ private:
+  S tick_s_;
+  S inverse_gain_;
+  S bias_v_;
+  EmcPredictor<S, Order> predictor_;
+  ReferenceFilter<S> reference_;
+  Pidd2Law<S> law_;
+  S last_reference_m_ = S(0);
+  S next_prediction_m_ = S(0);
+};
+
+}  // namespace ehvalve

@@ -1,0 +1,98 @@
+// The reference pre-filter of the digital law (SPEC §4.3): a second-order low-pass with unity DC
+// gain that also gives the filtered reference's rate. Firmware block: no libm, no heap.
+#pragma once
+#include <concepts>
+
+#include <ehvalve/numeric.hpp>
+#include <ehvalve/status.hpp>
+
+namespace ehvalve {
+
+// r_x = ω²/(s² + 2ζω s + ω²)·r, discretised by the trapezoidal rule (Tustin, DC gain exactly 1,
+// coefficients by arithmetic only, so a design can be constexpr). Its low-frequency delay is
+// 2ζ/ω (delay_s()), part of the ~3 ms budget of SPEC §5.
+template <std::floating_point S>
+struct ReferenceFilterParams {
+  S natural_frequency_hz = S(400);  // ω/2π; Tustin warps it by less than 2 % below 700 Hz at 10 kHz
+  S damping_ratio = S(0.8);         // ζ; 0.8 keeps the overshoot of a step under 1.6 %
+  S tick_s = S(100e-6);             // T
+
+  [[nodiscard]] constexpr S angular_frequency_rad_per_s() const noexcept {
+    return S(6.283185307179586) * natural_frequency_hz;
+  }
+  [[nodiscard]] constexpr S delay_s() const noexcept {
+    return S(2) * damping_ratio / angular_frequency_rad_per_s();
+  }
+
+  // A positive frequency below Nyquist, a positive damping ratio and tick.
+  [[nodiscard]] constexpr Validation validate() const noexcept {
+    if (!is_finite(natural_frequency_hz)) return reject(Status::not_finite, "natural_frequency_hz");
+    if (!is_finite(damping_ratio)) return reject(Status::not_finite, "damping_ratio");
+    if (!is_finite(tick_s)) return reject(Status::not_finite, "tick_s");
+    if (!(tick_s > S(0))) return reject(Status::out_of_range, "tick_s");
+    if (!(natural_frequency_hz > S(0) && natural_frequency_hz * tick_s < S(0.5)))
+      return reject(Status::out_of_range, "natural_frequency_hz");
+    if (!(damping_ratio > S(0))) return reject(Status::out_of_range, "damping_ratio");
+    return {};
+  }
+};
+
+// States (r_x, ṙ_x), which with the input also give r̈_x and its difference for feedforward; with h = T/2 the trapezoidal step is (I - hA)·s⁺ = (I + hA)·s + hB·(r + r⁺).
+template <std::floating_point S>
+class ReferenceFilter {
+ public:
+  struct Output {
+    S position_m;             // r_x
+    S rate_m_per_s;           // ṙ_x
+    S acceleration_m_per_s2;  // r̈_x = ω²(r - r_x) - 2ζω·ṙ_x, from the model with this tick's r
+    S jerk_m_per_s3;          // the backward difference of r̈_x over the tick
+  };
+
+  constexpr explicit ReferenceFilter(const ReferenceFilterParams<S>& p) noexcept {
+    const S h = S(0.5) * p.tick_s;
+    const S w = p.angular_frequency_rad_per_s();
+    const S zw = S(2) * p.damping_ratio * w;
+    const S det = S(1) + h * zw + h * h * w * w;
+    // (I - hA)^-1 (I + hA) and (I - hA)^-1 hB, A = [0 1; -ω² -2ζω], B = [0; ω²].
+    a00_ = (S(1) + h * zw - h * h * w * w) / det;
+    a01_ = S(2) * h / det;
+    a10_ = -S(2) * h * w * w / det;
+    a11_ = (S(1) - h * zw - h * h * w * w) / det;
+    b0_ = h * h * w * w / det;
+    b1_ = h * w * w / det;
+    w2_ = w * w;
+    zw_ = zw;
+    inverse_tick_ = S(1) / p.tick_s;
+  }
+
+  // One tick: the filtered reference and its rate at this tick (the input enters at once).
+  constexpr Output step(S reference_m) noexcept {
+    const S drive = previous_input_ + reference_m;
+    const S position = a00_ * position_ + a01_ * rate_ + b0_ * drive;
+    rate_ = a10_ * position_ + a11_ * rate_ + b1_ * drive;
+    position_ = position;
+    previous_input_ = reference_m;
+    const S acceleration = w2_ * (reference_m - position_) - zw_ * rate_;
+    const S jerk = (acceleration - acceleration_) * inverse_tick_;
+    acceleration_ = acceleration;
+    return {position_, rate_, acceleration, jerk};
+  }
+
+  // Steady state at value: r_x = value, ṙ_x = 0 (so a constant input leaves it there).
+  constexpr void reset(S value_m) noexcept {
+    position_ = value_m;
+    rate_ = S(0);
+    acceleration_ = S(0);
+    previous_input_ = value_m;
+  }
+  constexpr void reset() noexcept { reset(S(0)); }
+
+ private:
+  S a00_, a01_, a10_, a11_, b0_, b1_, w2_, zw_, inverse_tick_;
+  S position_ = S(0);
+  S rate_ = S(0);
+  S acceleration_ = S(0);
+  S previous_input_ = S(0);
+};
+
+}  // namespace ehvalve

@@ -1,0 +1,398 @@
+// Gain design of the EMC digital position controller (SPEC §4.3): b and the eq. 31 feedback gains
+// from the linearised valve and a closed-loop target, the check of the full sampled linear loop
+// (current delay, lag, spool, LVDT, tick mean, predictor, law) for stability and margins, the
+// emulation of the analogue gains as a labelled second option, and the factory of the default
+// controller. Host-side design maths (libm, Eigen, may allocate).
+//
+// Method (pole placement on a reduced continuous model, then a check on the full sampled loop).
+// With b = K_e/φ the law in continuous form is u = b·(k_r·r + k_i∫e + k_p·e - k_v·ẋ - k_a·ẍ),
+// e = r - x, and the plant is τ_L·ċ + c = u, m·ẍ + β·ẋ + K_e·x = φ·c, where τ_L is the lag τ_a
+// plus, when fold_delays is set, the loop's other small delays (current delay τ, the LVDT's τ_s,
+// half a tick of hold and half a tick of averaging) taken as one lag. With a4 = τ_L·m/K_e the
+// closed loop's characteristic equation is
+//   a4 s⁴ + ((m + τ_L β)/K_e + k_a) s³ + (β/K_e + τ_L + k_v) s² + (1 + k_p) s + k_i = 0,
+// and matching it with a4·Π(s - p_k) gives the four gains in closed form:
+//   k_a = a4·p3 - (m + τ_L·β)/K_e,  k_v = a4·p2 - β/K_e - τ_L,  k_p = a4·p1 - 1,  k_i = a4·p0.
+// The reference-to-position response is ((k_r + k_p)s + k_i)/(a4 Π(s - p_k)); k_r is chosen so
+// its zero cancels the integral pole p_i, k_r = k_i/|p_i| - k_p, leaving the three "dynamic"
+// poles, placed as a Bessel-like set (maximally flat delay) by default. In the sampled law
+// K_di = k_i·T, K_dv = k_v/T, K_da = k_a/T² (v̂ per tick, â per tick²), the K_dp slope is k_p and
+// K_dr = k_r. check_digital_loop() then closes the exact sampled loop (linear_valve.hpp) with the
+// predictor and the law and reports the spectral radius and the gain and phase margins.
+#pragma once
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <complex>
+#include <concepts>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <numbers>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+
+#include <ehvalve/control/position_controller.hpp>
+#include <ehvalve/design/digital_response.hpp>
+#include <ehvalve/design/linear_valve.hpp>
+#include <ehvalve/design/predictor_design.hpp>
+#include <ehvalve/plant/valve_params.hpp>
+
+namespace ehvalve {
+
+// How the reference enters (the feedback is the same):
+// - integral_zero: eq. 31 as printed, K_dr only, chosen so that the reference zero cancels the
+//   integral pole (r → x is then the three dynamic poles);
+// - model_inverse: the law's extension, K_dr = 1, K_rv, K_ra the inverse of the lag and the
+//   spool (and of the rate and acceleration feedback), and the error taken against the
+//   reference delayed by τ + T + τ_s, so that tracking is left to the model and the feedback
+//   only rejects what the model misses (r → x is then about the reference filter times e^(-sτ)).
+enum class ReferenceFeedforward : std::uint8_t { integral_zero, model_inverse };
+
+// The closed-loop target: a complex pair of natural frequency ω_n and damping ζ, a real pole at
+// real_pole_ratio·ω_n and the integral pole (cancelled by the feedforward zero). The defaults
+// put the three dynamic poles at a third-order Bessel set (ζ = 0.7236, ratio 0.9138), whose
+// group delay is 2.541/ω_n.
+template <std::floating_point S>
+struct DigitalGainTarget {
+  S natural_frequency_hz = S(160);
+  S damping_ratio = S(0.7236);
+  S real_pole_ratio = S(0.9138);
+  S integral_pole_hz = S(25);
+  bool fold_delays = true;  // fold τ, τ_s and one tick into the lag of the design model
+  ReferenceFeedforward feedforward = ReferenceFeedforward::model_inverse;
+
+  [[nodiscard]] constexpr Validation validate() const noexcept {
+    if (!is_finite(natural_frequency_hz)) return reject(Status::not_finite, "natural_frequency_hz");
+    if (!is_finite(damping_ratio)) return reject(Status::not_finite, "damping_ratio");
+    if (!is_finite(real_pole_ratio)) return reject(Status::not_finite, "real_pole_ratio");
+    if (!is_finite(integral_pole_hz)) return reject(Status::not_finite, "integral_pole_hz");
+    if (!(natural_frequency_hz > S(0))) return reject(Status::out_of_range, "natural_frequency_hz");
+    if (!(damping_ratio > S(0) && damping_ratio <= S(1))) return reject(Status::out_of_range, "damping_ratio");
+    if (!(real_pole_ratio > S(0))) return reject(Status::out_of_range, "real_pole_ratio");
+    if (!(integral_pole_hz > S(0))) return reject(Status::out_of_range, "integral_pole_hz");
+    return {};
+  }
+};
+
+// The eq. 31 gains a design produced, with b; validation names the first gain that came out
+// non-positive (the target is then too slow for the valve: the plant alone is faster).
+template <std::floating_point S>
+struct DigitalGains {
+  S length_to_current_a_per_m = S(0);  // b
+  S feedforward = S(0);                // K_dr
+  S reference_rate = S(0);             // K_rv, per (m/tick)
+  S reference_acceleration = S(0);     // K_ra, per (m/tick²)
+  S reference_jerk = S(0);             // K_rj, per (m/tick³)
+  S error_delay_s = S(0);              // d of Pidd2Params
+  S proportional_slope = S(0);         // slope of K_dp, V/V (its outer slope)
+  S integral = S(0);                   // K_di, per tick
+  S rate = S(0);                       // K_dv, per (m/tick)
+  S acceleration = S(0);               // K_da, per (m/tick²)
+  Validation validation{};
+};
+
+// The lag of the design model: τ_a, plus τ + τ_s + T when the delays are folded in.
+template <std::floating_point S>
+[[nodiscard]] constexpr S design_lag_s(const LinearValve<S>& v, bool fold_delays) noexcept {
+  return v.lag_time_constant_s +
+         (fold_delays ? v.current_delay_s + v.sensor_time_constant_s + v.tick_s : S(0));
+}
+
+// Pole placement (method above) for the four closed-loop poles given as s-plane values; the
+// integral pole is poles[3] (real, negative) and is cancelled by the feedforward.
+template <std::floating_point S>
+[[nodiscard]] DigitalGains<S> place_digital_gains(
+    const LinearValve<S>& v, const std::array<std::complex<S>, 4>& poles, bool fold_delays = true,
+    ReferenceFeedforward feedforward = ReferenceFeedforward::model_inverse) noexcept {
+  using C = std::complex<S>;
+  // Monic Π(s - p_k) = s⁴ + p3 s³ + p2 s² + p1 s + p0 (real for conjugate-closed sets).
+  std::array<C, 5> c{C(1), C(0), C(0), C(0), C(0)};  // c[k] multiplies s^(4-k)
+  for (std::size_t k = 0; k < 4; ++k)
+    for (std::size_t j = k + 1; j > 0; --j) c[j] -= poles[k] * c[j - 1];
+  const S p3 = c[1].real(), p2 = c[2].real(), p1 = c[3].real(), p0 = c[4].real();
+  const S tl = design_lag_s(v, fold_delays);
+  const S ke = v.stiffness_n_per_m;
+  const S a4 = tl * v.mass_kg / ke;
+  const S ka = a4 * p3 - (v.mass_kg + tl * v.damping_n_s_per_m) / ke;
+  const S kv = a4 * p2 - v.damping_n_s_per_m / ke - tl;
+  const S kp = a4 * p1 - S(1);
+  const S ki = a4 * p0;
+  const S t = v.tick_s;
+  DigitalGains<S> g;
+  g.length_to_current_a_per_m = ke / v.force_per_current_n_per_a;
+  g.proportional_slope = kp;
+  g.integral = ki * t;
+  g.rate = kv / t;
+  g.acceleration = ka / (t * t);
+  if (feedforward == ReferenceFeedforward::integral_zero) {
+    g.feedforward = ki / std::abs(poles[3].real()) - kp;
+  } else {
+    const S ta = v.lag_time_constant_s;
+    // u/b = r + c1·ṙ + c2·r̈ + c3·r⃛ inverts lag and spool (c1 = β/K_e + τ_a, c2 = (m + τ_a·β)/K_e,
+    // c3 = τ_a·m/K_e), and the rate and acceleration feedback compare v̂, â with the reference
+    // delayed by D: ṙ_d = ṙ - D·r̈ + (D²/2)·r⃛, r̈_d = r̈ - D·r⃛ (in ticks, D = d/T).
+    g.error_delay_s = v.current_delay_s + t + v.sensor_time_constant_s;
+    const S d = g.error_delay_s / t;
+    g.feedforward = S(1);
+    g.reference_rate = g.rate + (v.damping_n_s_per_m / ke + ta) / t;
+    g.reference_acceleration = g.acceleration - g.rate * d +
+                               (v.mass_kg + ta * v.damping_n_s_per_m) / ke / (t * t);
+    g.reference_jerk = S(0.5) * d * d * g.rate - d * g.acceleration + ta * v.mass_kg / ke / (t * t * t);
+  }
+  if (!(kp > S(0))) g.validation = reject(Status::out_of_range, "proportional_slope");
+  else if (!(ki > S(0))) g.validation = reject(Status::out_of_range, "integral");
+  else if (!(kv > S(0))) g.validation = reject(Status::out_of_range, "rate");
+  else if (!(ka > S(0))) g.validation = reject(Status::out_of_range, "acceleration");
+  return g;
+}
+
+// The poles of a target, in rad/s.
+template <std::floating_point S>
+[[nodiscard]] std::array<std::complex<S>, 4> target_poles(const DigitalGainTarget<S>& t) noexcept {
+  const S two_pi = S(2) * std::numbers::pi_v<S>;
+  const S wn = two_pi * t.natural_frequency_hz;
+  const S wd = wn * std::sqrt(S(1) - t.damping_ratio * t.damping_ratio);
+  return {std::complex<S>(-t.damping_ratio * wn, wd), std::complex<S>(-t.damping_ratio * wn, -wd),
+          std::complex<S>(-t.real_pole_ratio * wn, S(0)),
+          std::complex<S>(-two_pi * t.integral_pole_hz, S(0))};
+}
+
+// Gains for a target (the recommended path: a user with another valve sets only the target).
+template <std::floating_point S>
+[[nodiscard]] DigitalGains<S> design_digital_gains(const LinearValve<S>& v,
+                                                   const DigitalGainTarget<S>& target = {}) noexcept {
+  if (const auto bad = target.validate(); !bad) {
+    DigitalGains<S> g;
+    g.validation = bad;
+    return g;
+  }
+  return place_digital_gains(v, target_poles(target), target.fold_delays, target.feedforward);
+}
+
+// THE SECOND OPTION, emulation of the analogue PIDD² at low frequency (SPEC §4.3): with
+// G = K_s/(R·b), K_dr = K_r·G, K_dp slope = k_p·G, K_di = K_i·G·T/τ_i, K_dv = K_d·G·τ_z1/T,
+// K_da = K_d·G·τ_z1·τ_z2/T². Time constants in s, R in Ω, b in A/m.
+template <std::floating_point S>
+struct AnalogEmulationInputs {
+  S reference_gain;         // K_r
+  S proportional_slope;     // k_p (the outer slope of K_p, V/V)
+  S integral_gain;          // K_i
+  S derivative_gain;        // K_d
+  S resistance_ohm;         // R
+  S integral_time_s;        // τ_i
+  S first_zero_s;           // τ_z1
+  S second_zero_s;          // τ_z2
+};
+
+template <std::floating_point S>
+[[nodiscard]] DigitalGains<S> emulate_analog_gains(const AnalogEmulationInputs<S>& a,
+                                                   S length_to_current_a_per_m, S sensor_gain_v_per_m,
+                                                   S tick_s) noexcept {
+  const S g = sensor_gain_v_per_m / (a.resistance_ohm * length_to_current_a_per_m);
+  DigitalGains<S> d;
+  d.length_to_current_a_per_m = length_to_current_a_per_m;
+  d.feedforward = a.reference_gain * g;
+  d.proportional_slope = a.proportional_slope * g;
+  d.integral = a.integral_gain * g * tick_s / a.integral_time_s;
+  d.rate = a.derivative_gain * g * a.first_zero_s / tick_s;
+  d.acceleration = a.derivative_gain * g * a.first_zero_s * a.second_zero_s / (tick_s * tick_s);
+  return d;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The full controller.
+
+// The controller's parameters from a valve, gains and a dead-band policy: the input stage takes
+// the nominal K_s and b_0, the predictor the paper's Table 2 design, K_dp the designed slope as
+// its outer slope (its inner slope equal unless the policy reshapes it), I_0 and I_max the
+// valve's, the dead band's width the valve's.
+template <std::floating_point S>
+[[nodiscard]] PositionControllerParams<S, 4> digital_controller_params(
+    const ValveParams<S>& valve, const DigitalGains<S>& g,
+    DeadBandPolicy policy = DeadBandPolicy::play_inverse,
+    const ReferenceFilterParams<S>& reference = {}) noexcept {
+  PositionControllerParams<S, 4> p;
+  p.input = {valve.sensor.gain_v_per_m, valve.sensor.bias_v};
+  p.predictor = paper_predictor_gains<S>();
+  p.reference = reference;
+  p.reference.tick_s = valve.tick_s;
+  auto& law = p.law;
+  law.bias_current_a = valve.spool.bias_current_a;
+  law.max_current_a = valve.current.max_current_a;
+  law.length_to_current_a_per_m = g.length_to_current_a_per_m;
+  law.sensor_gain_v_per_m = valve.sensor.gain_v_per_m;
+  law.tick_s = valve.tick_s;
+  law.feedforward = g.feedforward;
+  law.reference_rate = g.reference_rate;
+  law.reference_acceleration = g.reference_acceleration;
+  law.reference_jerk = g.reference_jerk;
+  law.error_delay_s = g.error_delay_s;
+  law.integral = g.integral;
+  law.rate = g.rate;
+  law.acceleration = g.acceleration;
+  law.proportional = {g.proportional_slope, g.proportional_slope, S(0.01)};
+  law.dead_band.policy = policy;
+  law.dead_band.dead_band_width_a = valve.hysteresis.dead_band_width_a;
+  // The analogue knee (16.7 mV) scaled like the slopes, by G = K_s/(R·b) with R = 4 Ω (Table 1).
+  law.dead_band.knee_v = S(16.7e-3) * valve.sensor.gain_v_per_m / (S(4) * g.length_to_current_a_per_m);
+  return p;
+}
+
+// The default digital controller for a valve: gains designed on its linearisation inside the
+// lap (spring only: the flow stiffness is a disturbance the integral rejects), the default target,
+// the play-inverse dead-band compensation.
+template <std::floating_point S>
+[[nodiscard]] PositionControllerParams<S, 4> make_digital_controller_params(
+    const ValveParams<S>& valve, const DigitalGainTarget<S>& target = {},
+    DeadBandPolicy policy = DeadBandPolicy::play_inverse) noexcept {
+  const auto g = design_digital_gains(linearise(valve, FlowRegion::inside_lap), target);
+  return digital_controller_params(valve, g, policy);
+}
+
+template <std::floating_point S>
+[[nodiscard]] PositionController<S, 4> make_digital_controller(
+    const ValveParams<S>& valve, const DigitalGainTarget<S>& target = {},
+    DeadBandPolicy policy = DeadBandPolicy::play_inverse) noexcept {
+  return PositionController<S, 4>(make_digital_controller_params(valve, target, policy));
+}
+
+// ---------------------------------------------------------------------------------------------
+// The check of the full sampled linear loop.
+
+template <std::floating_point S>
+struct LoopCheck {
+  S spectral_radius;          // the largest |eigenvalue| of the closed loop (< 1: stable)
+  S gain_margin_db;           // at the worst phase crossover (inf when there is none)
+  S gain_margin_frequency_hz;
+  S phase_margin_deg;         // at the worst gain crossover
+  S crossover_frequency_hz;
+  [[nodiscard]] bool stable() const noexcept { return spectral_radius < S(1); }
+};
+
+// The closed loop's state matrix: sampled valve (ξ, y in volts), predictor (s) and integral x_i,
+// with u = -b·[k_p·x̂ + K_dv·v̂ + K_da·â - K_di·x_i] (the reference set to zero).
+template <std::floating_point S, std::size_t Order>
+[[nodiscard]] Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic> closed_loop_matrix(
+    const LinearValve<S>& v, const PositionControllerParams<S, Order>& p,
+    ProportionalSlope at = ProportionalSlope::outer) {
+  using M = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;
+  const auto plant = sample(v);
+  const auto pred = predictor_state_space(p.predictor);
+  const int np = plant.states();
+  const int nq = int(Order);
+  const int n = np + nq + 1;
+  const S b = p.law.length_to_current_a_per_m;
+  const S kin = S(1) / p.input.sensor_gain_v_per_m;
+  // u = F·[x̂ v̂ â]ᵀ + b·K_di·x_i, [x̂ v̂ â] = C s + D·kin·y.
+  Eigen::Matrix<S, 1, 3> f;
+  f << -b * proportional_slope(p.law, at), -b * p.law.rate, -b * p.law.acceleration;
+  const Eigen::Matrix<S, 1, Eigen::Dynamic> u_plant = (f * pred.D) * kin * plant.C;
+  const Eigen::Matrix<S, 1, Eigen::Dynamic> u_pred = f * pred.C;
+  const S u_int = b * p.law.integral;
+  M a = M::Zero(n, n);
+  a.topLeftCorner(np, np) = plant.A + plant.B * u_plant;
+  a.block(0, np, np, nq) = plant.B * u_pred;
+  a.block(0, np + nq, np, 1) = plant.B * u_int;
+  a.block(np, 0, nq, np) = pred.L * kin * plant.C;
+  a.block(np, np, nq, nq) = pred.A;
+  // x_i ← x_i - x̂ (r = 0), x̂ = C_0 s + D_0·kin·y.
+  a.block(np + nq, 0, 1, np) = -pred.D(0) * kin * plant.C;
+  a.block(np + nq, np, 1, nq) = -pred.C.row(0);
+  a(np + nq, np + nq) = S(1);
+  return a;
+}
+
+// The reference filter's response (trapezoidal rule: s = (2/T)(z - 1)/(z + 1)).
+template <std::floating_point S>
+[[nodiscard]] std::complex<S> reference_filter_response(const ReferenceFilterParams<S>& f,
+                                                        S frequency_hz) noexcept {
+  const std::complex<S> z = std::polar(S(1), S(2) * std::numbers::pi_v<S> * frequency_hz * f.tick_s);
+  const std::complex<S> s = S(2) / f.tick_s * (z - S(1)) / (z + S(1));
+  const S w = f.angular_frequency_rad_per_s();
+  return w * w / (s * s + S(2) * f.damping_ratio * w * s + w * w);
+}
+
+// The linear closed loop from the reference r to the true spool position x(t_k), with the
+// reference filter: what SPEC §5's small-signal frequency response measures.
+template <std::floating_point S, std::size_t Order>
+[[nodiscard]] std::complex<S> reference_to_position_response(
+    const LinearValve<S>& v, const PositionControllerParams<S, Order>& p, S frequency_hz,
+    ProportionalSlope at = ProportionalSlope::outer) {
+  using C = std::complex<S>;
+  using CM = Eigen::Matrix<C, Eigen::Dynamic, Eigen::Dynamic>;
+  using CV = Eigen::Matrix<C, Eigen::Dynamic, 1>;
+  const auto a = closed_loop_matrix(v, p, at);
+  const auto plant = sample(v);
+  const int np = plant.states();
+  const int n = int(a.rows());
+  // r_x, ṙ_x = s_T·r_x, r̈_x = s_T²·r_x (s_T the trapezoid's s); r_d = (1 - dT s_T + (dT s_T)²/2)r_x
+  // enters through k_p and the integral, the rest through the feedforward gains.
+  const C z = std::polar(S(1), S(2) * std::numbers::pi_v<S> * frequency_hz * v.tick_s);
+  const C st = S(2) / v.tick_s * (z - S(1)) / (z + S(1));
+  const S t = v.tick_s;
+  const C shift = S(1) - p.law.error_delay_s * st + S(0.5) * p.law.error_delay_s * p.law.error_delay_s * st * st;
+  const C jerk = st * st * (S(1) - S(1) / z) / t;  // the backward difference of r̈_x
+  const C to_u = p.law.feedforward + p.law.reference_rate * t * st +
+                 p.law.reference_acceleration * t * t * st * st +
+                 p.law.reference_jerk * t * t * t * jerk + proportional_slope(p.law, at) * shift;
+  CV b_r = CV::Zero(n);
+  const S b = p.law.length_to_current_a_per_m;
+  for (int k = 0; k < np; ++k) b_r(k) = plant.B(k) * b * to_u;
+  b_r(n - 1) = shift;
+  CM m = -a.template cast<C>();
+  m.diagonal().array() += z;
+  const CV x = m.partialPivLu().solve(b_r);
+  return x(1) * reference_filter_response(p.reference, frequency_hz);  // state 1 is x
+}
+
+// Spectral radius of the closed loop and the margins of L(z) = K(z)·P(z) over a log grid from
+// 0.5 Hz to just below Nyquist (K from digital_response.hpp, P the exact sampled valve).
+template <std::floating_point S, std::size_t Order>
+[[nodiscard]] LoopCheck<S> check_digital_loop(const LinearValve<S>& v,
+                                              const PositionControllerParams<S, Order>& p,
+                                              ProportionalSlope at = ProportionalSlope::outer) {
+  const auto a = closed_loop_matrix(v, p, at);
+  const Eigen::EigenSolver<Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>> solver(a, false);
+  S radius = S(0);
+  for (int k = 0; k < a.rows(); ++k) radius = std::max(radius, std::abs(solver.eigenvalues()(k)));
+
+  const auto plant = sample(v);
+  const S f_max = S(0.5) / v.tick_s;
+  constexpr int points = 4000;
+  const S f_lo = S(0.5), f_hi = S(0.999) * f_max;
+  LoopCheck<S> out{radius, std::numeric_limits<S>::infinity(), S(0),
+                   std::numeric_limits<S>::infinity(), S(0)};
+  std::complex<S> prev{};
+  S prev_f = S(0);
+  for (int i = 0; i <= points; ++i) {
+    const S f = f_lo * std::pow(f_hi / f_lo, S(i) / S(points));
+    const std::complex<S> l = digital_feedback_response(p, f, at) * sampled_response(plant, f, v.tick_s);
+    if (i > 0) {
+      const S m0 = std::abs(prev), m1 = std::abs(l);
+      if ((m0 - S(1)) * (m1 - S(1)) <= S(0)) {  // gain crossover
+        const S pm = S(180) + std::arg(l) * S(180) / std::numbers::pi_v<S>;
+        const S pm_wrapped = std::remainder(pm, S(360));
+        if (std::abs(pm_wrapped) < std::abs(out.phase_margin_deg)) {
+          out.phase_margin_deg = pm_wrapped;
+          out.crossover_frequency_hz = f;
+        }
+      }
+      // Phase crossover: L crosses the negative real axis.
+      if (prev.imag() * l.imag() <= S(0) && (prev.real() + l.real()) < S(0)) {
+        const S gm = -S(20) * std::log10(S(0.5) * (m0 + m1));
+        if (gm < out.gain_margin_db) {
+          out.gain_margin_db = gm;
+          out.gain_margin_frequency_hz = S(0.5) * (prev_f + f);
+        }
+      }
+    }
+    prev = l;
+    prev_f = f;
+  }
+  return out;
+}
+
+}  // namespace ehvalve
