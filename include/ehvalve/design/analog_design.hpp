@@ -17,6 +17,7 @@
 #include <cmath>
 #include <complex>
 #include <concepts>
+#include <algorithm>
 #include <cstddef>
 #include <numbers>
 #include <vector>
@@ -113,9 +114,10 @@ template <std::floating_point S, class Loop>
           out.crossover_hz = f0 * std::pow(f / f0, t);
         }
       }
-      const S k0 = std::floor((ph0 + S(180)) / S(360)), k1 = std::floor((ph + S(180)) / S(360));
+      const auto k0 = static_cast<long>(std::floor((ph0 + S(180)) / S(360)));
+      const auto k1 = static_cast<long>(std::floor((ph + S(180)) / S(360)));
       if (k0 != k1) {  // crossed -180° + 360°·k
-        const S target = S(360) * std::max(k0, k1) - S(180);
+        const S target = S(360) * static_cast<S>(std::max(k0, k1)) - S(180);
         const S t = (target - ph0) / (ph - ph0);
         const S gm = std::abs(mag0 + t * (mag - mag0));
         ++out.phase_crossovers;
