@@ -1,0 +1,516 @@
+// ehvalve-sim: the paper's Section 4 experiments in closed-loop simulation (SPEC §5-6, issue 5):
+// one run, one frequency sweep, or the whole report with the requirements table and the plots.
+// The experiments themselves live in ehvalve/sim/experiments.hpp; this file parses and writes.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <numbers>
+#include <optional>
+#include <span>
+#include <spawn.h>
+#include <string>
+#include <string_view>
+#include <sys/wait.h>
+#include <vector>
+
+#include <ehvalve/sim/experiments.hpp>
+
+#include "cli_args.hpp"
+
+extern char** environ;
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace ehvalve;
+using ehvalve::cli::OptionSpec;
+using ehvalve::cli::Options;
+
+constexpr std::string_view tool = "ehvalve-sim";
+
+int fail(std::string_view message) { return cli::fail(tool, message); }
+
+// ---------------------------------------------------------------------------------------------
+// Option values shared by the subcommands; each reader leaves its default when the option is
+// absent and fills `error` with one line when it is bad.
+
+bool read_controller(const Options& o, ControllerKind& kind, std::string& error) {
+  if (!o.has("--controller")) {
+    error = "--controller is required (analog, tustin or digital)";
+    return false;
+  }
+  const std::string_view name = o.values("--controller").front();
+  if (parse_controller(name, kind) != Status::ok) {
+    error = "--controller: unknown controller '" + std::string(name) + "' (analog, tustin or digital)";
+    return false;
+  }
+  return true;
+}
+
+bool read_number(const Options& o, std::string_view name, double& value, std::string& error, bool required,
+                 double low, double high, bool low_open, std::string_view range) {
+  if (!o.has(name)) {
+    if (required) error = std::string(name) + " is required";
+    return !required;
+  }
+  if (!cli::number(o, name, value, error)) return false;
+  if ((low_open ? !(value > low) : !(value >= low)) || value > high) {
+    error = std::string(name) + ": " + cli::format(value) + " is outside " + std::string(range);
+    return false;
+  }
+  return true;
+}
+
+bool read_integer(const Options& o, std::string_view name, std::uint64_t& value, std::string& error, double low,
+                  double high) {
+  double v = static_cast<double>(value);
+  if (!read_number(o, name, v, error, false, low, high, false,
+                   "[" + cli::format(low) + ", " + cli::format(high) + "]"))
+    return false;
+  if (!(std::floor(v) >= v)) {
+    error = std::string(name) + ": " + cli::format(v) + " is not an integer";
+    return false;
+  }
+  value = static_cast<std::uint64_t>(v);
+  return true;
+}
+
+// --pressure-bar and --substeps: the nominal valve, checked by its own validation.
+bool read_valve(const Options& o, ValveParams<double>& valve, std::string& error) {
+  double bar = 20;
+  std::uint64_t substeps = valve.substeps;
+  if (!read_number(o, "--pressure-bar", bar, error, false, 0, 500, false, "[0, 500] bar") ||
+      !read_integer(o, "--substeps", substeps, error, 1, 1000))
+    return false;
+  valve = valve.at_pressure_bar(bar);
+  valve.substeps = static_cast<unsigned>(substeps);
+  const Validation v = ValvePlant<double>(valve).validation();
+  if (!v) {
+    error = std::string("valve parameter ") + v.field + " is " + to_string(v.status);
+    return false;
+  }
+  return true;
+}
+
+bool read_stroke(const Options& o, double& stroke, std::string& error) {
+  return read_number(o, "--stroke", stroke, error, true, 0, 1, true, "(0, 1] (a fraction of 2 X_max peak to peak)");
+}
+
+bool read_workers(const Options& o, unsigned& workers, std::string& error) {
+  std::uint64_t w = workers;
+  if (!read_integer(o, "--jobs", w, error, 1, 256)) return false;
+  workers = static_cast<unsigned>(w);
+  return true;
+}
+
+bool prepare(const fs::path& dir, std::string& error) {
+  return prepare_directory(dir, error);
+}
+
+std::string pressure_tag(double bar) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%gbar", bar);
+  return buffer;
+}
+
+// ---------------------------------------------------------------------------------------------
+// run
+
+constexpr const char* run_help =
+    "usage: ehvalve-sim run --controller analog|tustin|digital --reference square|triangle|sine|step\n"
+    "                       --stroke P --frequency HZ [--duration S] [--pressure-bar B]\n"
+    "                       [--substeps N] [--seed K] --out DIR\n\n"
+    "One closed-loop run of the nominal valve from rest at the hydraulic zero.\n"
+    "  --controller    analog (SPEC 3), tustin (its conversion at T) or digital (EMC, SPEC 4)\n"
+    "  --reference     square, triangle, sine (each from its upward start) or step\n"
+    "  --stroke P      in (0, 1]: amplitude P*X_max, i.e. a fraction of 2*X_max peak to peak\n"
+    "  --frequency HZ  > 0 (required unless --reference step)\n"
+    "  --duration S    in (0, 100] s; default max(0.5 s, 5 periods)\n"
+    "  --pressure-bar  flow-force pressure drop, default 20 (the paper's P_s)\n"
+    "  --substeps N    plant steps per 100 us tick, default 20 (5 us)\n"
+    "  --seed K        plant noise seed, default 1\n"
+    "  --out DIR       writes DIR/trace.csv (t_s, r_m, x_m, y_m, i_ref_a, i_a, v_m_per_s,\n"
+    "                  peak_speed_m_per_s; one row per tick) and then DIR/metrics.json: delay_s,\n"
+    "                  residual_max_m, residual_rms_m (eq. 8), residual_eq9_max_m,\n"
+    "                  slew_rate_m_per_s (10-90 %), transit_10_90_s, peak_velocity_m_per_s,\n"
+    "                  x_min_m, x_max_m, i_ref_min_a, i_ref_max_a (true position; null where the\n"
+    "                  metric does not apply to the shape), the same on the measured position\n"
+    "                  under \"measured\".\n";
+
+int run_command(std::span<char* const> args) {
+  static constexpr OptionSpec specs[] = {
+      {"--controller", 1, 1}, {"--reference", 1, 1}, {"--stroke", 1, 1}, {"--frequency", 1, 1},
+      {"--duration", 1, 1},   {"--pressure-bar", 1, 1}, {"--substeps", 1, 1}, {"--seed", 1, 1},
+      {"--out", 1, 1}};
+  std::string error;
+  const auto o = cli::parse_options(args, specs, error);
+  if (!o) return fail(error);
+  ControllerKind kind{};
+  Waveform waveform{};
+  double stroke = 0, frequency = 10, duration = 0;
+  std::uint64_t seed = 1;
+  ValveParams<double> valve;
+  if (!read_controller(*o, kind, error)) return fail(error);
+  if (!o->has("--reference")) return fail("--reference is required (square, triangle, sine or step)");
+  if (parse_waveform(o->values("--reference").front(), waveform) != Status::ok)
+    return fail("--reference: unknown shape '" + std::string(o->values("--reference").front()) +
+                "' (square, triangle, sine or step)");
+  const bool step = waveform == Waveform::step;
+  if (!read_stroke(*o, stroke, error) ||
+      !read_number(*o, "--frequency", frequency, error, !step, 0, 1e4, true, "(0, 10000] Hz") ||
+      !read_number(*o, "--duration", duration, error, false, 0, 100, true, "(0, 100] s") ||
+      !read_integer(*o, "--seed", seed, error, 0, 9007199254740992.0) || !read_valve(*o, valve, error))
+    return fail(error);
+  if (!o->has("--out")) return fail("--out DIR is required");
+  if (!o->has("--duration")) duration = std::max(0.5, step ? 0.5 : 5 / frequency);
+  const fs::path dir(o->values("--out").front());
+  if (!prepare(dir, error)) return fail(error);
+
+  const ExperimentSetup<double> e{
+      valve, Reference<double>::from_stroke(waveform, stroke, frequency, valve.spool.max_position_m), duration, seed};
+  const Trace<double> trace = run_experiment(kind, e);
+  const auto truth = analyse_run(trace, e.reference, valve.tick_s);
+  const auto seen = analyse_run(trace, e.reference, valve.tick_s, PositionSource::measured);
+  JsonWriter json;
+  json.begin_object().key("controller").value(to_string(kind)).key("reference").value(to_string(waveform));
+  json.key("stroke").value(stroke).key("frequency_hz").value(step ? std::optional<double>() : frequency);
+  json.key("duration_s").value(duration).key("pressure_bar").value(valve.flow.pressure_drop_pa / 1e5);
+  json.key("substeps").value(static_cast<double>(valve.substeps)).key("seed").value(static_cast<double>(seed));
+  write_metrics(json, truth.metrics);
+  json.key("measured").begin_object();
+  write_metrics(json, seen.metrics);
+  json.end_object().end_object();
+  // metrics.json last: its presence says the run is complete.
+  if (!write_file_atomically(dir / "trace.csv", trace_csv(trace), error) ||
+      !write_file_atomically(dir / "metrics.json", json.str() + "\n", error))
+    return cli::fail(tool, error) - 1;
+  std::printf("%s %s %g %% stroke: delay %s ms, max |eta| %s um, slew %s m/s -> %s\n", to_string(kind),
+              to_string(waveform), stroke * 100,
+              cli::format(find_metric(truth.metrics, "delay_s").value_or(NAN) * 1e3, 4).c_str(),
+              cli::format(find_metric(truth.metrics, "residual_max_m").value_or(NAN) * 1e6, 4).c_str(),
+              cli::format(find_metric(truth.metrics, "slew_rate_m_per_s").value_or(NAN), 4).c_str(),
+              dir.string().c_str());
+  return 0;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Sweeps (bode and report): each frequency point one closed-loop run, in parallel.
+
+struct PointJob {
+  ControllerKind controller;
+  ValveParams<double> valve;
+  double stroke;
+  double frequency_hz;
+  std::uint64_t seed;
+};
+
+FrequencyPoint<double> run_point(const PointJob& j) {
+  const auto e = frequency_point_setup(j.valve, j.stroke, j.frequency_hz, j.seed);
+  return measure_frequency_point(run_experiment(j.controller, e), e);
+}
+
+std::string bode_json(ControllerKind kind, double pressure_bar, double stroke, const Sweep<double>& sweep) {
+  JsonWriter json;
+  json.begin_object().key("controller").value(to_string(kind)).key("pressure_bar").value(pressure_bar);
+  json.key("stroke").value(stroke);
+  write_sweep_points(json, sweep);
+  write_metrics(json, sweep_metrics(sweep));
+  json.end_object();
+  return json.str() + "\n";
+}
+
+constexpr const char* bode_help =
+    "usage: ehvalve-sim bode --controller analog|tustin|digital --stroke P [--fmin 1] [--fmax 300]\n"
+    "                        [--points 30] [--pressure-bar B] [--substeps N] [--seed K] [--jobs N]\n"
+    "                        --out DIR\n\n"
+    "Closed-loop sine response x/r (SPEC 5): at each of --points frequencies (log spaced) a run\n"
+    "settles max(0.1 s, 3 periods), then the fundamental is fitted over whole periods (>= 0.1 s).\n"
+    "A 10 Hz sine at the same stroke gives the delay the phase is compared with.\n"
+    "  --stroke P   in (0, 1], amplitude P*X_max\n"
+    "  --jobs N     worker threads, default the number of cores (results do not depend on it)\n"
+    "  --out DIR    writes DIR/bode.json: points [{frequency_hz, magnitude, phase_deg (unwrapped)}],\n"
+    "               bandwidth_3db_hz, phase_90_hz (null when not crossed), max_magnitude_deviation_db\n"
+    "               (1 to 100 Hz), delay_s, delay_like (phase within +-10 deg of -360 f delay_s).\n";
+
+int bode_command(std::span<char* const> args) {
+  static constexpr OptionSpec specs[] = {{"--controller", 1, 1}, {"--stroke", 1, 1},      {"--fmin", 1, 1},
+                                         {"--fmax", 1, 1},       {"--points", 1, 1},      {"--pressure-bar", 1, 1},
+                                         {"--substeps", 1, 1},   {"--seed", 1, 1},        {"--jobs", 1, 1},
+                                         {"--out", 1, 1}};
+  std::string error;
+  const auto o = cli::parse_options(args, specs, error);
+  if (!o) return fail(error);
+  ControllerKind kind{};
+  double stroke = 0, fmin = 1, fmax = 300;
+  std::uint64_t points = 30, seed = 1;
+  unsigned workers = default_workers();
+  ValveParams<double> valve;
+  if (!read_controller(*o, kind, error) || !read_stroke(*o, stroke, error) ||
+      !read_number(*o, "--fmin", fmin, error, false, 0, 4999, true, "(0, 4999] Hz") ||
+      !read_number(*o, "--fmax", fmax, error, false, 0, 4999, true, "(0, 4999] Hz") ||
+      !read_integer(*o, "--points", points, error, 1, 1000) ||
+      !read_integer(*o, "--seed", seed, error, 0, 9007199254740992.0) || !read_workers(*o, workers, error) ||
+      !read_valve(*o, valve, error))
+    return fail(error);
+  if (fmax < fmin) return fail("--fmax " + cli::format(fmax) + " is below --fmin " + cli::format(fmin));
+  if (!o->has("--out")) return fail("--out DIR is required");
+  const fs::path dir(o->values("--out").front());
+  if (!prepare(dir, error)) return fail(error);
+
+  const std::vector<double> f = log_frequencies(fmin, fmax, static_cast<std::size_t>(points));
+  Sweep<double> sweep;
+  sweep.points.resize(f.size());
+  std::optional<double> delay;
+  parallel_for(f.size() + 1, workers, [&](std::size_t i) {
+    if (i == f.size()) {
+      const ExperimentSetup<double> e{
+          valve, Reference<double>::from_stroke(Waveform::sine, stroke, 10, valve.spool.max_position_m), 0.5,
+          experiment_seed(seed, "delay")};
+      delay = find_metric(analyse_run(run_experiment(kind, e), e.reference, valve.tick_s).metrics, "delay_s");
+    } else {
+      sweep.points[i] = run_point({kind, valve, stroke, f[i], experiment_seed(seed, "point " + std::to_string(i))});
+    }
+  });
+  sweep.delay_s = delay;
+  if (!write_file_atomically(dir / "bode.json", bode_json(kind, valve.flow.pressure_drop_pa / 1e5, stroke, sweep),
+                             error))
+    return cli::fail(tool, error) - 1;
+  const Metrics m = sweep_metrics(sweep);
+  std::printf("%s %g %% stroke: -3 dB %s Hz, -90 deg %s Hz, max |dB| 1-100 Hz %s -> %s\n", to_string(kind),
+              stroke * 100, cli::format(find_metric(m, "bandwidth_3db_hz").value_or(NAN), 4).c_str(),
+              cli::format(find_metric(m, "phase_90_hz").value_or(NAN), 4).c_str(),
+              cli::format(find_metric(m, "max_magnitude_deviation_db").value_or(NAN), 3).c_str(),
+              (dir / "bode.json").string().c_str());
+  return 0;
+}
+
+// ---------------------------------------------------------------------------------------------
+// report
+
+constexpr const char* report_help =
+    "usage: ehvalve-sim report --out DIR [--points 30] [--seed K] [--jobs N] [--no-plots]\n"
+    "                          [--plot-script PATH]\n\n"
+    "The experiment set of SPEC 6 for the analog, tustin and digital controllers at 20 and 100 bar:\n"
+    "50 % square, 70 % and 100 % triangles, 5 %, 70 % and 90 % sines at 10 Hz, and sine sweeps at\n"
+    "5 % and 90 % stroke from 1 to 300 Hz. Prints Table 3 (each requirement met or not) and the\n"
+    "other figures, and writes\n"
+    "  DIR/report.json          rows [{controller, pressure_bar, experiment, metrics..., measured}],\n"
+    "                           requirements and comparisons with their verdicts\n"
+    "  DIR/traces/*.csv         every time-domain run, one row per tick (columns as `run`)\n"
+    "  DIR/psd/*.csv            Welch PSD of the residual eta (eq. 8), true and measured position\n"
+    "  DIR/bode/*.json          every sweep (as `bode`)\n"
+    "  DIR/feedback.csv         the controllers' feedback K = -dI_ref/dV_m (Fig. 6)\n"
+    "  DIR/plots/*.png          Figs. 6 and 9-13, the three controllers overlaid (matplotlib, by\n"
+    "                           examples/plot_report.py run with /usr/bin/python3)\n"
+    "  --points N      sweep points, default 30\n"
+    "  --seed K        base noise seed, default 1; each experiment is seeded by its identity, the\n"
+    "                  same for the three controllers\n"
+    "  --jobs N        worker threads, default the number of cores (results do not depend on it)\n"
+    "  --no-plots      skip the plots\n"
+    "  --plot-script   the plotting script, default plot_report.py beside this tool's source\n";
+
+struct TimeJob {
+  ControllerKind controller;
+  double pressure_bar;
+  const ExperimentSpec* spec;
+};
+
+std::string feedback_csv(const ValveParams<double>& valve) {
+  std::string out =
+      "frequency_hz,analog_magnitude_a_per_v,analog_phase_deg,tustin_magnitude_a_per_v,tustin_phase_deg,"
+      "digital_magnitude_a_per_v,digital_phase_deg\n";
+  for (const double f : log_frequencies(1.0, 1e5, 401)) {
+    out += cli::format(f, 9);
+    for (const ControllerKind c : all_controllers) {
+      const auto k = feedback_response(c, valve, f);
+      out += k ? "," + cli::format(std::abs(*k), 9) + "," + cli::format(std::arg(*k) * 180 / std::numbers::pi, 9) : ",,";
+    }
+    out += '\n';
+  }
+  return out;
+}
+
+// Runs `python script dir`; returns its exit status (127 when it cannot start).
+int run_plot_script(const std::string& python, const std::string& script, const std::string& dir) {
+  std::string a0 = python, a1 = script, a2 = dir;
+  char* argv[] = {a0.data(), a1.data(), a2.data(), nullptr};
+  pid_t pid = 0;
+  if (posix_spawn(&pid, python.c_str(), nullptr, nullptr, argv, environ) != 0) return 127;
+  int status = 0;
+  if (waitpid(pid, &status, 0) < 0) return 127;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 127;
+}
+
+int report_command(std::span<char* const> args) {
+  static constexpr OptionSpec specs[] = {{"--out", 1, 1},  {"--points", 1, 1},   {"--seed", 1, 1},
+                                         {"--jobs", 1, 1}, {"--no-plots", 0, 0}, {"--plot-script", 1, 1}};
+  std::string error;
+  const auto o = cli::parse_options(args, specs, error);
+  if (!o) return fail(error);
+  std::uint64_t points = 30, seed = 1;
+  unsigned workers = default_workers();
+  if (!read_integer(*o, "--points", points, error, 2, 1000) ||
+      !read_integer(*o, "--seed", seed, error, 0, 9007199254740992.0) || !read_workers(*o, workers, error))
+    return fail(error);
+  if (!o->has("--out")) return fail("--out DIR is required");
+  const fs::path dir(o->values("--out").front());
+  for (const char* sub : {"", "traces", "psd", "bode"})
+    if (!prepare(dir / sub, error)) return fail(error);
+  const auto started = std::chrono::steady_clock::now();
+
+  const ValveParams<double> nominal;
+  const std::vector<double> frequencies = log_frequencies(1.0, 300.0, static_cast<std::size_t>(points));
+  std::vector<TimeJob> time_jobs;
+  std::vector<PointJob> point_jobs;
+  for (const ControllerKind c : all_controllers) {
+    for (const double p : report_pressures_bar) {
+      for (const ExperimentSpec& e : report_experiments) time_jobs.push_back({c, p, &e});
+      for (const SweepSpec& s : report_sweeps) {
+        for (std::size_t i = 0; i < frequencies.size(); ++i) {
+          point_jobs.push_back({c, nominal.at_pressure_bar(p), s.stroke, frequencies[i],
+                                experiment_seed(seed, pressure_tag(p) + " " + std::string(s.name) + " " +
+                                                          std::to_string(i))});
+        }
+      }
+    }
+  }
+  // Longest first, so the pool ends together (results depend on the job, not on the order).
+  std::vector<std::size_t> order(time_jobs.size() + point_jobs.size());
+  std::vector<double> cost(order.size());
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    order[i] = i;
+    const bool timed = i < time_jobs.size();
+    const ControllerKind c = timed ? time_jobs[i].controller : point_jobs[i - time_jobs.size()].controller;
+    const double seconds = timed ? time_jobs[i].spec->duration_s
+                                 : frequency_point_duration_s(point_jobs[i - time_jobs.size()].frequency_hz, 1e-4);
+    cost[i] = seconds * (c == ControllerKind::analog ? 2 : 1);
+  }
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return cost[a] > cost[b]; });
+
+  std::vector<Row> time_rows(time_jobs.size());
+  std::vector<std::string> errors(time_jobs.size());
+  std::vector<FrequencyPoint<double>> point_results(point_jobs.size());
+  parallel_for(order.size(), workers, [&](std::size_t n) {
+    const std::size_t i = order[n];
+    if (i >= time_jobs.size()) {
+      point_results[i - time_jobs.size()] = run_point(point_jobs[i - time_jobs.size()]);
+      return;
+    }
+    const TimeJob& j = time_jobs[i];
+    const ValveParams<double> valve = nominal.at_pressure_bar(j.pressure_bar);
+    const ExperimentSetup<double> e{
+        valve,
+        Reference<double>::from_stroke(j.spec->waveform, j.spec->stroke, j.spec->frequency_hz,
+                                       valve.spool.max_position_m),
+        j.spec->duration_s, experiment_seed(seed, pressure_tag(j.pressure_bar) + " " + std::string(j.spec->name))};
+    const Trace<double> trace = run_experiment(j.controller, e);
+    const auto truth = analyse_run(trace, e.reference, valve.tick_s);
+    const auto seen = analyse_run(trace, e.reference, valve.tick_s, PositionSource::measured);
+    time_rows[i] = {j.controller, j.pressure_bar, std::string(j.spec->name), truth.metrics, seen.metrics};
+    const std::string id =
+        std::string(to_string(j.controller)) + "_" + pressure_tag(j.pressure_bar) + "_" + std::string(j.spec->name);
+    bool ok = write_file_atomically(dir / "traces" / (id + ".csv"), trace_csv(trace), errors[i]);
+    if (ok && j.spec->spectrum) {
+      const auto psd = [&](const std::vector<double>& eta) {
+        return welch_psd(std::span<const double>(eta), valve.tick_s, residual_psd_segment);
+      };
+      ok = write_file_atomically(dir / "psd" / (id + ".csv"), spectrum_csv(psd(truth.residual_m), psd(seen.residual_m)),
+                                 errors[i]);
+    }
+  });
+  for (const std::string& e : errors)
+    if (!e.empty()) return cli::fail(tool, e) - 1;
+
+  // Rows in a fixed order: controller, pressure, then the time experiments and the sweeps.
+  std::vector<Row> rows;
+  std::size_t next_time = 0, next_point = 0;
+  for (const ControllerKind c : all_controllers) {
+    for (const double p : report_pressures_bar) {
+      for (std::size_t k = 0; k < report_experiments.size(); ++k) rows.push_back(time_rows[next_time++]);
+      for (const SweepSpec& s : report_sweeps) {
+        Sweep<double> sweep;
+        sweep.points.assign(point_results.begin() + static_cast<std::ptrdiff_t>(next_point),
+                            point_results.begin() + static_cast<std::ptrdiff_t>(next_point + frequencies.size()));
+        next_point += frequencies.size();
+        const Row* delay_row = find_row(rows, c, p, s.delay_experiment);
+        if (const auto d = delay_row ? find_metric(delay_row->metrics, "delay_s") : std::nullopt) sweep.delay_s = *d;
+        rows.push_back({c, p, std::string(s.name), sweep_metrics(sweep), {}});
+        const std::string id = std::string(to_string(c)) + "_" + pressure_tag(p) + "_" + std::string(s.name);
+        if (!write_file_atomically(dir / "bode" / (id + ".json"), bode_json(c, p, s.stroke, sweep), error))
+          return cli::fail(tool, error) - 1;
+      }
+    }
+  }
+  if (!write_file_atomically(dir / "feedback.csv", feedback_csv(nominal), error)) return cli::fail(tool, error) - 1;
+  const double simulated_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  const std::string json = report_json(rows, all_controllers, report_pressures_bar, [&](JsonWriter& w) {
+    w.key("tool").value("ehvalve-sim report").key("seed").value(static_cast<double>(seed));
+    w.key("sweep_points").value(static_cast<double>(points)).key("workers").value(static_cast<double>(workers));
+    w.key("simulation_wall_time_s").value(simulated_s);
+  });
+  if (!write_file_atomically(dir / "report.json", json, error)) return cli::fail(tool, error) - 1;
+
+  std::printf("%s\n%s\n", requirements_table(rows, all_controllers, report_pressures_bar).c_str(),
+              figures_table(rows, all_controllers, report_pressures_bar).c_str());
+  std::printf("simulation: %zu runs on %u threads in %.2f s\n", order.size(), workers, simulated_s);
+  if (o->has("--no-plots")) {
+    std::printf("plots: skipped (--no-plots); data in %s\n", dir.string().c_str());
+  } else {
+    const std::string script = o->has("--plot-script")
+                                   ? std::string(o->values("--plot-script").front())
+                                   : (fs::path(__FILE__).parent_path() / "plot_report.py").string();
+    const int status = run_plot_script("/usr/bin/python3", script, dir.string());
+    if (status == 0) std::printf("plots: %s\n", (dir / "plots").string().c_str());
+    else if (status == 3) std::printf("plots: not drawn, matplotlib is missing; the data are in %s\n", dir.string().c_str());
+    else std::printf("plots: not drawn (%s %s exited with %d); the data are in %s\n", "/usr/bin/python3",
+                     script.c_str(), status, dir.string().c_str());
+  }
+  std::printf("wall time: %.2f s\n",
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
+  return 0;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+struct Command {
+  std::string_view name;
+  std::string_view summary;
+  const char* help;
+  int (*run)(std::span<char* const> args);
+};
+
+constexpr Command commands[] = {
+    {"run", "one closed-loop run: trace.csv and metrics.json (SPEC 5)", run_help, run_command},
+    {"bode", "closed-loop sine sweep: bode.json, -3 dB and -90 deg frequencies", bode_help, bode_command},
+    {"report", "the paper's experiments for the three controllers, Table 3 and the plots", report_help,
+     report_command},
+};
+
+bool is_help(std::string_view a) { return a == "--help" || a == "-h" || a == "help"; }
+
+void usage(std::FILE* out) {
+  std::fprintf(out, "usage: ehvalve-sim <command> [options]   (ehvalve-sim <command> --help)\n\n");
+  for (const auto& c : commands)
+    std::fprintf(out, "  %-8.*s %.*s\n", int(c.name.size()), c.name.data(), int(c.summary.size()), c.summary.data());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::span<char* const> args(argv + 1, argv + argc);
+  if (args.empty() || is_help(args[0])) {
+    usage(args.empty() ? stderr : stdout);
+    return args.empty() ? 2 : 0;
+  }
+  for (const auto& c : commands) {
+    if (c.name != args[0]) continue;
+    for (std::string_view a : args.subspan(1))
+      if (a == "--help" || a == "-h") return std::fputs(c.help, stdout) < 0 ? 1 : 0;
+    return c.run(args.subspan(1));
+  }
+  return fail("unknown command '" + std::string(args[0]) + "' (see --help)");
+}
