@@ -4,16 +4,18 @@ cmake_minimum_required(VERSION 3.20)
 # two outputs: the same lines and field names, and every integer field within the tolerance of
 # its unit (its name's suffix).
 #
-# Tolerances. The two builds run the same float code; they differ by the rounding of a few
-# operations only: the target contracts a*b + c into one fused vfma (one rounding less), and
-# newlib's expf/logf/sinf/cosf/sqrtf in the plant may differ from glibc's by an ulp. Each such
-# difference is a relative 6e-8 perturbation that the stable closed loop does not amplify beyond
-# its sensitivity; the bounds below are a few times the largest difference seen (printed by this
-# script, "largest difference"), and still a thousand times below any physically meaningful
-# error (the 10 µm residual requirement, a 1 mA current step), so a wrong operation, a lost sign
-# or a different code path cannot pass.
-set(tolerance_nm 20)       # positions, nm (stroke ±1.25 mm)
-set(tolerance_ua 20)       # currents, µA (range 0..3 A)
+# Tolerances. The two builds run the same float code and differ only in the rounding of a few
+# operations: the target fuses a*b + c into one vfma (one rounding less), and newlib's expf,
+# sinf, cosf in the plant may differ from glibc's by an ulp. Stick-slip friction and the dead
+# band amplify such 1e-7 relative differences, but the stable loop keeps them bounded: at commit
+# 61f598f the largest seen (printed below as "largest difference") were 6 nm in position and
+# 0.17 mA in current. The controller's gain from a position perturbation to I_ref is about
+# 3e4 A/m (its rate and acceleration terms), which is why currents differ more. The bounds are
+# about fifteen times the largest seen and still a hundred times below what a real fault
+# produces (the 10 µm residual requirement; a wrong sign, gain or skipped tick moves positions by
+# tens of µm and currents by hundreds of mA).
+set(tolerance_nm 100)    # positions, nm (stroke -2.5 .. +1.25 mm)
+set(tolerance_ua 2500)   # currents, µA (range 0 .. 3 A)
 
 foreach(var EMULATOR IMAGE HOST)
   if(NOT DEFINED ${var})

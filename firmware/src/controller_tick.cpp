@@ -1,18 +1,19 @@
 #include "controller_tick.hpp"
 
-#include <ehvalve/control/emc_predictor.hpp>
-#include <ehvalve/design/predictor_design.hpp>
-
 namespace fw {
 namespace {
-// The paper's predictor (Table 2), its gains computed at compile time.
-constinit ehvalve::EmcPredictor<float, 4> predictor{ehvalve::paper_predictor_gains<float>()};
+// Statically allocated; built from default parameters at compile time, replaced at configure.
+constinit Controller controller{Controller::Params{}};
 }  // namespace
 
-void controller_start(float, float measurement_v, float) noexcept { predictor.reset(measurement_v); }
+void controller_configure(const Controller::Params& params) noexcept { controller = Controller(params); }
 
-float controller_tick(float, float measurement_v) noexcept {
-  return predictor.update(measurement_v).position_m;
+void controller_reset(float reference_m, float measurement_v, float current_a) noexcept {
+  controller.reset_bumpless(reference_m, measurement_v, current_a);
+}
+
+float controller_tick(float reference_m, float measurement_v) noexcept {
+  return controller.step(reference_m, measurement_v);
 }
 
 }  // namespace fw

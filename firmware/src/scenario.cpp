@@ -1,34 +1,106 @@
 #include "scenario.hpp"
 
+#include <cstdint>
+
+#include <ehvalve/design/gain_design.hpp>
+#include <ehvalve/plant/valve.hpp>
+#include <ehvalve/sim/closed_loop.hpp>
+#include <ehvalve/sim/reference.hpp>
+
 #include "controller_tick.hpp"
 #include "text_line.hpp"
 
 namespace fw {
+namespace {
+
+// 0.3 s of a 50 % stroke square wave at 30 Hz (its edges fall between ticks, so that the rounding
+// of t·f cannot move an edge by a tick between the two builds), noise seed 6.
+constexpr unsigned ticks = 3000;
+constexpr unsigned print_every = 250;
+constexpr std::uint64_t seed = 6;
+constexpr float stroke = 0.5f;
+constexpr float frequency_hz = 30.0f;
+constexpr float nm = 1e9f;  // metres to printed nanometres
+constexpr float ua = 1e6f;  // amperes to printed microamperes
+
+// The harness's view of the measured tick (a BumplessController of sim/closed_loop.hpp).
+struct MeasuredController {
+  float step(float reference_m, float measurement_v) noexcept {
+    return controller_tick(reference_m, measurement_v);
+  }
+  void reset_bumpless(float reference_m, float measurement_v, float current_a) noexcept {
+    controller_reset(reference_m, measurement_v, current_a);
+  }
+};
+
+// A TickSink: a few samples as text, and whole-run figures (the checksums of the trajectory).
+class Report {
+ public:
+  explicit Report(Write write) noexcept : write_(write) {}
+
+  void record(const ehvalve::TickSample<float>& s) noexcept {
+    const float error = s.x_m - s.r_m;
+    sum_square_error_ += error * error;
+    sum_position_ += s.x_m;
+    sum_current_ += s.i_ref_a;
+    if (++count_ % print_every == 0) {
+      write_(line_.text("tick=").integer(static_cast<std::int32_t>(count_ - 1))
+                 .field("reference_nm", s.r_m, nm).field("position_nm", s.x_m, nm)
+                 .field("measured_nm", s.y_m, nm).field("current_reference_ua", s.i_ref_a, ua)
+                 .field("coil_current_ua", s.i_a, ua).finish());
+    }
+  }
+
+  void summary() noexcept {
+    const auto n = static_cast<float>(count_);
+    write_(line_.text("summary ticks=").integer(static_cast<std::int32_t>(count_))
+               .field("rms_error_nm", std::sqrt(sum_square_error_ / n), nm)
+               .field("mean_position_nm", sum_position_ / n, nm)
+               .field("mean_current_reference_ua", sum_current_ / n, ua).finish());
+  }
+
+ private:
+  Write write_;
+  TextLine line_;
+  unsigned count_ = 0;
+  float sum_square_error_ = 0.0f;
+  float sum_position_ = 0.0f;
+  float sum_current_ = 0.0f;
+};
+
+}  // namespace
 
 int run_scenario(Write write) noexcept {
-  constexpr int ticks = 2000;
-  constexpr int print_every = 250;
-  // A 50 Hz sine of 0.5 mm sampled at 10 kHz, by an exact rotation (no libm on either side).
-  constexpr float amplitude_m = 0.5e-3f;
-  constexpr float cos_step = 0.99950656f;   // cos(2π·50·100 µs)
-  constexpr float sin_step = 0.031410759f;  // sin(2π·50·100 µs)
-  float c = 1.0f, s = 0.0f;
-
   TextLine line;
-  write(line.text("scenario: EMC predictor tracking a 50 Hz sine, ticks=").integer(ticks).finish());
-  controller_start(0.0f, 0.0f, 0.0f);
-  float sum_square_error = 0.0f;
-  for (int tick = 0; tick < ticks; ++tick) {
-    const float y = amplitude_m * s;
-    const float estimate = controller_tick(0.0f, y);
-    sum_square_error += (estimate - y) * (estimate - y);
-    if (tick % print_every == print_every - 1)
-      write(line.text("tick=").integer(tick).field("measured_nm", y, 1e9f).field("estimate_nm", estimate, 1e9f).finish());
-    const float c_next = c * cos_step - s * sin_step;
-    s = s * cos_step + c * sin_step;
-    c = c_next;
+  const ehvalve::ValveParams<float> valve{};
+  // A 60 Hz closed-loop target instead of the default 160 Hz: at commit 61f598f the default fails
+  // check_digital_loop (spectral radius 1.06) and the loop rails between 0 and 3 A, where the
+  // last-bit differences between the two builds grow chaotically; 60 Hz passes it (0.984).
+  ehvalve::DigitalGainTarget<float> target;
+  target.natural_frequency_hz = 60.0f;
+  const auto params = ehvalve::make_digital_controller_params(valve, target);
+  if (const auto v = params.validate(); !v) {
+    write(line.text("controller design rejected: ").text(v.field).finish());
+    return 1;
   }
-  write(line.text("summary").field("sum_square_error_nm2", sum_square_error, 1e18f).finish());
+  controller_configure(params);
+
+  ehvalve::ValvePlant<float> plant(valve, seed);
+  if (const auto v = plant.validation(); !v) {
+    write(line.text("plant rejected: ").text(v.field).finish());
+    return 1;
+  }
+  plant.reset_at(0.0f);
+  const auto reference = ehvalve::Reference<float>::from_stroke(
+      ehvalve::Waveform::square, stroke, frequency_hz, valve.spool.max_position_m);
+
+  write(line.text("scenario: EMC position controller, valve plant at 20 bar, 50 % square at 30 Hz, seed=")
+            .integer(static_cast<std::int32_t>(seed)).finish());
+  MeasuredController controller;
+  ehvalve::ClosedLoop<float, ehvalve::ValvePlant<float>, MeasuredController> loop(plant, controller, reference);
+  Report report(write);
+  loop.run(reference, ticks, report);
+  report.summary();
   return 0;
 }
 
