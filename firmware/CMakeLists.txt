@@ -75,8 +75,9 @@ add_test(NAME firmware_matches_host COMMAND ${CMAKE_COMMAND}
   -DHOST=${host_dir}/ehvalve-fw-host -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/compare_outputs.cmake)
 set_tests_properties(firmware_matches_host PROPERTIES TIMEOUT 180)
 
-# No allocator, no exception machinery, no RTTI in the image; the tick calls nothing (no libm,
-# no soft-double helper).
+# No allocator, no exception machinery, no RTTI in the image; the controller needs no libm
+# function and no soft-double helper.
 add_test(NAME firmware_symbols COMMAND ${CMAKE_COMMAND}
   -DNM=${EHVALVE_FW_NM} -DOBJDUMP=${EHVALVE_FW_OBJDUMP} -DIMAGE=$<TARGET_FILE:ehvalve-fw>
-  -DTICK_SYMBOL=_ZN2fw15controller_tickEff -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_symbols.cmake)
+  -DTICK_OBJECT=$<TARGET_OBJECTS:fw_tick> -DTICK_SYMBOL=_ZN2fw15controller_tickEff
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_symbols.cmake)

@@ -1,10 +1,12 @@
-# cmake -DNM=... -DOBJDUMP=... -DIMAGE=... -DTICK_SYMBOL=... -P check_symbols.cmake
+# cmake -DNM=... -DOBJDUMP=... -DIMAGE=... -DTICK_OBJECT=... -DTICK_SYMBOL=... -P check_symbols.cmake
 cmake_minimum_required(VERSION 3.20)
 # 1. The image's symbol table holds no allocator, no exception machinery and no RTTI (the link
 #    already fails on an allocation, since no _sbrk is provided; this names what crept in).
-# 2. The tick is a leaf: its disassembly branches only inside itself, so it calls no libm
-#    function (expf, tanhf, sqrtf, ...) and no soft-double helper (__aeabi_d*, __aeabi_f2d).
-foreach(var NM OBJDUMP IMAGE TICK_SYMBOL)
+# 2. The controller's translation unit (its tick, reset and configure, with every template of the
+#    library they instantiate) needs no symbol from outside but memcpy/memset: no libm function
+#    (expf, tanhf, sqrtf, ...), no soft-double helper (__aeabi_dadd, __aeabi_f2d, ...).
+# 3. Whether the tick is a leaf, and its static instruction count (information).
+foreach(var NM OBJDUMP IMAGE TICK_OBJECT TICK_SYMBOL)
   if(NOT DEFINED ${var})
     message(FATAL_ERROR "check_symbols.cmake: ${var} is not set")
   endif()
@@ -35,25 +37,34 @@ if(found)
 endif()
 message(STATUS "symbol table: no allocator, exception or RTTI symbol")
 
+execute_process(COMMAND ${NM} -u ${TICK_OBJECT} OUTPUT_VARIABLE undefined RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "${NM} -u ${TICK_OBJECT} failed")
+endif()
+string(REGEX MATCHALL "[^ \n]+\n" names "${undefined}")
+set(outside "")
+set(needed "")
+foreach(name IN LISTS names)
+  string(STRIP "${name}" name)
+  list(APPEND needed "${name}")
+  if(NOT name MATCHES "^(memcpy|memset|memmove|__aeabi_mem(cpy|move|set|clr)[48]?)$")
+    list(APPEND outside "${name}")
+  endif()
+endforeach()
+if(outside)
+  message(FATAL_ERROR "the controller needs symbols from outside (libm, helpers): ${outside}")
+endif()
+message(STATUS "controller object: no libm, no soft-double helper, no allocator (needs only: ${needed})")
+
 execute_process(COMMAND ${OBJDUMP} -d --no-show-raw-insn --disassemble=${TICK_SYMBOL} ${IMAGE}
   OUTPUT_VARIABLE disassembly RESULT_VARIABLE rc)
 if(NOT rc EQUAL 0 OR NOT disassembly MATCHES "<${TICK_SYMBOL}>:")
   message(FATAL_ERROR "no disassembly of ${TICK_SYMBOL} in ${IMAGE}")
 endif()
-string(REPLACE "\n" ";" lines "${disassembly}")
-set(instructions 0)
-set(outside "")
-foreach(line IN LISTS lines)
-  if(line MATCHES "^ +[0-9a-f]+:\t")
-    math(EXPR instructions "${instructions} + 1")
-    # A branch or call to another symbol is printed as <other> or <other+0x..>.
-    if(line MATCHES "<([^>+]+)(\\+0x[0-9a-f]+)?>" AND NOT CMAKE_MATCH_1 STREQUAL TICK_SYMBOL)
-      list(APPEND outside "${line}")
-    endif()
-  endif()
-endforeach()
-if(outside)
-  string(REPLACE ";" "\n" outside "${outside}")
-  message(FATAL_ERROR "${TICK_SYMBOL} is not a leaf (libm, helper or other call):\n${outside}")
+string(REGEX MATCHALL "\n +[0-9a-f]+:\t" instructions "${disassembly}")
+list(LENGTH instructions count)
+if(disassembly MATCHES "\tbl[x]?\t")
+  message(STATUS "${TICK_SYMBOL}: ${count} instructions, with calls")
+else()
+  message(STATUS "${TICK_SYMBOL}: a leaf of ${count} instructions")
 endif()
-message(STATUS "${TICK_SYMBOL}: a leaf of ${instructions} instructions (no call, no libm, no double)")

@@ -95,6 +95,9 @@ def main():
                 code[int(m.group(1), 16)] = (m.group(2), m.group(3).strip())
     if not code:
         raise SystemExit("tick_cost.py: empty disassembly")
+    if any(base_mnemonic(m) in ("bl", "blx") for m, _ in code.values()):
+        raise SystemExit("tick_cost.py: the tick calls other functions, which the trace of its own"
+                         " address range would miss (build Release, where it is a leaf)")
     addresses = sorted(code)
     entry = addresses[0]
     following = {a: b for a, b in zip(addresses, addresses[1:] + [None])}
