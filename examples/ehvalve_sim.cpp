@@ -169,8 +169,7 @@ int run_command(std::span<char* const> args) {
   const fs::path dir(o->values("--out").front());
   if (!prepare(dir, error)) return fail(error);
 
-  const ExperimentSetup<double> e{
-      valve, Reference<double>::from_stroke(waveform, stroke, frequency, valve.spool.max_position_m), duration, seed};
+  const ExperimentSetup<double> e{valve, run_reference(waveform, stroke, frequency, valve), duration, seed};
   const Trace<double> trace = run_experiment(kind, e);
   const auto truth = analyse_run(trace, e.reference, valve.tick_s);
   const auto seen = analyse_run(trace, e.reference, valve.tick_s, PositionSource::measured);

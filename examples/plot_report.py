@@ -61,8 +61,10 @@ class Report:
                 np.array([q["phase_deg"] for q in p]), b["delay_s"])
 
     def save(self, fig, name):
-        # fixed margins: tight_layout's text measurement on log axes costs more than the drawing
-        fig.subplots_adjust(left=0.08, right=0.98, bottom=0.08, top=0.94, hspace=0.3, wspace=0.22)
+        # fixed margins in inches: tight_layout's text measurement on log axes costs more than drawing
+        width, height = fig.get_size_inches()
+        fig.subplots_adjust(left=0.85 / width, right=1 - 0.2 / width, bottom=0.6 / height, top=1 - 0.4 / height,
+                            hspace=0.35, wspace=0.22)
         fig.savefig(self.path("plots", name), dpi=100)
         plt.close(fig)
 

@@ -136,6 +136,15 @@ template <std::floating_point S, class C>
   return simulate<S>(plant, controller, e.reference, e.ticks());
 }
 
+// The reference of a run: "p % stroke" of the valve (SPEC §1), the step delayed by 10 ms so that
+// its transition is inside the record (the slew rate needs the position before it).
+template <std::floating_point S>
+[[nodiscard]] Reference<S> run_reference(Waveform waveform, S stroke, S frequency_hz, const ValveParams<S>& valve) {
+  Reference<S> r = Reference<S>::from_stroke(waveform, stroke, frequency_hz, valve.spool.max_position_m);
+  if (waveform == Waveform::step) r.start_s = S(10e-3);
+  return r;
+}
+
 template <std::floating_point S>
 [[nodiscard]] Trace<S> run_experiment(ControllerKind kind, const ExperimentSetup<S>& e) {
   return with_controller(kind, e.valve, [&](auto& c) { return run_closed_loop(c, e); });
@@ -544,7 +553,7 @@ struct Verdict {
 
 [[nodiscard]] inline Verdict evaluate(const Requirement& req, const Row* row) {
   Verdict v;
-  if (row == nullptr) return v;
+  if (row == nullptr || row->experiment != req.experiment) return v;
   v.value = find_metric(row->metrics, req.metric);
   if (v.value) v.met = req.bound == Bound::at_most ? !(*v.value > req.limit) : !(*v.value < req.limit);
   return v;
