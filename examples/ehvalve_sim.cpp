@@ -106,8 +106,10 @@ bool read_workers(const Options& o, unsigned& workers, std::string& error) {
   return true;
 }
 
-bool prepare(const fs::path& dir, std::string& error) {
-  return prepare_directory(dir, error);
+// A figure for a summary line: 4 significant digits times `scale`, or n/a.
+std::string shown(const Metrics& m, std::string_view key, double scale) {
+  const std::optional<double> v = find_metric(m, key);
+  return v ? cli::format(*v * scale, 4) : "n/a";
 }
 
 std::string pressure_tag(double bar) {
@@ -167,7 +169,7 @@ int run_command(std::span<char* const> args) {
   if (!o->has("--out")) return fail("--out DIR is required");
   if (!o->has("--duration")) duration = std::max(0.5, step ? 0.5 : 5 / frequency);
   const fs::path dir(o->values("--out").front());
-  if (!prepare(dir, error)) return fail(error);
+  if (!prepare_directory(dir, error)) return fail(error);
 
   const ExperimentSetup<double> e{valve, run_reference(waveform, stroke, frequency, valve), duration, seed};
   const Trace<double> trace = run_experiment(kind, e);
@@ -187,11 +189,9 @@ int run_command(std::span<char* const> args) {
       !write_file_atomically(dir / "metrics.json", json.str() + "\n", error))
     return cli::fail(tool, error) - 1;
   std::printf("%s %s %g %% stroke: delay %s ms, max |eta| %s um, slew %s m/s -> %s\n", to_string(kind),
-              to_string(waveform), stroke * 100,
-              cli::format(find_metric(truth.metrics, "delay_s").value_or(NAN) * 1e3, 4).c_str(),
-              cli::format(find_metric(truth.metrics, "residual_max_m").value_or(NAN) * 1e6, 4).c_str(),
-              cli::format(find_metric(truth.metrics, "slew_rate_m_per_s").value_or(NAN), 4).c_str(),
-              dir.string().c_str());
+              to_string(waveform), stroke * 100, shown(truth.metrics, "delay_s", 1e3).c_str(),
+              shown(truth.metrics, "residual_max_m", 1e6).c_str(),
+              shown(truth.metrics, "slew_rate_m_per_s", 1).c_str(), dir.string().c_str());
   return 0;
 }
 
@@ -257,7 +257,7 @@ int bode_command(std::span<char* const> args) {
   if (fmax < fmin) return fail("--fmax " + cli::format(fmax) + " is below --fmin " + cli::format(fmin));
   if (!o->has("--out")) return fail("--out DIR is required");
   const fs::path dir(o->values("--out").front());
-  if (!prepare(dir, error)) return fail(error);
+  if (!prepare_directory(dir, error)) return fail(error);
 
   const std::vector<double> f = log_frequencies(fmin, fmax, static_cast<std::size_t>(points));
   Sweep<double> sweep;
@@ -279,10 +279,8 @@ int bode_command(std::span<char* const> args) {
     return cli::fail(tool, error) - 1;
   const Metrics m = sweep_metrics(sweep);
   std::printf("%s %g %% stroke: -3 dB %s Hz, -90 deg %s Hz, max |dB| 1-100 Hz %s -> %s\n", to_string(kind),
-              stroke * 100, cli::format(find_metric(m, "bandwidth_3db_hz").value_or(NAN), 4).c_str(),
-              cli::format(find_metric(m, "phase_90_hz").value_or(NAN), 4).c_str(),
-              cli::format(find_metric(m, "max_magnitude_deviation_db").value_or(NAN), 3).c_str(),
-              (dir / "bode.json").string().c_str());
+              stroke * 100, shown(m, "bandwidth_3db_hz", 1).c_str(), shown(m, "phase_90_hz", 1).c_str(),
+              shown(m, "max_magnitude_deviation_db", 1).c_str(), (dir / "bode.json").string().c_str());
   return 0;
 }
 
@@ -357,7 +355,7 @@ int report_command(std::span<char* const> args) {
   if (!o->has("--out")) return fail("--out DIR is required");
   const fs::path dir(o->values("--out").front());
   for (const char* sub : {"", "traces", "psd", "bode"})
-    if (!prepare(dir / sub, error)) return fail(error);
+    if (!prepare_directory(dir / sub, error)) return fail(error);
   const auto started = std::chrono::steady_clock::now();
 
   const ValveParams<double> nominal;
