@@ -143,7 +143,8 @@ template <std::floating_point S, std::size_t Order>
 
 // Gains from complementary eigenvalues γ_k = 1 - λ_k (eqs. 18-21), with the free gains l_d
 // (default 0). The validation names the first γ_k outside (0, 1] (`unstable` for γ_k ≤ 0) or
-// the first l_d outside its admissible interval (free_gain_interval); never throws.
+// the first l_d outside its admissible interval given the others (free_gain_interval; the
+// constraints couple neighbours, so a gain can be named because of its neighbour); never throws.
 template <std::floating_point S, std::size_t Order>
 [[nodiscard]] constexpr PredictorDesign<S, Order> design_predictor(
     const std::array<S, Order>& complementary_eigenvalues,
@@ -163,12 +164,16 @@ template <std::floating_point S, std::size_t Order>
   }
   d.c = predictor_coefficients(complementary_eigenvalues);
   if constexpr (Order > 3) {
+    S scale = S(0);  // a gain a few ulps past an end (rounding) is still accepted
+    for (S c : d.c) scale = c > scale ? c : scale;
+    const S slack = S(16) * std::numeric_limits<S>::epsilon() * scale;
     for (std::size_t k = 0; k < Order - 3; ++k) {
       if (!is_finite(free_gains[k])) {
         d.validation = reject(Status::not_finite, detail::free_gain_field[k]);
         return d;
       }
-      if (!free_gain_interval(d.c, free_gains, k).contains(free_gains[k])) {
+      const auto range = free_gain_interval(d.c, free_gains, k);
+      if (!(free_gains[k] >= range.low - slack && free_gains[k] <= range.high + slack)) {
         d.validation = reject(Status::out_of_range, detail::free_gain_field[k]);
         return d;
       }
