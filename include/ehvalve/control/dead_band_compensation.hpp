@@ -33,7 +33,7 @@ struct DeadBandCompensationParams {
   S dead_band_width_a = S(0.3);        // w of the valve's play operator (total width)
   // play_inverse: the smoothed current must turn by this much for the compensation to swap sign
   // (a play of this width detects the direction; the swap follows a C¹ cubic over it).
-  S transition_width_a = S(0.05);
+  S transition_width_a = S(0.01);
   S smoothing_time_constant_s = S(0);  // first-order low-pass on the current before the play
   // paper_literal: the knee of the steep part of K_dp (the step is set to supply w/2).
   S knee_v = S(16.7e-3) * S(2.93);     // the analogue knee times G = K_s/(R·b) of SPEC §4.3
@@ -115,23 +115,60 @@ class DeadBandCompensation {
 };
 
 // Coulomb friction feedforward (SPEC §4.3: 0.5 N is a large share of a 5 % signal's force):
-// i_f = (F_c/φ)·sat(ṙ_x/v_s), sat the C² smooth saturation of smooth_gain.hpp, driven by the
-// rate of the filtered reference so that sensor noise cannot chatter it. 0 A turns it off.
+// i_f = (F_c/φ)·sat((ṙ_x + t_l·r̈_x)/v_s), the smooth sign (sat of smooth_gain.hpp) of the filtered
+// reference's rate, led by t_l (its first-order prediction t_l ahead) so that the force, which
+// lags the current by the solenoid's τ_a, turns when the spool (τ + T/2 behind r_x) does:
+// t_l = τ_a - τ - T/2. Driven by the reference, sensor noise cannot chatter it. 0 A turns it off.
 template <std::floating_point S>
 struct FrictionCompensationParams {
   S current_a = S(0);                     // F_c/φ, A
-  S velocity_scale_m_per_s = S(2e-3);     // ṙ_x at which sat() has reached ~78 %
+  S velocity_scale_m_per_s = S(1e-4);     // v_s: sat(1) ≈ 0.78 (a 5 % 1 Hz sine peaks at 0.4 mm/s)
+  S lead_s = S(0);                        // t_l
 
   [[nodiscard]] constexpr Validation validate() const noexcept {
     if (!is_finite(current_a)) return reject(Status::not_finite, "current_a");
     if (!is_finite(velocity_scale_m_per_s)) return reject(Status::not_finite, "velocity_scale_m_per_s");
+    if (!is_finite(lead_s)) return reject(Status::not_finite, "lead_s");
     if (!(current_a >= S(0))) return reject(Status::out_of_range, "current_a");
     if (!(velocity_scale_m_per_s > S(0))) return reject(Status::out_of_range, "velocity_scale_m_per_s");
+    if (!(lead_s >= S(0))) return reject(Status::out_of_range, "lead_s");
     return {};
   }
 
-  [[nodiscard]] constexpr S current_for(S reference_rate_m_per_s) const noexcept {
-    return current_a * smooth_saturation(reference_rate_m_per_s / velocity_scale_m_per_s);
+  [[nodiscard]] constexpr S current_for(S reference_rate_m_per_s,
+                                        S reference_acceleration_m_per_s2) const noexcept {
+    return current_a * smooth_saturation((reference_rate_m_per_s + lead_s * reference_acceleration_m_per_s2) /
+                                         velocity_scale_m_per_s);
+  }
+};
+
+// Steady flow-force feedforward (eq. 2's F_f, SPEC §2.3) for a known pressure drop: the current
+// that balances k_f·sgn(r)·min((|r| - lap)⁺, X_max - lap) at the filtered reference r_x, i.e.
+// i = (k_f/φ)·sgn(r_x)·min((|r_x| - lap)⁺, X_max - lap): continuous in r_x, so no jump in I_ref.
+// It needs the pressure drop (measured, as on the paper's rig); 0 N/m turns it off and leaves
+// the flow force to the integral.
+template <std::floating_point S>
+struct FlowForceCompensationParams {
+  S current_per_position_a_per_m = S(0);  // k_f/φ, A/m
+  S lap_m = S(0.05e-3);
+  S max_opening_m = S(1.25e-3);           // X_max, where the port is fully open
+
+  [[nodiscard]] constexpr Validation validate() const noexcept {
+    if (!is_finite(current_per_position_a_per_m)) return reject(Status::not_finite, "current_per_position_a_per_m");
+    if (!is_finite(lap_m)) return reject(Status::not_finite, "lap_m");
+    if (!is_finite(max_opening_m)) return reject(Status::not_finite, "max_opening_m");
+    if (!(current_per_position_a_per_m >= S(0))) return reject(Status::out_of_range, "current_per_position_a_per_m");
+    if (!(lap_m >= S(0) && max_opening_m > lap_m)) return reject(Status::out_of_range, "lap_m");
+    return {};
+  }
+
+  [[nodiscard]] constexpr S current_for(S reference_m) const noexcept {
+    const S magnitude = reference_m < S(0) ? -reference_m : reference_m;
+    S opening = magnitude - lap_m;
+    if (!(opening > S(0))) return S(0);
+    if (opening > max_opening_m - lap_m) opening = max_opening_m - lap_m;
+    const S i = current_per_position_a_per_m * opening;
+    return reference_m < S(0) ? -i : i;
   }
 };
 

@@ -34,6 +34,7 @@ struct Pidd2Params {
   SmoothGainParams<S> proportional{};    // K_dp(·), V/V (before the policy's reshaping)
   DeadBandCompensationParams<S> dead_band{};
   FrictionCompensationParams<S> friction{};
+  FlowForceCompensationParams<S> flow_force{};
 
   // Every gain finite, the feedback gains positive (each term stabilising), 0 ≤ I_0 ≤ I_max.
   [[nodiscard]] constexpr Validation validate() const noexcept {
@@ -60,7 +61,8 @@ struct Pidd2Params {
     if (!(acceleration >= S(0))) return reject(Status::out_of_range, "acceleration");
     if (const auto v = proportional.validate(); !v) return v;
     if (const auto v = dead_band.validate(); !v) return v;
-    return friction.validate();
+    if (const auto v = friction.validate(); !v) return v;
+    return flow_force.validate();
   }
 };
 
@@ -80,8 +82,8 @@ struct Pidd2Inputs {
 // Eq. 31 (SPEC §4.3), per tick, with the delayed reference r_d = r_x - D·ṙ_x + (D²/2)·r̈_x
 // (D = error_delay_s/T ticks, a Taylor shift) and e_x = r_d - x̂:
 //   u     = I_0 + b·(K_dr·r_x + K_rv·ṙ_x + K_ra·r̈_x + K_rj·r⃛_x + K_di·x_i + K_dp(K_s·e_x)/K_s
-//                    - K_dv·v̂ - K_da·â) + i_f(ṙ_x)
-//   I_ref = clamp(u + i_db(u), 0, I_max)      (i_db: the dead-band policy, i_f: friction)
+//                    - K_dv·v̂ - K_da·â) + i_f(ṙ_x, r̈_x) + i_q(r_x)
+//   I_ref = clamp(u + i_db(u), 0, I_max)   (i_db: dead-band policy, i_f: friction, i_q: flow force)
 //   x_i  ← x_i + e_x, unless (u + i_db > I_max and e_x > 0) or (u + i_db < 0 and e_x < 0)
 // i.e. conditional integration: the integral freezes while the current is clamped and the error
 // pushes further into the limit, so it cannot wind up. A NaN never passes the clamp (it gives 0)
@@ -107,7 +109,8 @@ class Pidd2Law {
         kp_(proportional_gain_under(p.dead_band, p.proportional, p.length_to_current_a_per_m,
                                     p.sensor_gain_v_per_m)),
         dead_band_(p.dead_band, p.tick_s),
-        friction_(p.friction) {}
+        friction_(p.friction),
+        flow_force_(p.flow_force) {}
 
   // One tick; returns I_ref in A.
   constexpr S step(const Pidd2Inputs<S>& in) noexcept {
@@ -148,13 +151,16 @@ class Pidd2Law {
                  kra_ * in.reference_acceleration_m_per_tick2 + krj_ * in.reference_jerk_m_per_tick3 +
                  ki_ * integral_ + feedback -
                  kv_ * in.rate_m_per_tick - ka_ * in.acceleration_m_per_tick2) +
-           friction_.current_for(in.reference_rate_m_per_tick * inverse_tick_);
+           friction_.current_for(in.reference_rate_m_per_tick * inverse_tick_,
+                                 in.reference_acceleration_m_per_tick2 * inverse_tick_ * inverse_tick_) +
+           flow_force_.current_for(in.reference_m);
   }
 
   S bias_, max_, b_, ks_, inverse_ks_, kr_, krv_, kra_, krj_, delay_ticks_, ki_, kv_, ka_, inverse_tick_;
   SmoothGain<S> kp_;
   DeadBandCompensation<S> dead_band_;
   FrictionCompensationParams<S> friction_;
+  FlowForceCompensationParams<S> flow_force_;
   S integral_ = S(0);  // x_i, m·tick
 };
 

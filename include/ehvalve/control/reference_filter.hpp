@@ -8,7 +8,7 @@
 
 namespace ehvalve {
 
-// r_x = ω²/(s² + 2ζω s + ω²)·r, discretised by the trapezoidal rule (Tustin, DC gain exactly 1,
+// r_x = ω²/(s² + 2ζω s + ω²)·r (r slew-limited first when max_rate_m_per_s > 0), discretised by the trapezoidal rule (Tustin, DC gain exactly 1,
 // coefficients by arithmetic only, so a design can be constexpr). Its low-frequency delay is
 // 2ζ/ω (delay_s()), part of the ~3 ms budget of SPEC §5.
 template <std::floating_point S>
@@ -16,6 +16,11 @@ struct ReferenceFilterParams {
   S natural_frequency_hz = S(400);  // ω/2π; Tustin warps it by less than 2 % below 700 Hz at 10 kHz
   S damping_ratio = S(0.8);         // ζ; 0.8 keeps the overshoot of a step under 1.6 %
   S tick_s = S(100e-6);             // T
+  // A slew limit on the input before the filter, m/s (0: none): a jump becomes a ramp the filter
+  // then rounds, so that the feedforward of a big step asks less beyond the 0-3 A range. 0.5 m/s
+  // (twice SPEC §5's slew target) was the best measured compromise on the nominal valve: at
+  // 0.8 m/s a 50 % square overshoots more, at 0.3 m/s a 100 % square's delay exceeds 5 ms.
+  S max_rate_m_per_s = S(0.5);
 
   [[nodiscard]] constexpr S angular_frequency_rad_per_s() const noexcept {
     return S(6.283185307179586) * natural_frequency_hz;
@@ -33,6 +38,8 @@ struct ReferenceFilterParams {
     if (!(natural_frequency_hz > S(0) && natural_frequency_hz * tick_s < S(0.5)))
       return reject(Status::out_of_range, "natural_frequency_hz");
     if (!(damping_ratio > S(0))) return reject(Status::out_of_range, "damping_ratio");
+    if (!is_finite(max_rate_m_per_s)) return reject(Status::not_finite, "max_rate_m_per_s");
+    if (!(max_rate_m_per_s >= S(0))) return reject(Status::out_of_range, "max_rate_m_per_s");
     return {};
   }
 };
@@ -63,10 +70,16 @@ class ReferenceFilter {
     w2_ = w * w;
     zw_ = zw;
     inverse_tick_ = S(1) / p.tick_s;
+    max_step_m_ = p.max_rate_m_per_s * p.tick_s;
   }
 
   // One tick: the filtered reference and its rate at this tick (the input enters at once).
   constexpr Output step(S reference_m) noexcept {
+    if (max_step_m_ > S(0)) {
+      const S change = reference_m - previous_input_;
+      if (change > max_step_m_) reference_m = previous_input_ + max_step_m_;
+      else if (change < -max_step_m_) reference_m = previous_input_ - max_step_m_;
+    }
     const S drive = previous_input_ + reference_m;
     const S position = a00_ * position_ + a01_ * rate_ + b0_ * drive;
     rate_ = a10_ * position_ + a11_ * rate_ + b1_ * drive;
@@ -88,7 +101,7 @@ class ReferenceFilter {
   constexpr void reset() noexcept { reset(S(0)); }
 
  private:
-  S a00_, a01_, a10_, a11_, b0_, b1_, w2_, zw_, inverse_tick_;
+  S a00_, a01_, a10_, a11_, b0_, b1_, w2_, zw_, inverse_tick_, max_step_m_;
   S position_ = S(0);
   S rate_ = S(0);
   S acceleration_ = S(0);

@@ -52,15 +52,15 @@ namespace ehvalve {
 enum class ReferenceFeedforward : std::uint8_t { integral_zero, model_inverse };
 
 // The closed-loop target: a complex pair of natural frequency ω_n and damping ζ, a real pole at
-// real_pole_ratio·ω_n and the integral pole (cancelled by the feedforward zero). The defaults
-// put the three dynamic poles at a third-order Bessel set (ζ = 0.7236, ratio 0.9138), whose
-// group delay is 2.541/ω_n.
+// real_pole_ratio·ω_n and the integral pole at integral_pole_ratio·ω_n. The defaults put the three
+// dynamic poles at a third-order Bessel set (ζ = 0.7236, ratio 0.9138); ω_n = 2π·55 Hz is what
+// design_for_margins() finds for the nominal valve (the fastest with GM ≥ 6 dB, PM ≥ 35°).
 template <std::floating_point S>
 struct DigitalGainTarget {
-  S natural_frequency_hz = S(160);
+  S natural_frequency_hz = S(55);
   S damping_ratio = S(0.7236);
   S real_pole_ratio = S(0.9138);
-  S integral_pole_hz = S(25);
+  S integral_pole_ratio = S(0.7);
   bool fold_delays = true;  // fold τ, τ_s and one tick into the lag of the design model
   ReferenceFeedforward feedforward = ReferenceFeedforward::model_inverse;
 
@@ -68,11 +68,11 @@ struct DigitalGainTarget {
     if (!is_finite(natural_frequency_hz)) return reject(Status::not_finite, "natural_frequency_hz");
     if (!is_finite(damping_ratio)) return reject(Status::not_finite, "damping_ratio");
     if (!is_finite(real_pole_ratio)) return reject(Status::not_finite, "real_pole_ratio");
-    if (!is_finite(integral_pole_hz)) return reject(Status::not_finite, "integral_pole_hz");
+    if (!is_finite(integral_pole_ratio)) return reject(Status::not_finite, "integral_pole_ratio");
     if (!(natural_frequency_hz > S(0))) return reject(Status::out_of_range, "natural_frequency_hz");
     if (!(damping_ratio > S(0) && damping_ratio <= S(1))) return reject(Status::out_of_range, "damping_ratio");
     if (!(real_pole_ratio > S(0))) return reject(Status::out_of_range, "real_pole_ratio");
-    if (!(integral_pole_hz > S(0))) return reject(Status::out_of_range, "integral_pole_hz");
+    if (!(integral_pole_ratio > S(0))) return reject(Status::out_of_range, "integral_pole_ratio");
     return {};
   }
 };
@@ -157,7 +157,7 @@ template <std::floating_point S>
   const S wd = wn * std::sqrt(S(1) - t.damping_ratio * t.damping_ratio);
   return {std::complex<S>(-t.damping_ratio * wn, wd), std::complex<S>(-t.damping_ratio * wn, -wd),
           std::complex<S>(-t.real_pole_ratio * wn, S(0)),
-          std::complex<S>(-two_pi * t.integral_pole_hz, S(0))};
+          std::complex<S>(-t.integral_pole_ratio * wn, S(0))};
 }
 
 // Gains for a target (the recommended path: a user with another valve sets only the target).
@@ -208,11 +208,13 @@ template <std::floating_point S>
 // The controller's parameters from a valve, gains and a dead-band policy: the input stage takes
 // the nominal K_s and b_0, the predictor the paper's Table 2 design, K_dp the designed slope as
 // its outer slope (its inner slope equal unless the policy reshapes it), I_0 and I_max the
-// valve's, the dead band's width the valve's.
+// valve's, the dead band's width the valve's; the friction feedforward F_c/φ led by τ_a - τ - T/2;
+// the flow-force feedforward k_f/φ at the valve's pressure drop when with_flow_force is set (it
+// needs Δp known; without it the integral alone rejects the flow force).
 template <std::floating_point S>
 [[nodiscard]] PositionControllerParams<S, 4> digital_controller_params(
     const ValveParams<S>& valve, const DigitalGains<S>& g,
-    DeadBandPolicy policy = DeadBandPolicy::play_inverse,
+    DeadBandPolicy policy = DeadBandPolicy::play_inverse, bool with_flow_force = true,
     const ReferenceFilterParams<S>& reference = {}) noexcept {
   PositionControllerParams<S, 4> p;
   p.input = {valve.sensor.gain_v_per_m, valve.sensor.bias_v};
@@ -220,11 +222,11 @@ template <std::floating_point S>
   p.reference = reference;
   p.reference.tick_s = valve.tick_s;
   auto& law = p.law;
+  law.tick_s = valve.tick_s;
   law.bias_current_a = valve.spool.bias_current_a;
   law.max_current_a = valve.current.max_current_a;
   law.length_to_current_a_per_m = g.length_to_current_a_per_m;
   law.sensor_gain_v_per_m = valve.sensor.gain_v_per_m;
-  law.tick_s = valve.tick_s;
   law.feedforward = g.feedforward;
   law.reference_rate = g.reference_rate;
   law.reference_acceleration = g.reference_acceleration;
@@ -238,25 +240,16 @@ template <std::floating_point S>
   law.dead_band.dead_band_width_a = valve.hysteresis.dead_band_width_a;
   // The analogue knee (16.7 mV) scaled like the slopes, by G = K_s/(R·b) with R = 4 Ω (Table 1).
   law.dead_band.knee_v = S(16.7e-3) * valve.sensor.gain_v_per_m / (S(4) * g.length_to_current_a_per_m);
+  const S phi = valve.spool.force_per_current_n_per_a;
+  law.friction.current_a = valve.friction.coulomb_n / phi;
+  const S lead = valve.hysteresis.lag_time_constant_s - valve.current.delay_s - S(0.5) * valve.tick_s;
+  law.friction.lead_s = lead > S(0) ? lead : S(0);
+  if (with_flow_force) {
+    law.flow_force.current_per_position_a_per_m = valve.flow.steady_stiffness_n_per_m() / phi;
+    law.flow_force.lap_m = valve.flow.lap_m;
+    law.flow_force.max_opening_m = valve.spool.max_position_m;
+  }
   return p;
-}
-
-// The default digital controller for a valve: gains designed on its linearisation inside the
-// lap (spring only: the flow stiffness is a disturbance the integral rejects), the default target,
-// the play-inverse dead-band compensation.
-template <std::floating_point S>
-[[nodiscard]] PositionControllerParams<S, 4> make_digital_controller_params(
-    const ValveParams<S>& valve, const DigitalGainTarget<S>& target = {},
-    DeadBandPolicy policy = DeadBandPolicy::play_inverse) noexcept {
-  const auto g = design_digital_gains(linearise(valve, FlowRegion::inside_lap), target);
-  return digital_controller_params(valve, g, policy);
-}
-
-template <std::floating_point S>
-[[nodiscard]] PositionController<S, 4> make_digital_controller(
-    const ValveParams<S>& valve, const DigitalGainTarget<S>& target = {},
-    DeadBandPolicy policy = DeadBandPolicy::play_inverse) noexcept {
-  return PositionController<S, 4>(make_digital_controller_params(valve, target, policy));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -393,6 +386,72 @@ template <std::floating_point S, std::size_t Order>
     prev_f = f;
   }
   return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Design for margins and the default controller.
+
+// The margins a design must keep on the full sampled linear loop, both inside the lap and beyond
+// it (the flow stiffness added): SPEC §3's criteria for the analogue loop, kept for the digital.
+template <std::floating_point S>
+struct MarginTarget {
+  S gain_margin_db = S(6);
+  S phase_margin_deg = S(35);
+};
+
+// The fastest target (ω_n from 20 Hz up in 1 % steps, the shape of `shape`) whose loop keeps the
+// margins inside and beyond the lap: gains without hand tuning for another valve. The result's
+// validation is `unstable` when no ω_n ≥ 20 Hz keeps them.
+template <std::floating_point S>
+[[nodiscard]] DigitalGainTarget<S> design_for_margins(const ValveParams<S>& valve,
+                                                      const DigitalGainTarget<S>& shape = {},
+                                                      const MarginTarget<S>& margins = {},
+                                                      Validation* verdict = nullptr) {
+  DigitalGainTarget<S> best = shape;
+  bool found = false;
+  const auto inside = linearise(valve, FlowRegion::inside_lap);
+  const auto beyond = linearise(valve, FlowRegion::beyond_lap);
+  for (S fn = S(20); fn < S(0.1) / valve.tick_s; fn *= S(1.01)) {
+    DigitalGainTarget<S> t = shape;
+    t.natural_frequency_hz = fn;
+    const auto g = design_digital_gains(inside, t);
+    if (!g.validation) continue;
+    const auto p = digital_controller_params(valve, g);
+    bool ok = true;
+    for (const auto* v : {&inside, &beyond}) {
+      const auto c = check_digital_loop(*v, p, ProportionalSlope::outer);
+      ok = ok && c.stable() && c.gain_margin_db >= margins.gain_margin_db &&
+           c.phase_margin_deg >= margins.phase_margin_deg;
+    }
+    if (!ok) {
+      if (found) break;  // the margins shrink as ω_n grows: the last good one is the answer
+      continue;
+    }
+    best = t;
+    found = true;
+  }
+  if (verdict) *verdict = found ? Validation{} : reject(Status::unstable, "natural_frequency_hz");
+  return best;
+}
+
+// THE DEFAULT DIGITAL CONTROLLER for a valve: gains by pole placement on its linearisation inside
+// the lap (the flow stiffness is fed forward, the rest left to the integral) with the default
+// target (ω_n = 55 Hz for the nominal valve; call design_for_margins() for another valve), the
+// model-inverse reference feedforward, play-inverse dead-band compensation, friction and
+// flow-force feedforward.
+template <std::floating_point S>
+[[nodiscard]] PositionControllerParams<S, 4> make_digital_controller_params(
+    const ValveParams<S>& valve, const DigitalGainTarget<S>& target = {},
+    DeadBandPolicy policy = DeadBandPolicy::play_inverse, bool with_flow_force = true) noexcept {
+  const auto g = design_digital_gains(linearise(valve, FlowRegion::inside_lap), target);
+  return digital_controller_params(valve, g, policy, with_flow_force);
+}
+
+template <std::floating_point S>
+[[nodiscard]] PositionController<S, 4> make_digital_controller(
+    const ValveParams<S>& valve, const DigitalGainTarget<S>& target = {},
+    DeadBandPolicy policy = DeadBandPolicy::play_inverse, bool with_flow_force = true) noexcept {
+  return PositionController<S, 4>(make_digital_controller_params(valve, target, policy, with_flow_force));
 }
 
 }  // namespace ehvalve
