@@ -1,0 +1,90 @@
+#include <catch2/catch.hpp>
+#include <ehvalve/control/reference_filter.hpp>
+#include <ehvalve/design/gain_design.hpp>
+
+#include <cmath>
+#include <complex>
+#include <numbers>
+
+#include "support/allocation_counter.hpp"
+#include "support/tolerance.hpp"
+
+using ehvalve::ReferenceFilter;
+using ehvalve::ReferenceFilterParams;
+
+TEMPLATE_TEST_CASE("a sine through the reference filter matches its trapezoidal transfer function", "[reference_filter]",
+                   float, double) {
+  using S = TestType;
+  ReferenceFilterParams<S> p;
+  p.max_rate_m_per_s = S(0);  // linear
+  REQUIRE(p.validate().ok());
+  for (const double f : {10.0, 100.0, 400.0, 1250.0}) {
+    ReferenceFilter<S> filter(p);
+    filter.reset(S(0));
+    // Fit the steady-state fundamental over whole periods after the transient.
+    const double T = 1e-4;
+    const int settle = 2000, n = static_cast<int>(std::lround(40.0 / (f * T)));  // whole periods
+    std::complex<double> acc = 0;
+    for (int k = 0; k < settle + n; ++k) {
+      const double t = k * T;
+      const S y = filter.step(static_cast<S>(std::sin(2 * std::numbers::pi * f * t))).position_m;
+      if (k >= settle) acc += double(y) * std::polar(1.0, -2 * std::numbers::pi * f * t);
+    }
+    const std::complex<double> measured = acc * 2.0 / double(n) * std::complex<double>(0, 1);
+    const std::complex<double> expected = ehvalve::reference_filter_response(ReferenceFilterParams<double>{}, f);
+    REQUIRE(std::abs(measured - expected) < (sizeof(S) == 4 ? 2e-4 : 1e-6));
+  }
+}
+
+TEMPLATE_TEST_CASE("reset(value) starts in steady state; DC gain is exactly one", "[reference_filter]", float, double) {
+  using S = TestType;
+  ReferenceFilter<S> filter(ReferenceFilterParams<S>{});
+  filter.reset(S(0.3e-3));
+  for (int k = 0; k < 100; ++k) {
+    const auto out = filter.step(S(0.3e-3));
+    REQUIRE(out.position_m == Approx(S(0.3e-3)).epsilon(ehvalve::test::relative_tolerance<S>()));
+    REQUIRE(std::abs(out.rate_m_per_s) <= S(sizeof(S) == 4 ? 1e-6 : 1e-12));  // rounding only
+  }
+  filter.reset(S(0));
+  typename ReferenceFilter<S>::Output out{};
+  for (int k = 0; k < 20000; ++k) out = filter.step(S(1e-3));
+  REQUIRE(out.position_m == Approx(S(1e-3)).epsilon(1e-5));
+}
+
+TEMPLATE_TEST_CASE("the rate and acceleration outputs are the derivatives of the position output", "[reference_filter]",
+                   float, double) {
+  using S = TestType;
+  ReferenceFilterParams<S> p;
+  ReferenceFilter<S> filter(p);
+  filter.reset(S(0));
+  const double T = 1e-4, f = 20.0, a = 1e-3;
+  double previous_position = 0, previous_rate = 0;
+  for (int k = 0; k < 3000; ++k) {
+    const auto out = filter.step(static_cast<S>(a * std::sin(2 * std::numbers::pi * f * k * T)));
+    if (k > 1000) {  // trapezoid: the mean of two rates is the position's difference quotient
+      REQUIRE((double(out.position_m) - previous_position) / T ==
+              Approx(0.5 * (double(out.rate_m_per_s) + previous_rate)).margin(sizeof(S) == 4 ? 2e-4 : 1e-9));
+    }
+    previous_position = double(out.position_m);
+    previous_rate = double(out.rate_m_per_s);
+  }
+  // Low-frequency delay 2ζ/ω (default 0.64 ms).
+  REQUIRE(p.delay_s() == Approx(2 * 0.8 / (2 * std::numbers::pi * 400)).epsilon(1e-5));
+}
+
+TEMPLATE_TEST_CASE("the slew limit turns a jump into a ramp of the set rate", "[reference_filter]", float, double) {
+  using S = TestType;
+  ReferenceFilterParams<S> p;
+  p.max_rate_m_per_s = S(0.5);
+  ReferenceFilter<S> filter(p);
+  filter.reset(S(0));
+  S peak_rate = S(0);
+  REQUIRE(ehvalve::test::allocations_during([&] {
+            for (int k = 0; k < 200; ++k) peak_rate = std::max(peak_rate, filter.step(S(1e-3)).rate_m_per_s);
+          }) == 0);
+  // The filter's own ramp response overshoots the input's rate by 1.6 % at ζ = 0.8.
+  REQUIRE(peak_rate <= S(0.5) * S(1.02));
+  REQUIRE(peak_rate >= S(0.5) * S(0.99));
+  p.natural_frequency_hz = S(6000);
+  REQUIRE(p.validate().status == ehvalve::Status::out_of_range);
+}
