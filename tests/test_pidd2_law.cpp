@@ -1,0 +1,108 @@
+#include <catch2/catch.hpp>
+#include <ehvalve/control/pidd2_law.hpp>
+
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "support/allocation_counter.hpp"
+
+using ehvalve::Pidd2Inputs;
+using ehvalve::Pidd2Law;
+using ehvalve::Pidd2Params;
+
+namespace {
+// A linear law: no compensation, K_dp a straight line, no delay on the error.
+template <class S>
+Pidd2Params<S> linear_params() {
+  Pidd2Params<S> p;
+  p.feedforward = S(0.8);
+  p.reference_rate = S(20);
+  p.reference_acceleration = S(300);
+  p.reference_jerk = S(1000);
+  p.integral = S(0.02);
+  p.rate = S(40);
+  p.acceleration = S(500);
+  p.proportional = {S(3), S(3), S(0.01)};
+  p.dead_band.policy = ehvalve::DeadBandPolicy::none;
+  return p;
+}
+}  // namespace
+
+TEMPLATE_TEST_CASE("eq. 31 with the signs of SPEC §4.3, tick by tick", "[pidd2_law]", float, double) {
+  using S = TestType;
+  const auto p = linear_params<S>();
+  REQUIRE(p.validate().ok());
+  Pidd2Law<S> law(p);
+  const Pidd2Inputs<S> in{S(1e-4), S(2e-6), S(1e-8), S(3e-10), S(0.9e-4), S(1e-6), S(2e-9)};
+  const S e = in.reference_m - in.position_m;
+  for (int k = 0; k < 5; ++k) {
+    // x_i holds the errors of the previous ticks (it is updated after the output).
+    const S xi = S(k) * e;
+    const S expected = S(1.5) + S(282) * (S(0.8) * in.reference_m + S(20) * in.reference_rate_m_per_tick +
+                                          S(300) * in.reference_acceleration_m_per_tick2 +
+                                          S(1000) * in.reference_jerk_m_per_tick3 + S(0.02) * xi + S(3) * e -
+                                          S(40) * in.rate_m_per_tick - S(500) * in.acceleration_m_per_tick2);
+    REQUIRE(law.step(in) == Approx(expected).epsilon(sizeof(S) == 4 ? 1e-5 : 1e-12));
+    REQUIRE(law.integral_m() == Approx(S(k + 1) * e).epsilon(sizeof(S) == 4 ? 1e-5 : 1e-12));
+  }
+}
+
+TEMPLATE_TEST_CASE("the integral does not wind up while the current is clamped", "[pidd2_law]", float, double) {
+  using S = TestType;
+  const auto p = linear_params<S>();
+  Pidd2Law<S> law(p);
+  law.reset_bumpless({S(0), S(0), S(0), S(0), S(0), S(0), S(0)}, S(1.5));
+  // A long demand far beyond I_max: 5 mm of error (5.4 A asked) for 1 s.
+  for (int k = 0; k < 10000; ++k) REQUIRE(law.step({S(5e-3), S(0), S(0), S(0), S(0), S(0), S(0)}) == Approx(3));
+  // Frozen from the first tick on: the integral is still zero.
+  REQUIRE(std::abs(law.integral_m()) <= S(0));
+  // Back on target, the current returns at once to its unclamped value (no overshoot from a
+  // wound-up integral: a naive one would hold 50 m·tick and stay clamped for seconds).
+  REQUIRE(law.step({S(0), S(0), S(0), S(0), S(0), S(0), S(0)}) == Approx(1.5));
+  // The same on the low side.
+  for (int k = 0; k < 10000; ++k) REQUIRE(law.step({S(-5e-3), S(0), S(0), S(0), S(0), S(0), S(0)}) == Approx(0).margin(0));
+  REQUIRE(std::abs(law.integral_m()) <= S(0));
+  REQUIRE(law.step({S(0), S(0), S(0), S(0), S(0), S(0), S(0)}) == Approx(1.5));
+}
+
+TEMPLATE_TEST_CASE("the clamp is never exceeded, also with NaN and infinite inputs", "[pidd2_law]", float, double) {
+  using S = TestType;
+  auto p = linear_params<S>();
+  p.dead_band.policy = ehvalve::DeadBandPolicy::play_inverse;
+  p.friction.current_a = S(0.0143);
+  Pidd2Law<S> law(p);
+  const S nan = std::numeric_limits<S>::quiet_NaN();
+  const S inf = std::numeric_limits<S>::infinity();
+  const S values[] = {S(0), S(1e-3), S(-1e-3), S(1), nan, inf, -inf, S(1e30)};
+  std::size_t allocations = ehvalve::test::allocations_during([&] {
+    for (const S r : values)
+      for (const S x : values)
+        for (const S v : values) {
+          const S i = law.step({r, v, S(0), S(0), x, v, S(0)});
+          REQUIRE(i >= S(0));
+          REQUIRE(i <= S(3));
+        }
+  });
+  REQUIRE(allocations == 0);
+  REQUIRE(ehvalve::is_finite(law.integral_m()));
+}
+
+TEMPLATE_TEST_CASE("bumpless preset: the first output equals the current at enable", "[pidd2_law]", float, double) {
+  using S = TestType;
+  for (const auto policy : {ehvalve::DeadBandPolicy::none, ehvalve::DeadBandPolicy::paper_literal,
+                            ehvalve::DeadBandPolicy::play_inverse}) {
+    auto p = linear_params<S>();
+    p.dead_band.policy = policy;
+    Pidd2Law<S> law(p);
+    const Pidd2Inputs<S> in{S(2e-4), S(0), S(0), S(0), S(1.5e-4), S(0), S(0)};
+    law.reset_bumpless(in, S(1.83));
+    REQUIRE(law.step(in) == Approx(1.83).epsilon(1e-5));
+  }
+  auto bad = linear_params<S>();
+  bad.integral = S(0);
+  REQUIRE(std::string(bad.validate().field) == "integral");
+  bad = linear_params<S>();
+  bad.bias_current_a = S(4);
+  REQUIRE(std::string(bad.validate().field) == "bias_current_a");
+}
