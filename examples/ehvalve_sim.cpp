@@ -1,22 +1,22 @@
 // ehvalve-sim: the paper's Section 4 experiments in closed-loop simulation (SPEC §5-6, issue 5):
 // one run, one frequency sweep, or the whole report with the requirements table and the plots.
 // The experiments themselves live in ehvalve/sim/experiments.hpp; this file parses and writes.
+#include <spawn.h>
+#include <sys/wait.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <ehvalve/sim/experiments.hpp>
 #include <filesystem>
 #include <numbers>
 #include <optional>
 #include <span>
-#include <spawn.h>
 #include <string>
 #include <string_view>
-#include <sys/wait.h>
 #include <vector>
-
-#include <ehvalve/sim/experiments.hpp>
 
 #include "cli_args.hpp"
 
@@ -26,8 +26,8 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace ehvalve;
-using ehvalve::cli::OptionSpec;
 using ehvalve::cli::Options;
+using ehvalve::cli::OptionSpec;
 
 constexpr std::string_view tool = "ehvalve-sim";
 
@@ -44,14 +44,15 @@ bool read_controller(const Options& o, ControllerKind& kind, std::string& error)
   }
   const std::string_view name = o.values("--controller").front();
   if (parse_controller(name, kind) != Status::ok) {
-    error = "--controller: unknown controller '" + std::string(name) + "' (analog, tustin or digital)";
+    error =
+        "--controller: unknown controller '" + std::string(name) + "' (analog, tustin or digital)";
     return false;
   }
   return true;
 }
 
-bool read_number(const Options& o, std::string_view name, double& value, std::string& error, bool required,
-                 double low, double high, bool low_open, std::string_view range) {
+bool read_number(const Options& o, std::string_view name, double& value, std::string& error,
+                 bool required, double low, double high, bool low_open, std::string_view range) {
   if (!o.has(name)) {
     if (required) error = std::string(name) + " is required";
     return !required;
@@ -64,8 +65,8 @@ bool read_number(const Options& o, std::string_view name, double& value, std::st
   return true;
 }
 
-bool read_integer(const Options& o, std::string_view name, std::uint64_t& value, std::string& error, double low,
-                  double high) {
+bool read_integer(const Options& o, std::string_view name, std::uint64_t& value, std::string& error,
+                  double low, double high) {
   double v = static_cast<double>(value);
   if (!read_number(o, name, v, error, false, low, high, false,
                    "[" + cli::format(low) + ", " + cli::format(high) + "]"))
@@ -96,7 +97,8 @@ bool read_valve(const Options& o, ValveParams<double>& valve, std::string& error
 }
 
 bool read_stroke(const Options& o, double& stroke, std::string& error) {
-  return read_number(o, "--stroke", stroke, error, true, 0, 1, true, "(0, 1] (a fraction of 2 X_max peak to peak)");
+  return read_number(o, "--stroke", stroke, error, true, 0, 1, true,
+                     "(0, 1] (a fraction of 2 X_max peak to peak)");
 }
 
 bool read_workers(const Options& o, unsigned& workers, std::string& error) {
@@ -122,7 +124,8 @@ std::string pressure_tag(double bar) {
 // run
 
 constexpr const char* run_help =
-    "usage: ehvalve-sim run --controller analog|tustin|digital --reference square|triangle|sine|step\n"
+    "usage: ehvalve-sim run --controller analog|tustin|digital --reference "
+    "square|triangle|sine|step\n"
     "                       --stroke P --frequency HZ [--duration S] [--pressure-bar B]\n"
     "                       [--substeps N] [--seed K] --out DIR\n\n"
     "One closed-loop run of the nominal valve from rest at the hydraulic zero.\n"
@@ -144,9 +147,9 @@ constexpr const char* run_help =
 
 int run_command(std::span<char* const> args) {
   static constexpr OptionSpec specs[] = {
-      {"--controller", 1, 1}, {"--reference", 1, 1}, {"--stroke", 1, 1}, {"--frequency", 1, 1},
-      {"--duration", 1, 1},   {"--pressure-bar", 1, 1}, {"--substeps", 1, 1}, {"--seed", 1, 1},
-      {"--out", 1, 1}};
+      {"--controller", 1, 1}, {"--reference", 1, 1}, {"--stroke", 1, 1},
+      {"--frequency", 1, 1},  {"--duration", 1, 1},  {"--pressure-bar", 1, 1},
+      {"--substeps", 1, 1},   {"--seed", 1, 1},      {"--out", 1, 1}};
   std::string error;
   const auto o = cli::parse_options(args, specs, error);
   if (!o) return fail(error);
@@ -156,7 +159,8 @@ int run_command(std::span<char* const> args) {
   std::uint64_t seed = 1;
   ValveParams<double> valve;
   if (!read_controller(*o, kind, error)) return fail(error);
-  if (!o->has("--reference")) return fail("--reference is required (square, triangle, sine or step)");
+  if (!o->has("--reference"))
+    return fail("--reference is required (square, triangle, sine or step)");
   if (parse_waveform(o->values("--reference").front(), waveform) != Status::ok)
     return fail("--reference: unknown shape '" + std::string(o->values("--reference").front()) +
                 "' (square, triangle, sine or step)");
@@ -164,22 +168,37 @@ int run_command(std::span<char* const> args) {
   if (!read_stroke(*o, stroke, error) ||
       !read_number(*o, "--frequency", frequency, error, !step, 0, 1e4, true, "(0, 10000] Hz") ||
       !read_number(*o, "--duration", duration, error, false, 0, 100, true, "(0, 100] s") ||
-      !read_integer(*o, "--seed", seed, error, 0, 9007199254740992.0) || !read_valve(*o, valve, error))
+      !read_integer(*o, "--seed", seed, error, 0, 9007199254740992.0) ||
+      !read_valve(*o, valve, error))
     return fail(error);
   if (!o->has("--out")) return fail("--out DIR is required");
   if (!o->has("--duration")) duration = std::max(0.5, step ? 0.5 : 5 / frequency);
   const fs::path dir(o->values("--out").front());
   if (!prepare_directory(dir, error)) return fail(error);
 
-  const ExperimentSetup<double> e{valve, run_reference(waveform, stroke, frequency, valve), duration, seed};
+  const ExperimentSetup<double> e{valve, run_reference(waveform, stroke, frequency, valve),
+                                  duration, seed};
   const Trace<double> trace = run_experiment(kind, e);
   const auto truth = analyse_run(trace, e.reference, valve.tick_s);
   const auto seen = analyse_run(trace, e.reference, valve.tick_s, PositionSource::measured);
   JsonWriter json;
-  json.begin_object().key("controller").value(to_string(kind)).key("reference").value(to_string(waveform));
-  json.key("stroke").value(stroke).key("frequency_hz").value(step ? std::optional<double>() : frequency);
-  json.key("duration_s").value(duration).key("pressure_bar").value(valve.flow.pressure_drop_pa / 1e5);
-  json.key("substeps").value(static_cast<double>(valve.substeps)).key("seed").value(static_cast<double>(seed));
+  json.begin_object()
+      .key("controller")
+      .value(to_string(kind))
+      .key("reference")
+      .value(to_string(waveform));
+  json.key("stroke")
+      .value(stroke)
+      .key("frequency_hz")
+      .value(step ? std::optional<double>() : frequency);
+  json.key("duration_s")
+      .value(duration)
+      .key("pressure_bar")
+      .value(valve.flow.pressure_drop_pa / 1e5);
+  json.key("substeps")
+      .value(static_cast<double>(valve.substeps))
+      .key("seed")
+      .value(static_cast<double>(seed));
   write_metrics(json, truth.metrics);
   json.key("measured").begin_object();
   write_metrics(json, seen.metrics);
@@ -188,8 +207,9 @@ int run_command(std::span<char* const> args) {
   if (!write_file_atomically(dir / "trace.csv", trace_csv(trace), error) ||
       !write_file_atomically(dir / "metrics.json", json.str() + "\n", error))
     return cli::fail(tool, error) - 1;
-  std::printf("%s %s %g %% stroke: delay %s ms, max |eta| %s um, slew %s m/s -> %s\n", to_string(kind),
-              to_string(waveform), stroke * 100, shown(truth.metrics, "delay_s", 1e3).c_str(),
+  std::printf("%s %s %g %% stroke: delay %s ms, max |eta| %s um, slew %s m/s -> %s\n",
+              to_string(kind), to_string(waveform), stroke * 100,
+              shown(truth.metrics, "delay_s", 1e3).c_str(),
               shown(truth.metrics, "residual_max_m", 1e6).c_str(),
               shown(truth.metrics, "slew_rate_m_per_s", 1).c_str(), dir.string().c_str());
   return 0;
@@ -211,9 +231,14 @@ FrequencyPoint<double> run_point(const PointJob& j) {
   return measure_frequency_point(run_experiment(j.controller, e), e);
 }
 
-std::string bode_json(ControllerKind kind, double pressure_bar, double stroke, const Sweep<double>& sweep) {
+std::string bode_json(ControllerKind kind, double pressure_bar, double stroke,
+                      const Sweep<double>& sweep) {
   JsonWriter json;
-  json.begin_object().key("controller").value(to_string(kind)).key("pressure_bar").value(pressure_bar);
+  json.begin_object()
+      .key("controller")
+      .value(to_string(kind))
+      .key("pressure_bar")
+      .value(pressure_bar);
   json.key("stroke").value(stroke);
   write_sweep_points(json, sweep);
   write_metrics(json, sweep_metrics(sweep));
@@ -222,23 +247,28 @@ std::string bode_json(ControllerKind kind, double pressure_bar, double stroke, c
 }
 
 constexpr const char* bode_help =
-    "usage: ehvalve-sim bode --controller analog|tustin|digital --stroke P [--fmin 1] [--fmax 300]\n"
-    "                        [--points 30] [--pressure-bar B] [--substeps N] [--seed K] [--jobs N]\n"
+    "usage: ehvalve-sim bode --controller analog|tustin|digital --stroke P [--fmin 1] [--fmax "
+    "300]\n"
+    "                        [--points 30] [--pressure-bar B] [--substeps N] [--seed K] [--jobs "
+    "N]\n"
     "                        --out DIR\n\n"
     "Closed-loop sine response x/r (SPEC 5): at each of --points frequencies (log spaced) a run\n"
     "settles max(0.1 s, 3 periods), then the fundamental is fitted over whole periods (>= 0.1 s).\n"
     "A 10 Hz sine at the same stroke gives the delay the phase is compared with.\n"
     "  --stroke P   in (0, 1], amplitude P*X_max\n"
     "  --jobs N     worker threads, default the number of cores (results do not depend on it)\n"
-    "  --out DIR    writes DIR/bode.json: points [{frequency_hz, magnitude, phase_deg (unwrapped)}],\n"
-    "               bandwidth_3db_hz, phase_90_hz (null when not crossed), max_magnitude_deviation_db\n"
-    "               (1 to 100 Hz), delay_s, delay_like (phase within +-10 deg of -360 f delay_s).\n";
+    "  --out DIR    writes DIR/bode.json: points [{frequency_hz, magnitude, phase_deg "
+    "(unwrapped)}],\n"
+    "               bandwidth_3db_hz, phase_90_hz (null when not crossed), "
+    "max_magnitude_deviation_db\n"
+    "               (1 to 100 Hz), delay_s, delay_like (phase within +-10 deg of -360 f "
+    "delay_s).\n";
 
 int bode_command(std::span<char* const> args) {
-  static constexpr OptionSpec specs[] = {{"--controller", 1, 1}, {"--stroke", 1, 1},      {"--fmin", 1, 1},
-                                         {"--fmax", 1, 1},       {"--points", 1, 1},      {"--pressure-bar", 1, 1},
-                                         {"--substeps", 1, 1},   {"--seed", 1, 1},        {"--jobs", 1, 1},
-                                         {"--out", 1, 1}};
+  static constexpr OptionSpec specs[] = {
+      {"--controller", 1, 1}, {"--stroke", 1, 1},       {"--fmin", 1, 1},     {"--fmax", 1, 1},
+      {"--points", 1, 1},     {"--pressure-bar", 1, 1}, {"--substeps", 1, 1}, {"--seed", 1, 1},
+      {"--jobs", 1, 1},       {"--out", 1, 1}};
   std::string error;
   const auto o = cli::parse_options(args, specs, error);
   if (!o) return fail(error);
@@ -251,10 +281,11 @@ int bode_command(std::span<char* const> args) {
       !read_number(*o, "--fmin", fmin, error, false, 0, 4999, true, "(0, 4999] Hz") ||
       !read_number(*o, "--fmax", fmax, error, false, 0, 4999, true, "(0, 4999] Hz") ||
       !read_integer(*o, "--points", points, error, 1, 1000) ||
-      !read_integer(*o, "--seed", seed, error, 0, 9007199254740992.0) || !read_workers(*o, workers, error) ||
-      !read_valve(*o, valve, error))
+      !read_integer(*o, "--seed", seed, error, 0, 9007199254740992.0) ||
+      !read_workers(*o, workers, error) || !read_valve(*o, valve, error))
     return fail(error);
-  if (fmax < fmin) return fail("--fmax " + cli::format(fmax) + " is below --fmin " + cli::format(fmin));
+  if (fmax < fmin)
+    return fail("--fmax " + cli::format(fmax) + " is below --fmin " + cli::format(fmin));
   if (!o->has("--out")) return fail("--out DIR is required");
   const fs::path dir(o->values("--out").front());
   if (!prepare_directory(dir, error)) return fail(error);
@@ -266,21 +297,26 @@ int bode_command(std::span<char* const> args) {
   parallel_for(f.size() + 1, workers, [&](std::size_t i) {
     if (i == f.size()) {
       const ExperimentSetup<double> e{
-          valve, Reference<double>::from_stroke(Waveform::sine, stroke, 10, valve.spool.max_position_m), 0.5,
-          experiment_seed(seed, "delay")};
-      delay = find_metric(analyse_run(run_experiment(kind, e), e.reference, valve.tick_s).metrics, "delay_s");
+          valve,
+          Reference<double>::from_stroke(Waveform::sine, stroke, 10, valve.spool.max_position_m),
+          0.5, experiment_seed(seed, "delay")};
+      delay = find_metric(analyse_run(run_experiment(kind, e), e.reference, valve.tick_s).metrics,
+                          "delay_s");
     } else {
-      sweep.points[i] = run_point({kind, valve, stroke, f[i], experiment_seed(seed, "point " + std::to_string(i))});
+      sweep.points[i] = run_point(
+          {kind, valve, stroke, f[i], experiment_seed(seed, "point " + std::to_string(i))});
     }
   });
   sweep.delay_s = delay;
-  if (!write_file_atomically(dir / "bode.json", bode_json(kind, valve.flow.pressure_drop_pa / 1e5, stroke, sweep),
+  if (!write_file_atomically(dir / "bode.json",
+                             bode_json(kind, valve.flow.pressure_drop_pa / 1e5, stroke, sweep),
                              error))
     return cli::fail(tool, error) - 1;
   const Metrics m = sweep_metrics(sweep);
-  std::printf("%s %g %% stroke: -3 dB %s Hz, -90 deg %s Hz, max |dB| 1-100 Hz %s -> %s\n", to_string(kind),
-              stroke * 100, shown(m, "bandwidth_3db_hz", 1).c_str(), shown(m, "phase_90_hz", 1).c_str(),
-              shown(m, "max_magnitude_deviation_db", 1).c_str(), (dir / "bode.json").string().c_str());
+  std::printf("%s %g %% stroke: -3 dB %s Hz, -90 deg %s Hz, max |dB| 1-100 Hz %s -> %s\n",
+              to_string(kind), stroke * 100, shown(m, "bandwidth_3db_hz", 1).c_str(),
+              shown(m, "phase_90_hz", 1).c_str(), shown(m, "max_magnitude_deviation_db", 1).c_str(),
+              (dir / "bode.json").string().c_str());
   return 0;
 }
 
@@ -290,11 +326,13 @@ int bode_command(std::span<char* const> args) {
 constexpr const char* report_help =
     "usage: ehvalve-sim report --out DIR [--points 30] [--seed K] [--jobs N] [--no-plots]\n"
     "                          [--plot-script PATH]\n\n"
-    "The experiment set of SPEC 6 for the analog, tustin and digital controllers at 20 and 100 bar:\n"
+    "The experiment set of SPEC 6 for the analog, tustin and digital controllers at 20 and 100 "
+    "bar:\n"
     "50 % square, 70 % and 100 % triangles, 5 %, 70 % and 90 % sines at 10 Hz, and sine sweeps at\n"
     "5 % and 90 % stroke from 1 to 300 Hz. Prints Table 3 (each requirement met or not) and the\n"
     "other figures, and writes\n"
-    "  DIR/report.json          rows [{controller, pressure_bar, experiment, metrics..., measured}],\n"
+    "  DIR/report.json          rows [{controller, pressure_bar, experiment, metrics..., "
+    "measured}],\n"
     "                           requirements and comparisons with their verdicts\n"
     "  DIR/traces/*.csv         every time-domain run, one row per tick (columns as `run`)\n"
     "  DIR/psd/*.csv            Welch PSD of the residual eta (eq. 8), true and measured position\n"
@@ -317,13 +355,16 @@ struct TimeJob {
 
 std::string feedback_csv(const ValveParams<double>& valve) {
   std::string out =
-      "frequency_hz,analog_magnitude_a_per_v,analog_phase_deg,tustin_magnitude_a_per_v,tustin_phase_deg,"
+      "frequency_hz,analog_magnitude_a_per_v,analog_phase_deg,tustin_magnitude_a_per_v,tustin_"
+      "phase_deg,"
       "digital_magnitude_a_per_v,digital_phase_deg\n";
-  for (const double f : log_frequencies(1.0, 1e5, 401)) {
+  for (const double f : log_frequencies(1.0, 2e4, 401)) {
     out += cli::format(f, 9);
     for (const ControllerKind c : all_controllers) {
       const auto k = feedback_response(c, valve, f);
-      out += k ? "," + cli::format(std::abs(*k), 9) + "," + cli::format(std::arg(*k) * 180 / std::numbers::pi, 9) : ",,";
+      out += k ? "," + cli::format(std::abs(*k), 9) + "," +
+                     cli::format(std::arg(*k) * 180 / std::numbers::pi, 9)
+               : ",,";
     }
     out += '\n';
   }
@@ -342,15 +383,17 @@ int run_plot_script(const std::string& python, const std::string& script, const 
 }
 
 int report_command(std::span<char* const> args) {
-  static constexpr OptionSpec specs[] = {{"--out", 1, 1},  {"--points", 1, 1},   {"--seed", 1, 1},
-                                         {"--jobs", 1, 1}, {"--no-plots", 0, 0}, {"--plot-script", 1, 1}};
+  static constexpr OptionSpec specs[] = {{"--out", 1, 1},      {"--points", 1, 1},
+                                         {"--seed", 1, 1},     {"--jobs", 1, 1},
+                                         {"--no-plots", 0, 0}, {"--plot-script", 1, 1}};
   std::string error;
   const auto o = cli::parse_options(args, specs, error);
   if (!o) return fail(error);
   std::uint64_t points = 30, seed = 1;
   unsigned workers = default_workers();
   if (!read_integer(*o, "--points", points, error, 2, 1000) ||
-      !read_integer(*o, "--seed", seed, error, 0, 9007199254740992.0) || !read_workers(*o, workers, error))
+      !read_integer(*o, "--seed", seed, error, 0, 9007199254740992.0) ||
+      !read_workers(*o, workers, error))
     return fail(error);
   if (!o->has("--out")) return fail("--out DIR is required");
   const fs::path dir(o->values("--out").front());
@@ -359,7 +402,8 @@ int report_command(std::span<char* const> args) {
   const auto started = std::chrono::steady_clock::now();
 
   const ValveParams<double> nominal;
-  const std::vector<double> frequencies = log_frequencies(1.0, 300.0, static_cast<std::size_t>(points));
+  const std::vector<double> frequencies =
+      log_frequencies(1.0, 300.0, static_cast<std::size_t>(points));
   std::vector<TimeJob> time_jobs;
   std::vector<PointJob> point_jobs;
   for (const ControllerKind c : all_controllers) {
@@ -368,8 +412,8 @@ int report_command(std::span<char* const> args) {
       for (const SweepSpec& s : report_sweeps) {
         for (std::size_t i = 0; i < frequencies.size(); ++i) {
           point_jobs.push_back({c, nominal.at_pressure_bar(p), s.stroke, frequencies[i],
-                                experiment_seed(seed, pressure_tag(p) + " " + std::string(s.name) + " " +
-                                                          std::to_string(i))});
+                                experiment_seed(seed, pressure_tag(p) + " " + std::string(s.name) +
+                                                          " " + std::to_string(i))});
         }
       }
     }
@@ -380,12 +424,15 @@ int report_command(std::span<char* const> args) {
   for (std::size_t i = 0; i < order.size(); ++i) {
     order[i] = i;
     const bool timed = i < time_jobs.size();
-    const ControllerKind c = timed ? time_jobs[i].controller : point_jobs[i - time_jobs.size()].controller;
+    const PointJob* point = timed ? nullptr : &point_jobs[i - time_jobs.size()];
+    const ControllerKind c = timed ? time_jobs[i].controller : point->controller;
     const double seconds = timed ? time_jobs[i].spec->duration_s
-                                 : frequency_point_duration_s(point_jobs[i - time_jobs.size()].frequency_hz, 1e-4);
-    cost[i] = seconds * (c == ControllerKind::analog ? 2 : 1);
+                                 : frequency_point_duration_s(point->frequency_hz, nominal.tick_s);
+    cost[i] =
+        seconds * (c == ControllerKind::analog ? 2 : 1);  // the analogue runs at every plant step
   }
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return cost[a] > cost[b]; });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return cost[a] > cost[b]; });
 
   std::vector<Row> time_rows(time_jobs.size());
   std::vector<std::string> errors(time_jobs.size());
@@ -402,19 +449,22 @@ int report_command(std::span<char* const> args) {
         valve,
         Reference<double>::from_stroke(j.spec->waveform, j.spec->stroke, j.spec->frequency_hz,
                                        valve.spool.max_position_m),
-        j.spec->duration_s, experiment_seed(seed, pressure_tag(j.pressure_bar) + " " + std::string(j.spec->name))};
+        j.spec->duration_s,
+        experiment_seed(seed, pressure_tag(j.pressure_bar) + " " + std::string(j.spec->name))};
     const Trace<double> trace = run_experiment(j.controller, e);
     const auto truth = analyse_run(trace, e.reference, valve.tick_s);
     const auto seen = analyse_run(trace, e.reference, valve.tick_s, PositionSource::measured);
-    time_rows[i] = {j.controller, j.pressure_bar, std::string(j.spec->name), truth.metrics, seen.metrics};
-    const std::string id =
-        std::string(to_string(j.controller)) + "_" + pressure_tag(j.pressure_bar) + "_" + std::string(j.spec->name);
+    time_rows[i] = {j.controller, j.pressure_bar, std::string(j.spec->name), truth.metrics,
+                    seen.metrics};
+    const std::string id = std::string(to_string(j.controller)) + "_" +
+                           pressure_tag(j.pressure_bar) + "_" + std::string(j.spec->name);
     bool ok = write_file_atomically(dir / "traces" / (id + ".csv"), trace_csv(trace), errors[i]);
     if (ok && j.spec->spectrum) {
       const auto psd = [&](const std::vector<double>& eta) {
         return welch_psd(std::span<const double>(eta), valve.tick_s, residual_psd_segment);
       };
-      ok = write_file_atomically(dir / "psd" / (id + ".csv"), spectrum_csv(psd(truth.residual_m), psd(seen.residual_m)),
+      ok = write_file_atomically(dir / "psd" / (id + ".csv"),
+                                 spectrum_csv(psd(truth.residual_m), psd(seen.residual_m)),
                                  errors[i]);
     }
   });
@@ -426,29 +476,39 @@ int report_command(std::span<char* const> args) {
   std::size_t next_time = 0, next_point = 0;
   for (const ControllerKind c : all_controllers) {
     for (const double p : report_pressures_bar) {
-      for (std::size_t k = 0; k < report_experiments.size(); ++k) rows.push_back(time_rows[next_time++]);
+      for (std::size_t k = 0; k < report_experiments.size(); ++k)
+        rows.push_back(time_rows[next_time++]);
       for (const SweepSpec& s : report_sweeps) {
         Sweep<double> sweep;
-        sweep.points.assign(point_results.begin() + static_cast<std::ptrdiff_t>(next_point),
-                            point_results.begin() + static_cast<std::ptrdiff_t>(next_point + frequencies.size()));
+        sweep.points.assign(
+            point_results.begin() + static_cast<std::ptrdiff_t>(next_point),
+            point_results.begin() + static_cast<std::ptrdiff_t>(next_point + frequencies.size()));
         next_point += frequencies.size();
         const Row* delay_row = find_row(rows, c, p, s.delay_experiment);
-        if (const auto d = delay_row ? find_metric(delay_row->metrics, "delay_s") : std::nullopt) sweep.delay_s = *d;
+        if (const auto d = delay_row ? find_metric(delay_row->metrics, "delay_s") : std::nullopt)
+          sweep.delay_s = *d;
         rows.push_back({c, p, std::string(s.name), sweep_metrics(sweep), {}});
-        const std::string id = std::string(to_string(c)) + "_" + pressure_tag(p) + "_" + std::string(s.name);
-        if (!write_file_atomically(dir / "bode" / (id + ".json"), bode_json(c, p, s.stroke, sweep), error))
+        const std::string id =
+            std::string(to_string(c)) + "_" + pressure_tag(p) + "_" + std::string(s.name);
+        if (!write_file_atomically(dir / "bode" / (id + ".json"), bode_json(c, p, s.stroke, sweep),
+                                   error))
           return cli::fail(tool, error) - 1;
       }
     }
   }
-  if (!write_file_atomically(dir / "feedback.csv", feedback_csv(nominal), error)) return cli::fail(tool, error) - 1;
+  if (!write_file_atomically(dir / "feedback.csv", feedback_csv(nominal), error))
+    return cli::fail(tool, error) - 1;
   const double simulated_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-  const std::string json = report_json(rows, all_controllers, report_pressures_bar, [&](JsonWriter& w) {
-    w.key("tool").value("ehvalve-sim report").key("seed").value(static_cast<double>(seed));
-    w.key("sweep_points").value(static_cast<double>(points)).key("workers").value(static_cast<double>(workers));
-    w.key("simulation_wall_time_s").value(simulated_s);
-  });
+  const std::string json =
+      report_json(rows, all_controllers, report_pressures_bar, [&](JsonWriter& w) {
+        w.key("tool").value("ehvalve-sim report").key("seed").value(static_cast<double>(seed));
+        w.key("sweep_points")
+            .value(static_cast<double>(points))
+            .key("workers")
+            .value(static_cast<double>(workers));
+        w.key("simulation_wall_time_s").value(simulated_s);
+      });
   if (!write_file_atomically(dir / "report.json", json, error)) return cli::fail(tool, error) - 1;
 
   std::printf("%s\n%s\n", requirements_table(rows, all_controllers, report_pressures_bar).c_str(),
@@ -461,10 +521,14 @@ int report_command(std::span<char* const> args) {
                                    ? std::string(o->values("--plot-script").front())
                                    : (fs::path(__FILE__).parent_path() / "plot_report.py").string();
     const int status = run_plot_script("/usr/bin/python3", script, dir.string());
-    if (status == 0) std::printf("plots: %s\n", (dir / "plots").string().c_str());
-    else if (status == 3) std::printf("plots: not drawn, matplotlib is missing; the data are in %s\n", dir.string().c_str());
-    else std::printf("plots: not drawn (%s %s exited with %d); the data are in %s\n", "/usr/bin/python3",
-                     script.c_str(), status, dir.string().c_str());
+    if (status == 0)
+      std::printf("plots: %s\n", (dir / "plots").string().c_str());
+    else if (status == 3)
+      std::printf("plots: not drawn, matplotlib is missing; the data are in %s\n",
+                  dir.string().c_str());
+    else
+      std::printf("plots: not drawn (%s %s exited with %d); the data are in %s\n",
+                  "/usr/bin/python3", script.c_str(), status, dir.string().c_str());
   }
   std::printf("wall time: %.2f s\n",
               std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
@@ -482,9 +546,10 @@ struct Command {
 
 constexpr Command commands[] = {
     {"run", "one closed-loop run: trace.csv and metrics.json (SPEC 5)", run_help, run_command},
-    {"bode", "closed-loop sine sweep: bode.json, -3 dB and -90 deg frequencies", bode_help, bode_command},
-    {"report", "the paper's experiments for the three controllers, Table 3 and the plots", report_help,
-     report_command},
+    {"bode", "closed-loop sine sweep: bode.json, -3 dB and -90 deg frequencies", bode_help,
+     bode_command},
+    {"report", "the paper's experiments for the three controllers, Table 3 and the plots",
+     report_help, report_command},
 };
 
 bool is_help(std::string_view a) { return a == "--help" || a == "-h" || a == "help"; }
@@ -492,7 +557,8 @@ bool is_help(std::string_view a) { return a == "--help" || a == "-h" || a == "he
 void usage(std::FILE* out) {
   std::fprintf(out, "usage: ehvalve-sim <command> [options]   (ehvalve-sim <command> --help)\n\n");
   for (const auto& c : commands)
-    std::fprintf(out, "  %-8.*s %.*s\n", int(c.name.size()), c.name.data(), int(c.summary.size()), c.summary.data());
+    std::fprintf(out, "  %-8.*s %.*s\n", int(c.name.size()), c.name.data(), int(c.summary.size()),
+                 c.summary.data());
 }
 
 }  // namespace

@@ -1,20 +1,19 @@
 // The experiment layer of ehvalve-sim (sim/experiments.hpp, sim/json.hpp): metrics per reference
 // shape on records with a known answer, traces and CSV from short closed-loop runs of every
 // controller, the Table 3 verdicts on synthetic figures, determinism of the pool, atomic files.
-#include <catch2/catch.hpp>
+#include <unistd.h>
 
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstddef>
+#include <ehvalve/sim/experiments.hpp>
+#include <ehvalve/sim/json.hpp>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
 #include <sstream>
 #include <string>
-#include <unistd.h>
 #include <vector>
-
-#include <ehvalve/sim/experiments.hpp>
-#include <ehvalve/sim/json.hpp>
 
 namespace {
 
@@ -23,11 +22,13 @@ using namespace ehvalve;
 // A record of `ticks` ticks with x(t) = r(t - delay_ticks·T) (+ offset): eq. 8's residual is the
 // offset exactly, the delay is delay_ticks·T.
 template <class S>
-Trace<S> delayed_copy(const Reference<S>& ref, std::size_t ticks, std::size_t delay_ticks, S tick_s, S offset_m = S(0)) {
+Trace<S> delayed_copy(const Reference<S>& ref, std::size_t ticks, std::size_t delay_ticks, S tick_s,
+                      S offset_m = S(0)) {
   Trace<S> t;
   for (std::size_t k = 0; k < ticks; ++k) {
     const S time = static_cast<S>(k) * tick_s;
-    const S x = (k >= delay_ticks ? ref(static_cast<S>(k - delay_ticks) * tick_s) : S(0)) + offset_m;
+    const S x =
+        (k >= delay_ticks ? ref(static_cast<S>(k - delay_ticks) * tick_s) : S(0)) + offset_m;
     t.record({time, ref(time), x, x, S(1.5), S(1.5), S(0.01), S(0.01)});
   }
   return t;
@@ -43,8 +44,9 @@ bool has_value(const Metrics& m, std::string_view key) { return find_metric(m, k
 
 }  // namespace
 
-TEMPLATE_TEST_CASE("a run's metrics have every key in order, null where the shape has no such metric",
-                   "[experiments]", float, double) {
+TEMPLATE_TEST_CASE(
+    "a run's metrics have every key in order, null where the shape has no such metric",
+    "[experiments]", float, double) {
   using S = TestType;
   const S tick = S(1e-4);
   const std::vector<std::string_view> expected(run_metric_keys.begin(), run_metric_keys.end());
@@ -55,7 +57,8 @@ TEMPLATE_TEST_CASE("a run's metrics have every key in order, null where the shap
     const Metrics seen = analyse_run(trace, ref, tick, PositionSource::measured).metrics;
     CHECK(keys_of(truth) == expected);
     CHECK(keys_of(seen) == expected);
-    const bool periodic = w != Waveform::step, smooth = w == Waveform::triangle || w == Waveform::sine;
+    const bool periodic = w != Waveform::step,
+               smooth = w == Waveform::triangle || w == Waveform::sine;
     CHECK(has_value(truth, "delay_s") == periodic);
     CHECK(has_value(truth, "residual_max_m") == periodic);
     CHECK(has_value(truth, "residual_rms_m") == periodic);
@@ -64,30 +67,33 @@ TEMPLATE_TEST_CASE("a run's metrics have every key in order, null where the shap
     CHECK(has_value(truth, "transit_10_90_s") == !smooth);
     CHECK(has_value(truth, "peak_velocity_m_per_s"));
     CHECK_FALSE(has_value(seen, "peak_velocity_m_per_s"));  // the velocity is not measured
-    for (const char* k : {"x_min_m", "x_max_m", "i_ref_min_a", "i_ref_max_a"}) CHECK(has_value(truth, k));
+    for (const char* k : {"x_min_m", "x_max_m", "i_ref_min_a", "i_ref_max_a"})
+      CHECK(has_value(truth, k));
   }
 }
 
-TEMPLATE_TEST_CASE("a delayed copy gives its delay and the offset as residual", "[experiments]", float, double) {
+TEMPLATE_TEST_CASE("a delayed copy gives its delay and the offset as residual", "[experiments]",
+                   float, double) {
   using S = TestType;
   const S tick = S(1e-4), offset = S(3e-6);
   const auto ref = Reference<S>::from_stroke(Waveform::triangle, S(0.7), S(10), S(1.25e-3));
   const Metrics m = analyse_run(delayed_copy(ref, 5000, 30, tick, offset), ref, tick).metrics;
   // Float records the times and the reference to ~1e-7 relative: a nanometre of amplitude.
   const double tol = sizeof(S) < sizeof(double) ? 2e-9 : 1e-12;
-  CHECK(*find_metric(m, "delay_s") == Approx(3e-3).margin(sizeof(S) < sizeof(double) ? 1e-7 : 1e-12));
+  CHECK(*find_metric(m, "delay_s") ==
+        Approx(3e-3).margin(sizeof(S) < sizeof(double) ? 1e-7 : 1e-12));
   CHECK(*find_metric(m, "residual_rms_m") == Approx(double(offset)).margin(tol));
   CHECK(*find_metric(m, "residual_max_m") == Approx(double(offset)).margin(tol));
   CHECK(*find_metric(m, "x_max_m") == Approx(0.7 * 1.25e-3 + double(offset)).epsilon(1e-5));
 }
 
-TEMPLATE_TEST_CASE("a short closed-loop run of each controller has the trace's columns and length", "[experiments]",
-                   float, double) {
+TEMPLATE_TEST_CASE("a short closed-loop run of each controller has the trace's columns and length",
+                   "[experiments]", float, double) {
   using S = TestType;
   for (const ControllerKind kind : all_controllers) {
     const ValveParams<S> valve;
-    const ExperimentSetup<S> e{valve, Reference<S>::from_stroke(Waveform::sine, S(0.05), S(50), S(1.25e-3)),
-                               S(0.01), 7};
+    const ExperimentSetup<S> e{
+        valve, Reference<S>::from_stroke(Waveform::sine, S(0.05), S(50), S(1.25e-3)), S(0.01), 7};
     const Trace<S> trace = run_experiment(kind, e);
     REQUIRE(trace.size() == 100);
     CHECK(trace.t_s[99] == Approx(99e-4).epsilon(1e-5));
@@ -107,9 +113,11 @@ TEMPLATE_TEST_CASE("a short closed-loop run of each controller has the trace's c
 
 TEST_CASE("the same experiment gives the same trace; another seed another one", "[experiments]") {
   const ValveParams<double> valve;
-  ExperimentSetup<double> e{valve, Reference<double>::from_stroke(Waveform::triangle, 0.3, 20, 1.25e-3), 0.02,
-                            experiment_seed(1, "20bar triangle")};
-  const Trace<double> a = run_experiment(ControllerKind::digital, e), b = run_experiment(ControllerKind::digital, e);
+  ExperimentSetup<double> e{valve,
+                            Reference<double>::from_stroke(Waveform::triangle, 0.3, 20, 1.25e-3),
+                            0.02, experiment_seed(1, "20bar triangle")};
+  const Trace<double> a = run_experiment(ControllerKind::digital, e),
+                      b = run_experiment(ControllerKind::digital, e);
   CHECK(a.x_m == b.x_m);
   e.seed = experiment_seed(1, "20bar triangle 2");
   CHECK(run_experiment(ControllerKind::digital, e).y_m != a.y_m);
@@ -123,7 +131,8 @@ TEST_CASE("the pool's results do not depend on the number of workers", "[experim
     std::vector<FrequencyPoint<double>> out(f.size() * 2);
     parallel_for(out.size(), workers, [&](std::size_t i) {
       const ControllerKind c = i < f.size() ? ControllerKind::tustin : ControllerKind::analog;
-      const auto e = frequency_point_setup(valve, 0.05, f[i % f.size()], experiment_seed(1, std::to_string(i % f.size())));
+      const auto e = frequency_point_setup(valve, 0.05, f[i % f.size()],
+                                           experiment_seed(1, std::to_string(i % f.size())));
       out[i] = measure_frequency_point(run_experiment(c, e), e);
     });
     return out;
@@ -155,7 +164,8 @@ TEST_CASE("a sweep point's record holds the settling time and whole periods", "[
   }
 }
 
-TEST_CASE("a pure delay's sweep is flat and delay-like; its crossings are absent", "[experiments]") {
+TEST_CASE("a pure delay's sweep is flat and delay-like; its crossings are absent",
+          "[experiments]") {
   Sweep<double> s;
   const double delay = 2e-3;
   for (const double f : log_frequencies(1.0, 300.0, 40)) {
@@ -167,7 +177,8 @@ TEST_CASE("a pure delay's sweep is flat and delay-like; its crossings are absent
   CHECK(*find_metric(m, "delay_like") > 0.5);
   CHECK_FALSE(find_metric(m, "bandwidth_3db_hz"));
   REQUIRE(find_metric(m, "phase_90_hz"));
-  CHECK(*find_metric(m, "phase_90_hz") == Approx(125).epsilon(0.01));  // -90° at 1/(4 tau), interpolated
+  CHECK(*find_metric(m, "phase_90_hz") ==
+        Approx(125).epsilon(0.01));  // -90° at 1/(4 tau), interpolated
   s.delay_s = 3e-3;
   CHECK(*find_metric(sweep_metrics(s), "delay_like") < 0.5);
   s.delay_s.reset();
@@ -184,11 +195,15 @@ TEST_CASE("the requirement verdicts flip at their limits", "[experiments]") {
     FAIL("no requirement " << id);
     return requirements[0];
   };
-  const Row fast = row("triangle_70", {{"delay_s", 3.4e-3}, {"residual_max_m", 39e-6}, {"residual_rms_m", 11e-6}});
-  const Row slow = row("triangle_70", {{"delay_s", 3.6e-3}, {"residual_max_m", 9e-6}, {"residual_rms_m", std::nullopt}});
+  const Row fast = row("triangle_70",
+                       {{"delay_s", 3.4e-3}, {"residual_max_m", 39e-6}, {"residual_rms_m", 11e-6}});
+  const Row slow =
+      row("triangle_70",
+          {{"delay_s", 3.6e-3}, {"residual_max_m", 9e-6}, {"residual_rms_m", std::nullopt}});
   CHECK(evaluate(by_id("delay_70"), &fast).met);
   CHECK_FALSE(evaluate(by_id("delay_70"), &slow).met);
-  CHECK_FALSE(evaluate(by_id("delay_100"), &fast).value);  // a row of another experiment has no figure for it
+  CHECK_FALSE(evaluate(by_id("delay_100"), &fast)
+                  .value);  // a row of another experiment has no figure for it
   CHECK_FALSE(evaluate(by_id("residual_max_goal"), &fast).met);
   CHECK(evaluate(by_id("residual_max_paper"), &fast).met);
   CHECK(evaluate(by_id("residual_max_goal"), &slow).met);
@@ -199,7 +214,8 @@ TEST_CASE("the requirement verdicts flip at their limits", "[experiments]") {
   CHECK_FALSE(evaluate(by_id("slew_goal"), &square).met);
   CHECK(evaluate(by_id("slew_paper"), &square).met);
   const Row flat = row("sweep_5", {{"max_magnitude_deviation_db", 0.9}, {"delay_like", 1.0, true}});
-  const Row peaked = row("sweep_5", {{"max_magnitude_deviation_db", 1.1}, {"delay_like", 0.0, true}});
+  const Row peaked =
+      row("sweep_5", {{"max_magnitude_deviation_db", 1.1}, {"delay_like", 0.0, true}});
   CHECK(evaluate(by_id("small_signal_magnitude"), &flat).met);
   CHECK(evaluate(by_id("small_signal_phase"), &flat).met);
   CHECK_FALSE(evaluate(by_id("small_signal_magnitude"), &peaked).met);
@@ -219,20 +235,30 @@ TEST_CASE("the requirement verdicts flip at their limits", "[experiments]") {
 }
 
 TEST_CASE("report.json has the rows, their measured figures and the verdicts", "[experiments]") {
-  std::vector<Row> rows = {{ControllerKind::analog, 100, "sine_5", {{"delay_s", 1e-3}}, {{"delay_s", 1.5e-3}}}};
+  std::vector<Row> rows = {
+      {ControllerKind::analog, 100, "sine_5", {{"delay_s", 1e-3}}, {{"delay_s", 1.5e-3}}}};
   const std::string json = report_json(rows, all_controllers, report_pressures_bar,
                                        [](JsonWriter& w) { w.key("seed").value(1.0); });
   CHECK(json.starts_with(
       R"({"seed":1,"rows":[{"controller":"analog","pressure_bar":100,"experiment":"sine_5","delay_s":0.001,)"
       R"("measured":{"delay_s":0.0015}}],"requirements":[{"id":"delay_100")"));
-  CHECK(json.find(R"({"controller":"analog","pressure_bar":100,"value":0.001,"met":true})") != std::string::npos);
-  CHECK(json.find(R"({"controller":"tustin","pressure_bar":20,"value":null,"met":false})") != std::string::npos);
+  CHECK(json.find(R"({"controller":"analog","pressure_bar":100,"value":0.001,"met":true})") !=
+        std::string::npos);
+  CHECK(json.find(R"({"controller":"tustin","pressure_bar":20,"value":null,"met":false})") !=
+        std::string::npos);
 }
 
 TEST_CASE("the JSON writer escapes strings and writes null and booleans", "[experiments]") {
   JsonWriter w;
   w.begin_object().key("a\"b").value("x\\y\n").key("n").value(std::optional<double>());
-  w.key("inf").value(INFINITY).key("list").begin_array().value(true).value(0.25).end_array().end_object();
+  w.key("inf")
+      .value(INFINITY)
+      .key("list")
+      .begin_array()
+      .value(true)
+      .value(0.25)
+      .end_array()
+      .end_object();
   CHECK(w.str() == R"({"a\"b":"x\\y\u000a","n":null,"inf":null,"list":[true,0.25]})");
   JsonWriter m;
   m.begin_object();
@@ -241,16 +267,19 @@ TEST_CASE("the JSON writer escapes strings and writes null and booleans", "[expe
   CHECK(m.str() == R"({"x":2,"y":null,"ok":true,"no":false})");
 }
 
-TEST_CASE("files are written whole or not at all; a directory that cannot be made is an error", "[experiments]") {
+TEST_CASE("files are written whole or not at all; a directory that cannot be made is an error",
+          "[experiments]") {
   namespace fs = std::filesystem;
-  const fs::path dir = fs::temp_directory_path() / ("ehvalve-test-experiments-" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("ehvalve-test-experiments-" + std::to_string(::getpid()));
   std::string error;
   REQUIRE(prepare_directory(dir / "sub", error));
   REQUIRE(write_file_atomically(dir / "sub" / "a.txt", "hello\n", error));
   std::ifstream in(dir / "sub" / "a.txt");
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   CHECK(text == "hello\n");
-  for (const auto& entry : fs::directory_iterator(dir / "sub")) CHECK(entry.path().filename() == "a.txt");
+  for (const auto& entry : fs::directory_iterator(dir / "sub"))
+    CHECK(entry.path().filename() == "a.txt");
   // A path under a regular file can be neither a directory nor a file's parent.
   CHECK_FALSE(prepare_directory(dir / "sub" / "a.txt" / "deeper", error));
   CHECK(error.find("cannot create directory") != std::string::npos);

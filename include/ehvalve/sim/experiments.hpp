@@ -11,6 +11,16 @@
 #include <concepts>
 #include <cstdint>
 #include <cstdio>
+#include <ehvalve/control/analog_pidd2.hpp>
+#include <ehvalve/control/tustin_pidd2.hpp>
+#include <ehvalve/design/analog_design.hpp>
+#include <ehvalve/design/digital_response.hpp>
+#include <ehvalve/design/gain_design.hpp>
+#include <ehvalve/plant/valve.hpp>
+#include <ehvalve/sim/closed_loop.hpp>
+#include <ehvalve/sim/json.hpp>
+#include <ehvalve/sim/metrics.hpp>
+#include <ehvalve/sim/reference.hpp>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -22,17 +32,6 @@
 #include <type_traits>
 #include <vector>
 
-#include <ehvalve/control/analog_pidd2.hpp>
-#include <ehvalve/control/tustin_pidd2.hpp>
-#include <ehvalve/design/analog_design.hpp>
-#include <ehvalve/design/digital_response.hpp>
-#include <ehvalve/design/gain_design.hpp>
-#include <ehvalve/plant/valve.hpp>
-#include <ehvalve/sim/closed_loop.hpp>
-#include <ehvalve/sim/json.hpp>
-#include <ehvalve/sim/metrics.hpp>
-#include <ehvalve/sim/reference.hpp>
-
 namespace ehvalve {
 
 // ---------------------------------------------------------------------------------------------
@@ -41,20 +40,24 @@ namespace ehvalve {
 
 enum class ControllerKind : std::uint8_t { analog, tustin, digital };
 
-inline constexpr std::array<ControllerKind, 3> all_controllers = {ControllerKind::analog, ControllerKind::tustin,
-                                                                  ControllerKind::digital};
+inline constexpr std::array<ControllerKind, 3> all_controllers = {
+    ControllerKind::analog, ControllerKind::tustin, ControllerKind::digital};
 
 [[nodiscard]] constexpr const char* to_string(ControllerKind kind) noexcept {
   switch (kind) {
-    case ControllerKind::analog: return "analog";
-    case ControllerKind::tustin: return "tustin";
-    case ControllerKind::digital: return "digital";
+    case ControllerKind::analog:
+      return "analog";
+    case ControllerKind::tustin:
+      return "tustin";
+    case ControllerKind::digital:
+      return "digital";
   }
   return "unknown";
 }
 
 // Reads "analog", "tustin" or "digital"; an unknown name gives Status::not_supported.
-[[nodiscard]] constexpr Status parse_controller(std::string_view name, ControllerKind& kind) noexcept {
+[[nodiscard]] constexpr Status parse_controller(std::string_view name,
+                                                ControllerKind& kind) noexcept {
   for (const ControllerKind k : all_controllers) {
     if (name == to_string(k)) {
       kind = k;
@@ -88,7 +91,8 @@ template <std::floating_point S>
 // The seam: builds controller `kind` for `valve` (the digital one by design/gain_design.hpp's
 // factory) and returns f(controller&); f is called with each controller type.
 template <std::floating_point S, class F>
-[[nodiscard]] std::invoke_result_t<F, AnalogPidd2<S>&> with_controller(ControllerKind kind, const ValveParams<S>& valve,
+[[nodiscard]] std::invoke_result_t<F, AnalogPidd2<S>&> with_controller(ControllerKind kind,
+                                                                       const ValveParams<S>& valve,
                                                                        F&& f) {
   if (kind == ControllerKind::analog) {
     AnalogPidd2<S> c(analog_params_for(valve), valve.step_s());
@@ -103,13 +107,17 @@ template <std::floating_point S, class F>
 }
 
 // The feedback transfer function -dI_ref/dV_m of controller `kind` (Fig. 6, SPEC §4.4), A/V, K_p
-// or K_dp at the outer slope; nothing for the sampled controllers at or above the Nyquist frequency.
+// or K_dp at the outer slope; nothing for the sampled controllers at or above the Nyquist
+// frequency.
 template <std::floating_point S>
-[[nodiscard]] std::optional<std::complex<S>> feedback_response(ControllerKind kind, const ValveParams<S>& valve,
+[[nodiscard]] std::optional<std::complex<S>> feedback_response(ControllerKind kind,
+                                                               const ValveParams<S>& valve,
                                                                S frequency_hz) {
-  if (kind == ControllerKind::analog) return analog_feedback_response(analog_params_for(valve), frequency_hz);
+  if (kind == ControllerKind::analog)
+    return analog_feedback_response(analog_params_for(valve), frequency_hz);
   if (!(frequency_hz * valve.tick_s < S(0.5))) return std::nullopt;
-  if (kind == ControllerKind::tustin) return tustin_feedback_response(tustin_params_for(valve), frequency_hz);
+  if (kind == ControllerKind::tustin)
+    return tustin_feedback_response(tustin_params_for(valve), frequency_hz);
   return digital_feedback_response(make_digital_controller_params(valve), frequency_hz);
 }
 
@@ -139,8 +147,10 @@ template <std::floating_point S, class C>
 // The reference of a run: "p % stroke" of the valve (SPEC §1), the step delayed by 10 ms so that
 // its transition is inside the record (the slew rate needs the position before it).
 template <std::floating_point S>
-[[nodiscard]] Reference<S> run_reference(Waveform waveform, S stroke, S frequency_hz, const ValveParams<S>& valve) {
-  Reference<S> r = Reference<S>::from_stroke(waveform, stroke, frequency_hz, valve.spool.max_position_m);
+[[nodiscard]] Reference<S> run_reference(Waveform waveform, S stroke, S frequency_hz,
+                                         const ValveParams<S>& valve) {
+  Reference<S> r =
+      Reference<S>::from_stroke(waveform, stroke, frequency_hz, valve.spool.max_position_m);
   if (waveform == Waveform::step) r.start_s = S(10e-3);
   return r;
 }
@@ -152,7 +162,8 @@ template <std::floating_point S>
 
 // A seed from an experiment's identity (FNV-1a, mixed with the base seed). The identity leaves the
 // controller out on purpose: the three controllers meet the same noise realisation.
-[[nodiscard]] constexpr std::uint64_t experiment_seed(std::uint64_t base, std::string_view identity) noexcept {
+[[nodiscard]] constexpr std::uint64_t experiment_seed(std::uint64_t base,
+                                                      std::string_view identity) noexcept {
   std::uint64_t h = 14695981039346656037ULL ^ base;
   for (const char c : identity) {
     h ^= static_cast<unsigned char>(c);
@@ -172,7 +183,8 @@ struct Metric {
 };
 using Metrics = std::vector<Metric>;
 
-[[nodiscard]] inline std::optional<double> find_metric(const Metrics& metrics, std::string_view key) {
+[[nodiscard]] inline std::optional<double> find_metric(const Metrics& metrics,
+                                                       std::string_view key) {
   for (const Metric& m : metrics) {
     if (m.key == key) return m.value;
   }
@@ -180,10 +192,17 @@ using Metrics = std::vector<Metric>;
 }
 
 // The keys of a run's metrics, in the order they are written (issue 5 item 2).
-inline constexpr std::array<std::string_view, 11> run_metric_keys = {
-    "delay_s",           "residual_max_m",  "residual_rms_m",        "residual_eq9_max_m",
-    "slew_rate_m_per_s", "transit_10_90_s", "peak_velocity_m_per_s", "x_min_m",
-    "x_max_m",           "i_ref_min_a",     "i_ref_max_a"};
+inline constexpr std::array<std::string_view, 11> run_metric_keys = {"delay_s",
+                                                                     "residual_max_m",
+                                                                     "residual_rms_m",
+                                                                     "residual_eq9_max_m",
+                                                                     "slew_rate_m_per_s",
+                                                                     "transit_10_90_s",
+                                                                     "peak_velocity_m_per_s",
+                                                                     "x_min_m",
+                                                                     "x_max_m",
+                                                                     "i_ref_min_a",
+                                                                     "i_ref_max_a"};
 
 // Which position the metrics are taken on: the true spool position (SPEC §5) or the measured one.
 enum class PositionSource : std::uint8_t { true_position, measured };
@@ -191,21 +210,26 @@ enum class PositionSource : std::uint8_t { true_position, measured };
 template <std::floating_point S>
 struct RunAnalysis {
   Metrics metrics;
-  std::vector<S> residual_m;  // eq. 8's eta over the delay fit's window (empty where it does not apply)
+  std::vector<S>
+      residual_m;  // eq. 8's eta over the delay fit's window (empty where it does not apply)
 };
 
 // Delay and residuals apply to periodic references (window after the first period); eq. 9 to the
 // smooth ones (a square's r_dot is infinite); slew rate and transit to the square and the step;
 // the peak |x_dot| to the true position only (the velocity is not measured).
 template <std::floating_point S>
-[[nodiscard]] RunAnalysis<S> analyse_run(const Trace<S>& trace, const Reference<S>& reference, S tick_s,
+[[nodiscard]] RunAnalysis<S> analyse_run(const Trace<S>& trace, const Reference<S>& reference,
+                                         S tick_s,
                                          PositionSource source = PositionSource::true_position) {
   const bool measured = source == PositionSource::measured;
   const std::span<const S> r(trace.r_m), x(measured ? trace.y_m : trace.x_m);
   const bool periodic = reference.waveform != Waveform::step;
-  const bool smooth = reference.waveform == Waveform::triangle || reference.waveform == Waveform::sine;
+  const bool smooth =
+      reference.waveform == Waveform::triangle || reference.waveform == Waveform::sine;
   const bool jumps = reference.waveform == Waveform::square || reference.waveform == Waveform::step;
-  const auto opt = [](bool applies, S v) { return applies ? std::optional<double>(double(v)) : std::nullopt; };
+  const auto opt = [](bool applies, S v) {
+    return applies ? std::optional<double>(double(v)) : std::nullopt;
+  };
 
   RunAnalysis<S> out;
   std::optional<double> delay, eta_max, eta_rms, eq9_max;
@@ -268,16 +292,19 @@ template <std::floating_point S>
 }
 
 template <std::floating_point S>
-[[nodiscard]] ExperimentSetup<S> frequency_point_setup(const ValveParams<S>& valve, S stroke, S frequency_hz,
-                                                       std::uint64_t seed) {
-  return {valve, Reference<S>::from_stroke(Waveform::sine, stroke, frequency_hz, valve.spool.max_position_m),
-          frequency_point_duration_s(frequency_hz, valve.tick_s), seed};
+[[nodiscard]] ExperimentSetup<S> frequency_point_setup(const ValveParams<S>& valve, S stroke,
+                                                       S frequency_hz, std::uint64_t seed) {
+  return {
+      valve,
+      Reference<S>::from_stroke(Waveform::sine, stroke, frequency_hz, valve.spool.max_position_m),
+      frequency_point_duration_s(frequency_hz, valve.tick_s), seed};
 }
 
 template <std::floating_point S>
-[[nodiscard]] FrequencyPoint<S> measure_frequency_point(const Trace<S>& trace, const ExperimentSetup<S>& e) {
-  return frequency_point(std::span<const S>(trace.r_m), std::span<const S>(trace.x_m), e.valve.tick_s,
-                         e.reference.frequency_hz);
+[[nodiscard]] FrequencyPoint<S> measure_frequency_point(const Trace<S>& trace,
+                                                        const ExperimentSetup<S>& e) {
+  return frequency_point(std::span<const S>(trace.r_m), std::span<const S>(trace.x_m),
+                         e.valve.tick_s, e.reference.frequency_hz);
 }
 
 // A sweep's points (ascending frequency) and the delay the "delay-like" check compares with.
@@ -302,7 +329,8 @@ template <std::floating_point S>
   return {{"bandwidth_3db_hz", crossing(bandwidth_3db(p))},
           {"phase_90_hz", crossing(phase_90(p))},
           {"max_magnitude_deviation_db",
-           all_ok ? std::optional<double>(double(max_magnitude_deviation_db(p, max_frequency_hz))) : std::nullopt},
+           all_ok ? std::optional<double>(double(max_magnitude_deviation_db(p, max_frequency_hz)))
+                  : std::nullopt},
           {"delay_s", sweep.delay_s ? std::optional<double>(double(*sweep.delay_s)) : std::nullopt},
           {"delay_like", like, true}};
 }
@@ -313,9 +341,12 @@ template <std::floating_point S>
 inline void write_metrics(JsonWriter& json, const Metrics& metrics) {
   for (const Metric& m : metrics) {
     json.key(m.key);
-    if (!m.value) json.null();
-    else if (m.flag) json.value(*m.value > 0.5);
-    else json.value(*m.value);
+    if (!m.value)
+      json.null();
+    else if (m.flag)
+      json.value(*m.value > 0.5);
+    else
+      json.value(*m.value);
   }
 }
 
@@ -323,7 +354,8 @@ inline void write_metrics(JsonWriter& json, const Metrics& metrics) {
 // point (so -90° and delay-like lags read directly).
 template <std::floating_point S>
 void write_sweep_points(JsonWriter& json, const Sweep<S>& sweep) {
-  const std::vector<S> phase = unwrapped_phase_deg(std::span<const FrequencyPoint<S>>(sweep.points));
+  const std::vector<S> phase =
+      unwrapped_phase_deg(std::span<const FrequencyPoint<S>>(sweep.points));
   json.key("points").begin_array();
   for (std::size_t i = 0; i < sweep.points.size(); ++i) {
     const FrequencyPoint<S>& p = sweep.points[i];
@@ -357,8 +389,9 @@ template <std::floating_point S>
     out += trace_columns[c];
   }
   out += '\n';
-  const std::vector<S>* columns[] = {&trace.t_s, &trace.r_m, &trace.x_m, &trace.y_m,
-                                     &trace.i_ref_a, &trace.i_a, &trace.v_m_per_s, &trace.peak_speed_m_per_s};
+  const std::vector<S>* columns[] = {
+      &trace.t_s,     &trace.r_m, &trace.x_m,       &trace.y_m,
+      &trace.i_ref_a, &trace.i_a, &trace.v_m_per_s, &trace.peak_speed_m_per_s};
   for (std::size_t k = 0; k < trace.size(); ++k) {
     for (std::size_t c = 0; c < trace_columns.size(); ++c) {
       if (c > 0) out += ',';
@@ -371,7 +404,8 @@ template <std::floating_point S>
 
 // Welch PSDs of the residual on the true and the measured position, one row per frequency.
 template <std::floating_point S>
-[[nodiscard]] std::string spectrum_csv(const Spectrum<S>& true_position, const Spectrum<S>& measured) {
+[[nodiscard]] std::string spectrum_csv(const Spectrum<S>& true_position,
+                                       const Spectrum<S>& measured) {
   std::string out = "frequency_hz,eta_psd_m2_per_hz,eta_measured_psd_m2_per_hz\n";
   const std::size_t n = std::min(true_position.frequency_hz.size(), measured.frequency_hz.size());
   for (std::size_t k = 0; k < n; ++k) {
@@ -390,8 +424,8 @@ template <std::floating_point S>
 
 // Writes `content` to `directory/.tmp-<name>` and renames it to `directory/<name>` (atomic on
 // POSIX within one file system); on failure removes the temporary and says why in `error`.
-[[nodiscard]] inline bool write_file_atomically(const std::filesystem::path& path, std::string_view content,
-                                                std::string& error) {
+[[nodiscard]] inline bool write_file_atomically(const std::filesystem::path& path,
+                                                std::string_view content, std::string& error) {
   const std::filesystem::path tmp = path.parent_path() / (".tmp-" + path.filename().string());
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
@@ -415,7 +449,8 @@ template <std::floating_point S>
 }
 
 // Creates `directory` (and its parents) and proves it writable with a probe file.
-[[nodiscard]] inline bool prepare_directory(const std::filesystem::path& directory, std::string& error) {
+[[nodiscard]] inline bool prepare_directory(const std::filesystem::path& directory,
+                                            std::string& error) {
   std::error_code ec;
   std::filesystem::create_directories(directory, ec);
   if (ec || !std::filesystem::is_directory(directory, ec)) {
@@ -443,14 +478,17 @@ void parallel_for(std::size_t count, unsigned workers, F&& job) {
     for (std::size_t i = next++; i < count; i = next++) job(i);
   };
   std::vector<std::thread> pool;
-  const std::size_t extra = std::min<std::size_t>(std::max(1U, workers), std::max<std::size_t>(count, 1)) - 1;
+  const std::size_t extra =
+      std::min<std::size_t>(std::max(1U, workers), std::max<std::size_t>(count, 1)) - 1;
   pool.reserve(extra);
   for (std::size_t t = 0; t < extra; ++t) pool.emplace_back(work);
   work();
   for (std::thread& t : pool) t.join();
 }
 
-[[nodiscard]] inline unsigned default_workers() noexcept { return std::max(1U, std::thread::hardware_concurrency()); }
+[[nodiscard]] inline unsigned default_workers() noexcept {
+  return std::max(1U, std::thread::hardware_concurrency());
+}
 
 // ---------------------------------------------------------------------------------------------
 // The report's experiment set (SPEC §6) at each controller and pressure, and Table 3.
@@ -485,7 +523,8 @@ struct SweepSpec {
   std::string_view delay_experiment;
 };
 
-inline constexpr std::array<SweepSpec, 2> report_sweeps = {{{"sweep_5", 0.05, "sine_5"}, {"sweep_90", 0.9, "sine_90"}}};
+inline constexpr std::array<SweepSpec, 2> report_sweeps = {
+    {{"sweep_5", 0.05, "sine_5"}, {"sweep_90", 0.9, "sine_90"}}};
 
 inline constexpr std::array<double, 2> report_pressures_bar = {20, 100};
 
@@ -501,11 +540,11 @@ struct Row {
   Metrics measured;  // empty for a sweep
 };
 
-[[nodiscard]] inline const Row* find_row(std::span<const Row> rows, ControllerKind controller, double pressure_bar,
-                                         std::string_view experiment) {
+[[nodiscard]] inline const Row* find_row(std::span<const Row> rows, ControllerKind controller,
+                                         double pressure_bar, std::string_view experiment) {
   for (const Row& r : rows) {
-    if (r.controller == controller && !(r.pressure_bar < pressure_bar) && !(r.pressure_bar > pressure_bar) &&
-        r.experiment == experiment) {
+    if (r.controller == controller && !(r.pressure_bar < pressure_bar) &&
+        !(r.pressure_bar > pressure_bar) && r.experiment == experiment) {
       return &r;
     }
   }
@@ -527,22 +566,26 @@ struct Requirement {
 };
 
 inline constexpr std::array<Requirement, 10> requirements = {{
-    {"delay_100", "delay, 100 % triangle 10 Hz <= 5 ms", "triangle_100", "delay_s", Bound::at_most, 5e-3, 1e3},
-    {"delay_70", "delay, 70 % triangle 10 Hz <= 3.5 ms", "triangle_70", "delay_s", Bound::at_most, 3.5e-3, 1e3},
-    {"delay_5", "delay, 5 % sine 10 Hz <= 3.5 ms", "sine_5", "delay_s", Bound::at_most, 3.5e-3, 1e3},
-    {"residual_max_goal", "max |eta|, 70 % triangle <= 10 um (goal)", "triangle_70", "residual_max_m", Bound::at_most,
-     10e-6, 1e6},
-    {"residual_max_paper", "max |eta|, 70 % triangle <= 40 um (paper hw)", "triangle_70", "residual_max_m",
-     Bound::at_most, 40e-6, 1e6},
-    {"residual_rms", "RMS eta, 70 % triangle <= 10 um", "triangle_70", "residual_rms_m", Bound::at_most, 10e-6, 1e6},
-    {"slew_goal", "slew 10-90 %, 50 % square >= 0.25 m/s (goal)", "square_50", "slew_rate_m_per_s", Bound::at_least,
-     0.25, 1},
-    {"slew_paper", "slew 10-90 %, 50 % square >= 0.12 m/s (paper hw)", "square_50", "slew_rate_m_per_s",
-     Bound::at_least, 0.12, 1},
-    {"small_signal_magnitude", "5 % sine |X/R| 1-100 Hz within +-1 dB", "sweep_5", "max_magnitude_deviation_db",
-     Bound::at_most, 1, 1},
-    {"small_signal_phase", "5 % sine phase delay-like 1-100 Hz (+-10 deg)", "sweep_5", "delay_like", Bound::at_least,
-     1, 1},
+    {"delay_100", "delay, 100 % triangle 10 Hz <= 5 ms", "triangle_100", "delay_s", Bound::at_most,
+     5e-3, 1e3},
+    {"delay_70", "delay, 70 % triangle 10 Hz <= 3.5 ms", "triangle_70", "delay_s", Bound::at_most,
+     3.5e-3, 1e3},
+    {"delay_5", "delay, 5 % sine 10 Hz <= 3.5 ms", "sine_5", "delay_s", Bound::at_most, 3.5e-3,
+     1e3},
+    {"residual_max_goal", "max |eta|, 70 % triangle <= 10 um (goal)", "triangle_70",
+     "residual_max_m", Bound::at_most, 10e-6, 1e6},
+    {"residual_max_paper", "max |eta|, 70 % triangle <= 40 um (paper hw)", "triangle_70",
+     "residual_max_m", Bound::at_most, 40e-6, 1e6},
+    {"residual_rms", "RMS eta, 70 % triangle <= 10 um", "triangle_70", "residual_rms_m",
+     Bound::at_most, 10e-6, 1e6},
+    {"slew_goal", "slew 10-90 %, 50 % square >= 0.25 m/s (goal)", "square_50", "slew_rate_m_per_s",
+     Bound::at_least, 0.25, 1},
+    {"slew_paper", "slew 10-90 %, 50 % square >= 0.12 m/s (paper hw)", "square_50",
+     "slew_rate_m_per_s", Bound::at_least, 0.12, 1},
+    {"small_signal_magnitude", "5 % sine |X/R| 1-100 Hz within +-1 dB", "sweep_5",
+     "max_magnitude_deviation_db", Bound::at_most, 1, 1},
+    {"small_signal_phase", "5 % sine phase delay-like 1-100 Hz (+-10 deg)", "sweep_5", "delay_like",
+     Bound::at_least, 1, 1},
 }};
 
 // A measured figure and whether it meets its bound (never met when the figure is missing).
@@ -555,7 +598,8 @@ struct Verdict {
   Verdict v;
   if (row == nullptr || row->experiment != req.experiment) return v;
   v.value = find_metric(row->metrics, req.metric);
-  if (v.value) v.met = req.bound == Bound::at_most ? !(*v.value > req.limit) : !(*v.value < req.limit);
+  if (v.value)
+    v.met = req.bound == Bound::at_most ? !(*v.value > req.limit) : !(*v.value < req.limit);
   return v;
 }
 
@@ -570,10 +614,12 @@ struct Comparison {
 
 inline constexpr std::array<Comparison, 2> comparisons_with_tustin = {{
     {"delay_below_tustin", "delay, 70 % triangle, below tustin's", "triangle_70", "delay_s"},
-    {"residual_below_tustin", "max |eta|, 70 % triangle, below tustin's", "triangle_70", "residual_max_m"},
+    {"residual_below_tustin", "max |eta|, 70 % triangle, below tustin's", "triangle_70",
+     "residual_max_m"},
 }};
 
-[[nodiscard]] inline Verdict compare(const Comparison& c, const Row* candidate, const Row* baseline) {
+[[nodiscard]] inline Verdict compare(const Comparison& c, const Row* candidate,
+                                     const Row* baseline) {
   Verdict v;
   if (candidate == nullptr || baseline == nullptr) return v;
   v.value = find_metric(candidate->metrics, c.metric);
@@ -623,7 +669,8 @@ namespace experiments_detail {
 }
 
 // The two header lines (controller, pressure) over a label column of `label_width`.
-[[nodiscard]] inline std::string table_header(std::string_view title, std::size_t label_width, std::size_t cell_width,
+[[nodiscard]] inline std::string table_header(std::string_view title, std::size_t label_width,
+                                              std::size_t cell_width,
                                               std::span<const ControllerKind> controllers,
                                               std::span<const double> pressures_bar) {
   std::string line1 = padded(title, label_width), line2 = padded("", label_width);
@@ -647,15 +694,16 @@ namespace experiments_detail {
                                                     std::span<const double> pressures_bar) {
   using experiments_detail::padded;
   constexpr std::size_t label_width = 52, cell_width = 14;
-  std::string out = experiments_detail::table_header("requirement (SPEC 5, Table 3)", label_width, cell_width,
-                                                     controllers, pressures_bar);
+  std::string out = experiments_detail::table_header("requirement (SPEC 5, Table 3)", label_width,
+                                                     cell_width, controllers, pressures_bar);
   for (const Requirement& req : requirements) {
     out += padded(req.label, label_width);
     for (const ControllerKind c : controllers) {
       for (const double p : pressures_bar) {
         const Verdict v = evaluate(req, find_row(rows, c, p, req.experiment));
-        const std::string figure = req.metric == "delay_like" ? (v.value ? (v.met ? "yes" : "no") : "n/a")
-                                                              : experiments_detail::number_text(v.value, req.scale);
+        const std::string figure = req.metric == "delay_like"
+                                       ? (v.value ? (v.met ? "yes" : "no") : "n/a")
+                                       : experiments_detail::number_text(v.value, req.scale);
         out += padded(figure + (v.met ? " met" : " not met"), cell_width);
       }
     }
@@ -680,19 +728,21 @@ namespace experiments_detail {
 }
 
 // The other figures, same columns, numbers only.
-[[nodiscard]] inline std::string figures_table(std::span<const Row> rows, std::span<const ControllerKind> controllers,
+[[nodiscard]] inline std::string figures_table(std::span<const Row> rows,
+                                               std::span<const ControllerKind> controllers,
                                                std::span<const double> pressures_bar) {
   using experiments_detail::padded;
   constexpr std::size_t label_width = 52, cell_width = 14;
-  std::string out = experiments_detail::table_header("other figures (true position unless said)", label_width,
-                                                     cell_width, controllers, pressures_bar);
+  std::string out =
+      experiments_detail::table_header("other figures (true position unless said)", label_width,
+                                       cell_width, controllers, pressures_bar);
   for (const Figure& f : report_figures) {
     out += padded(f.label, label_width);
     for (const ControllerKind c : controllers) {
       for (const double p : pressures_bar) {
         const Row* row = find_row(rows, c, p, f.experiment);
-        const std::optional<double> v = row ? find_metric(f.measured ? row->measured : row->metrics, f.metric)
-                                            : std::nullopt;
+        const std::optional<double> v =
+            row ? find_metric(f.measured ? row->measured : row->metrics, f.metric) : std::nullopt;
         out += padded(experiments_detail::number_text(v, f.scale), cell_width);
       }
     }
@@ -702,10 +752,12 @@ namespace experiments_detail {
 }
 
 // report.json's rows and verdicts: {"rows": [{controller, pressure_bar, experiment, metrics…,
-// "measured": {…}}], "requirements": [{id, label, experiment, metric, bound, limit (SI), results: [{controller,
-// pressure_bar, value, met}]}], "comparisons": [...]}; `extra` adds top-level fields first.
+// "measured": {…}}], "requirements": [{id, label, experiment, metric, bound, limit (SI), results:
+// [{controller, pressure_bar, value, met}]}], "comparisons": [...]}; `extra` adds top-level fields
+// first.
 template <class Extra>
-[[nodiscard]] std::string report_json(std::span<const Row> rows, std::span<const ControllerKind> controllers,
+[[nodiscard]] std::string report_json(std::span<const Row> rows,
+                                      std::span<const ControllerKind> controllers,
                                       std::span<const double> pressures_bar, Extra&& extra) {
   JsonWriter json;
   json.begin_object();
@@ -739,7 +791,10 @@ template <class Extra>
   for (const Requirement& req : requirements) {
     json.begin_object().key("id").value(req.id).key("label").value(req.label);
     json.key("experiment").value(req.experiment).key("metric").value(req.metric);
-    json.key("bound").value(req.bound == Bound::at_most ? "at_most" : "at_least").key("limit").value(req.limit);
+    json.key("bound")
+        .value(req.bound == Bound::at_most ? "at_most" : "at_least")
+        .key("limit")
+        .value(req.limit);
     results([&](ControllerKind c, double p) {
       return std::optional<Verdict>(evaluate(req, find_row(rows, c, p, req.experiment)));
     });
@@ -752,8 +807,9 @@ template <class Extra>
     json.key("experiment").value(cmp.experiment).key("metric").value(cmp.metric);
     results([&](ControllerKind c, double p) {
       if (c != ControllerKind::digital) return std::optional<Verdict>();
-      return std::optional<Verdict>(compare(cmp, find_row(rows, c, p, cmp.experiment),
-                                            find_row(rows, ControllerKind::tustin, p, cmp.experiment)));
+      return std::optional<Verdict>(
+          compare(cmp, find_row(rows, c, p, cmp.experiment),
+                  find_row(rows, ControllerKind::tustin, p, cmp.experiment)));
     });
     json.end_object();
   }

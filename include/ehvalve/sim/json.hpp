@@ -88,7 +88,8 @@ class JsonWriter {
         out_ += c;
       } else if (static_cast<unsigned char>(c) < 0x20) {
         char buffer[8];
-        std::snprintf(buffer, sizeof buffer, "\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
+        std::snprintf(buffer, sizeof buffer, "\\u%04x",
+                      static_cast<unsigned>(static_cast<unsigned char>(c)));
         out_ += buffer;
       } else {
         out_ += c;
