@@ -1,0 +1,128 @@
+#include <catch2/catch.hpp>
+#include <ehvalve/design/gain_design.hpp>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <complex>
+
+using ehvalve::DigitalGainTarget;
+using ehvalve::FlowRegion;
+using ehvalve::ValveParams;
+
+TEST_CASE("pole placement puts the reduced continuous loop's poles on the target", "[gain_design]") {
+  const ValveParams<double> valve{};
+  const auto v = ehvalve::linearise(valve, FlowRegion::inside_lap);
+  for (const double fn : {50.0, 55.0, 80.0}) {
+    DigitalGainTarget<double> target;
+    target.natural_frequency_hz = fn;
+    const auto g = ehvalve::design_digital_gains(v, target);
+    REQUIRE(g.validation.ok());
+    // The reduced model closed by the continuous equivalents of the sampled gains, states
+    // [c, x, ẋ, ∫e]: τ_L ċ = -c + b(k_i ∫e - k_p x - k_v ẋ - k_a ẍ), m ẍ = φc - βẋ - K_e x.
+    const double T = v.tick_s, tl = ehvalve::design_lag_s(v, true), b = g.length_to_current_a_per_m;
+    const double ki = g.integral / T, kp = g.proportional_slope, kv = g.rate * T, ka = g.acceleration * T * T;
+    const double m = v.mass_kg, beta = v.damping_n_s_per_m, ke = v.stiffness_n_per_m, phi = v.force_per_current_n_per_a;
+    // ẍ depends on c: substitute ẍ = (φc - βẋ - K_e x)/m in the current equation.
+    Eigen::Matrix4d a = Eigen::Matrix4d::Zero();
+    a(0, 0) = (-1 - b * ka * phi / m) / tl;
+    a(0, 1) = b * (-kp + ka * ke / m) / tl;
+    a(0, 2) = b * (-kv + ka * beta / m) / tl;
+    a(0, 3) = b * ki / tl;
+    a(1, 2) = 1;
+    a(2, 0) = phi / m;
+    a(2, 1) = -ke / m;
+    a(2, 2) = -beta / m;
+    a(3, 1) = -1;
+    const Eigen::EigenSolver<Eigen::Matrix4d> solver(a);
+    const auto poles = ehvalve::target_poles(target);
+    for (const auto& p : poles) {
+      double nearest = 1e30;
+      for (int k = 0; k < 4; ++k) nearest = std::min(nearest, std::abs(solver.eigenvalues()(k) - p));
+      REQUIRE(nearest < 1e-6 * std::abs(p));
+    }
+  }
+}
+
+TEST_CASE("the default design keeps GM ≥ 6 dB and PM ≥ 35° on the full sampled loop, 20 and 100 bar", "[gain_design]") {
+  for (const double bar : {20.0, 100.0}) {
+    const auto valve = ValveParams<double>{}.at_pressure_bar(bar);
+    const auto p = ehvalve::make_digital_controller_params(valve);
+    REQUIRE(p.validate().ok());
+    for (const auto region : {FlowRegion::inside_lap, FlowRegion::beyond_lap}) {
+      const auto c = ehvalve::check_digital_loop(ehvalve::linearise(valve, region), p);
+      REQUIRE(c.stable());
+      REQUIRE(c.gain_margin_db >= 6);
+      REQUIRE(c.phase_margin_deg >= 35);
+    }
+  }
+}
+
+TEST_CASE("the eigenvalue verdict and the Nyquist margins agree; design_for_margins finds the edge", "[gain_design]") {
+  const ValveParams<double> valve{};
+  const auto v = ehvalve::linearise(valve, FlowRegion::inside_lap);
+  for (const double fn : {45.0, 70.0, 100.0, 140.0}) {
+    DigitalGainTarget<double> t;
+    t.natural_frequency_hz = fn;
+    const auto c = ehvalve::check_digital_loop(v, ehvalve::make_digital_controller_params(valve, t));
+    // A stable loop has positive margins; an unstable one (L(z) open-loop stable) negative ones.
+    REQUIRE(c.stable() == (c.gain_margin_db > 0 && c.phase_margin_deg > 0));
+  }
+  ehvalve::Validation verdict;
+  const auto best = ehvalve::design_for_margins(valve, DigitalGainTarget<double>{}, {}, &verdict);
+  REQUIRE(verdict.ok());
+  auto faster = best;
+  faster.natural_frequency_hz *= 1.02;
+  const auto fail = ehvalve::check_digital_loop(v, ehvalve::make_digital_controller_params(valve, faster));
+  const auto pass = ehvalve::check_digital_loop(v, ehvalve::make_digital_controller_params(valve, best));
+  REQUIRE(pass.gain_margin_db >= 6);
+  REQUIRE(pass.phase_margin_deg >= 35);
+  REQUIRE((fail.gain_margin_db < 6 || fail.phase_margin_deg < 35 ||
+           ehvalve::check_digital_loop(ehvalve::linearise(valve, FlowRegion::beyond_lap),
+                                       ehvalve::make_digital_controller_params(valve, faster)).phase_margin_deg < 35 ||
+           ehvalve::check_digital_loop(ehvalve::linearise(valve, FlowRegion::beyond_lap),
+                                       ehvalve::make_digital_controller_params(valve, faster)).gain_margin_db < 6));
+}
+
+TEST_CASE("the linear reference response is delay-like and near unity with the model-inverse feedforward", "[gain_design]") {
+  const ValveParams<double> valve{};
+  const auto v = ehvalve::linearise(valve, FlowRegion::inside_lap);
+  const auto p = ehvalve::make_digital_controller_params(valve);
+  // At low frequency the integral holds the measured position: the true one is off by the
+  // sensor's gain error (+0.5 %), which the controller cannot know.
+  REQUIRE(std::abs(ehvalve::reference_to_position_response(v, p, 0.5)) == Approx(1 / 1.005).epsilon(5e-4));
+  for (const double f : {10.0, 30.0, 70.0, 100.0})
+    REQUIRE(std::abs(20 * std::log10(std::abs(ehvalve::reference_to_position_response(v, p, f)))) < 1.0);
+  // The eq. 31 form (K_dr cancelling the integral pole) is far slower at the same feedback.
+  DigitalGainTarget<double> t;
+  t.feedforward = ehvalve::ReferenceFeedforward::integral_zero;
+  const auto q = ehvalve::make_digital_controller_params(valve, t);
+  REQUIRE(std::abs(ehvalve::reference_to_position_response(v, q, 100.0)) < 0.5);
+}
+
+TEST_CASE("analogue emulation follows SPEC §4.3's formulas; b is K/φ, not Table 2's 0.035", "[gain_design]") {
+  const ValveParams<double> valve{};
+  const double b = valve.spool.current_per_position_a_per_m();
+  REQUIRE(ehvalve::design_digital_gains(ehvalve::linearise(valve, FlowRegion::inside_lap)).length_to_current_a_per_m ==
+          Approx(b).epsilon(1e-12));
+  const ehvalve::AnalogEmulationInputs<double> a{0.3, 4, 0.5, 4, 4, 2e-3, 1e-3, 0.2e-3};
+  const auto g = ehvalve::emulate_analog_gains(a, b, 3300.0, 1e-4);
+  const double G = 3300.0 / (4 * b);
+  REQUIRE(g.feedforward == Approx(0.3 * G));
+  REQUIRE(g.proportional_slope == Approx(4 * G));
+  REQUIRE(g.integral == Approx(0.5 * G * 1e-4 / 2e-3));
+  REQUIRE(g.rate == Approx(4 * G * 1e-3 / 1e-4));
+  REQUIRE(g.acceleration == Approx(4 * G * 1e-3 * 0.2e-3 / 1e-8));
+}
+
+TEST_CASE("K(z) has the integral's 1/δ at low frequency and matches V_px, V_pv, V_pa at high", "[gain_design]") {
+  const auto p = ehvalve::make_digital_controller_params(ValveParams<double>{});
+  const double k1 = std::abs(ehvalve::digital_feedback_response(p, 0.01));
+  const double k2 = std::abs(ehvalve::digital_feedback_response(p, 0.02));
+  REQUIRE(k1 / k2 == Approx(2).epsilon(1e-3));
+  const auto v = ehvalve::predictor_response(p.predictor, 2000.0, 1e-4);
+  const std::complex<double> expected =
+      282.0 / 3300.0 * ((p.law.proportional.outer_slope + p.law.integral / ehvalve::delta_at(2000.0, 1e-4)) * v.position +
+                        p.law.rate * v.rate + p.law.acceleration * v.acceleration);
+  REQUIRE(std::abs(ehvalve::digital_feedback_response(p, 2000.0) - expected) < 2e-3 * std::abs(expected));
+}
