@@ -6,6 +6,9 @@ include(Catch)
 add_library(ehvalve_test_support OBJECT support/test_main.cpp support/allocation_counter.cpp)
 target_link_libraries(ehvalve_test_support PUBLIC ehvalve::ehvalve Catch2::Catch2 ehvalve_warnings)
 target_include_directories(ehvalve_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# GCC 12 at -fsanitize reports false maybe-uninitialized warnings inside libstdc++'s std::function
+# as Catch2's main instantiates it; the warning stays on for every test and library header.
+set_source_files_properties(support/test_main.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
 # Eigen asserts if it would allocate while set_is_malloc_allowed(false) is in force.
 target_compile_definitions(ehvalve_test_support PUBLIC EIGEN_RUNTIME_NO_MALLOC
   EHVALVE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
