@@ -180,9 +180,10 @@ def fig13_psd(rep):
         for col, bar in enumerate(PRESSURES):
             a = axes[row, col]
             for c in CONTROLLERS:
-                psd = np.genfromtxt(rep.path("psd", f"{c}_{bar:g}bar_{experiment}.csv"), delimiter=",", names=True)
-                keep = psd["frequency_hz"] > 0
-                a.loglog(psd["frequency_hz"][keep], np.sqrt(psd["eta_psd_m2_per_hz"][keep]) * 1e6,
+                f, psd = np.loadtxt(rep.path("psd", f"{c}_{bar:g}bar_{experiment}.csv"), delimiter=",",
+                                    skiprows=1, usecols=(0, 1), unpack=True)
+                keep = f > 0
+                a.loglog(f[keep], np.sqrt(psd[keep]) * 1e6,
                          color=COLOURS[c], lw=0.8, label=c)
             a.axhline(0.04, color="black", ls=":", label="0.04 um/sqrt(Hz) (sensor noise)")
             a.set_title(f"Fig. 13: Welch PSD of eta_x, {label} 10 Hz, {bar} bar", fontsize=10)

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <charconv>
 #include <cmath>
 #include <complex>
 #include <concepts>
@@ -369,10 +370,11 @@ void write_sweep_points(JsonWriter& json, const Sweep<S>& sweep) {
 }
 
 namespace experiments_detail {
+// 9 significant digits (%.9g); to_chars, as the report writes millions of them.
 inline void append_number(std::string& out, double v) {
   char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.9g", v);
-  out += buffer;
+  const auto end = std::to_chars(buffer, buffer + sizeof buffer, v, std::chars_format::general, 9).ptr;
+  out.append(buffer, end);
 }
 }  // namespace experiments_detail
 
