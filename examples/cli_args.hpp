@@ -129,4 +129,16 @@ inline int fail(std::string_view tool, std::string_view message) {
   return buffer;
 }
 
+// Numbers formatted and separated, for tables ("0.4  0.4  0.04").
+template <class Range>
+[[nodiscard]] std::string join(const Range& values, std::string_view separator = "  ",
+                               int digits = 6) {
+  std::string s;
+  for (double v : values) {
+    if (!s.empty()) s += separator;
+    s += format(v, digits);
+  }
+  return s;
+}
+
 }  // namespace ehvalve::cli

@@ -207,15 +207,10 @@ int report_predictor(const CommonInputs& in, const std::vector<double>& ld,
     return 0;
   }
 
-  auto list = [](const auto& v) {
-    std::string s;
-    for (double x : v) s += (s.empty() ? "" : "  ") + format(x);
-    return s;
-  };
   std::printf("EMC state predictor, order %zu, tick %s s (f_max %s Hz)\n", N,
               format(in.tick_s).c_str(), format(f_max).c_str());
-  std::printf("  complementary eigenvalues gamma  %s\n", list(in.gamma).c_str());
-  std::printf("  coefficients c_%zu .. c_0         %s\n", N - 1, list(c_high_first).c_str());
+  std::printf("  complementary eigenvalues gamma  %s\n", join(in.gamma).c_str());
+  std::printf("  coefficients c_%zu .. c_0         %s\n", N - 1, join(c_high_first).c_str());
   std::printf("  gains   beta %s   l_a %s   m_a %s\n", format(g.beta).c_str(), format(g.l_a).c_str(),
               format(g.m_a).c_str());
   for (std::size_t k = 0; k < N - 3; ++k)
@@ -223,9 +218,15 @@ int report_predictor(const CommonInputs& in, const std::vector<double>& ld,
                 format(l_d[k]).c_str(), k, format(m_d[k]).c_str(), k, format(intervals[k].low).c_str(),
                 format(intervals[k].high).c_str());
   std::string eigs;
-  for (const auto& e : eig)
-    eigs += (eigs.empty() ? "" : "  ") + format(e.real()) +
-            (std::abs(e.imag()) > 0 ? (e.imag() > 0 ? "+" : "") + format(e.imag(), 2) + "j" : "");
+  for (const auto& e : eig) {
+    if (!eigs.empty()) eigs += "  ";
+    eigs += format(e.real());
+    if (std::abs(e.imag()) > 0) {
+      if (e.imag() > 0) eigs += '+';
+      eigs += format(e.imag(), 2);
+      eigs += 'j';
+    }
+  }
   std::printf("  eigenvalues of A                 %s\n", eigs.c_str());
   std::printf("  peak |V_px|                      %s at %s Hz  (<= V_p,max %s: %s)\n",
               format(check.peak.gain).c_str(), format(check.peak.frequency_hz).c_str(),
@@ -284,11 +285,7 @@ int report_bound(const CommonInputs& in) {
     return 0;
   }
   std::printf("Bandwidth ratio nu = f_v/f_max for V_p,max %s, alpha %s, gamma %s\n", format(vp).c_str(),
-              format(alpha).c_str(), [&] {
-                std::string s;
-                for (double x : in.gamma) s += (s.empty() ? "" : " ") + format(x);
-                return s;
-              }().c_str());
+              format(alpha).c_str(), join(in.gamma, " ").c_str());
   std::printf("  exact bound (SPEC §4.2, eqs. 24-25)   nu >= %s   (K_inf = %s%s)\n", format(nu_exact, 4).c_str(),
               format(k_infinity).c_str(), bode.minimum_phase ? " = c_{N-2}" : ", from the Bode integral: not minimum phase");
   std::printf("  paper's heuristic (eq. 29, rho <= 1)  nu >= %s   (assumes K_inf ~ (pi nu)^2, eq. 27)\n",
