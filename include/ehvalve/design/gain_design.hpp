@@ -13,12 +13,18 @@
 //   a4 s⁴ + ((m + τ_L β)/K_e + k_a) s³ + (β/K_e + τ_L + k_v) s² + (1 + k_p) s + k_i = 0,
 // and matching it with a4·Π(s - p_k) gives the four gains in closed form:
 //   k_a = a4·p3 - (m + τ_L·β)/K_e,  k_v = a4·p2 - β/K_e - τ_L,  k_p = a4·p1 - 1,  k_i = a4·p0.
-// The reference-to-position response is ((k_r + k_p)s + k_i)/(a4 Π(s - p_k)); k_r is chosen so
-// its zero cancels the integral pole p_i, k_r = k_i/|p_i| - k_p, leaving the three "dynamic"
-// poles, placed as a Bessel-like set (maximally flat delay) by default. In the sampled law
-// K_di = k_i·T, K_dv = k_v/T, K_da = k_a/T² (v̂ per tick, â per tick²), the K_dp slope is k_p and
-// K_dr = k_r. check_digital_loop() then closes the exact sampled loop (linear_valve.hpp) with the
-// predictor and the law and reports the spectral radius and the gain and phase margins.
+// The feedback poles are placed as a Bessel-like set (maximally flat delay) by default. In the
+// sampled law K_di = k_i·T, K_dv = k_v/T, K_da = k_a/T² (v̂ per tick, â per tick²), and the K_dp
+// slope is k_p. The reference then enters in one of two ways (ReferenceFeedforward):
+// - integral_zero (eq. 31 as printed): r → x is ((k_r + k_p)s + k_i)/(a4 Π(s - p_k)), and
+//   k_r = K_dr = k_i/|p_i| - k_p cancels the integral pole; tracking is then only as fast as the
+//   feedback, which the loop's delays cap near ω_n ≈ 2π·55 Hz: -6 dB at 100 Hz, 4-5 ms of delay;
+// - model_inverse (the default): K_dr = 1 and rate, acceleration and jerk feedforward that invert
+//   the lag and the spool, the feedback comparing x̂ with the reference delayed by τ + T + τ_s;
+//   r → x is then the reference filter times e^(-sτ) up to what the model misses.
+// check_digital_loop() closes the exact sampled loop (linear_valve.hpp) with the predictor and
+// the law and reports the spectral radius and the gain and phase margins; design_for_margins()
+// picks the fastest ω_n that keeps GM ≥ 6 dB and PM ≥ 35° inside and beyond the lap.
 #pragma once
 #include <algorithm>
 #include <array>
@@ -29,7 +35,6 @@
 #include <cstdint>
 #include <limits>
 #include <numbers>
-#include <vector>
 
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
@@ -102,7 +107,7 @@ template <std::floating_point S>
 }
 
 // Pole placement (method above) for the four closed-loop poles given as s-plane values; the
-// integral pole is poles[3] (real, negative) and is cancelled by the feedforward.
+// integral pole is poles[3] (real, negative), cancelled by K_dr under integral_zero.
 template <std::floating_point S>
 [[nodiscard]] DigitalGains<S> place_digital_gains(
     const LinearValve<S>& v, const std::array<std::complex<S>, 4>& poles, bool fold_delays = true,
