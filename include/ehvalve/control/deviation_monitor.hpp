@@ -1,0 +1,107 @@
+// Control-deviation monitor (issue 7 item 2): the measured position against the reference as the
+// loop is expected to follow it (delayed by the loop's delay, SPEC §5's τ_x), tripping when the
+// deviation stays outside a window for a given time. Firmware block: no heap, no libm.
+#pragma once
+#include <array>
+#include <concepts>
+#include <cstddef>
+
+#include <ehvalve/numeric.hpp>
+#include <ehvalve/plant/valve_params.hpp>
+#include <ehvalve/status.hpp>
+
+namespace ehvalve {
+
+// Default: ±3 % of the stroke X_max (SPEC §1's "p % stroke" is an amplitude p·X_max: 37.5 µm)
+// for 30 ms, against the reference delayed by 3 ms (the paper's delay).
+template <std::floating_point S>
+struct DeviationMonitorParams {
+  S tick_s = ValveParams<S>{}.tick_s;
+  S window_m = S(0.03) * SpoolParams<S>{}.max_position_m;
+  S trip_delay_s = S(30e-3);
+  S reference_delay_s = S(3e-3);
+
+  [[nodiscard]] constexpr Validation validate() const noexcept {
+    if (!is_finite(tick_s)) return reject(Status::not_finite, "tick_s");
+    if (!is_finite(window_m)) return reject(Status::not_finite, "window_m");
+    if (!is_finite(trip_delay_s)) return reject(Status::not_finite, "trip_delay_s");
+    if (!is_finite(reference_delay_s)) return reject(Status::not_finite, "reference_delay_s");
+    if (!(tick_s > S(0))) return reject(Status::out_of_range, "tick_s");
+    if (!(window_m > S(0))) return reject(Status::out_of_range, "window_m");
+    if (!(trip_delay_s >= S(0) && trip_delay_s <= S(1e6) * tick_s))
+      return reject(Status::out_of_range, "trip_delay_s");
+    if (!(reference_delay_s >= S(0))) return reject(Status::out_of_range, "reference_delay_s");
+    return {};
+  }
+  // The delays in ticks, rounded to the nearest.
+  [[nodiscard]] constexpr unsigned trip_ticks() const noexcept { return ticks_of(trip_delay_s); }
+  [[nodiscard]] constexpr unsigned reference_delay_ticks() const noexcept {
+    return ticks_of(reference_delay_s);
+  }
+
+ private:
+  [[nodiscard]] constexpr unsigned ticks_of(S seconds) const noexcept {
+    return static_cast<unsigned>(seconds / tick_s + S(0.5));
+  }
+};
+
+// update(r, y): d = y - r(i - D) with D = reference_delay_ticks; tripped() once |d| > window_m on
+// max(trip_ticks, 1) consecutive ticks (latched until reset). The delay line holds Capacity ticks;
+// validate(params) rejects a longer reference delay. reset(r) fills it with r (the start of a run).
+template <std::floating_point S, std::size_t Capacity = 128>
+class DeviationMonitor {
+ public:
+  using Params = DeviationMonitorParams<S>;
+
+  constexpr explicit DeviationMonitor(const Params& p) noexcept
+      : window_m_(p.window_m),
+        trip_ticks_(p.trip_ticks() > 0 ? p.trip_ticks() : 1U),  // at least the tick outside
+        delay_(p.reference_delay_ticks() < Capacity ? p.reference_delay_ticks() : Capacity - 1) {}
+
+  [[nodiscard]] static constexpr Validation validate(const Params& p) noexcept {
+    if (const auto v = p.validate(); !v) return v;
+    if (p.reference_delay_ticks() >= Capacity) return reject(Status::out_of_range, "reference_delay_s");
+    return {};
+  }
+
+  // Returns true while tripped.
+  constexpr bool update(S reference_m, S measured_m) noexcept {
+    line_[head_] = reference_m;
+    const std::size_t tail = head_ >= delay_ ? head_ - delay_ : head_ + Capacity - delay_;
+    head_ = head_ + 1 == Capacity ? 0 : head_ + 1;
+    deviation_m_ = measured_m - line_[tail];
+    if (!(abs_of(deviation_m_) <= window_m_)) {  // NaN counts as outside
+      if (outside_ticks_ < trip_ticks_) ++outside_ticks_;
+    } else {
+      outside_ticks_ = 0;
+    }
+    tripped_ = tripped_ || outside_ticks_ >= trip_ticks_;
+    return tripped_;
+  }
+
+  constexpr void reset(S reference_m) noexcept {
+    line_.fill(reference_m);
+    head_ = 0;
+    outside_ticks_ = 0;
+    deviation_m_ = S(0);
+    tripped_ = false;
+  }
+
+  [[nodiscard]] constexpr bool tripped() const noexcept { return tripped_; }
+  [[nodiscard]] constexpr S deviation_m() const noexcept { return deviation_m_; }
+  [[nodiscard]] constexpr unsigned outside_ticks() const noexcept { return outside_ticks_; }
+
+ private:
+  [[nodiscard]] static constexpr S abs_of(S v) noexcept { return v < S(0) ? -v : v; }
+
+  S window_m_;
+  unsigned trip_ticks_;
+  std::size_t delay_;
+  std::array<S, Capacity> line_{};
+  std::size_t head_ = 0;
+  unsigned outside_ticks_ = 0;
+  S deviation_m_ = S(0);
+  bool tripped_ = false;
+};
+
+}  // namespace ehvalve

@@ -1,0 +1,87 @@
+#include <catch2/catch.hpp>
+#include <ehvalve/control/deviation_monitor.hpp>
+
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "support/allocation_counter.hpp"
+
+using ehvalve::DeviationMonitor;
+using ehvalve::DeviationMonitorParams;
+
+TEMPLATE_TEST_CASE("defaults: ±3 % of X_max for 30 ms against the reference 3 ms late", "[deviation_monitor]",
+                   float, double) {
+  using S = TestType;
+  const DeviationMonitorParams<S> p;
+  REQUIRE(p.validate().ok());
+  REQUIRE(p.window_m == Approx(37.5e-6));
+  REQUIRE(p.trip_ticks() == 300U);
+  REQUIRE(p.reference_delay_ticks() == 30U);
+}
+
+TEMPLATE_TEST_CASE("a deviation outside the window trips after exactly trip_ticks ticks", "[deviation_monitor]",
+                   float, double) {
+  using S = TestType;
+  const DeviationMonitorParams<S> p;
+  DeviationMonitor<S> m(p);
+  m.reset(S(0));
+  unsigned first = 0;
+  for (unsigned k = 1; k <= 400 && first == 0; ++k)
+    if (m.update(S(0), S(40e-6))) first = k;
+  REQUIRE(first == p.trip_ticks());
+  REQUIRE(m.tripped());
+  REQUIRE(m.update(S(0), S(0)));  // latched until reset
+  m.reset(S(0));
+  REQUIRE(!m.tripped());
+}
+
+TEMPLATE_TEST_CASE("one tick back inside the window restarts the count", "[deviation_monitor]", float, double) {
+  using S = TestType;
+  DeviationMonitor<S> m(DeviationMonitorParams<S>{});
+  m.reset(S(0));
+  for (unsigned k = 0; k < 3000; ++k) REQUIRE(!m.update(S(0), k % 299 == 0 ? S(0) : S(-1e-4)));
+}
+
+TEMPLATE_TEST_CASE("the measurement is compared with the reference as delayed by the loop", "[deviation_monitor]",
+                   float, double) {
+  using S = TestType;
+  const DeviationMonitorParams<S> p;
+  DeviationMonitor<S> m(p);
+  m.reset(S(0));
+  // A ramp followed with exactly the reference delay: zero deviation, although r - y is 105 µm.
+  const S slope = S(35e-3) * p.tick_s;  // 35 mm/s: a 70 % triangle at 10 Hz
+  const auto d = static_cast<int>(p.reference_delay_ticks());
+  for (int k = 0; k < 1000; ++k) {
+    const S r = slope * static_cast<S>(k);
+    const S y = k >= d ? slope * static_cast<S>(k - d) : S(0);
+    REQUIRE(!m.update(r, y));
+    REQUIRE(std::abs(m.deviation_m()) <= S(1e-9));
+  }
+}
+
+TEMPLATE_TEST_CASE("a NaN deviation counts as outside; validate() names the bad field", "[deviation_monitor]",
+                   float, double) {
+  using S = TestType;
+  DeviationMonitorParams<S> p;
+  p.trip_delay_s = S(0);  // trips on the first tick outside
+  DeviationMonitor<S> m(p);
+  m.reset(S(0));
+  REQUIRE(!m.update(S(0), S(0)));
+  REQUIRE(m.update(S(0), std::numeric_limits<S>::quiet_NaN()));
+  using P = DeviationMonitorParams<S>;
+  auto field = [](auto edit) {
+    P q;
+    edit(q);
+    return std::string(DeviationMonitor<S>::validate(q).field);
+  };
+  REQUIRE(field([](P& q) { q.window_m = S(0); }) == "window_m");
+  REQUIRE(field([](P& q) { q.tick_s = std::numeric_limits<S>::infinity(); }) == "tick_s");
+  REQUIRE(field([](P& q) { q.trip_delay_s = S(-1); }) == "trip_delay_s");
+  REQUIRE(field([](P& q) { q.reference_delay_s = S(0.1); }) == "reference_delay_s");  // > 128 ticks
+  REQUIRE(ehvalve::test::allocations_during([] {
+            DeviationMonitor<S> n(DeviationMonitorParams<S>{});
+            n.reset(S(0));
+            for (int k = 0; k < 1000; ++k) (void)n.update(S(1e-6) * static_cast<S>(k), S(0));
+          }) == 0);
+}
