@@ -1,0 +1,229 @@
+#include <catch2/catch.hpp>
+#include <ehvalve/control/supervisor.hpp>
+#include <ehvalve/design/gain_design.hpp>
+
+#include <limits>
+#include <random>
+#include <string>
+
+#include "support/allocation_counter.hpp"
+
+using ehvalve::DeviceState;
+using ehvalve::Fault;
+using ehvalve::Supervisor;
+using ehvalve::SupervisorParams;
+
+namespace {
+template <class S>
+const ehvalve::PositionControllerParams<S, 4>& design() {
+  static const auto p = ehvalve::make_digital_controller_params(ehvalve::ValveParams<S>{});
+  return p;
+}
+// The sensor voltage of a position as the controller's input stage reads it.
+template <class S>
+S volts(S x_m) {
+  return design<S>().input.sensor_gain_v_per_m * x_m + design<S>().input.sensor_bias_v;
+}
+// Bit-for-bit the same output (exact comparison without -Wfloat-equal).
+template <class S>
+bool identical(S a, S b) {
+  return !(a < b) && !(a > b);
+}
+template <class S>
+constexpr S not_a_number = std::numeric_limits<S>::quiet_NaN();
+}  // namespace
+
+TEMPLATE_TEST_CASE("init -> disabled on the first valid reading; init -> fault on an invalid one",
+                   "[supervisor]", float, double) {
+  using S = TestType;
+  Supervisor<S> a(SupervisorParams<S>{}, design<S>());
+  REQUIRE(a.validation().ok());
+  REQUIRE(a.state() == DeviceState::init);
+  REQUIRE(!a.enable());  // refused before the sensor has been seen
+  REQUIRE(identical(a.step(S(0), volts(S(-2.5e-3))), S(0)));
+  REQUIRE(a.state() == DeviceState::disabled);
+
+  Supervisor<S> b(SupervisorParams<S>{}, design<S>());
+  REQUIRE(identical(b.step(S(0), S(10)), S(0)));  // open LVDT: saturated
+  REQUIRE(b.state() == DeviceState::fault);
+  REQUIRE(b.fault() == Fault::sensor_at_rail);
+}
+
+TEMPLATE_TEST_CASE("disabled -> active is bumpless; active -> hold freezes the reference; hold -> active; disable",
+                   "[supervisor]", float, double) {
+  using S = TestType;
+  SupervisorParams<S> sp;
+  sp.fail_safe_current_a = S(0.4);
+  Supervisor<S> s(sp, design<S>());
+  (void)s.step(S(0), volts(S(-2.5e-3)));
+  REQUIRE(s.state() == DeviceState::disabled);
+  REQUIRE(s.output_a() == Approx(0.4));
+  REQUIRE(s.enable());
+  REQUIRE(s.state() == DeviceState::active);
+  const S first = s.step(S(0), volts(S(-2.5e-3)));
+  REQUIRE(first == Approx(0.4).epsilon(1e-4));  // the integral preset to the current being output
+  for (int k = 0; k < 50; ++k) (void)s.step(S(0), volts(S(-2.5e-3)));
+  REQUIRE(s.output_a() > S(0.5));  // the loop acts: the spool is 2.5 mm short of the reference
+
+  REQUIRE(s.hold());
+  REQUIRE(s.state() == DeviceState::hold);
+  // In hold, a new reference does not reach the controller: the same output as with the old one.
+  Supervisor<S> twin = s;
+  const S held = s.step(S(1e-3), volts(S(-2.5e-3)));
+  REQUIRE(identical(held, twin.step(S(0), volts(S(-2.5e-3)))));
+  REQUIRE(s.enable());
+  REQUIRE(s.state() == DeviceState::active);
+  REQUIRE(s.disable());
+  REQUIRE(s.state() == DeviceState::disabled);
+  REQUIRE(s.step(S(0), volts(S(-2.5e-3))) == Approx(0.4));
+}
+
+TEMPLATE_TEST_CASE("disabled -> hold closes the loop on the measured position", "[supervisor]", float, double) {
+  using S = TestType;
+  Supervisor<S> s(SupervisorParams<S>{}, design<S>());
+  (void)s.step(S(0), volts(S(1e-4)));
+  REQUIRE(s.hold());
+  REQUIRE(s.state() == DeviceState::hold);
+  Supervisor<S> twin = s;
+  // Held at the measured 0.1 mm: the commanded reference does not matter.
+  for (int k = 0; k < 100; ++k) REQUIRE(identical(s.step(S(1e-3), volts(S(1e-4))), twin.step(S(-1e-3), volts(S(1e-4)))));
+}
+
+TEMPLATE_TEST_CASE("an invalid reading is coasted over for coast_ticks, then the fault latches at the fail-safe current",
+                   "[supervisor]", float, double) {
+  using S = TestType;
+  const SupervisorParams<S> sp;
+  Supervisor<S> s(sp, design<S>());
+  s.reset_bumpless(S(0), volts(S(0)), S(1.6));
+  REQUIRE(s.state() == DeviceState::active);
+  for (int k = 0; k < 20; ++k) (void)s.step(S(0), volts(S(0)));
+  SECTION("a burst shorter than coast_ticks: the loop resumes, no fault") {
+    for (unsigned k = 0; k < sp.coast_ticks; ++k) {
+      const S i = s.step(S(0), not_a_number<S>);
+      REQUIRE(s.state() == DeviceState::active);
+      REQUIRE(s.coasted_ticks() == k + 1);
+      REQUIRE(i > S(1.0));  // coasting on the prediction keeps holding, not dropping the spool
+    }
+    (void)s.step(S(0), volts(S(0)));
+    REQUIRE(s.coasted_ticks() == 0);
+    REQUIRE(s.fault() == Fault::none);
+  }
+  SECTION("one tick more: fault, fail-safe current, latched until clear_fault()") {
+    for (unsigned k = 0; k < sp.coast_ticks; ++k) (void)s.step(S(0), std::numeric_limits<S>::infinity());
+    REQUIRE(s.state() == DeviceState::active);
+    REQUIRE(identical(s.step(S(0), not_a_number<S>), sp.fail_safe_current_a));
+    REQUIRE(s.state() == DeviceState::fault);
+    REQUIRE(s.fault() == Fault::sensor_not_finite);
+    for (int k = 0; k < 10; ++k) REQUIRE(identical(s.step(S(0), volts(S(0))), S(0)));
+    REQUIRE(s.state() == DeviceState::fault);
+    REQUIRE(!s.enable());
+    REQUIRE(s.clear_fault());
+    REQUIRE(s.state() == DeviceState::init);
+    REQUIRE(s.fault() == Fault::none);
+    (void)s.step(S(0), volts(S(0)));
+    REQUIRE(s.state() == DeviceState::disabled);
+    REQUIRE(s.enable());
+  }
+}
+
+TEMPLATE_TEST_CASE("a stuck sensor and a lasting deviation latch their faults", "[supervisor]", float, double) {
+  using S = TestType;
+  SupervisorParams<S> sp;
+  Supervisor<S> s(sp, design<S>());
+  s.reset_bumpless(S(0), volts(S(0)), S(1.5));
+  SECTION("stuck: the reading frozen while the reference (and so the current) moves") {
+    int ticks = 0;
+    while (s.state() == DeviceState::active && ticks < 1000) {
+      (void)s.step(S(5e-4) * static_cast<S>(ticks % 2 == 0), volts(S(0)));  // a 0.5 mm square at 5 kHz
+      ++ticks;
+    }
+    REQUIRE(s.fault() == Fault::sensor_stuck);
+    REQUIRE(ticks <= static_cast<int>(sp.measurement.stuck_ticks) + 5);
+  }
+  SECTION("deviation: the measurement 0.1 mm off for 30 ms, noise moving it") {
+    int ticks = 0;
+    while (s.state() == DeviceState::active && ticks < 1000) {
+      (void)s.step(S(0), volts(S(1e-4) + S(1e-6) * static_cast<S>(ticks % 3)));
+      ++ticks;
+    }
+    REQUIRE(s.fault() == Fault::control_deviation);
+    REQUIRE(ticks == static_cast<int>(sp.deviation.trip_ticks()));
+  }
+}
+
+TEMPLATE_TEST_CASE("a reference outside the stroke is clamped and reported; a NaN one holds the last", "[supervisor]",
+                   float, double) {
+  using S = TestType;
+  const SupervisorParams<S> sp;
+  Supervisor<S> s(sp, design<S>());
+  Supervisor<S> at_stop(sp, design<S>());
+  s.reset_bumpless(S(0), volts(S(0)), S(1.5));
+  at_stop.reset_bumpless(S(0), volts(S(0)), S(1.5));
+  REQUIRE(identical(s.step(S(5e-3), volts(S(0))), at_stop.step(sp.max_position_m, volts(S(0)))));
+  REQUIRE(s.reference_status() == ehvalve::ReferenceStatus::clamped);
+  REQUIRE(at_stop.reference_status() == ehvalve::ReferenceStatus::ok);
+  REQUIRE(identical(s.step(not_a_number<S>, volts(S(0))), at_stop.step(sp.max_position_m, volts(S(0)))));
+  REQUIRE(s.reference_status() == ehvalve::ReferenceStatus::not_finite);
+  (void)s.step(S(-1), volts(S(0)));
+  REQUIRE(s.reference_status() == ehvalve::ReferenceStatus::clamped);
+}
+
+TEMPLATE_TEST_CASE("invalid parameters: validate() names the field and the device stays in fault", "[supervisor]",
+                   float, double) {
+  using S = TestType;
+  using P = SupervisorParams<S>;
+  auto field = [](auto edit) {
+    P p;
+    edit(p);
+    return std::string(Supervisor<S>::validate(p, design<S>()).field);
+  };
+  REQUIRE(field([](P& p) { p.fail_safe_current_a = S(4); }) == "fail_safe_current_a");  // above I_max
+  REQUIRE(field([](P& p) { p.fail_safe_current_a = S(-1); }) == "fail_safe_current_a");
+  REQUIRE(field([](P& p) { p.max_position_m = p.min_position_m; }) == "min_position_m");
+  REQUIRE(field([](P& p) { p.deviation.tick_s = S(1e-3); }) == "deviation.tick_s");
+  REQUIRE(field([](P& p) { p.measurement.stuck_current_a = not_a_number<S>; }) == "stuck_current_a");
+  REQUIRE(field([](P& p) { p.coast_ticks = 1000000; }) == "coast_ticks");
+  auto bad_design = design<S>();
+  bad_design.predictor.beta = S(3);
+  REQUIRE(std::string(Supervisor<S>::validate(P{}, bad_design).field) == "beta");
+
+  P p;
+  p.fail_safe_current_a = S(7);
+  Supervisor<S> s(p, design<S>());
+  REQUIRE(s.state() == DeviceState::fault);
+  REQUIRE(s.fault() == Fault::invalid_parameters);
+  REQUIRE(!s.clear_fault());
+  s.reset_bumpless(S(0), volts(S(0)), S(1.5));
+  REQUIRE(s.state() == DeviceState::fault);
+  REQUIRE(identical(s.step(S(0), volts(S(0))), S(3)));  // the fail-safe current clamped to I_max
+}
+
+TEMPLATE_TEST_CASE("random inputs with NaN and inf, random commands: I_ref in [0, I_max], zero heap",
+                   "[supervisor]", float, double) {
+  using S = TestType;
+  const auto& params = design<S>();
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::uniform_int_distribution<int> pick(0, 99);
+  const S specials[] = {not_a_number<S>, std::numeric_limits<S>::infinity(), -std::numeric_limits<S>::infinity(),
+                        std::numeric_limits<S>::max(), -std::numeric_limits<S>::max(), S(10), S(-10)};
+  int states[5] = {};
+  const std::size_t allocations = ehvalve::test::allocations_during([&] {
+    Supervisor<S> s(SupervisorParams<S>{}, params);
+    for (int k = 0; k < 200000; ++k) {
+      const int c = pick(rng);
+      if (c == 0) (void)s.enable();
+      if (c == 1) (void)s.hold();
+      if (c == 2 && pick(rng) < 20) (void)s.disable();
+      if (c == 3) (void)s.clear_fault();
+      states[static_cast<int>(s.state())] += 1;  // init only lasts from clear_fault() to the tick
+      const S r = pick(rng) < 3 ? specials[pick(rng) % 7] : static_cast<S>(3e-3 * u(rng));
+      const S v = pick(rng) < 3 ? specials[pick(rng) % 7] : static_cast<S>(2 + 6 * u(rng));  // inside the range
+      const S i = s.step(r, v);
+      REQUIRE(i >= S(0));
+      REQUIRE(i <= params.law.max_current_a);
+    }
+  });
+  REQUIRE(allocations == 0);
+  for (const int n : states) REQUIRE(n > 0);  // every state visited
+}
