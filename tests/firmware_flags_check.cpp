@@ -7,3 +7,5 @@
 
 // Instantiate the firmware blocks in float so that their bodies are compiled too.
 template class ehvalve::EmcPredictor<float, 4>;
+template class ehvalve::PositionController<float, 4>;
+template class ehvalve::TustinPidd2<float>;

@@ -10,6 +10,8 @@
 
 // Design maths.
 #include <ehvalve/design/analog_design.hpp>
+#include <ehvalve/design/digital_response.hpp>
+#include <ehvalve/design/gain_design.hpp>
 #include <ehvalve/design/linear_valve.hpp>
 #include <ehvalve/design/predictor_design.hpp>
 
@@ -28,5 +30,6 @@
 
 // Host-side simulation and metrics.
 #include <ehvalve/sim/closed_loop.hpp>
+#include <ehvalve/sim/json.hpp>
 #include <ehvalve/sim/metrics.hpp>
 #include <ehvalve/sim/reference.hpp>
