@@ -13,18 +13,8 @@ case "${1:-}" in
   *) echo "usage: $0 [--report]" >&2; exit 2 ;;
 esac
 
-packages=(cmake ninja-build g++ libeigen3-dev python3 gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib
-          libnewlib-arm-none-eabi qemu-system-arm)
-missing=()
-for p in "${packages[@]}"; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
-done
-if ((${#missing[@]})); then
-  echo "installing: ${missing[*]}"
-  export DEBIAN_FRONTEND=noninteractive
-  apt-get update -qq
-  apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
-fi
+bash tools/install-deps.sh gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib libnewlib-arm-none-eabi \
+  qemu-system-arm
 
 build=build/firmware
 image=$build/ehvalve-fw.elf

@@ -7,13 +7,14 @@ cmake_minimum_required(VERSION 3.20)
 # Tolerances. The two builds run the same float code and differ only in the rounding of a few
 # operations: the target fuses a*b + c into one vfma (one rounding less), and newlib's expf,
 # sinf, cosf in the plant may differ from glibc's by an ulp. Stick-slip friction and the dead
-# band amplify such 1e-7 relative differences, but the stable loop keeps them bounded: from
-# commit 61f598f on, the largest seen (printed below as "largest difference") were 6 to 18 nm in
-# position and 0.13 to 0.17 mA in current. The controller's gain from a position perturbation to I_ref is about
-# 3e4 A/m (its rate and acceleration terms), which is why currents differ more. The bounds are
-# five to fifteen times the largest seen and still a hundred times below what a real fault
-# produces (the 10 µm residual requirement; a wrong sign, gain or skipped tick moves positions by
-# tens of µm and currents by hundreds of mA).
+# band amplify such 1e-7 relative differences, but the stable loop keeps them bounded. Positions
+# are compared tick by tick; currents as means over each print window, because the play-inverse
+# compensation toggles I_ref by up to w = 0.3 A with the sensor noise (a single tick's current
+# is chaotic in the last bits, its mean is not). The largest differences seen with the default
+# design (printed below as "largest difference") were 22 nm in position and 34 µA in the window
+# means. The bounds are four to seventy times those and still a hundred times below what a real
+# fault produces (the 10 µm residual requirement; a wrong sign, gain or skipped tick moves
+# positions by tens of µm and currents by hundreds of mA).
 set(tolerance_nm 100)    # positions, nm (stroke -2.5 .. +1.25 mm)
 set(tolerance_ua 2500)   # currents, µA (range 0 .. 3 A)
 

@@ -38,16 +38,25 @@ class Report {
  public:
   explicit Report(Write write) noexcept : write_(write) {}
 
+  // Positions are printed as sampled; currents as their mean over the print window, because the
+  // play-inverse compensation toggles I_ref by up to w = 0.3 A with the sensor noise, so one
+  // tick's current is chaotic in the last bits of the measurement while its mean is not.
   void record(const ehvalve::TickSample<float>& s) noexcept {
     const float error = s.x_m - s.r_m;
     sum_square_error_ += error * error;
     sum_position_ += s.x_m;
     sum_current_ += s.i_ref_a;
+    window_reference_a_ += s.i_ref_a;
+    window_coil_a_ += s.i_a;
     if (++count_ % print_every == 0) {
+      const float n = static_cast<float>(print_every);
       write_(line_.text("tick=").integer(static_cast<std::int32_t>(count_ - 1))
                  .field("reference_nm", s.r_m, nm).field("position_nm", s.x_m, nm)
-                 .field("measured_nm", s.y_m, nm).field("current_reference_ua", s.i_ref_a, ua)
-                 .field("coil_current_ua", s.i_a, ua).finish());
+                 .field("measured_nm", s.y_m, nm)
+                 .field("window_mean_current_reference_ua", window_reference_a_ / n, ua)
+                 .field("window_mean_coil_current_ua", window_coil_a_ / n, ua).finish());
+      window_reference_a_ = 0.0f;
+      window_coil_a_ = 0.0f;
     }
   }
 
@@ -66,6 +75,8 @@ class Report {
   float sum_square_error_ = 0.0f;
   float sum_position_ = 0.0f;
   float sum_current_ = 0.0f;
+  float window_reference_a_ = 0.0f;
+  float window_coil_a_ = 0.0f;
 };
 
 }  // namespace
@@ -73,12 +84,8 @@ class Report {
 int run_scenario(Write write) noexcept {
   TextLine line;
   const ehvalve::ValveParams<float> valve{};
-  // A 60 Hz closed-loop target instead of the default 160 Hz: at commit 61f598f the default fails
-  // check_digital_loop (spectral radius 1.06) and the loop rails between 0 and 3 A, where the
-  // last-bit differences between the two builds grow chaotically; 60 Hz passes it (0.984).
-  ehvalve::DigitalGainTarget<float> target;
-  target.natural_frequency_hz = 60.0f;
-  const auto params = ehvalve::make_digital_controller_params(valve, target);
+  // The library's default design for the nominal valve, computed on the target in float.
+  const auto params = ehvalve::make_digital_controller_params(valve);
   if (const auto v = params.validate(); !v) {
     write(line.text("controller design rejected: ").text(v.field).finish());
     return 1;
