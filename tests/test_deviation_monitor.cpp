@@ -10,14 +10,14 @@
 using ehvalve::DeviationMonitor;
 using ehvalve::DeviationMonitorParams;
 
-TEMPLATE_TEST_CASE("defaults: ±3 % of X_max for 30 ms against the reference 3 ms late", "[deviation_monitor]",
+TEMPLATE_TEST_CASE("defaults: ±3 % of X_max for 30 ms against the reference 1.5 ms late", "[deviation_monitor]",
                    float, double) {
   using S = TestType;
   const DeviationMonitorParams<S> p;
   REQUIRE(p.validate().ok());
   REQUIRE(p.window_m == Approx(37.5e-6));
   REQUIRE(p.trip_ticks() == 300U);
-  REQUIRE(p.reference_delay_ticks() == 30U);
+  REQUIRE(p.reference_delay_ticks() == 15U);
 }
 
 TEMPLATE_TEST_CASE("a deviation outside the window trips after exactly trip_ticks ticks", "[deviation_monitor]",
@@ -26,6 +26,8 @@ TEMPLATE_TEST_CASE("a deviation outside the window trips after exactly trip_tick
   const DeviationMonitorParams<S> p;
   DeviationMonitor<S> m(p);
   m.reset(S(0));
+  REQUIRE(!m.update(S(0), S(0)));  // inside once: armed
+  REQUIRE(m.armed());
   unsigned first = 0;
   for (unsigned k = 1; k <= 400 && first == 0; ++k)
     if (m.update(S(0), S(40e-6))) first = k;
@@ -34,6 +36,18 @@ TEMPLATE_TEST_CASE("a deviation outside the window trips after exactly trip_tick
   REQUIRE(m.update(S(0), S(0)));  // latched until reset
   m.reset(S(0));
   REQUIRE(!m.tripped());
+}
+
+TEMPLATE_TEST_CASE("after reset, a deviation that never enters the window trips settle + trip ticks later",
+                   "[deviation_monitor]", float, double) {
+  using S = TestType;
+  const DeviationMonitorParams<S> p;
+  DeviationMonitor<S> m(p);
+  m.reset(S(0));
+  unsigned first = 0;
+  for (unsigned k = 1; k <= 2000 && first == 0; ++k)
+    if (m.update(S(0), S(-2.5e-3))) first = k;  // the spool left on its rest stop
+  REQUIRE(first == p.settle_ticks() + p.trip_ticks() - 1);  // the arming tick counts as outside
 }
 
 TEMPLATE_TEST_CASE("one tick back inside the window restarts the count", "[deviation_monitor]", float, double) {
@@ -65,6 +79,7 @@ TEMPLATE_TEST_CASE("a NaN deviation counts as outside; validate() names the bad 
   using S = TestType;
   DeviationMonitorParams<S> p;
   p.trip_delay_s = S(0);  // trips on the first tick outside
+  p.settle_s = S(0);      // armed at once
   DeviationMonitor<S> m(p);
   m.reset(S(0));
   REQUIRE(!m.update(S(0), S(0)));
@@ -79,6 +94,7 @@ TEMPLATE_TEST_CASE("a NaN deviation counts as outside; validate() names the bad 
   REQUIRE(field([](P& q) { q.tick_s = std::numeric_limits<S>::infinity(); }) == "tick_s");
   REQUIRE(field([](P& q) { q.trip_delay_s = S(-1); }) == "trip_delay_s");
   REQUIRE(field([](P& q) { q.reference_delay_s = S(0.1); }) == "reference_delay_s");  // > 128 ticks
+  REQUIRE(field([](P& q) { q.settle_s = S(-1); }) == "settle_s");
   REQUIRE(ehvalve::test::allocations_during([] {
             DeviationMonitor<S> n(DeviationMonitorParams<S>{});
             n.reset(S(0));

@@ -140,14 +140,14 @@ TEMPLATE_TEST_CASE("a stuck sensor and a lasting deviation latch their faults", 
     REQUIRE(s.fault() == Fault::sensor_stuck);
     REQUIRE(ticks <= static_cast<int>(sp.measurement.stuck_ticks) + 5);
   }
-  SECTION("deviation: the measurement 0.1 mm off for 30 ms, noise moving it") {
+  SECTION("deviation: the measurement 0.1 mm off for 30 ms (after 5 ticks on target), noise moving it") {
     int ticks = 0;
     while (s.state() == DeviceState::active && ticks < 1000) {
-      (void)s.step(S(0), volts(S(1e-4) + S(1e-6) * static_cast<S>(ticks % 3)));
+      (void)s.step(S(0), volts(ticks < 5 ? S(0) : S(1e-4) + S(1e-6) * static_cast<S>(ticks % 3)));
       ++ticks;
     }
     REQUIRE(s.fault() == Fault::control_deviation);
-    REQUIRE(ticks == static_cast<int>(sp.deviation.trip_ticks()));
+    REQUIRE(ticks == 5 + static_cast<int>(sp.deviation.trip_ticks()));
   }
 }
 

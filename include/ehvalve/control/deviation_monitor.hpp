@@ -13,13 +13,18 @@
 namespace ehvalve {
 
 // Default: ±3 % of the stroke X_max (SPEC §1's "p % stroke" is an amplitude p·X_max: 37.5 µm)
-// for 30 ms, against the reference delayed by 3 ms (the paper's delay).
+// for 30 ms, against the reference delayed by 1.5 ms: the measured delay of the default design
+// (max |y - r(t - 1.5 ms)| = 16 µm on a 70 % triangle at 10 Hz; 69 µm with the paper's 3 ms).
+// Set reference_delay_s to the τ_x of the design in use.
 template <std::floating_point S>
 struct DeviationMonitorParams {
   S tick_s = ValveParams<S>{}.tick_s;
   S window_m = S(0.03) * SpoolParams<S>{}.max_position_m;
   S trip_delay_s = S(30e-3);
-  S reference_delay_s = S(3e-3);
+  S reference_delay_s = S(1.5e-3);
+  // After reset the count starts once the deviation has first been inside the window, or after
+  // settle_s: a start from the rest stop (2.5 mm away) takes ~25 ms to arrive.
+  S settle_s = S(0.1);
 
   [[nodiscard]] constexpr Validation validate() const noexcept {
     if (!is_finite(tick_s)) return reject(Status::not_finite, "tick_s");
@@ -30,11 +35,14 @@ struct DeviationMonitorParams {
     if (!(window_m > S(0))) return reject(Status::out_of_range, "window_m");
     if (!(trip_delay_s >= S(0) && trip_delay_s <= S(1e6) * tick_s))
       return reject(Status::out_of_range, "trip_delay_s");
+    if (!is_finite(settle_s)) return reject(Status::not_finite, "settle_s");
     if (!(reference_delay_s >= S(0))) return reject(Status::out_of_range, "reference_delay_s");
+    if (!(settle_s >= S(0) && settle_s <= S(1e6) * tick_s)) return reject(Status::out_of_range, "settle_s");
     return {};
   }
   // The delays in ticks, rounded to the nearest.
   [[nodiscard]] constexpr unsigned trip_ticks() const noexcept { return ticks_of(trip_delay_s); }
+  [[nodiscard]] constexpr unsigned settle_ticks() const noexcept { return ticks_of(settle_s); }
   [[nodiscard]] constexpr unsigned reference_delay_ticks() const noexcept {
     return ticks_of(reference_delay_s);
   }
@@ -46,8 +54,9 @@ struct DeviationMonitorParams {
 };
 
 // update(r, y): d = y - r(i - D) with D = reference_delay_ticks; tripped() once |d| > window_m on
-// max(trip_ticks, 1) consecutive ticks (latched until reset). The delay line holds Capacity ticks;
-// validate(params) rejects a longer reference delay. reset(r) fills it with r (the start of a run).
+// max(trip_ticks, 1) consecutive ticks (latched until reset), counted once armed: from the first
+// tick inside the window after reset(r), or settle_ticks after it. The delay line holds Capacity
+// ticks; validate(params) rejects a longer reference delay. reset(r) fills it with r.
 template <std::floating_point S, std::size_t Capacity = 128>
 class DeviationMonitor {
  public:
@@ -56,6 +65,7 @@ class DeviationMonitor {
   constexpr explicit DeviationMonitor(const Params& p) noexcept
       : window_m_(p.window_m),
         trip_ticks_(p.trip_ticks() > 0 ? p.trip_ticks() : 1U),  // at least the tick outside
+        settle_ticks_(p.settle_ticks()),
         delay_(p.reference_delay_ticks() < Capacity ? p.reference_delay_ticks() : Capacity - 1) {}
 
   [[nodiscard]] static constexpr Validation validate(const Params& p) noexcept {
@@ -70,7 +80,12 @@ class DeviationMonitor {
     const std::size_t tail = head_ >= delay_ ? head_ - delay_ : head_ + Capacity - delay_;
     head_ = head_ + 1 == Capacity ? 0 : head_ + 1;
     deviation_m_ = measured_m - line_[tail];
-    if (!(abs_of(deviation_m_) <= window_m_)) {  // NaN counts as outside
+    const bool inside = abs_of(deviation_m_) <= window_m_;  // NaN counts as outside
+    if (!armed_) {
+      armed_ = inside || ++since_reset_ >= settle_ticks_;
+      if (!armed_) return false;
+    }
+    if (!inside) {
       if (outside_ticks_ < trip_ticks_) ++outside_ticks_;
     } else {
       outside_ticks_ = 0;
@@ -85,23 +100,29 @@ class DeviationMonitor {
     outside_ticks_ = 0;
     deviation_m_ = S(0);
     tripped_ = false;
+    armed_ = false;
+    since_reset_ = 0;
   }
 
   [[nodiscard]] constexpr bool tripped() const noexcept { return tripped_; }
   [[nodiscard]] constexpr S deviation_m() const noexcept { return deviation_m_; }
   [[nodiscard]] constexpr unsigned outside_ticks() const noexcept { return outside_ticks_; }
+  [[nodiscard]] constexpr bool armed() const noexcept { return armed_; }
 
  private:
   [[nodiscard]] static constexpr S abs_of(S v) noexcept { return v < S(0) ? -v : v; }
 
   S window_m_;
   unsigned trip_ticks_;
+  unsigned settle_ticks_;
   std::size_t delay_;
   std::array<S, Capacity> line_{};
   std::size_t head_ = 0;
   unsigned outside_ticks_ = 0;
   S deviation_m_ = S(0);
   bool tripped_ = false;
+  bool armed_ = false;
+  unsigned since_reset_ = 0;
 };
 
 }  // namespace ehvalve

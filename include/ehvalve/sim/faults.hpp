@@ -1,0 +1,253 @@
+// Fault injection for closed-loop runs (issue 7 item 4): a valve plant wrapper that breaks the
+// sensor, the supply pressure, the friction or the current driver at given times, and a recorder
+// of the supervisor's transitions. Host-side (allocates, libm).
+#pragma once
+#include <algorithm>
+#include <charconv>
+#include <concepts>
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <ehvalve/control/supervisor.hpp>
+#include <ehvalve/plant/valve.hpp>
+#include <ehvalve/sim/closed_loop.hpp>
+#include <ehvalve/status.hpp>
+
+namespace ehvalve {
+
+// sensor-nan: V_m = NaN (a bad ADC read); sensor-open: V_m at the positive saturation (an open
+// LVDT winding); sensor-stuck: V_m frozen at its value at the onset; pressure-step:BAR: Δp becomes
+// BAR; friction-x10: F_c, F_st and σ2 ten times larger; current-limit:A: the driver delivers at
+// most A.
+enum class FaultKind : std::uint8_t { sensor_nan, sensor_open, sensor_stuck, pressure_step, friction_x10, current_limit };
+
+inline constexpr std::string_view fault_names[] = {"sensor-nan",    "sensor-open",  "sensor-stuck",
+                                                   "pressure-step", "friction-x10", "current-limit"};
+
+[[nodiscard]] constexpr std::string_view to_string(FaultKind k) noexcept {
+  return fault_names[static_cast<std::size_t>(k)];
+}
+
+// One fault: KIND[:VALUE]@TIME[+DURATION] on the command line, times in s; permanent by default.
+struct FaultSpec {
+  FaultKind kind = FaultKind::sensor_nan;
+  double value = 0;  // bar for pressure-step, A for current-limit
+  double time_s = 0;
+  double duration_s = std::numeric_limits<double>::infinity();
+
+  [[nodiscard]] bool active_at(double t_s) const noexcept { return t_s >= time_s && t_s < time_s + duration_s; }
+  [[nodiscard]] bool changes_plant() const noexcept {
+    return kind == FaultKind::pressure_step || kind == FaultKind::friction_x10;
+  }
+};
+
+namespace faults_detail {
+[[nodiscard]] inline bool number(std::string_view s, double& v) noexcept {
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  return ec == std::errc() && end == s.data() + s.size() && v >= 0 && v < 1e9;
+}
+}  // namespace faults_detail
+
+// Parses KIND[:VALUE]@TIME[+DURATION]; `error` says what is wrong in one line.
+[[nodiscard]] inline bool parse_fault(std::string_view text, FaultSpec& out, std::string& error) {
+  const auto at = text.find('@');
+  if (at == std::string_view::npos) {
+    error = "'" + std::string(text) + "': expected KIND@TIME";
+    return false;
+  }
+  std::string_view kind = text.substr(0, at), when = text.substr(at + 1), value;
+  if (const auto colon = kind.find(':'); colon != std::string_view::npos) {
+    value = kind.substr(colon + 1);
+    kind = kind.substr(0, colon);
+  }
+  FaultSpec f;
+  bool known = false;
+  for (std::size_t k = 0; k < std::size(fault_names); ++k)
+    if (kind == fault_names[k]) {
+      f.kind = static_cast<FaultKind>(k);
+      known = true;
+    }
+  if (!known) {
+    error = "unknown fault '" + std::string(kind) +
+            "' (sensor-nan, sensor-open, sensor-stuck, pressure-step:BAR, friction-x10, current-limit:A)";
+    return false;
+  }
+  const bool needs_value = f.kind == FaultKind::pressure_step || f.kind == FaultKind::current_limit;
+  if (needs_value != !value.empty() || (needs_value && !faults_detail::number(value, f.value))) {
+    error = "'" + std::string(text) + "': " + std::string(kind) +
+            (needs_value ? " needs a value ≥ 0 after ':'" : " takes no value");
+    return false;
+  }
+  if (f.kind == FaultKind::pressure_step && f.value > 500) {
+    error = "'" + std::string(text) + "': pressure above 500 bar";
+    return false;
+  }
+  std::string_view duration;
+  if (const auto plus = when.find('+'); plus != std::string_view::npos) {
+    duration = when.substr(plus + 1);
+    when = when.substr(0, plus);
+  }
+  if (!faults_detail::number(when, f.time_s) || (!duration.empty() && !faults_detail::number(duration, f.duration_s))) {
+    error = "'" + std::string(text) + "': TIME and DURATION are seconds ≥ 0";
+    return false;
+  }
+  out = f;
+  return true;
+}
+
+// The valve with faults injected (a Plant for sim/closed_loop.hpp). Sensor faults replace the
+// returned voltage; the current limit clamps the reference entering the current loop (the same
+// as the driver's own clamp up to its ±1.5 mA jitter). ValvePlant has no run-time parameter
+// change, so pressure and friction faults swap in a plant built with the new parameters, at rest
+// at the present position (reset_at): the disturbance then reaches the spool through the current
+// delay and lag (over ~τ + τ_a) instead of at once, and the spool's velocity at the switch is lost
+// (a plant setter would make both exact). The swap happens at a tick boundary.
+template <std::floating_point S>
+class FaultyValve {
+ public:
+  FaultyValve(const ValveParams<S>& params, std::uint64_t seed, std::span<const FaultSpec> faults,
+              const PlantOptions& options = {})
+      : nominal_(params), options_(options), seed_(seed), faults_(faults.begin(), faults.end()),
+        plant_(params, options, seed), sensor_v_(plant_.sensor_voltage_v()) {}
+
+  void reset_at(S position_m) {
+    plant_.reset_at(position_m);
+    sensor_v_ = plant_.sensor_voltage_v();
+  }
+
+  S substep(S current_reference_a) {
+    const double t = static_cast<double>(substep_) * static_cast<double>(nominal_.step_s());
+    if (substep_ % nominal_.substeps == 0) swap_plant_if_changed(t);
+    ++substep_;
+    S i = current_reference_a;
+    for (const FaultSpec& f : faults_)
+      if (f.kind == FaultKind::current_limit && f.active_at(t)) i = std::min(i, static_cast<S>(f.value));
+    const S v = plant_.substep(i);
+    sensor_v_ = v;
+    for (const FaultSpec& f : faults_) {
+      if (!f.active_at(t)) continue;
+      if (f.kind == FaultKind::sensor_nan) sensor_v_ = std::numeric_limits<S>::quiet_NaN();
+      if (f.kind == FaultKind::sensor_open) sensor_v_ = nominal_.sensor.saturation_v;
+      if (f.kind == FaultKind::sensor_stuck) {
+        if (!stuck_v_) stuck_v_ = v;
+        sensor_v_ = *stuck_v_;
+      }
+    }
+    if (stuck_v_ && !any_active(FaultKind::sensor_stuck, t)) stuck_v_.reset();
+    return sensor_v_;
+  }
+
+  [[nodiscard]] S position_m() const noexcept { return plant_.position_m(); }
+  [[nodiscard]] S velocity_m_per_s() const noexcept { return plant_.velocity_m_per_s(); }
+  [[nodiscard]] S coil_current_a() const noexcept { return plant_.coil_current_a(); }
+  [[nodiscard]] S sensor_voltage_v() const noexcept { return sensor_v_; }
+  [[nodiscard]] S equilibrium_current_a() const noexcept { return plant_.equilibrium_current_a(); }
+  [[nodiscard]] const ValveParams<S>& params() const noexcept { return nominal_; }
+  [[nodiscard]] const ValvePlant<S>& plant() const noexcept { return plant_; }
+
+ private:
+  [[nodiscard]] bool any_active(FaultKind k, double t) const noexcept {
+    return std::any_of(faults_.begin(), faults_.end(), [&](const FaultSpec& f) { return f.kind == k && f.active_at(t); });
+  }
+
+  void swap_plant_if_changed(double t) {
+    ValveParams<S> p = nominal_;
+    for (const FaultSpec& f : faults_) {
+      if (!f.active_at(t)) continue;
+      if (f.kind == FaultKind::pressure_step) p = p.at_pressure_bar(static_cast<S>(f.value));
+      if (f.kind == FaultKind::friction_x10) {
+        p.friction.coulomb_n *= S(10);
+        p.friction.stiction_n *= S(10);
+        p.friction.viscous_n_s_per_m *= S(10);
+      }
+    }
+    const bool same = !(p.flow.pressure_drop_pa < plant_.params().flow.pressure_drop_pa) &&
+                      !(p.flow.pressure_drop_pa > plant_.params().flow.pressure_drop_pa) &&
+                      !(p.friction.coulomb_n < plant_.params().friction.coulomb_n) &&
+                      !(p.friction.coulomb_n > plant_.params().friction.coulomb_n);
+    if (same) return;
+    ValvePlant<S> next(p, options_, seed_ + ++swaps_);  // a fresh noise stream, seeded
+    next.reset_at(plant_.position_m());
+    plant_ = next;
+  }
+
+  ValveParams<S> nominal_;
+  PlantOptions options_;
+  std::uint64_t seed_;
+  std::vector<FaultSpec> faults_;
+  ValvePlant<S> plant_;
+  S sensor_v_;
+  std::optional<S> stuck_v_;
+  std::uint64_t substep_ = 0;
+  std::uint64_t swaps_ = 0;
+};
+
+// A change of the supervisor's state at a tick.
+struct Transition {
+  double t_s;
+  DeviceState from, to;
+  Fault fault;  // the fault latched (none unless `to` is fault)
+};
+
+// Runs a Supervisor as the harness's TickController and records its transitions, its state per
+// tick and the first tick at or after `watch_from_s` at which it saw anything wrong (a measurement
+// status other than ok, or a latched fault).
+template <std::floating_point S, std::size_t Order = 4>
+class SupervisorRecorder {
+ public:
+  SupervisorRecorder(Supervisor<S, Order>& supervisor, S tick_s, double watch_from_s)
+      : supervisor_(supervisor), tick_s_(tick_s), watch_from_s_(watch_from_s) {}
+
+  S step(S reference_m, S measurement_v) {
+    const DeviceState before = supervisor_.state();
+    const S i = supervisor_.step(reference_m, measurement_v);
+    const double t = static_cast<double>(tick_) * static_cast<double>(tick_s_);
+    note(t, before);
+    const bool seen = supervisor_.measurement_status() != MeasurementStatus::ok || supervisor_.state() == DeviceState::fault;
+    if (seen && !detected_s && t >= watch_from_s_) detected_s = t;
+    states.push_back(supervisor_.state());
+    ++tick_;
+    return i;
+  }
+
+  void reset_bumpless(S reference_m, S measurement_v, S current_a) {
+    const DeviceState before = supervisor_.state();
+    supervisor_.reset_bumpless(reference_m, measurement_v, current_a);
+    note(static_cast<double>(tick_) * static_cast<double>(tick_s_), before);
+  }
+
+  // The supervisor's commands, recorded at the time of the next tick.
+  bool enable() { return command([&] { return supervisor_.enable(); }); }
+  bool hold() { return command([&] { return supervisor_.hold(); }); }
+  bool disable() { return command([&] { return supervisor_.disable(); }); }
+  bool clear_fault() { return command([&] { return supervisor_.clear_fault(); }); }
+
+  std::vector<Transition> transitions;
+  std::vector<DeviceState> states;  // after each tick
+  std::optional<double> detected_s;
+
+ private:
+  template <class F>
+  bool command(F&& f) {
+    const DeviceState before = supervisor_.state();
+    const bool accepted = f();
+    note(static_cast<double>(tick_) * static_cast<double>(tick_s_), before);
+    return accepted;
+  }
+
+  void note(double t, DeviceState before) {
+    if (supervisor_.state() != before) transitions.push_back({t, before, supervisor_.state(), supervisor_.fault()});
+  }
+
+  Supervisor<S, Order>& supervisor_;
+  S tick_s_;
+  double watch_from_s_;
+  std::size_t tick_ = 0;
+};
+
+}  // namespace ehvalve
