@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <ehvalve/sim/experiments.hpp>
+#include <ehvalve/sim/faults.hpp>
 #include <filesystem>
 #include <numbers>
 #include <optional>
@@ -127,7 +128,7 @@ constexpr const char* run_help =
     "usage: ehvalve-sim run --controller analog|tustin|digital --reference "
     "square|triangle|sine|step\n"
     "                       --stroke P --frequency HZ [--duration S] [--pressure-bar B]\n"
-    "                       [--substeps N] [--seed K] --out DIR\n\n"
+    "                       [--substeps N] [--seed K] [--fault KIND@TIME[+DUR] ...] --out DIR\n\n"
     "One closed-loop run of the nominal valve from rest at the hydraulic zero.\n"
     "  --controller    analog (SPEC 3), tustin (its conversion at T) or digital (EMC, SPEC 4)\n"
     "  --reference     square, triangle, sine (each from its upward start) or step\n"
@@ -137,6 +138,12 @@ constexpr const char* run_help =
     "  --pressure-bar  flow-force pressure drop, default 20 (the paper's P_s)\n"
     "  --substeps N    plant steps per 100 us tick, default 20 (5 us)\n"
     "  --seed K        plant noise seed, default 1\n"
+    "  --fault F ...   faults injected (digital controller only, run under the supervisor of\n"
+    "                  control/supervisor.hpp): sensor-nan, sensor-open, sensor-stuck,\n"
+    "                  pressure-step:BAR, friction-x10, current-limit:A, each @TIME in s and\n"
+    "                  optionally +DURATION in s (permanent otherwise); metrics.json then adds\n"
+    "                  faults, fault_detected_s, transitions [{t_s, from, to, fault}],\n"
+    "                  final_state and fault\n"
     "  --out DIR       writes DIR/trace.csv (t_s, r_m, x_m, y_m, i_ref_a, i_a, v_m_per_s,\n"
     "                  peak_speed_m_per_s; one row per tick) and then DIR/metrics.json: delay_s,\n"
     "                  residual_max_m, residual_rms_m (eq. 8), residual_eq9_max_m,\n"
@@ -146,10 +153,11 @@ constexpr const char* run_help =
     "                  under \"measured\".\n";
 
 int run_command(std::span<char* const> args) {
-  static constexpr OptionSpec specs[] = {
-      {"--controller", 1, 1}, {"--reference", 1, 1}, {"--stroke", 1, 1},
-      {"--frequency", 1, 1},  {"--duration", 1, 1},  {"--pressure-bar", 1, 1},
-      {"--substeps", 1, 1},   {"--seed", 1, 1},      {"--out", 1, 1}};
+  static constexpr OptionSpec specs[] = {{"--controller", 1, 1}, {"--reference", 1, 1},
+                                         {"--stroke", 1, 1},     {"--frequency", 1, 1},
+                                         {"--duration", 1, 1},   {"--pressure-bar", 1, 1},
+                                         {"--substeps", 1, 1},   {"--seed", 1, 1},
+                                         {"--out", 1, 1},        {"--fault", 1, cli::unbounded}};
   std::string error;
   const auto o = cli::parse_options(args, specs, error);
   if (!o) return fail(error);
@@ -171,6 +179,12 @@ int run_command(std::span<char* const> args) {
       !read_integer(*o, "--seed", seed, error, 0, 9007199254740992.0) ||
       !read_valve(*o, valve, error))
     return fail(error);
+  std::vector<FaultSpec> faults;
+  for (const std::string_view f : o->values("--fault")) {
+    if (!parse_fault(f, faults.emplace_back(), error)) return fail("--fault: " + error);
+  }
+  if (!faults.empty() && kind != ControllerKind::digital)
+    return fail("--fault: the supervisor wraps the digital controller; use --controller digital");
   if (!o->has("--out")) return fail("--out DIR is required");
   if (!o->has("--duration")) duration = std::max(0.5, step ? 0.5 : 5 / frequency);
   const fs::path dir(o->values("--out").front());
@@ -178,7 +192,10 @@ int run_command(std::span<char* const> args) {
 
   const ExperimentSetup<double> e{valve, run_reference(waveform, stroke, frequency, valve),
                                   duration, seed};
-  const Trace<double> trace = run_experiment(kind, e);
+  const std::optional<FaultedRun<double>> faulted =
+      faults.empty() ? std::nullopt
+                     : std::optional(run_faulted_experiment(e, std::span<const FaultSpec>(faults)));
+  const Trace<double> trace = faulted ? faulted->trace : run_experiment(kind, e);
   const auto truth = analyse_run(trace, e.reference, valve.tick_s);
   const auto seen = analyse_run(trace, e.reference, valve.tick_s, PositionSource::measured);
   JsonWriter json;
@@ -200,6 +217,7 @@ int run_command(std::span<char* const> args) {
       .key("seed")
       .value(static_cast<double>(seed));
   write_metrics(json, truth.metrics);
+  if (faulted) write_fault_fields(json, std::span<const FaultSpec>(faults), *faulted);
   json.key("measured").begin_object();
   write_metrics(json, seen.metrics);
   json.end_object().end_object();
@@ -212,6 +230,12 @@ int run_command(std::span<char* const> args) {
               shown(truth.metrics, "delay_s", 1e3).c_str(),
               shown(truth.metrics, "residual_max_m", 1e6).c_str(),
               shown(truth.metrics, "slew_rate_m_per_s", 1).c_str(), dir.string().c_str());
+  if (faulted) {
+    std::printf("faults: detected at %s s, %zu transitions, final state %s (fault %s)\n",
+                faulted->detected_s ? cli::format(*faulted->detected_s, 6).c_str() : "n/a",
+                faulted->transitions.size(), to_string(faulted->final_state),
+                to_string(faulted->fault));
+  }
   return 0;
 }
 

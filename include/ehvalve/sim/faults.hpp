@@ -16,6 +16,8 @@
 #include <ehvalve/control/supervisor.hpp>
 #include <ehvalve/plant/valve.hpp>
 #include <ehvalve/sim/closed_loop.hpp>
+#include <ehvalve/sim/experiments.hpp>
+#include <ehvalve/sim/json.hpp>
 #include <ehvalve/status.hpp>
 
 namespace ehvalve {
@@ -249,5 +251,57 @@ class SupervisorRecorder {
   double watch_from_s_;
   std::size_t tick_ = 0;
 };
+
+// One experiment (sim/experiments.hpp's setup: the valve at rest at the hydraulic zero) with the
+// digital controller under the supervisor, active from t = 0, and `faults` injected.
+template <std::floating_point S>
+struct FaultedRun {
+  Trace<S> trace;
+  std::vector<Transition> transitions;
+  std::optional<double> detected_s;  // first tick at or after the first fault's onset seen wrong
+  DeviceState final_state = DeviceState::init;
+  Fault fault = Fault::none;
+};
+
+template <std::floating_point S>
+[[nodiscard]] FaultedRun<S> run_faulted_experiment(const ExperimentSetup<S>& e, std::span<const FaultSpec> faults,
+                                                   const SupervisorParams<S>& supervision = {}) {
+  double first = std::numeric_limits<double>::infinity();
+  for (const FaultSpec& f : faults) first = std::min(first, f.time_s);
+  FaultyValve<S> plant(e.valve, e.seed, faults);
+  plant.reset_at(S(0));
+  Supervisor<S> supervisor(supervision, make_digital_controller_params(e.valve));
+  SupervisorRecorder<S> recorder(supervisor, e.valve.tick_s, first);
+  FaultedRun<S> out;
+  out.trace = simulate<S>(plant, recorder, e.reference, e.ticks());
+  out.transitions = recorder.transitions;
+  out.detected_s = recorder.detected_s;
+  out.final_state = supervisor.state();
+  out.fault = supervisor.fault();
+  return out;
+}
+
+// metrics.json's fault fields: faults [{kind, value, time_s, duration_s}], fault_detected_s,
+// transitions [{t_s, from, to, fault}], final_state, fault.
+template <std::floating_point S>
+void write_fault_fields(JsonWriter& json, std::span<const FaultSpec> faults, const FaultedRun<S>& run) {
+  json.key("faults").begin_array();
+  for (const FaultSpec& f : faults) {
+    json.begin_object().key("kind").value(to_string(f.kind)).key("value").value(f.value);
+    json.key("time_s").value(f.time_s).key("duration_s");
+    if (f.duration_s < std::numeric_limits<double>::infinity()) json.value(f.duration_s);
+    else json.null();
+    json.end_object();
+  }
+  json.end_array();
+  json.key("fault_detected_s").value(run.detected_s);
+  json.key("transitions").begin_array();
+  for (const Transition& t : run.transitions) {
+    json.begin_object().key("t_s").value(t.t_s).key("from").value(to_string(t.from));
+    json.key("to").value(to_string(t.to)).key("fault").value(to_string(t.fault)).end_object();
+  }
+  json.end_array();
+  json.key("final_state").value(to_string(run.final_state)).key("fault").value(to_string(run.fault));
+}
 
 }  // namespace ehvalve
