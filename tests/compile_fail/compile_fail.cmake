@@ -1,0 +1,26 @@
+# Compile-time design checks (issue 7 item 3): a constexpr design with γ outside (0, 1] or an
+# unstable predictor must not compile; the valid one must. Run at configure time by try_compile;
+# included from tests/CMakeLists.txt (needs the ehvalve target's include directory and Eigen).
+set(ehvalve_design_labels valid gamma_out_of_range unstable_predictor)  # EHVALVE_DESIGN 0, 1, 2
+foreach(define RANGE 2)
+  list(GET ehvalve_design_labels ${define} label)
+  if(define EQUAL 0)
+    set(expected TRUE)
+  else()
+    set(expected FALSE)
+  endif()
+  try_compile(ehvalve_design_${label}
+    ${CMAKE_CURRENT_BINARY_DIR}/compile_fail/${label}
+    SOURCES ${CMAKE_CURRENT_LIST_DIR}/design_check.cpp
+    CMAKE_FLAGS "-DINCLUDE_DIRECTORIES=${PROJECT_SOURCE_DIR}/include"
+    COMPILE_DEFINITIONS -DEHVALVE_DESIGN=${define}
+    LINK_LIBRARIES Eigen3::Eigen
+    CXX_STANDARD 20
+    OUTPUT_VARIABLE ehvalve_design_output)
+  if(expected AND NOT ehvalve_design_${label})
+    message(FATAL_ERROR "compile_fail: the ${label} design should compile:\n${ehvalve_design_output}")
+  elseif(NOT expected AND ehvalve_design_${label})
+    message(FATAL_ERROR "compile_fail: the ${label} design compiled; its static check is missing")
+  endif()
+  message(STATUS "compile_fail: ${label} design ${ehvalve_design_${label}} as expected")
+endforeach()
