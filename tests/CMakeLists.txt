@@ -13,12 +13,19 @@ set_source_files_properties(support/test_main.cpp PROPERTIES COMPILE_OPTIONS -Wn
 target_compile_definitions(ehvalve_test_support PUBLIC EIGEN_RUNTIME_NO_MALLOC
   EHVALVE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 
+# Precompiled once and reused by every test binary: Catch2 and Eigen dominate the parse time.
+# Catch2's main defines CATCH_CONFIG_MAIN before its include, so it stays out of the header.
+target_precompile_headers(ehvalve_test_support PRIVATE
+  <catch2/catch.hpp> <Eigen/Dense> <algorithm> <array> <cmath> <complex> <vector>)
+set_source_files_properties(support/test_main.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+
 # One test binary per block: tests/test_<block>.cpp.
 file(GLOB ehvalve_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(source IN LISTS ehvalve_test_sources)
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE ehvalve_test_support)
+  target_precompile_headers(${name} REUSE_FROM ehvalve_test_support)
   catch_discover_tests(${name} TEST_PREFIX "${name}: ")
 endforeach()
 
