@@ -12,9 +12,9 @@
 
 #include <ehvalve/design/predictor_design.hpp>
 #include <ehvalve/plant/valve_params.hpp>
+#include <ehvalve/sim/json.hpp>
 
 #include "cli_args.hpp"
-#include "cli_json.hpp"
 
 namespace ehvalve::cli {
 
@@ -178,7 +178,7 @@ int report_predictor(const CommonInputs& in, const std::vector<double>& ld,
     if constexpr (N == 4) j.key("m_d").value(g.m_d[0]);
     else j.key("m_d").numbers(m_d);
     j.end_object().key("l_d_interval").begin_array();
-    for (const auto& r : intervals) j.numbers({r.low, r.high});
+    for (const auto& r : intervals) j.numbers(std::array<double, 2>{r.low, r.high});
     j.end_array().key("eigenvalues").begin_array();
     for (const auto& e : eig) j.begin_object().key("re").value(e.real()).key("im").value(e.imag()).end_object();
     j.end_array();

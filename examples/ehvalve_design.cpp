@@ -6,6 +6,7 @@
 #include <string_view>
 
 #include "cli_args.hpp"
+#include "design_controller_command.hpp"
 #include "design_predictor_command.hpp"
 
 namespace {
@@ -22,6 +23,8 @@ constexpr Command commands[] = {
      ehvalve::cli::predictor_help, ehvalve::cli::run_predictor},
     {"bound", "smallest bandwidth ratio f_v/f_max the Bode integral allows (eqs. 24-29)",
      ehvalve::cli::bound_help, ehvalve::cli::run_bound},
+    {"controller", "feedback transfer function of the analog, tustin or digital controller (Fig. 6)",
+     ehvalve::cli::controller_help, ehvalve::cli::run_controller},
 };
 
 bool is_help(std::string_view a) { return a == "--help" || a == "-h" || a == "help"; }

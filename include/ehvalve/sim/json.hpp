@@ -54,6 +54,13 @@ class JsonWriter {
     out_ += "null";
     return *this;
   }
+  // An array of numbers.
+  template <class Range>
+  JsonWriter& numbers(const Range& values) {
+    begin_array();
+    for (const auto v : values) value(static_cast<double>(v));
+    return end_array();
+  }
 
   [[nodiscard]] const std::string& str() const { return out_; }
 

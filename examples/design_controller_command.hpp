@@ -1,0 +1,190 @@
+// `ehvalve-design controller`: the feedback transfer function of a position controller (Fig. 6,
+// SPEC.md §4.4), from the measured position in volts to I_ref, with every parameter it uses.
+#pragma once
+#include <cmath>
+#include <complex>
+#include <cstdio>
+#include <numbers>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <ehvalve/sim/experiments.hpp>
+#include <ehvalve/sim/json.hpp>
+
+#include "cli_args.hpp"
+
+namespace ehvalve::cli {
+
+inline constexpr const char* controller_help = R"(usage: ehvalve-design controller --controller analog|tustin|digital [options]
+
+The feedback transfer function K = -dI_ref/dV_m of a position controller (Fig. 6, SPEC.md §4.4),
+in A/V, with K_p / K_dp linearised at their outer slope, for the nominal valve of SPEC.md §8:
+  analog    the analogue PIDD² of eq. 10 (SPEC §3), continuous time;
+  tustin    the same discretised at T by Tustin (the traditional conversion);
+  digital   the EMC digital controller (predictor + eq. 31 law, SPEC §4.1-4.3), as designed by
+            make_digital_controller for the valve at the given pressure.
+
+  --controller C     analog, tustin or digital (required).
+  --freq F...        frequencies, Hz (> 0; below f_max = 5 kHz for tustin and digital);
+                     default 20 log-spaced from 1 Hz to 5 kHz (4.9 kHz for the sampled ones).
+  --pressure-bar B   pressure drop the digital design assumes (flow-force feedforward), bar,
+                     in [0, 500]; default 20.
+  --json             JSON instead of a table. Keys: controller, parameters (every value used,
+                     SI units, names as in the library's Params structs), response
+                     [{frequency_hz, magnitude (A/V), phase_deg}].
+)";
+
+namespace detail {
+
+// Every parameter of a controller as (name, value) pairs, SI units.
+using Parameters = std::vector<std::pair<std::string, double>>;
+
+inline void add_analog(Parameters& out, const AnalogPidd2Params<double>& p, const std::string& prefix) {
+  const std::pair<const char*, double> fields[] = {
+      {"feedforward_gain", p.feedforward_gain},
+      {"proportional.inner_slope", p.proportional.inner_slope},
+      {"proportional.outer_slope", p.proportional.outer_slope},
+      {"proportional.knee_v", p.proportional.knee_v},
+      {"integral_gain", p.integral_gain},
+      {"derivative_gain", p.derivative_gain},
+      {"measurement_gain", p.measurement_gain},
+      {"resistance_ohm", p.resistance_ohm},
+      {"output_limit_v", p.output_limit_v},
+      {"integral_time_s", p.integral_time_s},
+      {"derivative_lag_s", p.derivative_lag_s},
+      {"derivative_lag1_s", p.derivative_lag1_s},
+      {"derivative_lag2_s", p.derivative_lag2_s},
+      {"derivative_lead1_s", p.derivative_lead1_s},
+      {"derivative_lead2_s", p.derivative_lead2_s},
+      {"measurement_lag_s", p.measurement_lag_s},
+      {"bias_current_a", p.bias_current_a},
+      {"max_current_a", p.max_current_a},
+      {"sensor_gain_v_per_m", p.sensor_gain_v_per_m},
+      {"sensor_bias_v", p.sensor_bias_v},
+  };
+  for (const auto& [name, value] : fields) out.emplace_back(prefix + name, value);
+}
+
+inline void add_digital(Parameters& out, const PositionControllerParams<double, 4>& p) {
+  const auto& g = p.predictor;
+  const auto& l = p.law;
+  const std::pair<const char*, double> fields[] = {
+      {"input.sensor_gain_v_per_m", p.input.sensor_gain_v_per_m},
+      {"input.sensor_bias_v", p.input.sensor_bias_v},
+      {"predictor.beta", g.beta},
+      {"predictor.l_a", g.l_a},
+      {"predictor.l_d", g.l_d[0]},
+      {"predictor.m_a", g.m_a},
+      {"predictor.m_d", g.m_d[0]},
+      {"reference.natural_frequency_hz", p.reference.natural_frequency_hz},
+      {"reference.damping_ratio", p.reference.damping_ratio},
+      {"reference.tick_s", p.reference.tick_s},
+      {"reference.max_rate_m_per_s", p.reference.max_rate_m_per_s},
+      {"law.tick_s", l.tick_s},
+      {"law.bias_current_a", l.bias_current_a},
+      {"law.max_current_a", l.max_current_a},
+      {"law.length_to_current_a_per_m", l.length_to_current_a_per_m},
+      {"law.sensor_gain_v_per_m", l.sensor_gain_v_per_m},
+      {"law.feedforward", l.feedforward},
+      {"law.reference_rate", l.reference_rate},
+      {"law.reference_acceleration", l.reference_acceleration},
+      {"law.reference_jerk", l.reference_jerk},
+      {"law.error_delay_s", l.error_delay_s},
+      {"law.integral", l.integral},
+      {"law.rate", l.rate},
+      {"law.acceleration", l.acceleration},
+      {"law.proportional.inner_slope", l.proportional.inner_slope},
+      {"law.proportional.outer_slope", l.proportional.outer_slope},
+      {"law.proportional.knee_v", l.proportional.knee_v},
+      {"law.dead_band.dead_band_width_a", l.dead_band.dead_band_width_a},
+      {"law.dead_band.transition_width_a", l.dead_band.transition_width_a},
+      {"law.dead_band.smoothing_time_constant_s", l.dead_band.smoothing_time_constant_s},
+      {"law.dead_band.knee_v", l.dead_band.knee_v},
+      {"law.friction.current_a", l.friction.current_a},
+      {"law.friction.velocity_scale_m_per_s", l.friction.velocity_scale_m_per_s},
+      {"law.friction.lead_s", l.friction.lead_s},
+      {"law.flow_force.current_per_position_a_per_m", l.flow_force.current_per_position_a_per_m},
+      {"law.flow_force.lap_m", l.flow_force.lap_m},
+      {"law.flow_force.max_opening_m", l.flow_force.max_opening_m},
+  };
+  for (const auto& [name, value] : fields) out.emplace_back(name, value);
+}
+
+}  // namespace detail
+
+inline int run_controller(std::span<char* const> args) {
+  static constexpr const char* tool = "ehvalve-design";
+  static constexpr OptionSpec specs[] = {{"--controller", 1, 1}, {"--freq", 1, unbounded},
+                                         {"--pressure-bar", 1, 1}, {"--json", 0, 0}};
+  std::string error;
+  const auto o = parse_options(args, specs, error);
+  if (!o) return fail(tool, error);
+  if (!o->has("--controller")) return fail(tool, "--controller is required (see --help)");
+  const std::string_view name = o->values("--controller").front();
+  ControllerKind kind{};
+  if (parse_controller(name, kind) != Status::ok)
+    return fail(tool, "--controller: unknown controller '" + std::string(name) + "' (analog, tustin or digital)");
+  double pressure_bar = 20;
+  if (!number(*o, "--pressure-bar", pressure_bar, error)) return fail(tool, error);
+  if (!(pressure_bar >= 0 && pressure_bar <= 500))
+    return fail(tool, "--pressure-bar value " + format(pressure_bar) + " outside [0, 500] bar");
+  const ValveParams<double> valve = ValveParams<double>{}.at_pressure_bar(pressure_bar);
+  const double f_max = 0.5 / valve.tick_s;
+  const bool sampled = kind != ControllerKind::analog;
+
+  std::vector<double> frequencies;
+  const double f_top = sampled ? 0.98 * f_max : f_max;
+  for (int i = 0; i < 20; ++i) frequencies.push_back(std::pow(f_top, i / 19.0));
+  if (!numbers(*o, "--freq", frequencies, error)) return fail(tool, error);
+  for (double f : frequencies) {
+    if (!(f > 0)) return fail(tool, "--freq value " + format(f) + " is not positive");
+    if (sampled && !(f < f_max))
+      return fail(tool, "--freq value " + format(f) + " at or above f_max = " + format(f_max) +
+                            " Hz for a sampled controller");
+  }
+
+  detail::Parameters parameters;
+  if (kind == ControllerKind::analog) {
+    detail::add_analog(parameters, analog_params_for(valve), "");
+  } else if (kind == ControllerKind::tustin) {
+    const auto p = tustin_params_for(valve);
+    detail::add_analog(parameters, p.analog, "analog.");
+    parameters.emplace_back("tick_s", p.tick_s);
+    parameters.emplace_back("prewarp_hz", p.prewarp_hz);
+  } else {
+    detail::add_digital(parameters, make_digital_controller_params(valve));
+    parameters.emplace_back("pressure_drop_pa", valve.flow.pressure_drop_pa);
+  }
+
+  struct Point { double f, magnitude, phase_deg; };
+  std::vector<Point> response;
+  for (double f : frequencies) {
+    const auto k = feedback_response(kind, valve, f);
+    response.push_back({f, std::abs(*k), std::arg(*k) * 180.0 / std::numbers::pi});
+  }
+
+  if (o->has("--json")) {
+    JsonWriter j;
+    j.begin_object().key("controller").value(to_string(kind)).key("parameters").begin_object();
+    for (const auto& [key, value] : parameters) j.key(key).value(value);
+    j.end_object().key("response").begin_array();
+    for (const auto& p : response)
+      j.begin_object().key("frequency_hz").value(p.f).key("magnitude").value(p.magnitude)
+          .key("phase_deg").value(p.phase_deg).end_object();
+    j.end_array().end_object();
+    std::printf("%s\n", j.str().c_str());
+    return 0;
+  }
+  std::printf("Feedback transfer function of the %s controller, K = -dI_ref/dV_m (Fig. 6)\n\n",
+              to_string(kind));
+  std::printf("  %-12s %14s %12s\n", "f [Hz]", "|K| [A/V]", "phase [deg]");
+  for (const auto& p : response)
+    std::printf("  %-12s %14s %12s\n", format(p.f, 5).c_str(), format(p.magnitude, 5).c_str(),
+                format(p.phase_deg, 4).c_str());
+  std::printf("\nParameters (SI):\n");
+  for (const auto& [key, value] : parameters) std::printf("  %-44s %s\n", key.c_str(), format(value).c_str());
+  return 0;
+}
+
+}  // namespace ehvalve::cli
