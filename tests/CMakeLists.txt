@@ -1,5 +1,7 @@
 find_package(Catch2 2.13 REQUIRED)
 include(Catch)
+# constexpr designs that must not compile (unstable or out-of-range eigenvalues), at configure time.
+include(${CMAKE_CURRENT_SOURCE_DIR}/compile_fail/compile_fail.cmake)
 
 # Shared by every test binary: Catch2's main and the allocation counter (global operator new
 # and, outside sanitizer builds, malloc), so any test can prove a block allocates nothing.

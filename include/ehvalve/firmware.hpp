@@ -6,10 +6,13 @@
 #include <ehvalve/status.hpp>
 
 #include <ehvalve/control/dead_band_compensation.hpp>
+#include <ehvalve/control/deviation_monitor.hpp>
 #include <ehvalve/control/emc_predictor.hpp>
+#include <ehvalve/control/measurement_monitor.hpp>
 #include <ehvalve/control/pidd2_law.hpp>
 #include <ehvalve/control/piecewise_gain.hpp>
 #include <ehvalve/control/position_controller.hpp>
 #include <ehvalve/control/reference_filter.hpp>
 #include <ehvalve/control/smooth_gain.hpp>
+#include <ehvalve/control/supervisor.hpp>
 #include <ehvalve/control/tustin_pidd2.hpp>
