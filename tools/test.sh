@@ -22,3 +22,6 @@ cmake -S tests/consumer -B "$prefix/consumer" -G Ninja -DCMAKE_PREFIX_PATH="$pre
 cmake --build "$prefix/consumer"
 "$prefix/consumer/consumer"
 echo "consumer: find_package(ehvalve) from an install prefix works"
+
+# The Cortex-M4F image in QEMU, its agreement with the host build, and its symbol table.
+bash tools/firmware-test.sh
