@@ -141,4 +141,36 @@ template <class Range>
   return s;
 }
 
+// A subcommand of a tool: its name, a one-line summary, its --help text and its run function.
+struct Command {
+  std::string_view name;
+  std::string_view summary;
+  const char* help;
+  int (*run)(std::span<char* const> args);
+};
+
+// The tools' main: `tool <command> [options]`, `tool --help`, `tool <command> --help`; an
+// unknown or missing command is bad input (exit 2 with one line on stderr).
+inline int run_command_line(std::string_view tool, std::span<const Command> commands, int argc,
+                            char** argv) {
+  const std::span<char* const> args(argv + 1, argv + argc);
+  const auto is_help = [](std::string_view a) { return a == "--help" || a == "-h" || a == "help"; };
+  if (args.empty() || is_help(args[0])) {
+    std::FILE* out = args.empty() ? stderr : stdout;
+    std::fprintf(out, "usage: %.*s <command> [options]   (%.*s <command> --help)\n\n",
+                 static_cast<int>(tool.size()), tool.data(), static_cast<int>(tool.size()), tool.data());
+    for (const auto& c : commands)
+      std::fprintf(out, "  %-10.*s %.*s\n", static_cast<int>(c.name.size()), c.name.data(),
+                   static_cast<int>(c.summary.size()), c.summary.data());
+    return args.empty() ? 2 : 0;
+  }
+  for (const auto& c : commands) {
+    if (c.name != args[0]) continue;
+    for (std::string_view a : args.subspan(1))
+      if (a == "--help" || a == "-h") return std::fputs(c.help, stdout) < 0 ? 1 : 0;
+    return c.run(args.subspan(1));
+  }
+  return fail(tool, "unknown command '" + std::string(args[0]) + "' (see --help)");
+}
+
 }  // namespace ehvalve::cli

@@ -11,12 +11,7 @@
 
 namespace {
 
-struct Command {
-  std::string_view name;
-  std::string_view summary;
-  const char* help;
-  int (*run)(std::span<char* const> args);
-};
+using ehvalve::cli::Command;
 
 constexpr Command commands[] = {
     {"predictor", "EMC state predictor from complementary eigenvalues (SPEC §4.2)",
@@ -27,28 +22,8 @@ constexpr Command commands[] = {
      ehvalve::cli::controller_help, ehvalve::cli::run_controller},
 };
 
-bool is_help(std::string_view a) { return a == "--help" || a == "-h" || a == "help"; }
-
-void usage(std::FILE* out) {
-  std::fprintf(out, "usage: ehvalve-design <command> [options]   (ehvalve-design <command> --help)\n\n");
-  for (const auto& c : commands)
-    std::fprintf(out, "  %-10.*s %.*s\n", int(c.name.size()), c.name.data(), int(c.summary.size()),
-                 c.summary.data());
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::span<char* const> args(argv + 1, argv + argc);
-  if (args.empty() || is_help(args[0])) {
-    usage(args.empty() ? stderr : stdout);
-    return args.empty() ? 2 : 0;
-  }
-  for (const auto& c : commands) {
-    if (c.name != args[0]) continue;
-    for (std::string_view a : args.subspan(1))
-      if (a == "--help" || a == "-h") return std::fputs(c.help, stdout) < 0 ? 1 : 0;
-    return c.run(args.subspan(1));
-  }
-  return ehvalve::cli::fail("ehvalve-design", "unknown command '" + std::string(args[0]) + "' (see --help)");
+  return ehvalve::cli::run_command_line("ehvalve-design", commands, argc, argv);
 }

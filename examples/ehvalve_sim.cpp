@@ -561,12 +561,7 @@ int report_command(std::span<char* const> args) {
 
 // ---------------------------------------------------------------------------------------------
 
-struct Command {
-  std::string_view name;
-  std::string_view summary;
-  const char* help;
-  int (*run)(std::span<char* const> args);
-};
+using cli::Command;
 
 constexpr Command commands[] = {
     {"run", "one closed-loop run: trace.csv and metrics.json (SPEC 5)", run_help, run_command},
@@ -576,28 +571,6 @@ constexpr Command commands[] = {
      report_help, report_command},
 };
 
-bool is_help(std::string_view a) { return a == "--help" || a == "-h" || a == "help"; }
-
-void usage(std::FILE* out) {
-  std::fprintf(out, "usage: ehvalve-sim <command> [options]   (ehvalve-sim <command> --help)\n\n");
-  for (const auto& c : commands)
-    std::fprintf(out, "  %-8.*s %.*s\n", int(c.name.size()), c.name.data(), int(c.summary.size()),
-                 c.summary.data());
-}
-
 }  // namespace
 
-int main(int argc, char** argv) {
-  const std::span<char* const> args(argv + 1, argv + argc);
-  if (args.empty() || is_help(args[0])) {
-    usage(args.empty() ? stderr : stdout);
-    return args.empty() ? 2 : 0;
-  }
-  for (const auto& c : commands) {
-    if (c.name != args[0]) continue;
-    for (std::string_view a : args.subspan(1))
-      if (a == "--help" || a == "-h") return std::fputs(c.help, stdout) < 0 ? 1 : 0;
-    return c.run(args.subspan(1));
-  }
-  return fail("unknown command '" + std::string(args[0]) + "' (see --help)");
-}
+int main(int argc, char** argv) { return ehvalve::cli::run_command_line(tool, commands, argc, argv); }
