@@ -37,10 +37,11 @@ struct FlatController {
   S inv_ks, b0;
   S beta, l_a, l_d, m_a, m_d;
   S f00, f01, f10, f11, fb0, fb1, w2, zw, inv_t, max_step;
-  S i0, imax, b, ks, inv_ks_law, kr, krv, kra, krj, dticks, ki, kv, ka, t;
+  S i0, imax, bkr, bkrv, bkra, bkrj, dticks, half_dticks2, bki, bkv, bka, t, t2, t3;
   S kp_outer, kp_step, kp_inv_knee;
+  bool kp_linear;
   S db_half, db_inv_half_transition, db_smoothing, db_half_play;
-  S fc, fc_inv_scale, fc_lead;
+  S fc, fc_rate_gain, fc_acceleration_gain;
   S fq, fq_lap, fq_open;
   // states
   S x = 0, vv = 0, d = 0, q = 0, next = 0;
@@ -60,17 +61,24 @@ struct FlatController {
     fb0 = h * h * w * w / det; fb1 = h * w * w / det; w2 = w * w;
     inv_t = S(1) / p.reference.tick_s; max_step = p.reference.max_rate_m_per_s * p.reference.tick_s;
     const auto& l = p.law;
-    i0 = l.bias_current_a; imax = l.max_current_a; b = l.length_to_current_a_per_m;
-    ks = l.sensor_gain_v_per_m; inv_ks_law = S(1) / ks; kr = l.feedforward; krv = l.reference_rate;
-    kra = l.reference_acceleration; krj = l.reference_jerk; dticks = l.error_delay_s / l.tick_s;
-    ki = l.integral; kv = l.rate; ka = l.acceleration; t = l.tick_s;
+    // The block's folding: gains times b, K_dp in metres to amperes, powers of T and 1/v_s once.
+    const S b = l.length_to_current_a_per_m, ks = l.sensor_gain_v_per_m;
+    i0 = l.bias_current_a; imax = l.max_current_a; bkr = b * l.feedforward; bkrv = b * l.reference_rate;
+    bkra = b * l.reference_acceleration; bkrj = b * l.reference_jerk; dticks = l.error_delay_s / l.tick_s;
+    half_dticks2 = S(0.5) * dticks * dticks;
+    bki = b * l.integral; bkv = b * l.rate; bka = b * l.acceleration; t = l.tick_s; t2 = t * t; t3 = t2 * t;
     const auto kp = ehvalve::proportional_gain_under(l.dead_band, l.proportional, b, ks);
-    kp_outer = kp.outer_slope; kp_step = kp.step_v(); kp_inv_knee = S(1) / kp.knee_v;
+    kp_outer = b * kp.outer_slope;
+    kp_step = (b * kp.inner_slope - kp_outer) * (kp.knee_v / ks);
+    kp_inv_knee = S(1) / (kp.knee_v / ks);
+    kp_linear = !(kp.inner_slope > kp.outer_slope || kp.inner_slope < kp.outer_slope);
     db_half = S(0.5) * l.dead_band.dead_band_width_a;
     db_inv_half_transition = S(2) / l.dead_band.transition_width_a;
     db_smoothing = S(1);
     db_half_play = S(0.5) * l.dead_band.transition_width_a;
-    fc = l.friction.current_a; fc_inv_scale = S(1) / l.friction.velocity_scale_m_per_s; fc_lead = l.friction.lead_s;
+    fc = l.friction.current_a;
+    fc_rate_gain = S(1) / (t * l.friction.velocity_scale_m_per_s);
+    fc_acceleration_gain = l.friction.lead_s / (t * t * l.friction.velocity_scale_m_per_s);
     fq = l.flow_force.current_per_position_a_per_m; fq_lap = l.flow_force.lap_m; fq_open = l.flow_force.max_opening_m;
   }
 
@@ -105,10 +113,9 @@ struct FlatController {
     x += vv; vv += a; d += l_d * e + m_d * q; q = (S(1) - beta) * q + e;
     next = xh + vh;
     // law
-    const S r1 = rr * t, r2 = acc * t * t, r3 = jerk * t * t * t;
-    const S error = rp - dticks * r1 + S(0.5) * dticks * dticks * r2 - xh;
-    const S ev = ks * error;
-    const S kp = kp_outer * ev + kp_step * sat(ev * kp_inv_knee);
+    const S r1 = rr * t, r2 = acc * t2, r3 = jerk * t3;
+    const S error = rp - dticks * r1 + half_dticks2 * r2 - xh;
+    const S kp = kp_linear ? kp_outer * error : kp_outer * error + kp_step * sat(error * kp_inv_knee);
     const S mag = rp < S(0) ? -rp : rp;
     S open = mag - fq_lap;
     S iq = S(0);
@@ -116,9 +123,8 @@ struct FlatController {
       if (open > fq_open - fq_lap) open = fq_open - fq_lap;
       iq = rp < S(0) ? -fq * open : fq * open;
     }
-    const S u = i0 + b * (kr * rp + krv * r1 + kra * r2 + krj * r3 + ki * integral + kp * inv_ks_law -
-                          kv * vh - ka * a) +
-                fc * sat((rr + fc_lead * acc) * fc_inv_scale) + iq;
+    const S u = i0 + bkr * rp + bkrv * r1 + bkra * r2 + bkrj * r3 + bki * integral + kp - bkv * vh - bka * a +
+                fc * sat(fc_rate_gain * r1 + fc_acceleration_gain * r2) + iq;
     // play inverse
     filtered += db_smoothing * (u - filtered);
     play = std::min(filtered + db_half_play, std::max(filtered - db_half_play, play));

@@ -114,6 +114,9 @@ class DeadBandCompensation {
   S filtered_a_ = S(0);
 };
 
+template <std::floating_point S>
+class FrictionCompensation;
+
 // Coulomb friction feedforward (SPEC §4.3: 0.5 N is a large share of a 5 % signal's force):
 // i_f = (F_c/φ)·sat((ṙ_x + t_l·r̈_x)/v_s), the smooth sign (sat of smooth_gain.hpp) of the filtered
 // reference's rate, led by t_l (its first-order prediction t_l ahead) so that the force, which
@@ -135,11 +138,32 @@ struct FrictionCompensationParams {
     return {};
   }
 
+  // i_f for a rate in m/s and an acceleration in m/s² (the tick's formula with a 1 s tick).
   [[nodiscard]] constexpr S current_for(S reference_rate_m_per_s,
                                         S reference_acceleration_m_per_s2) const noexcept {
-    return current_a * smooth_saturation((reference_rate_m_per_s + lead_s * reference_acceleration_m_per_s2) /
-                                         velocity_scale_m_per_s);
+    return FrictionCompensation<S>(*this, S(1)).step(reference_rate_m_per_s, reference_acceleration_m_per_s2);
   }
+};
+
+// The law's friction feedforward, per tick: i_f from ṙ_x·T and r̈_x·T², with 1/(T·v_s) and
+// t_l/(T²·v_s) folded at construction so that the tick multiplies instead of dividing.
+template <std::floating_point S>
+class FrictionCompensation {
+ public:
+  constexpr FrictionCompensation(const FrictionCompensationParams<S>& p, S tick_s) noexcept
+      : current_a_(p.current_a),
+        rate_gain_(S(1) / (tick_s * p.velocity_scale_m_per_s)),
+        acceleration_gain_(p.lead_s / (tick_s * tick_s * p.velocity_scale_m_per_s)) {}
+
+  [[nodiscard]] constexpr S step(S reference_rate_m_per_tick, S reference_acceleration_m_per_tick2) const noexcept {
+    return current_a_ * smooth_saturation(rate_gain_ * reference_rate_m_per_tick +
+                                          acceleration_gain_ * reference_acceleration_m_per_tick2);
+  }
+
+ private:
+  S current_a_;
+  S rate_gain_;
+  S acceleration_gain_;
 };
 
 // Steady flow-force feedforward (eq. 2's F_f, SPEC §2.3) for a known pressure drop: the current

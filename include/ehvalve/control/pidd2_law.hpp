@@ -92,24 +92,23 @@ template <std::floating_point S>
 class Pidd2Law {
  public:
   constexpr explicit Pidd2Law(const Pidd2Params<S>& p) noexcept
+      // Every gain is folded with b (and K_dp with b/K_s) here, so the tick does no unit changes.
       : bias_(p.bias_current_a),
         max_(p.max_current_a),
-        b_(p.length_to_current_a_per_m),
-        ks_(p.sensor_gain_v_per_m),
-        inverse_ks_(S(1) / p.sensor_gain_v_per_m),
-        kr_(p.feedforward),
-        krv_(p.reference_rate),
-        kra_(p.reference_acceleration),
-        krj_(p.reference_jerk),
+        bkr_(p.length_to_current_a_per_m * p.feedforward),
+        bkrv_(p.length_to_current_a_per_m * p.reference_rate),
+        bkra_(p.length_to_current_a_per_m * p.reference_acceleration),
+        bkrj_(p.length_to_current_a_per_m * p.reference_jerk),
         delay_ticks_(p.error_delay_s / p.tick_s),
-        ki_(p.integral),
-        kv_(p.rate),
-        ka_(p.acceleration),
-        inverse_tick_(S(1) / p.tick_s),
+        half_delay_ticks2_(S(0.5) * delay_ticks_ * delay_ticks_),
+        bki_(p.length_to_current_a_per_m * p.integral),
+        bkv_(p.length_to_current_a_per_m * p.rate),
+        bka_(p.length_to_current_a_per_m * p.acceleration),
         kp_(proportional_gain_under(p.dead_band, p.proportional, p.length_to_current_a_per_m,
-                                    p.sensor_gain_v_per_m)),
+                                    p.sensor_gain_v_per_m),
+            p.length_to_current_a_per_m, p.sensor_gain_v_per_m),
         dead_band_(p.dead_band, p.tick_s),
-        friction_(p.friction),
+        friction_(p.friction, p.tick_s),
         flow_force_(p.flow_force) {}
 
   // One tick; returns I_ref in A.
@@ -132,7 +131,7 @@ class Pidd2Law {
     dead_band_.reset(target);
     const S u = target - dead_band_.peek(target);  // at rest after a rise, i_db(u) = +w/2
     dead_band_.reset(u);
-    integral_ = (u - u0) / (b_ * ki_);
+    integral_ = (u - u0) / bki_;
     if (!is_finite(integral_)) integral_ = S(0);
   }
 
@@ -141,25 +140,21 @@ class Pidd2Law {
  private:
   constexpr S delayed_reference(const Pidd2Inputs<S>& in) const noexcept {
     return in.reference_m - delay_ticks_ * in.reference_rate_m_per_tick +
-           S(0.5) * delay_ticks_ * delay_ticks_ * in.reference_acceleration_m_per_tick2;
+           half_delay_ticks2_ * in.reference_acceleration_m_per_tick2;
   }
 
   constexpr S control_current(const Pidd2Inputs<S>& in, S error) const noexcept {
-    const S feedback = kp_(ks_ * error) * inverse_ks_;
-    return bias_ +
-           b_ * (kr_ * in.reference_m + krv_ * in.reference_rate_m_per_tick +
-                 kra_ * in.reference_acceleration_m_per_tick2 + krj_ * in.reference_jerk_m_per_tick3 +
-                 ki_ * integral_ + feedback -
-                 kv_ * in.rate_m_per_tick - ka_ * in.acceleration_m_per_tick2) +
-           friction_.current_for(in.reference_rate_m_per_tick * inverse_tick_,
-                                 in.reference_acceleration_m_per_tick2 * inverse_tick_ * inverse_tick_) +
+    return bias_ + bkr_ * in.reference_m + bkrv_ * in.reference_rate_m_per_tick +
+           bkra_ * in.reference_acceleration_m_per_tick2 + bkrj_ * in.reference_jerk_m_per_tick3 +
+           bki_ * integral_ + kp_(error) - bkv_ * in.rate_m_per_tick - bka_ * in.acceleration_m_per_tick2 +
+           friction_.step(in.reference_rate_m_per_tick, in.reference_acceleration_m_per_tick2) +
            flow_force_.current_for(in.reference_m);
   }
 
-  S bias_, max_, b_, ks_, inverse_ks_, kr_, krv_, kra_, krj_, delay_ticks_, ki_, kv_, ka_, inverse_tick_;
-  SmoothGain<S> kp_;
+  S bias_, max_, bkr_, bkrv_, bkra_, bkrj_, delay_ticks_, half_delay_ticks2_, bki_, bkv_, bka_;
+  SmoothGain<S> kp_;  // b·K_dp(K_s·e_x)/K_s: metres to amperes
   DeadBandCompensation<S> dead_band_;
-  FrictionCompensationParams<S> friction_;
+  FrictionCompensation<S> friction_;
   FlowForceCompensationParams<S> flow_force_;
   S integral_ = S(0);  // x_i, m·tick
 };

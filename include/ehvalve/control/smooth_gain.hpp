@@ -59,9 +59,18 @@ template <std::floating_point S>
 class SmoothGain {
  public:
   constexpr explicit SmoothGain(const SmoothGainParams<S>& p) noexcept
-      : outer_(p.outer_slope), step_(p.step_v()), inverse_knee_(S(1) / p.knee_v) {}
+      : outer_(p.outer_slope),
+        step_(p.step_v()),
+        inverse_knee_(S(1) / p.knee_v),
+        // From the slopes, not step_: a fused multiply-add can leave step_ a rounding error off 0.
+        linear_(!(p.inner_slope > p.outer_slope || p.inner_slope < p.outer_slope)) {}
+
+  // The same function in other units: K'(e) = gain·K(scale·e)/scale, e.g. volts to a current.
+  constexpr SmoothGain(const SmoothGainParams<S>& p, S gain, S scale) noexcept
+      : SmoothGain(SmoothGainParams<S>{gain * p.inner_slope, gain * p.outer_slope, p.knee_v / scale}) {}
 
   [[nodiscard]] constexpr S operator()(S error_v) const noexcept {
+    if (linear_) return outer_ * error_v;  // inner == outer: the step term is exactly 0, skip sat()
     return outer_ * error_v + step_ * smooth_saturation(error_v * inverse_knee_);
   }
 
@@ -74,6 +83,7 @@ class SmoothGain {
   S outer_;
   S step_;
   S inverse_knee_;
+  bool linear_;
 };
 
 }  // namespace ehvalve
