@@ -119,6 +119,8 @@ class PositionController {
 
   constexpr explicit PositionController(const Params& p) noexcept
       : tick_s_(p.law.tick_s),
+        tick2_s2_(tick_s_ * tick_s_),  // T² and T³ once, not per tick
+        tick3_s3_(tick2_s2_ * tick_s_),
         inverse_gain_(S(1) / p.input.sensor_gain_v_per_m),
         bias_v_(p.input.sensor_bias_v),
         predictor_(p.predictor),
@@ -132,9 +134,8 @@ class PositionController {
     const S y = (measurement_v - bias_v_) * inverse_gain_;
     const auto e = predictor_.update(is_finite(y) ? y : next_prediction_m_);
     next_prediction_m_ = e.position_m + e.rate_m_per_tick;
-    const S t = tick_s_;
-    return law_.step({r.position_m, r.rate_m_per_s * t, r.acceleration_m_per_s2 * t * t,
-                      r.jerk_m_per_s3 * t * t * t, e.position_m, e.rate_m_per_tick,
+    return law_.step({r.position_m, r.rate_m_per_s * tick_s_, r.acceleration_m_per_s2 * tick2_s2_,
+                      r.jerk_m_per_s3 * tick3_s3_, e.position_m, e.rate_m_per_tick,
                       e.acceleration_m_per_tick2});
   }
 
@@ -156,6 +157,8 @@ class PositionController {
 
  private:
   S tick_s_;
+  S tick2_s2_;
+  S tick3_s3_;
   S inverse_gain_;
   S bias_v_;
   EmcPredictor<S, Order> predictor_;
