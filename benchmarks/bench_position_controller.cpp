@@ -40,9 +40,9 @@ struct FlatController {
   S i0, imax, bkr, bkrv, bkra, bkrj, dticks, half_dticks2, bki, bkv, bka, t, t2, t3;
   S kp_outer, kp_step, kp_inv_knee;
   bool kp_linear;
-  S db_half, db_inv_half_transition, db_smoothing, db_half_play;
+  S db_quarter, db_inv_half_transition, db_smoothing, db_half_play;
   S fc, fc_rate_gain, fc_acceleration_gain;
-  S fq, fq_lap, fq_open;
+  S fq, fq_lap, fq_travel;
   // states
   S x = 0, vv = 0, d = 0, q = 0, next = 0;
   S rp = 0, rr = 0, ra = 0, rprev = 0, rlast = 0;
@@ -72,14 +72,14 @@ struct FlatController {
     kp_step = (b * kp.inner_slope - kp_outer) * (kp.knee_v / ks);
     kp_inv_knee = S(1) / (kp.knee_v / ks);
     kp_linear = !(kp.inner_slope > kp.outer_slope || kp.inner_slope < kp.outer_slope);
-    db_half = S(0.5) * l.dead_band.dead_band_width_a;
+    db_quarter = S(0.25) * l.dead_band.dead_band_width_a;
     db_inv_half_transition = S(2) / l.dead_band.transition_width_a;
     db_smoothing = S(1);
     db_half_play = S(0.5) * l.dead_band.transition_width_a;
     fc = l.friction.current_a;
     fc_rate_gain = S(1) / (t * l.friction.velocity_scale_m_per_s);
     fc_acceleration_gain = l.friction.lead_s / (t * t * l.friction.velocity_scale_m_per_s);
-    fq = l.flow_force.current_per_position_a_per_m; fq_lap = l.flow_force.lap_m; fq_open = l.flow_force.max_opening_m;
+    fq = l.flow_force.current_per_position_a_per_m; fq_lap = l.flow_force.lap_m; fq_travel = l.flow_force.max_opening_m - fq_lap;
   }
 
   static S sat(S u) {
@@ -120,7 +120,7 @@ struct FlatController {
     S open = mag - fq_lap;
     S iq = S(0);
     if (open > S(0)) {
-      if (open > fq_open - fq_lap) open = fq_open - fq_lap;
+      if (open > fq_travel) open = fq_travel;
       iq = rp < S(0) ? -fq * open : fq * open;
     }
     const S u = i0 + bkr * rp + bkrv * r1 + bkra * r2 + bkrj * r3 + bki * integral + kp - bkv * vh - bka * a +
@@ -129,7 +129,7 @@ struct FlatController {
     filtered += db_smoothing * (u - filtered);
     play = std::min(filtered + db_half_play, std::max(filtered - db_half_play, play));
     const S xi = (filtered - play) * db_inv_half_transition;
-    const S demand = u + db_half * S(0.5) * xi * (S(3) - xi * xi);
+    const S demand = u + db_quarter * xi * (S(3) - xi * xi);
     const bool high = demand > imax && error > S(0);
     const bool low = demand < S(0) && error < S(0);
     if (ehvalve::is_finite(error) && !high && !low) integral += error;

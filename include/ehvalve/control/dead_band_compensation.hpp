@@ -78,7 +78,7 @@ class DeadBandCompensation {
  public:
   constexpr DeadBandCompensation(const DeadBandCompensationParams<S>& p, S tick_s) noexcept
       : active_(p.policy == DeadBandPolicy::play_inverse),
-        half_width_a_(S(0.5) * p.dead_band_width_a),
+        quarter_width_a_(S(0.25) * p.dead_band_width_a),  // (w/2)·(…)/2 folded
         inverse_half_transition_(S(2) / p.transition_width_a),
         smoothing_(p.smoothing_time_constant_s > S(0)
                        ? tick_s / (tick_s + p.smoothing_time_constant_s)
@@ -90,7 +90,7 @@ class DeadBandCompensation {
     if (!active_) return S(0);
     filtered_a_ += smoothing_ * (control_current_a - filtered_a_);
     const S xi = (filtered_a_ - play_.step(filtered_a_)) * inverse_half_transition_;
-    return half_width_a_ * S(0.5) * xi * (S(3) - xi * xi);
+    return quarter_width_a_ * xi * (S(3) - xi * xi);
   }
 
   // What step(control_current_a) would return without advancing (for a bumpless preset).
@@ -107,7 +107,7 @@ class DeadBandCompensation {
 
  private:
   bool active_;
-  S half_width_a_;
+  S quarter_width_a_;
   S inverse_half_transition_;
   S smoothing_;
   PlayOperator<S> play_;
@@ -172,6 +172,9 @@ class FrictionCompensation {
 // It needs the pressure drop (measured, as on the paper's rig); 0 N/m turns it off and leaves
 // the flow force to the integral.
 template <std::floating_point S>
+class FlowForceCompensation;
+
+template <std::floating_point S>
 struct FlowForceCompensationParams {
   S current_per_position_a_per_m = S(0);  // k_f/φ, A/m
   S lap_m = S(0.05e-3);
@@ -187,13 +190,32 @@ struct FlowForceCompensationParams {
   }
 
   [[nodiscard]] constexpr S current_for(S reference_m) const noexcept {
+    return FlowForceCompensation<S>(*this).step(reference_m);
+  }
+};
+
+// The law's flow-force feedforward, with the port's travel X_max - lap computed once.
+template <std::floating_point S>
+class FlowForceCompensation {
+ public:
+  constexpr explicit FlowForceCompensation(const FlowForceCompensationParams<S>& p) noexcept
+      : current_per_position_a_per_m_(p.current_per_position_a_per_m),
+        lap_m_(p.lap_m),
+        travel_m_(p.max_opening_m - p.lap_m) {}
+
+  [[nodiscard]] constexpr S step(S reference_m) const noexcept {
     const S magnitude = reference_m < S(0) ? -reference_m : reference_m;
-    S opening = magnitude - lap_m;
+    S opening = magnitude - lap_m_;
     if (!(opening > S(0))) return S(0);
-    if (opening > max_opening_m - lap_m) opening = max_opening_m - lap_m;
-    const S i = current_per_position_a_per_m * opening;
+    if (opening > travel_m_) opening = travel_m_;
+    const S i = current_per_position_a_per_m_ * opening;
     return reference_m < S(0) ? -i : i;
   }
+
+ private:
+  S current_per_position_a_per_m_;
+  S lap_m_;
+  S travel_m_;
 };
 
 }  // namespace ehvalve

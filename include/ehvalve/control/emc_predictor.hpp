@@ -91,6 +91,9 @@ class EmcPredictor {
     started_ = true;
   }
 
+  // x̂(i+1), the prediction the next update() compares with its measurement.
+  [[nodiscard]] constexpr S predicted_position_m() const noexcept { return position_; }
+
   [[nodiscard]] constexpr const PredictorGains<S, Order>& gains() const noexcept { return gains_; }
 
  private:

@@ -116,10 +116,18 @@ class Pidd2Law {
     const S error = delayed_reference(in) - in.position_m;
     const S u = control_current(in, error);
     const S demand = u + dead_band_.step(u);
-    const bool pushes_high = demand > max_ && error > S(0);
-    const bool pushes_low = demand < S(0) && error < S(0);
-    if (is_finite(error) && !pushes_high && !pushes_low) integral_ += error;
-    return clamp_or_low(demand, S(0), max_);
+    // The clamp and the anti-windup test share one comparison per limit (each costs a VMRS).
+    S current = demand;
+    bool pushes_further = false;
+    if (demand > max_) {
+      current = max_;
+      pushes_further = error > S(0);
+    } else if (!(demand >= S(0))) {  // below 0, or NaN, which gives 0 too
+      current = S(0);
+      pushes_further = demand < S(0) && error < S(0);
+    }
+    if (!pushes_further && is_finite(error)) integral_ += error;
+    return current;
   }
 
   // Bumpless start: the next step() with these inputs returns current_a (within [0, I_max]);
@@ -148,14 +156,14 @@ class Pidd2Law {
            bkra_ * in.reference_acceleration_m_per_tick2 + bkrj_ * in.reference_jerk_m_per_tick3 +
            bki_ * integral_ + kp_(error) - bkv_ * in.rate_m_per_tick - bka_ * in.acceleration_m_per_tick2 +
            friction_.step(in.reference_rate_m_per_tick, in.reference_acceleration_m_per_tick2) +
-           flow_force_.current_for(in.reference_m);
+           flow_force_.step(in.reference_m);
   }
 
   S bias_, max_, bkr_, bkrv_, bkra_, bkrj_, delay_ticks_, half_delay_ticks2_, bki_, bkv_, bka_;
   SmoothGain<S> kp_;  // b·K_dp(K_s·e_x)/K_s: metres to amperes
   DeadBandCompensation<S> dead_band_;
   FrictionCompensation<S> friction_;
-  FlowForceCompensationParams<S> flow_force_;
+  FlowForceCompensation<S> flow_force_;
   S integral_ = S(0);  // x_i, m·tick
 };
 

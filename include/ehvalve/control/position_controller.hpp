@@ -132,8 +132,7 @@ class PositionController {
     if (is_finite(reference_m)) last_reference_m_ = reference_m;
     const auto r = reference_.step(last_reference_m_);
     const S y = (measurement_v - bias_v_) * inverse_gain_;
-    const auto e = predictor_.update(is_finite(y) ? y : next_prediction_m_);
-    next_prediction_m_ = e.position_m + e.rate_m_per_tick;
+    const auto e = predictor_.update(is_finite(y) ? y : predictor_.predicted_position_m());
     return law_.step({r.position_m, r.rate_m_per_s * tick_s_, r.acceleration_m_per_s2 * tick2_s2_,
                       r.jerk_m_per_s3 * tick3_s3_, e.position_m, e.rate_m_per_tick,
                       e.acceleration_m_per_tick2});
@@ -149,7 +148,6 @@ class PositionController {
     reference_.reset(r);
     last_reference_m_ = r;
     predictor_.reset(y);
-    next_prediction_m_ = y;
     law_.reset_bumpless({r, S(0), S(0), S(0), y, S(0), S(0)}, current_a);
   }
 
@@ -165,7 +163,6 @@ class PositionController {
   ReferenceFilter<S> reference_;
   Pidd2Law<S> law_;
   S last_reference_m_ = S(0);
-  S next_prediction_m_ = S(0);
 };
 
 }  // namespace ehvalve

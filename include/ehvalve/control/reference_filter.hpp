@@ -2,6 +2,7 @@
 // gain that also gives the filtered reference's rate. Firmware block: no libm, no heap.
 #pragma once
 #include <concepts>
+#include <limits>
 
 #include <ehvalve/numeric.hpp>
 #include <ehvalve/status.hpp>
@@ -70,16 +71,16 @@ class ReferenceFilter {
     w2_ = w * w;
     zw_ = zw;
     inverse_tick_ = S(1) / p.tick_s;
-    max_step_m_ = p.max_rate_m_per_s * p.tick_s;
+    // No limit (0) as an infinite step, which never binds: the tick needs no test for it.
+    max_step_m_ = p.max_rate_m_per_s > S(0) ? p.max_rate_m_per_s * p.tick_s
+                                            : std::numeric_limits<S>::infinity();
   }
 
   // One tick: the filtered reference and its rate at this tick (the input enters at once).
   constexpr Output step(S reference_m) noexcept {
-    if (max_step_m_ > S(0)) {
-      const S change = reference_m - previous_input_;
-      if (change > max_step_m_) reference_m = previous_input_ + max_step_m_;
-      else if (change < -max_step_m_) reference_m = previous_input_ - max_step_m_;
-    }
+    const S change = reference_m - previous_input_;
+    if (change > max_step_m_) reference_m = previous_input_ + max_step_m_;
+    else if (change < -max_step_m_) reference_m = previous_input_ - max_step_m_;
     const S drive = previous_input_ + reference_m;
     const S position = a00_ * position_ + a01_ * rate_ + b0_ * drive;
     rate_ = a10_ * position_ + a11_ * rate_ + b1_ * drive;
