@@ -83,9 +83,8 @@ struct FlatController {
   }
 
   static S sat(S u) {
-    if (u >= S(3)) return S(1);
-    if (u <= S(-3)) return S(-1);
     const S u2 = u * u;
+    if (u2 >= S(9)) return u > S(0) ? S(1) : S(-1);
     return u * (S(27) + u2) / (S(27) + S(9) * u2);
   }
 

@@ -117,17 +117,18 @@ class Pidd2Law {
     const S u = control_current(in, error);
     const S demand = u + dead_band_.step(u);
     // The clamp and the anti-windup test share one comparison per limit (each costs a VMRS).
-    S current = demand;
-    bool pushes_further = false;
     if (demand > max_) {
-      current = max_;
-      pushes_further = error > S(0);
-    } else if (!(demand >= S(0))) {  // below 0, or NaN, which gives 0 too
-      current = S(0);
-      pushes_further = demand < S(0) && error < S(0);
+      if (!(error > S(0)) && is_finite(error)) integral_ += error;
+      return max_;
     }
-    if (!pushes_further && is_finite(error)) integral_ += error;
-    return current;
+    if (demand >= S(0)) {
+      // A finite demand needs a finite u, so a finite K_dp(e_x) (a non-finite e_x gives ±inf or
+      // NaN): e_x is finite here without a test.
+      integral_ += error;
+      return demand;
+    }
+    if (!(demand < S(0) && error < S(0)) && is_finite(error)) integral_ += error;  // below 0, or NaN
+    return S(0);
   }
 
   // Bumpless start: the next step() with these inputs returns current_a (within [0, I_max]);

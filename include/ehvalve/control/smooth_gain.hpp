@@ -14,9 +14,8 @@ namespace ehvalve {
 // and C² (sat' and sat'' vanish at |u| = 3); |sat(u) - tanh(u)| ≤ 0.025 for every u (tested).
 template <std::floating_point S>
 [[nodiscard]] constexpr S smooth_saturation(S u) noexcept {
-  if (u >= S(3)) return S(1);
-  if (u <= S(-3)) return S(-1);
   const S u2 = u * u;
+  if (u2 >= S(9)) return u > S(0) ? S(1) : S(-1);  // |u| ≥ 3 in one comparison (u² is needed anyway)
   return u * (S(27) + u2) / (S(27) + S(9) * u2);
 }
 
