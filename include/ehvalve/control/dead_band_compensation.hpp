@@ -203,16 +203,18 @@ class FlowForceCompensation {
         lap_m_(p.lap_m),
         travel_m_(p.max_opening_m - p.lap_m) {}
 
+  // One comparison decides both the sign and the lap (the same values as with |r_x| and sgn).
   [[nodiscard]] constexpr S step(S reference_m) const noexcept {
-    const S magnitude = reference_m < S(0) ? -reference_m : reference_m;
-    S opening = magnitude - lap_m_;
-    if (!(opening > S(0))) return S(0);
-    if (opening > travel_m_) opening = travel_m_;
-    const S i = current_per_position_a_per_m_ * opening;
-    return reference_m < S(0) ? -i : i;
+    if (reference_m > lap_m_) return current_per_position_a_per_m_ * opening(reference_m - lap_m_);
+    if (reference_m < -lap_m_) return -current_per_position_a_per_m_ * opening(-reference_m - lap_m_);
+    return S(0);  // inside the lap, or NaN
   }
 
  private:
+  [[nodiscard]] constexpr S opening(S beyond_lap_m) const noexcept {
+    return beyond_lap_m > travel_m_ ? travel_m_ : beyond_lap_m;
+  }
+
   S current_per_position_a_per_m_;
   S lap_m_;
   S travel_m_;

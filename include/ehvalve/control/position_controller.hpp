@@ -129,7 +129,8 @@ class PositionController {
 
   // One tick: the reference position (m) and the tick-mean sensor voltage (V); returns I_ref (A).
   constexpr S step(S reference_m, S measurement_v) noexcept {
-    if (is_finite(reference_m)) last_reference_m_ = reference_m;
+    if (!is_finite(reference_m)) [[unlikely]] reference_m = last_reference_m_;
+    last_reference_m_ = reference_m;
     const auto r = reference_.step(last_reference_m_);
     const S y = (measurement_v - bias_v_) * inverse_gain_;
     const auto e = predictor_.update(is_finite(y) ? y : predictor_.predicted_position_m());

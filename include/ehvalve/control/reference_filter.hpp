@@ -79,8 +79,8 @@ class ReferenceFilter {
   // One tick: the filtered reference and its rate at this tick (the input enters at once).
   constexpr Output step(S reference_m) noexcept {
     const S change = reference_m - previous_input_;
-    if (change > max_step_m_) reference_m = previous_input_ + max_step_m_;
-    else if (change < -max_step_m_) reference_m = previous_input_ - max_step_m_;
+    if (change > max_step_m_) [[unlikely]] reference_m = previous_input_ + max_step_m_;  // layout:
+    else if (change < -max_step_m_) [[unlikely]] reference_m = previous_input_ - max_step_m_;  // no jump
     const S drive = previous_input_ + reference_m;
     const S position = a00_ * position_ + a01_ * rate_ + b0_ * drive;
     rate_ = a10_ * position_ + a11_ * rate_ + b1_ * drive;

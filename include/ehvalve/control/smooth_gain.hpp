@@ -69,7 +69,8 @@ class SmoothGain {
       : SmoothGain(SmoothGainParams<S>{gain * p.inner_slope, gain * p.outer_slope, p.knee_v / scale}) {}
 
   [[nodiscard]] constexpr S operator()(S error_v) const noexcept {
-    if (linear_) return outer_ * error_v;  // inner == outer: the step term is exactly 0, skip sat()
+    // inner == outer (the default design): the step term is exactly 0, skip sat().
+    if (linear_) [[likely]] return outer_ * error_v;
     return outer_ * error_v + step_ * smooth_saturation(error_v * inverse_knee_);
   }
 
