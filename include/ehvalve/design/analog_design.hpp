@@ -1,7 +1,7 @@
 // Design maths of the analogue PIDD² and its Tustin conversion (SPEC §3, §4.4, Fig. 6): the
 // feedback transfer functions K(s), K(z) from the measured position (volts) to I_ref, the loop
 // margins with the linearised valve, the Tustin loop's closed-loop poles with the sampled valve,
-// and the current noise that the sensor noise causes. Host-side (std::complex, std::vector).
+// and the current noise that the sensor noise causes. Host-side (std::complex, fixed-capacity Eigen).
 //
 // The time constants the paper omits (AnalogPidd2Params defaults), chosen by a numerical search
 // that maximised the margins and then lowered the noise, then rounded: τ_i = 20 ms,
@@ -20,13 +20,14 @@
 #include <algorithm>
 #include <cstddef>
 #include <numbers>
-#include <vector>
 
-#include <Eigen/Dense>
+#include <Eigen/Core>
+#include <Eigen/LU>
 
 #include <ehvalve/control/analog_pidd2.hpp>
 #include <ehvalve/control/tustin_pidd2.hpp>
 #include <ehvalve/design/linear_valve.hpp>
+#include <ehvalve/design/small_matrix.hpp>
 
 namespace ehvalve {
 
@@ -156,12 +157,13 @@ template <std::floating_point S>
 
 // Eigenvalues of the linearised Tustin loop with the sampled valve: the controller in the form
 // w_k = P·w_{k-1} + (P + I)·Q·u_{k-1}, y_k = C·w_k + (C·Q + D)·u_k (w = x - Q·u), only its V_m
-// input, I_ref = y_c/R + I_0 unclamped, and the valve's I_ref(k) -> y(k).
+// input, I_ref = y_c/R + I_0 unclamped, and the valve's I_ref(k) -> y(k). No heap.
 template <std::floating_point S>
-[[nodiscard]] std::vector<std::complex<S>> tustin_closed_loop_poles(const TustinPidd2Params<S>& p,
-                                                                    const LinearValve<S>& valve,
-                                                                    S proportional_slope) {
-  using Matrix = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;
+[[nodiscard]] DesignVector<std::complex<S>> tustin_closed_loop_poles(const TustinPidd2Params<S>& p,
+                                                                     const LinearValve<S>& valve,
+                                                                     S proportional_slope) {
+  static_assert(SampledValve<S>::max_states + 5 <= design_capacity);
+  using Matrix = DesignMatrix<S>;
   const SampledValve<S> plant = sample(valve);
   const Pidd2StateSpace<S> m = pidd2_state_space(p.analog);
   const S alpha = p.tustin_step_s();
@@ -179,10 +181,7 @@ template <std::floating_point S>
   A.topRightCorner(n, 5) = plant.B * Cc;
   A.bottomLeftCorner(5, n) = Bc * plant.C;
   A.bottomRightCorner(5, 5) = Pc;
-  const Eigen::EigenSolver<Matrix> solver(A, false);
-  std::vector<std::complex<S>> poles(solver.eigenvalues().data(),
-                                     solver.eigenvalues().data() + solver.eigenvalues().size());
-  return poles;
+  return eigenvalues(A).values;
 }
 
 // Which current noise to integrate: |K|²·S_v over [f_low, ∞) (the controller alone: the integral

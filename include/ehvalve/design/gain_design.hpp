@@ -37,12 +37,12 @@
 #include <numbers>
 
 #include <Eigen/Core>
-#include <Eigen/Eigenvalues>
 
 #include <ehvalve/control/position_controller.hpp>
 #include <ehvalve/design/digital_response.hpp>
 #include <ehvalve/design/linear_valve.hpp>
 #include <ehvalve/design/predictor_design.hpp>
+#include <ehvalve/design/small_matrix.hpp>
 #include <ehvalve/plant/valve_params.hpp>
 
 namespace ehvalve {
@@ -262,7 +262,7 @@ template <std::floating_point S>
 
 template <std::floating_point S>
 struct LoopCheck {
-  S spectral_radius;          // the largest |eigenvalue| of the closed loop (< 1: stable)
+  S spectral_radius;          // the largest |eigenvalue| of the closed loop (< 1: stable; inf if unsolved)
   S gain_margin_db;           // at the worst phase crossover (inf when there is none)
   S gain_margin_frequency_hz;
   S phase_margin_deg;         // at the worst gain crossover
@@ -273,10 +273,12 @@ struct LoopCheck {
 // The closed loop's state matrix: sampled valve (ξ, y in volts), predictor (s) and integral x_i,
 // with u = -b·[k_p·x̂ + K_dv·v̂ + K_da·â - K_di·x_i] (the reference set to zero).
 template <std::floating_point S, std::size_t Order>
-[[nodiscard]] Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic> closed_loop_matrix(
-    const LinearValve<S>& v, const PositionControllerParams<S, Order>& p,
-    ProportionalSlope at = ProportionalSlope::outer) {
-  using M = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;
+[[nodiscard]] DesignMatrix<S> closed_loop_matrix(const LinearValve<S>& v,
+                                                 const PositionControllerParams<S, Order>& p,
+                                                 ProportionalSlope at = ProportionalSlope::outer) {
+  static_assert(SampledValve<S>::max_states + int(Order) + 1 <= design_capacity,
+                "the closed loop must fit a DesignMatrix");
+  using M = DesignMatrix<S>;
   const auto plant = sample(v);
   const auto pred = predictor_state_space(p.predictor);
   const int np = plant.states();
@@ -287,8 +289,8 @@ template <std::floating_point S, std::size_t Order>
   // u = F·[x̂ v̂ â]ᵀ + b·K_di·x_i, [x̂ v̂ â] = C s + D·kin·y.
   Eigen::Matrix<S, 1, 3> f;
   f << -b * proportional_slope(p.law, at), -b * p.law.rate, -b * p.law.acceleration;
-  const Eigen::Matrix<S, 1, Eigen::Dynamic> u_plant = (f * pred.D) * kin * plant.C;
-  const Eigen::Matrix<S, 1, Eigen::Dynamic> u_pred = f * pred.C;
+  const DesignRow<S> u_plant = (f * pred.D) * kin * plant.C;
+  const Eigen::Matrix<S, 1, int(Order)> u_pred = f * pred.C;
   const S u_int = b * p.law.integral;
   M a = M::Zero(n, n);
   a.topLeftCorner(np, np) = plant.A + plant.B * u_plant;
@@ -320,8 +322,7 @@ template <std::floating_point S, std::size_t Order>
     const LinearValve<S>& v, const PositionControllerParams<S, Order>& p, S frequency_hz,
     ProportionalSlope at = ProportionalSlope::outer) {
   using C = std::complex<S>;
-  using CM = Eigen::Matrix<C, Eigen::Dynamic, Eigen::Dynamic>;
-  using CV = Eigen::Matrix<C, Eigen::Dynamic, 1>;
+  using CV = DesignVector<C>;
   const auto a = closed_loop_matrix(v, p, at);
   const auto plant = sample(v);
   const int np = plant.states();
@@ -340,9 +341,7 @@ template <std::floating_point S, std::size_t Order>
   const S b = p.law.length_to_current_a_per_m;
   for (int k = 0; k < np; ++k) b_r(k) = plant.B(k) * b * to_u;
   b_r(n - 1) = shift;
-  CM m = -a.template cast<C>();
-  m.diagonal().array() += z;
-  const CV x = m.partialPivLu().solve(b_r);
+  const CV x = solve_resolvent(a, z, b_r);
   return x(1) * reference_filter_response(p.reference, frequency_hz);  // state 1 is x
 }
 
@@ -352,10 +351,9 @@ template <std::floating_point S, std::size_t Order>
 [[nodiscard]] LoopCheck<S> check_digital_loop(const LinearValve<S>& v,
                                               const PositionControllerParams<S, Order>& p,
                                               ProportionalSlope at = ProportionalSlope::outer) {
-  const auto a = closed_loop_matrix(v, p, at);
-  const Eigen::EigenSolver<Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>> solver(a, false);
-  S radius = S(0);
-  for (int k = 0; k < a.rows(); ++k) radius = std::max(radius, std::abs(solver.eigenvalues()(k)));
+  const auto poles = eigenvalues(closed_loop_matrix(v, p, at));
+  S radius = poles.validation ? S(0) : std::numeric_limits<S>::infinity();  // unsolved: unstable
+  for (const auto& z : poles.values) radius = std::max(radius, std::abs(z));
 
   const auto plant = sample(v);
   const S f_max = S(0.5) / v.tick_s;

@@ -8,9 +8,9 @@
 #include <numbers>
 
 #include <Eigen/Core>
-#include <Eigen/LU>
 #include <unsupported/Eigen/MatrixFunctions>
 
+#include <ehvalve/design/small_matrix.hpp>
 #include <ehvalve/plant/valve_params.hpp>
 
 namespace ehvalve {
@@ -78,9 +78,10 @@ struct SampledValve {
   static constexpr int plant_states = 4;
   static constexpr int max_delay_ticks = 8;
   static constexpr int max_states = plant_states + 1 + max_delay_ticks + 1;
-  using Matrix = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, 0, max_states, max_states>;
-  using Column = Eigen::Matrix<S, Eigen::Dynamic, 1, 0, max_states, 1>;
-  using Row = Eigen::Matrix<S, 1, Eigen::Dynamic, Eigen::RowMajor, 1, max_states>;
+  static_assert(max_states <= design_capacity);
+  using Matrix = DesignMatrix<S>;  // the design maths' one size: one LU and one eigensolver
+  using Column = DesignVector<S>;
+  using Row = DesignRow<S>;
   Matrix A;
   Column B;
   Row C;
@@ -171,13 +172,8 @@ template <std::floating_point S>
 [[nodiscard]] std::complex<S> sampled_response(const SampledValve<S>& m, S frequency_hz,
                                                S tick_s) {
   using C = std::complex<S>;
-  using CM = Eigen::Matrix<C, Eigen::Dynamic, Eigen::Dynamic, 0, SampledValve<S>::max_states,
-                           SampledValve<S>::max_states>;
-  using CV = Eigen::Matrix<C, Eigen::Dynamic, 1, 0, SampledValve<S>::max_states, 1>;
   const C z = std::polar(S(1), S(2) * std::numbers::pi_v<S> * frequency_hz * tick_s);
-  CM zA = -m.A.template cast<C>();
-  zA.diagonal().array() += z;
-  const CV x = zA.partialPivLu().solve(m.B.template cast<C>());
+  const DesignVector<C> x = solve_resolvent(m.A, z, DesignVector<C>(m.B.template cast<C>()));
   return (m.C.template cast<C>() * x)(0, 0);
 }
 

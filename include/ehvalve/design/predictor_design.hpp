@@ -23,10 +23,9 @@
 #include <optional>
 
 #include <Eigen/Core>
-#include <Eigen/Eigenvalues>
-#include <Eigen/LU>
 
 #include <ehvalve/control/emc_predictor.hpp>
+#include <ehvalve/design/small_matrix.hpp>
 #include <ehvalve/numeric.hpp>
 #include <ehvalve/status.hpp>
 
@@ -295,14 +294,13 @@ template <std::floating_point S, std::size_t Order>
 [[nodiscard]] PredictorResponse<S> predictor_response_state_space(
     const PredictorGains<S, Order>& g, S frequency_hz, S tick_s) noexcept {
   using C = std::complex<S>;
-  constexpr int N = int(Order);
   const auto ss = predictor_state_space(g);
   const C delta = delta_at(frequency_hz, tick_s);
-  Eigen::Matrix<C, N, N> m = -(ss.A - Eigen::Matrix<S, N, N>::Identity()).template cast<C>();
-  m.diagonal().array() += delta;  // zI - A = δI - (A - I), precise as z → 1
-  Eigen::Matrix<C, N, 1> rhs = Eigen::Matrix<C, N, 1>::Zero();
+  DesignVector<C> rhs = DesignVector<C>::Zero(int(Order));
   rhs(0) = -delta;
-  const Eigen::Matrix<C, N, 1> deviation = m.partialPivLu().solve(rhs);
+  // zI - A = δI - (A - I), precise as z → 1.
+  const DesignVector<C> deviation = solve_resolvent<S>(
+      ss.A - Eigen::Matrix<S, int(Order), int(Order)>::Identity(), delta, rhs);
   const Eigen::Matrix<C, 3, 1> y = ss.C.template cast<C>() * deviation;
   return {C(S(1)) + y(0), y(1), y(2)};
 }
@@ -311,10 +309,9 @@ template <std::floating_point S, std::size_t Order>
 template <std::floating_point S, std::size_t Order>
 [[nodiscard]] std::array<std::complex<S>, Order> predictor_eigenvalues(
     const PredictorGains<S, Order>& g) noexcept {
-  const Eigen::EigenSolver<Eigen::Matrix<S, int(Order), int(Order)>> solver(
-      predictor_state_space(g).A, false);
+  const auto solved = eigenvalues(predictor_state_space(g).A);
   std::array<std::complex<S>, Order> out{};
-  for (std::size_t k = 0; k < Order; ++k) out[k] = solver.eigenvalues()(int(k));
+  for (std::size_t k = 0; k < Order; ++k) out[k] = solved.values(int(k));
   return out;
 }
 
@@ -473,11 +470,11 @@ template <std::floating_point S, std::size_t Order>
   bool inside = true;
   if constexpr (Order > 3) {
     constexpr int m = int(Order) - 2;
-    Eigen::Matrix<S, m, m> companion = Eigen::Matrix<S, m, m>::Zero();
+    DesignMatrix<S> companion = DesignMatrix<S>::Zero(m, m);
     for (int k = 0; k < m; ++k) companion(0, k) = -c[std::size_t(m - 1 - k)] / c[Order - 2];
     for (int k = 1; k < m; ++k) companion(k, k - 1) = S(1);
-    const Eigen::EigenSolver<Eigen::Matrix<S, m, m>> solver(companion, false);
-    for (int k = 0; k < m; ++k) inside = inside && std::abs(S(1) + solver.eigenvalues()(k)) < S(1);
+    const auto zeros = eigenvalues(companion);
+    for (int k = 0; k < m; ++k) inside = inside && std::abs(S(1) + zeros.values(k)) < S(1);
   } else {
     inside = std::abs(S(1) - c[0] / c[1]) < S(1);  // the single zero δ = -c_0/c_1
   }
