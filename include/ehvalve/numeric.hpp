@@ -2,13 +2,18 @@
 #pragma once
 #include <concepts>
 #include <limits>
+#include <type_traits>
 
 namespace ehvalve {
 
-// False for NaN and ±inf; usable in constexpr and under -ffast-math-free strict builds.
+// False for NaN and ±inf. At run time v - v is 0 for a finite v and NaN otherwise: one
+// subtraction and one comparison in the tick (IEEE arithmetic; not under -ffast-math). A
+// constant expression may not produce that NaN, so it compares against the largest finite value.
 template <std::floating_point S>
 [[nodiscard]] constexpr bool is_finite(S v) noexcept {
-  return v >= -std::numeric_limits<S>::max() && v <= std::numeric_limits<S>::max();
+  if (std::is_constant_evaluated())
+    return v >= -std::numeric_limits<S>::max() && v <= std::numeric_limits<S>::max();
+  return v - v >= S(0);
 }
 
 // Clamp that maps NaN to `low` so that a bad value can never pass through a limit.
