@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Turns a Google Benchmark JSON report into the markdown table the README quotes.
 
-Each case's ratio is to the flat hand-written reference of the same scalar type whose name
-shares the longest prefix with it (BM_PredictorTick<float> -> BM_PredictorFlatReference<float>).
+Each case's ratio is to the flat hand-written reference of its own block and scalar type:
+BM_<Block>Tick<float> -> BM_<Block>FlatReference<float>. A block without one gets no ratio.
 """
 import json
 import os
@@ -40,16 +40,19 @@ def main(path, out):
         "| --- | ---: | ---: | ---: |",
     ]
     for name, ns in rows.items():
-        same = [r for r in refs if scalar(r) == scalar(name) and r != name]
+        family = lambda r: r.split("<")[0].replace("FlatReference", "")
+        same = [r for r in refs if scalar(r) == scalar(name) and r != name
+                and name.startswith(family(r)) and "FlatReference" not in name]
         ratio = "—"
-        if same and "FlatReference" not in name:
+        if same:
             ref = max(same, key=lambda r: common_prefix(r, name))
             ratio = f"{ns / rows[ref]:.2f}× ({ref.split('<')[0].removeprefix('BM_')})"
-        lines.append(f"| `{name}` | {ns:.1f} | {ratio} | {100 * ns / BUDGET_NS:.4f} % |")
+        per_tick = any(k in name for k in ("Tick", "FlatReference", "Substep"))
+        share = f"{100 * ns / BUDGET_NS:.4f} %" if per_tick else "—"
+        lines.append(f"| `{name}` | {ns:.1f} | {ratio} | {share} |")
     ctx = report.get("context", {})
     header = (f"Benchmarks: {ctx.get('date', '')}, {ctx.get('num_cpus', '?')} CPUs at "
-              f"{ctx.get('mhz_per_cpu', '?')} MHz, library build type "
-              f"{ctx.get('library_build_type', '?')}; median of the repetitions.\n\n")
+              f"{ctx.get('mhz_per_cpu', '?')} MHz; ehvalve in Release; median of the repetitions.\n\n")
     text = header + "\n".join(lines) + "\n"
     with open(out, "w") as f:
         f.write(text)
