@@ -12,6 +12,8 @@ option(EHVALVE_BUILD_EXAMPLES "Build ehvalve-design and ehvalve-sim" ${EHVALVE_T
 option(EHVALVE_WARNINGS_AS_ERRORS "Treat warnings as errors in the project's own targets" OFF)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+# Before the target: its install interface names CMAKE_INSTALL_INCLUDEDIR.
+include(GNUInstallDirs)
 
 # The library: header-only, fixed-size Eigen only.
 add_library(ehvalve INTERFACE)
@@ -29,7 +31,6 @@ target_compile_options(ehvalve_warnings INTERFACE
   -Wfloat-equal -Wold-style-cast -Wnon-virtual-dtor
   $<$<BOOL:${EHVALVE_WARNINGS_AS_ERRORS}>:-Werror>)
 
-include(GNUInstallDirs)
 if(EHVALVE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
