@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <ehvalve/sim/experiments.hpp>
 #include <ehvalve/sim/faults.hpp>
+#include <ehvalve/sim/montecarlo.hpp>
 #include <filesystem>
 #include <numbers>
 #include <optional>
@@ -560,6 +561,129 @@ int report_command(std::span<char* const> args) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// montecarlo
+
+constexpr const char* montecarlo_help =
+    "usage: ehvalve-sim montecarlo [--runs 100] [--seed K] [--jobs N] [--controller digital]\n"
+    "                              [--pressure-bar-min 20] [--pressure-bar-max 100] [--corners]\n"
+    "                              [--points 30] [--out DIR]\n\n"
+    "Robustness of a FIXED design (issue 7): the requirements of Table 3 (SPEC 5) on valves drawn\n"
+    "uniformly from the spread tau_a 1-2 ms, dead band 0.2-0.4 A, dK_s -5..+5 %, friction\n"
+    "(F_c, F_st, sigma2) x0.5-2, mass x0.8-1.2 (spring K kept) and dp between the pressure bounds,\n"
+    "each run with the controller designed for the NOMINAL valve at the run's dp. A run is the\n"
+    "report's 50 % square, 70 % and 100 % triangles, 5 % sine at 10 Hz and the 5 % sweep points\n"
+    "up to 100 Hz (those above change no verdict); its noise is the report's for that dp, so\n"
+    "runs differ by their valve only. Prints, per requirement, the runs that met it, the rate and\n"
+    "the worst figure with its run, and each worst run's valve; a progress line goes to stderr.\n"
+    "  --runs N            samples, default 100\n"
+    "  --seed K            base seed of the samples and the noise, default 1 (the report's)\n"
+    "  --jobs N            worker threads, default the number of cores (results do not depend\n"
+    "                      on it)\n"
+    "  --controller C      analog, tustin or digital (default)\n"
+    "  --pressure-bar-min  lowest dp in bar, default 20; equal bounds fix dp (the 20 bar goal:\n"
+    "  --pressure-bar-max  highest, default 100      --pressure-bar-min 20 --pressure-bar-max 20)\n"
+    "  --corners           every corner of the spread instead of --runs random samples (2^d runs\n"
+    "                      over the d values of non-zero width)\n"
+    "  --points N          the report's sweep points from 1 to 300 Hz, default 30\n"
+    "  --out DIR           writes DIR/montecarlo.json: spread {field: [low, high]},\n"
+    "                      sweep_frequencies_hz, summary [{id, label, experiment, metric, bound,\n"
+    "                      limit, met, runs, pass_rate, worst_value, worst_run}], all_met,\n"
+    "                      all_pass_rate, runs [{index, sample, all_met, results [{id, value,\n"
+    "                      met}], experiments {name: metrics}}]\n";
+
+// A sample in one line, in the units people read.
+std::string sample_text(const ValveSample<double>& s) {
+  char buffer[160];
+  std::snprintf(buffer, sizeof buffer,
+                "tau_a %.3g ms, dead band %.3g A, dK_s %+.2g %%, friction x%.3g, mass x%.3g, "
+                "dp %.3g bar",
+                s.lag_time_constant_s * 1e3, s.dead_band_width_a, s.sensor_gain_error * 100,
+                s.friction_scale, s.mass_scale, s.pressure_bar);
+  return buffer;
+}
+
+int montecarlo_command(std::span<char* const> args) {
+  static constexpr OptionSpec specs[] = {
+      {"--runs", 1, 1},         {"--seed", 1, 1},    {"--jobs", 1, 1},
+      {"--controller", 1, 1},   {"--corners", 0, 0}, {"--pressure-bar-min", 1, 1},
+      {"--pressure-bar-max", 1, 1}, {"--points", 1, 1}, {"--out", 1, 1}};
+  std::string error;
+  const auto o = cli::parse_options(args, specs, error);
+  if (!o) return fail(error);
+  std::uint64_t runs = 100, seed = 1, points = 30;
+  unsigned workers = default_workers();
+  ControllerKind kind = ControllerKind::digital;
+  MonteCarloSpread<double> spread;
+  if (!read_integer(*o, "--runs", runs, error, 1, 1e6) ||
+      !read_integer(*o, "--seed", seed, error, 0, 9007199254740992.0) ||
+      !read_integer(*o, "--points", points, error, 2, 1000) || !read_workers(*o, workers, error) ||
+      (o->has("--controller") && !read_controller(*o, kind, error)) ||
+      !read_number(*o, "--pressure-bar-min", spread.low.pressure_bar, error, false, 0, 500, false,
+                   "[0, 500] bar") ||
+      !read_number(*o, "--pressure-bar-max", spread.high.pressure_bar, error, false, 0, 500, false,
+                   "[0, 500] bar"))
+    return fail(error);
+  if (spread.high.pressure_bar < spread.low.pressure_bar)
+    return fail("--pressure-bar-max " + cli::format(spread.high.pressure_bar) +
+                " is below --pressure-bar-min " + cli::format(spread.low.pressure_bar));
+  const ValveParams<double> nominal;
+  if (const Validation v = spread.valid_for(nominal); !v)
+    return fail(std::string("spread: ") + v.field + " is " + to_string(v.status));
+  std::optional<fs::path> dir;
+  if (o->has("--out")) {
+    dir = fs::path(o->values("--out").front());
+    if (!prepare_directory(*dir, error)) return fail(error);
+  }
+
+  const bool corners = o->has("--corners");
+  const std::vector<ValveSample<double>> samples =
+      corners ? corner_samples(spread) : draw_samples(spread, seed, static_cast<std::size_t>(runs));
+  const MonteCarloPlan plan = requirement_plan(static_cast<std::size_t>(points));
+  const auto started = std::chrono::steady_clock::now();
+  const auto elapsed = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  };
+  const std::vector<MonteCarloRun> results = run_monte_carlo(
+      plan, kind, nominal, std::span<const ValveSample<double>>(samples), seed, workers,
+      [&](std::size_t done, std::size_t total) {
+        std::fprintf(stderr, "\rmontecarlo: %zu/%zu runs, %.1f s", done, total, elapsed());
+      });
+  std::fputc('\n', stderr);
+  const double wall_s = elapsed();
+  const MonteCarloSummary summary = summarise(results);
+
+  if (dir) {
+    const std::string json = monte_carlo_json(
+        spread, plan, std::span<const ValveSample<double>>(samples),
+        std::span<const MonteCarloRun>(results), summary, [&](JsonWriter& w) {
+          w.key("tool").value("ehvalve-sim montecarlo").key("controller").value(to_string(kind));
+          w.key("design").value("fixed: designed for the nominal valve at the run's dp");
+          w.key("sampling").value(corners ? "corners" : "uniform");
+          w.key("seed").value(static_cast<double>(seed));
+          w.key("workers").value(static_cast<double>(workers)).key("wall_time_s").value(wall_s);
+        });
+    if (!write_file_atomically(*dir / "montecarlo.json", json, error))
+      return cli::fail(tool, error) - 1;
+  }
+  std::printf("%s %s: %zu runs (%s), dp %g-%g bar, %s controller designed for the nominal valve\n\n%s\n",
+              tool.data(), "montecarlo", samples.size(), corners ? "corners" : "uniform samples",
+              spread.low.pressure_bar, spread.high.pressure_bar, to_string(kind),
+              monte_carlo_table(summary).c_str());
+  std::vector<std::size_t> worst;
+  for (std::size_t k = 0; k < requirements.size(); ++k) {
+    const RequirementSummary& s = summary.by_requirement[k];
+    if (s.met < s.runs && std::find(worst.begin(), worst.end(), s.worst_run) == worst.end())
+      worst.push_back(s.worst_run);
+  }
+  std::sort(worst.begin(), worst.end());
+  for (const std::size_t i : worst)
+    std::printf("run %zu: %s\n", i, sample_text(samples[i]).c_str());
+  std::printf("%zu runs on %u threads in %.2f s%s%s\n", samples.size(), workers, wall_s,
+              dir ? "; " : "", dir ? (*dir / "montecarlo.json").string().c_str() : "");
+  return 0;
+}
+
+// ---------------------------------------------------------------------------------------------
 
 using cli::Command;
 
@@ -569,6 +693,8 @@ constexpr Command commands[] = {
      bode_command},
     {"report", "the paper's experiments for the three controllers, Table 3 and the plots",
      report_help, report_command},
+    {"montecarlo", "requirement pass rates of the design over a spread of valves", montecarlo_help,
+     montecarlo_command},
 };
 
 }  // namespace
