@@ -101,3 +101,19 @@ TEMPLATE_TEST_CASE("LuGre sticks below the breakaway force and slides above it",
   // Above F_st it breaks away: (0.9 - 0.5) N / 0.1 kg for 0.5 s is tens of centimetres.
   REQUIRE(run(S(0.9)) > S(0.01));
 }
+
+TEMPLATE_TEST_CASE("LuGre without dry friction is purely viscous", "[lugre]", float, double) {
+  using S = TestType;
+  // F_c = F_st = 0 is a valid valve (validate() accepts it): no bristles, only sigma2*v, no NaN.
+  FrictionParams<S> p{};
+  p.coulomb_n = S(0);
+  p.stiction_n = S(0);
+  LugreFriction<S> friction(p, S(step_s));
+  for (const S v : {S(1e-6), S(-3e-3), S(0.2), S(0)})
+    REQUIRE(static_cast<double>(friction.step(v)) == Approx(5.0 * static_cast<double>(v)).margin(1e-12));
+  REQUIRE(static_cast<double>(friction.bristle_deflection_m()) == Approx(0).margin(0));
+  // Stiction without Coulomb friction: far up the curve g(v) underflows to 0 and stays finite.
+  p.stiction_n = S(0.8);
+  LugreFriction<S> stiction_only(p, S(step_s));
+  REQUIRE(std::isfinite(static_cast<double>(stiction_only.step(S(1)))));
+}

@@ -36,8 +36,12 @@ class LugreFriction {
     if (!(speed > S(0))) return sigma0_ * z_m_;  // sticking: the bristles hold their deflection
     const S stribeck = negligible_or_exp(square(v * inverse_stribeck_velocity_));
     const S g = coulomb_n_ + stiction_excess_n_ * stribeck;
-    const S inverse_g = S(1) / g;
     const S z_old = z_m_;
+    if (!(g > S(0))) {  // no dry friction (F_c = 0, F_st = 0 or far up the curve): no bristles
+      z_m_ = S(0);
+      return sigma2_ * v;
+    }
+    const S inverse_g = S(1) / g;
     const S z_rate = v - sigma0_ * speed * z_old * inverse_g;
     const S z_steady = (v > S(0) ? g : -g) * inverse_sigma0_;
     z_m_ = z_steady + (z_old - z_steady) * negligible_or_exp(sigma0_step_ * speed * inverse_g);
