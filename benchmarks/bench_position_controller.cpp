@@ -41,7 +41,7 @@ struct FlatController {
   S kp_outer, kp_step, kp_inv_knee;
   bool kp_linear;
   S db_quarter, db_inv_half_transition, db_smoothing, db_half_play;
-  S fc, fc_rate_gain, fc_acceleration_gain;
+  S fc, fc_hump, fc_rate_gain, fc_acceleration_gain, fc_stribeck_ratio;
   S fq, fq_lap, fq_travel;
   // states
   S x = 0, vv = 0, d = 0, q = 0, next = 0;
@@ -79,6 +79,8 @@ struct FlatController {
     fc = l.friction.current_a;
     fc_rate_gain = S(1) / (t * l.friction.velocity_scale_m_per_s);
     fc_acceleration_gain = l.friction.lead_s / (t * t * l.friction.velocity_scale_m_per_s);
+    fc_hump = l.friction.breakaway_current_a > fc ? l.friction.breakaway_current_a - fc : S(0);
+    fc_stribeck_ratio = l.friction.velocity_scale_m_per_s / l.friction.stribeck_velocity_m_per_s;
     fq = l.flow_force.current_per_position_a_per_m; fq_lap = l.flow_force.lap_m; fq_travel = l.flow_force.max_opening_m - fq_lap;
   }
 
@@ -86,6 +88,11 @@ struct FlatController {
     const S u2 = u * u;
     if (u2 >= S(9)) return u > S(0) ? S(1) : S(-1);
     return u * (S(27) + u2) / (S(27) + S(9) * u2);
+  }
+
+  S friction(S w) const {
+    const S u2 = fc_stribeck_ratio * w * fc_stribeck_ratio * w;
+    return sat(w) * (fc + fc_hump / (S(1) + u2 * (S(1) + S(0.5) * u2)));
   }
 
   S step(S reference, S volts) {
@@ -123,7 +130,7 @@ struct FlatController {
       iq = rp < S(0) ? -fq * open : fq * open;
     }
     const S u = i0 + bkr * rp + bkrv * r1 + bkra * r2 + bkrj * r3 + bki * integral + kp - bkv * vh - bka * a +
-                fc * sat(fc_rate_gain * r1 + fc_acceleration_gain * r2) + iq;
+                friction(fc_rate_gain * r1 + fc_acceleration_gain * r2) + iq;
     // play inverse
     filtered += db_smoothing * (u - filtered);
     play = std::min(filtered + db_half_play, std::max(filtered - db_half_play, play));

@@ -74,12 +74,30 @@ TEMPLATE_TEST_CASE("paper_literal reshapes K_dp so that its step supplies w/2", 
 TEMPLATE_TEST_CASE("friction and flow-force feedforward: odd, bounded, continuous; validation", "[dead_band_compensation]",
                    float, double) {
   using S = TestType;
-  ehvalve::FrictionCompensationParams<S> f{S(0.5) / S(35), S(1e-4), S(0)};
+  ehvalve::FrictionCompensationParams<S> f;
+  f.current_a = S(0.5) / S(35);
   REQUIRE(f.validate().ok());
   REQUIRE(f.current_for(S(1), S(0)) == Approx(0.5 / 35));
   REQUIRE(f.current_for(S(-2e-5), S(0)) == Approx(-f.current_for(S(2e-5), S(0))));
   f.lead_s = S(1e-3);  // a deceleration turns it early
   REQUIRE(f.current_for(S(1e-4), S(-0.2)) < S(0));
+  f.lead_s = S(0);
+  // On the Stribeck curve: breakaway level just off rest, Coulomb level far up the curve, and
+  // within 0.069 of the hump of LuGre's Gaussian e^{-u²} everywhere (the rational's worst, u = 1.62).
+  f.breakaway_current_a = S(0.8) / S(35);
+  REQUIRE(f.validate().ok());
+  const double ic = 0.5 / 35, hump = 0.3 / 35, v_st = 5e-3;
+  REQUIRE(f.current_for(S(0.1) * S(v_st), S(0)) == Approx(ic + hump * std::exp(-0.01)).epsilon(1e-5));
+  REQUIRE(f.current_for(S(-40) * S(v_st), S(0)) == Approx(-ic).epsilon(1e-4));
+  for (const double u : {0.5, 1.0, 1.62, 2.0, 3.0}) {
+    const double gaussian = ic + hump * std::exp(-u * u);
+    REQUIRE(static_cast<double>(f.current_for(S(u * v_st), S(0))) == Approx(gaussian).margin(0.069 * hump));
+  }
+  f.breakaway_current_a = S(0.4) / S(35);  // below Coulomb: no hump, not an error
+  REQUIRE(f.validate().ok());
+  REQUIRE(f.current_for(S(1e-3), S(0)) == Approx(ic).epsilon(1e-4));
+  f.stribeck_velocity_m_per_s = S(0);
+  REQUIRE(std::string(f.validate().field) == "stribeck_velocity_m_per_s");
   ehvalve::FlowForceCompensationParams<S> q{S(2150) / S(35), S(0.05e-3), S(1.25e-3)};
   REQUIRE(q.validate().ok());
   REQUIRE(q.current_for(S(0.04e-3)) == Approx(0).margin(0));

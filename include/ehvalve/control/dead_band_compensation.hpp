@@ -117,22 +117,34 @@ class DeadBandCompensation {
 template <std::floating_point S>
 class FrictionCompensation;
 
-// Coulomb friction feedforward (SPEC §4.3: 0.5 N is a large share of a 5 % signal's force):
-// i_f = (F_c/φ)·sat((ṙ_x + t_l·r̈_x)/v_s), the smooth sign (sat of smooth_gain.hpp) of the filtered
-// reference's rate, led by t_l (its first-order prediction t_l ahead) so that the force, which
-// lags the current by the solenoid's τ_a, turns when the spool (τ + T/2 behind r_x) does:
-// t_l = τ_a - τ - T/2. Driven by the reference, sensor noise cannot chatter it. 0 A turns it off.
+// Friction feedforward on the Stribeck curve (SPEC §4.3: 0.5 N is a large share of a 5 % signal's
+// force, and a 5 % sine below 13 Hz never leaves the Stribeck region, v < v_st = 5 mm/s):
+// with w = ṙ_x + t_l·r̈_x (the filtered reference's rate led by t_l) and u = w/v_st,
+//   i_f = sat(w/v_s)·(i_c + (i_st - i_c)/(1 + u²(1 + u²/2))),
+// the smooth sign (sat of smooth_gain.hpp) times the steady friction of LuGre's curve
+// F_c + (F_st - F_c)·e^{-u²} over φ, its Gaussian replaced by the rational function with the same
+// Taylor terms to u⁴ (no libm; one division). t_l = τ_a - τ - T/2 so that the force, which lags
+// the current by τ_a, turns when the spool (τ + T/2 behind r_x) does. Driven by the reference,
+// sensor noise cannot chatter it. i_c = i_st = 0 turns it off.
 template <std::floating_point S>
 struct FrictionCompensationParams {
-  S current_a = S(0);                     // F_c/φ, A
+  S current_a = S(0);                     // i_c = F_c/φ, A (Coulomb level)
+  S breakaway_current_a = S(0);           // i_st = F_st/φ ≥ i_c, A (at rest); ≤ i_c: no hump
+  S stribeck_velocity_m_per_s = S(5e-3);  // v_st
   S velocity_scale_m_per_s = S(1e-4);     // v_s: sat(1) ≈ 0.78 (a 5 % 1 Hz sine peaks at 0.4 mm/s)
   S lead_s = S(0);                        // t_l
 
   [[nodiscard]] constexpr Validation validate() const noexcept {
     if (!is_finite(current_a)) return reject(Status::not_finite, "current_a");
+    if (!is_finite(breakaway_current_a)) return reject(Status::not_finite, "breakaway_current_a");
+    if (!is_finite(stribeck_velocity_m_per_s))
+      return reject(Status::not_finite, "stribeck_velocity_m_per_s");
     if (!is_finite(velocity_scale_m_per_s)) return reject(Status::not_finite, "velocity_scale_m_per_s");
     if (!is_finite(lead_s)) return reject(Status::not_finite, "lead_s");
     if (!(current_a >= S(0))) return reject(Status::out_of_range, "current_a");
+    if (!(breakaway_current_a >= S(0))) return reject(Status::out_of_range, "breakaway_current_a");
+    if (!(stribeck_velocity_m_per_s > S(0)))
+      return reject(Status::out_of_range, "stribeck_velocity_m_per_s");
     if (!(velocity_scale_m_per_s > S(0))) return reject(Status::out_of_range, "velocity_scale_m_per_s");
     if (!(lead_s >= S(0))) return reject(Status::out_of_range, "lead_s");
     return {};
@@ -145,25 +157,31 @@ struct FrictionCompensationParams {
   }
 };
 
-// The law's friction feedforward, per tick: i_f from ṙ_x·T and r̈_x·T², with 1/(T·v_s) and
-// t_l/(T²·v_s) folded at construction so that the tick multiplies instead of dividing.
+// The law's friction feedforward, per tick: w/v_s from ṙ_x·T and r̈_x·T² with 1/(T·v_s) and
+// t_l/(T²·v_s) folded at construction so that the tick multiplies, and u = (v_s/v_st)·(w/v_s).
 template <std::floating_point S>
 class FrictionCompensation {
  public:
   constexpr FrictionCompensation(const FrictionCompensationParams<S>& p, S tick_s) noexcept
       : current_a_(p.current_a),
+        hump_a_(p.breakaway_current_a > p.current_a ? p.breakaway_current_a - p.current_a : S(0)),
         rate_gain_(S(1) / (tick_s * p.velocity_scale_m_per_s)),
-        acceleration_gain_(p.lead_s / (tick_s * tick_s * p.velocity_scale_m_per_s)) {}
+        acceleration_gain_(p.lead_s / (tick_s * tick_s * p.velocity_scale_m_per_s)),
+        stribeck_ratio_(p.velocity_scale_m_per_s / p.stribeck_velocity_m_per_s) {}
 
   [[nodiscard]] constexpr S step(S reference_rate_m_per_tick, S reference_acceleration_m_per_tick2) const noexcept {
-    return current_a_ * smooth_saturation(rate_gain_ * reference_rate_m_per_tick +
-                                          acceleration_gain_ * reference_acceleration_m_per_tick2);
+    const S w = rate_gain_ * reference_rate_m_per_tick + acceleration_gain_ * reference_acceleration_m_per_tick2;
+    const S u = stribeck_ratio_ * w;
+    const S u2 = u * u;
+    return smooth_saturation(w) * (current_a_ + hump_a_ / (S(1) + u2 * (S(1) + S(0.5) * u2)));
   }
 
  private:
   S current_a_;
+  S hump_a_;
   S rate_gain_;
   S acceleration_gain_;
+  S stribeck_ratio_;
 };
 
 // Steady flow-force feedforward (eq. 2's F_f, SPEC §2.3) for a known pressure drop: the current

@@ -213,7 +213,8 @@ template <std::floating_point S>
 // The controller's parameters from a valve, gains and a dead-band policy: the input stage takes
 // the nominal K_s and b_0, the predictor the paper's Table 2 design, K_dp the designed slope as
 // its outer slope (its inner slope equal unless the policy reshapes it), I_0 and I_max the
-// valve's, the dead band's width the valve's; the friction feedforward F_c/φ led by τ_a - τ - T/2;
+// valve's, the dead band's width the valve's; the friction feedforward on the valve's Stribeck curve (F_c, F_st, v_st over φ) led by
+// τ_a - τ - T/2;
 // the flow-force feedforward k_f/φ at the valve's pressure drop when with_flow_force is set (it
 // needs Δp known; without it the integral alone rejects the flow force).
 template <std::floating_point S>
@@ -247,6 +248,8 @@ template <std::floating_point S>
   law.dead_band.knee_v = S(16.7e-3) * valve.sensor.gain_v_per_m / (S(4) * g.length_to_current_a_per_m);
   const S phi = valve.spool.force_per_current_n_per_a;
   law.friction.current_a = valve.friction.coulomb_n / phi;
+  law.friction.breakaway_current_a = valve.friction.stiction_n / phi;
+  law.friction.stribeck_velocity_m_per_s = valve.friction.stribeck_velocity_m_per_s;
   const S lead = valve.hysteresis.lag_time_constant_s - valve.current.delay_s - S(0.5) * valve.tick_s;
   law.friction.lead_s = lead > S(0) ? lead : S(0);
   if (with_flow_force) {
