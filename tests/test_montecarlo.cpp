@@ -1,0 +1,348 @@
+// Monte Carlo robustness (sim/montecarlo.hpp): samples inside the spread, reproducible for a seed
+// and drawn by index; corners; the sampled valve; the plan; aggregation on hand-made runs; runs
+// independent of the worker count with the nominal design; and a zero-width spread reproducing
+// the nominal experiments computed independently through experiments.hpp.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <cstddef>
+#include <ehvalve/sim/montecarlo.hpp>
+#include <string>
+#include <vector>
+
+#include "support/tolerance.hpp"
+
+namespace {
+
+using namespace ehvalve;
+
+bool same_value(std::optional<double> a, std::optional<double> b) {
+  return a.has_value() == b.has_value() && (!a || (!(*a < *b) && !(*a > *b)));
+}
+
+bool same_metrics(const Metrics& a, const Metrics& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t k = 0; k < a.size(); ++k)
+    if (a[k].key != b[k].key || a[k].flag != b[k].flag || !same_value(a[k].value, b[k].value))
+      return false;
+  return true;
+}
+
+bool same_runs(const MonteCarloRun& a, const MonteCarloRun& b) {
+  if (a.rows.size() != b.rows.size() || a.all_met != b.all_met) return false;
+  for (std::size_t r = 0; r < a.rows.size(); ++r)
+    if (a.rows[r].experiment != b.rows[r].experiment ||
+        !same_metrics(a.rows[r].metrics, b.rows[r].metrics))
+      return false;
+  for (std::size_t k = 0; k < requirements.size(); ++k)
+    if (a.verdicts[k].met != b.verdicts[k].met ||
+        !same_value(a.verdicts[k].value, b.verdicts[k].value))
+      return false;
+  return true;
+}
+
+std::size_t requirement_index(std::string_view id) {
+  for (std::size_t k = 0; k < requirements.size(); ++k)
+    if (requirements[k].id == id) return k;
+  return requirements.size();
+}
+
+std::size_t occurrences(const std::string& text, std::string_view what) {
+  std::size_t n = 0;
+  for (std::size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
+}  // namespace
+
+TEMPLATE_TEST_CASE("samples stay inside the spread, cover it, and depend on (seed, index) only",
+                   "[montecarlo]", float, double) {
+  using S = TestType;
+  const MonteCarloSpread<S> spread;
+  const std::vector<ValveSample<S>> a = draw_samples(spread, 7, 200);
+  REQUIRE(a.size() == 200);
+  for (std::size_t k = 0; k < sample_fields<S>.size(); ++k) {
+    const auto field = sample_fields<S>[k];
+    const S lo = spread.low.*field, hi = spread.high.*field;
+    S seen_lo = hi, seen_hi = lo;
+    for (const ValveSample<S>& s : a) {
+      CHECK(s.*field >= lo);
+      CHECK(s.*field <= hi);
+      seen_lo = std::min(seen_lo, s.*field);
+      seen_hi = std::max(seen_hi, s.*field);
+    }
+    // 200 uniform draws all miss an end's tenth with probability 0.9^200 < 1e-9.
+    INFO(sample_field_names[k]);
+    CHECK(seen_lo < lo + S(0.1) * (hi - lo));
+    CHECK(seen_hi > hi - S(0.1) * (hi - lo));
+  }
+  const std::vector<ValveSample<S>> again = draw_samples(spread, 7, 200);
+  const std::vector<ValveSample<S>> other = draw_samples(spread, 8, 200);
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const ValveSample<S> alone = draw_sample(spread, 7, i);
+    for (const auto field : sample_fields<S>) {
+      CHECK(!(again[i].*field < a[i].*field));
+      CHECK(!(again[i].*field > a[i].*field));
+      CHECK(!(alone.*field < a[i].*field));
+      CHECK(!(alone.*field > a[i].*field));
+      if (other[i].*field < a[i].*field || other[i].*field > a[i].*field) ++differ;
+    }
+  }
+  CHECK(differ == a.size() * sample_fields<S>.size());
+}
+
+TEMPLATE_TEST_CASE("the corners are the 2^d distinct ends of the values of non-zero width",
+                   "[montecarlo]", float, double) {
+  using S = TestType;
+  MonteCarloSpread<S> spread;
+  CHECK(corner_samples(spread).size() == 64);
+  spread.high.pressure_bar = spread.low.pressure_bar;  // dp fixed: 5 free values
+  const std::vector<ValveSample<S>> c = corner_samples(spread);
+  REQUIRE(c.size() == 32);
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    for (const auto field : sample_fields<S>) {
+      const bool at_low = !(c[i].*field < spread.low.*field) && !(c[i].*field > spread.low.*field);
+      const bool at_high =
+          !(c[i].*field < spread.high.*field) && !(c[i].*field > spread.high.*field);
+      CHECK((at_low || at_high));
+    }
+    for (std::size_t j = 0; j < i; ++j) {
+      bool equal = true;
+      for (const auto field : sample_fields<S>)
+        equal = equal && !(c[i].*field < c[j].*field) && !(c[i].*field > c[j].*field);
+      CHECK_FALSE(equal);
+    }
+  }
+}
+
+TEMPLATE_TEST_CASE("a sample changes its fields of the valve only; mass moves f_o and keeps K",
+                   "[montecarlo]", float, double) {
+  using S = TestType;
+  const ValveParams<S> nominal;
+  const ValveParams<S> same = sampled_valve(nominal, nominal_sample(nominal));
+  CHECK(!(same.spool.natural_frequency_hz < nominal.spool.natural_frequency_hz));
+  CHECK(!(same.spool.natural_frequency_hz > nominal.spool.natural_frequency_hz));
+  CHECK(!(same.flow.pressure_drop_pa < nominal.flow.pressure_drop_pa));
+  CHECK(!(same.flow.pressure_drop_pa > nominal.flow.pressure_drop_pa));
+  CHECK(!(same.friction.coulomb_n < nominal.friction.coulomb_n));
+  CHECK(!(same.friction.coulomb_n > nominal.friction.coulomb_n));
+
+  const ValveSample<S> s{S(1.9e-3), S(0.37), S(-0.04), S(1.8), S(0.85), S(70)};
+  const ValveParams<S> v = sampled_valve(nominal, s);
+  const S tol = test::relative_tolerance<S>();
+  CHECK(v.hysteresis.lag_time_constant_s == Approx(s.lag_time_constant_s).epsilon(tol));
+  CHECK(v.hysteresis.dead_band_width_a == Approx(s.dead_band_width_a).epsilon(tol));
+  CHECK(v.sensor.gain_error == Approx(s.sensor_gain_error).epsilon(tol));
+  CHECK(v.flow.pressure_drop_pa == Approx(S(70e5)).epsilon(tol));
+  CHECK(v.friction.coulomb_n == Approx(S(1.8) * nominal.friction.coulomb_n).epsilon(tol));
+  CHECK(v.friction.stiction_n == Approx(S(1.8) * nominal.friction.stiction_n).epsilon(tol));
+  CHECK(v.friction.viscous_n_s_per_m ==
+        Approx(S(1.8) * nominal.friction.viscous_n_s_per_m).epsilon(tol));
+  CHECK(v.spool.mass_kg == Approx(S(0.85) * nominal.spool.mass_kg).epsilon(tol));
+  CHECK(v.spool.spring_stiffness_n_per_m() ==
+        Approx(nominal.spool.spring_stiffness_n_per_m()).epsilon(S(4) * tol));
+  CHECK(v.spool.preload_deflection_m() ==
+        Approx(nominal.spool.preload_deflection_m()).epsilon(S(4) * tol));
+  CHECK(v.sensor.gain_v_per_m == Approx(nominal.sensor.gain_v_per_m).epsilon(tol));
+  CHECK(v.validate().ok());
+}
+
+TEST_CASE("the spread's validation names the bad value or the valve field it breaks",
+          "[montecarlo]") {
+  const ValveParams<double> nominal;
+  CHECK(MonteCarloSpread<double>{}.valid_for(nominal).ok());
+  MonteCarloSpread<double> s;
+  s.low.friction_scale = 3;
+  CHECK(std::string(s.valid_for(nominal).field) == "friction_scale");
+  s = {};
+  s.high.mass_scale = std::nan("");
+  CHECK(s.validate().status == Status::not_finite);
+  CHECK(std::string(s.validate().field) == "mass_scale");
+  s = {};
+  s.high.dead_band_width_a = 5;  // above I_max
+  CHECK(std::string(s.valid_for(nominal).field) == "hysteresis.dead_band_width_a");
+  s = {};
+  s.low.lag_time_constant_s = -1e-3;
+  CHECK(std::string(s.valid_for(nominal).field) == "hysteresis.lag_time_constant_s");
+}
+
+TEST_CASE("a run's plan holds every experiment Table 3 names and the report's points to 100 Hz",
+          "[montecarlo]") {
+  const MonteCarloPlan plan = requirement_plan();
+  for (const Requirement& r : requirements) {
+    bool found = false;
+    for (const ExperimentSpec& e : plan.experiments) found = found || e.name == r.experiment;
+    for (const SweepSpec& s : plan.sweeps) found = found || s.name == r.experiment;
+    INFO(r.id);
+    CHECK(found);
+  }
+  for (const SweepSpec& s : plan.sweeps) {
+    bool found = false;
+    for (const ExperimentSpec& e : plan.experiments) found = found || e.name == s.delay_experiment;
+    CHECK(found);
+  }
+  const std::vector<double> report = log_frequencies(1.0, 300.0, 30);
+  REQUIRE(!plan.sweep_frequencies_hz.empty());
+  REQUIRE(plan.sweep_frequencies_hz.size() < report.size());
+  for (std::size_t i = 0; i < plan.sweep_frequencies_hz.size(); ++i) {
+    CHECK(!(plan.sweep_frequencies_hz[i] < report[i]));
+    CHECK(!(plan.sweep_frequencies_hz[i] > report[i]));
+  }
+  CHECK(plan.sweep_frequencies_hz.back() <= small_signal_band_hz);
+  CHECK(report[plan.sweep_frequencies_hz.size()] > small_signal_band_hz);
+}
+
+TEST_CASE("the summary counts passes and finds the worst figure on hand-made runs",
+          "[montecarlo]") {
+  // Three runs judged from hand-made rows: delays 1, 6, 6 ms at 100 % (limit 5 ms), slews 0.3,
+  // 0.2 m/s and none (limit 0.25 m/s, the goal).
+  const auto rows = [](double delay_s, std::optional<double> slew) {
+    return std::vector<Row>{
+        {ControllerKind::digital, 20, "triangle_100", {{"delay_s", delay_s}}, {}},
+        {ControllerKind::digital, 20, "square_50", {{"slew_rate_m_per_s", slew}}, {}}};
+  };
+  const std::vector<MonteCarloRun> runs = {judge(rows(1e-3, 0.3)), judge(rows(6e-3, 0.2)),
+                                           judge(rows(6e-3, std::nullopt))};
+  const std::size_t delay = requirement_index("delay_100"), slew = requirement_index("slew_goal"),
+                    slew_paper = requirement_index("slew_paper"),
+                    rms = requirement_index("residual_rms");
+  REQUIRE(rms < requirements.size());
+  // judge() is evaluate() on the row the requirement names.
+  for (const MonteCarloRun& r : runs) {
+    for (std::size_t k = 0; k < requirements.size(); ++k) {
+      const Row* row = find_row(r.rows, ControllerKind::digital, 20, requirements[k].experiment);
+      const Verdict v = evaluate(requirements[k], row);
+      CHECK(r.verdicts[k].met == v.met);
+      CHECK(same_value(r.verdicts[k].value, v.value));
+    }
+    CHECK_FALSE(r.all_met);  // the residual rows are missing
+  }
+  const MonteCarloSummary s = summarise(runs);
+  CHECK(s.runs == 3);
+  CHECK(s.all_met == 0);
+  CHECK(s.by_requirement[delay].met == 1);
+  CHECK(s.by_requirement[delay].runs == 3);
+  CHECK(s.by_requirement[delay].pass_rate() == Approx(1.0 / 3));
+  CHECK(*s.by_requirement[delay].worst_value == Approx(6e-3));
+  CHECK(s.by_requirement[delay].worst_run == 1);  // the first of the tie
+  CHECK(s.by_requirement[slew].met == 1);
+  CHECK(s.by_requirement[slew_paper].met == 2);
+  CHECK_FALSE(s.by_requirement[slew].worst_value.has_value());  // the missing figure is the worst
+  CHECK(s.by_requirement[slew].worst_run == 2);
+  CHECK(s.by_requirement[rms].met == 0);
+  CHECK(s.by_requirement[rms].worst_run == 0);
+
+  // Without the missing one the smallest slew is the worst of an at-least bound.
+  const MonteCarloSummary two = summarise(std::span<const MonteCarloRun>(runs).first(2));
+  CHECK(*two.by_requirement[slew].worst_value == Approx(0.2));
+  CHECK(two.by_requirement[slew].worst_run == 1);
+
+  const std::string table = monte_carlo_table(s);
+  for (const Requirement& r : requirements) CHECK(occurrences(table, r.label) == 1);
+  CHECK(occurrences(table, "1/3") >= 2);
+  CHECK(occurrences(table, "all requirements") == 1);
+  const std::vector<ValveSample<double>> samples(3);
+  const std::string json =
+      monte_carlo_json(MonteCarloSpread<double>{}, requirement_plan(),
+                       std::span<const ValveSample<double>>(samples),
+                       std::span<const MonteCarloRun>(runs), s, [](JsonWriter&) {});
+  CHECK(occurrences(json, "\"index\":") == 3);
+  CHECK(occurrences(json, "\"pass_rate\":") == requirements.size());
+  CHECK(occurrences(json, "\"sample\":{\"lag_time_constant_s\":") == 3);
+}
+
+TEST_CASE("runs do not depend on the worker count; the controller is the nominal design",
+          "[montecarlo]") {
+  // A cheap plan: the 5 % sine and one 50 Hz sweep point, on three valves of the spread.
+  MonteCarloPlan plan = requirement_plan();
+  std::erase_if(plan.experiments, [](const ExperimentSpec& e) { return e.name != "sine_5"; });
+  plan.sweep_frequencies_hz = {50};
+  const ValveParams<double> nominal;
+  const std::vector<ValveSample<double>> samples = draw_samples(MonteCarloSpread<double>{}, 3, 3);
+  std::vector<std::size_t> progress;
+  const auto one = run_monte_carlo(plan, ControllerKind::digital, nominal,
+                                   std::span<const ValveSample<double>>(samples), 1, 1,
+                                   [&](std::size_t done, std::size_t total) {
+                                     CHECK(total == 3);
+                                     progress.push_back(done);
+                                   });
+  const auto three = run_monte_carlo(plan, ControllerKind::digital, nominal,
+                                     std::span<const ValveSample<double>>(samples), 1, 3,
+                                     [](std::size_t, std::size_t) {});
+  CHECK(progress == std::vector<std::size_t>{1, 2, 3});
+  REQUIRE(one.size() == 3);
+  REQUIRE(three.size() == 3);
+  for (std::size_t i = 0; i < 3; ++i) CHECK(same_runs(one[i], three[i]));
+
+  // Sample 0 by hand: the plant of the sample, the controller of the nominal valve at its dp.
+  const ValveSample<double>& s = samples[0];
+  const ValveParams<double> valve = sampled_valve(nominal, s);
+  const ExperimentSetup<double> e{
+      valve, Reference<double>::from_stroke(Waveform::sine, 0.05, 10, valve.spool.max_position_m),
+      0.5, report_noise_seed(1, s.pressure_bar, "sine_5")};
+  PositionController<double, 4> fixed = make_digital_controller(nominal.at_pressure_bar(s.pressure_bar));
+  const Metrics by_hand = analyse_run(run_closed_loop(fixed, e), e.reference, valve.tick_s).metrics;
+  REQUIRE(one[0].rows.front().experiment == "sine_5");
+  CHECK(same_metrics(one[0].rows.front().metrics, by_hand));
+  const Metrics redesigned = analyse_run(run_experiment(ControllerKind::digital, e), e.reference,
+                                         valve.tick_s).metrics;
+  CHECK_FALSE(same_metrics(redesigned, by_hand));
+}
+
+TEST_CASE("a zero-width spread at the nominal valve reproduces the nominal experiments",
+          "[montecarlo]") {
+  const ValveParams<double> nominal;
+  const MonteCarloPlan plan = requirement_plan();
+  const std::vector<ValveSample<double>> samples = draw_samples(
+      MonteCarloSpread<double>::at(nominal_sample(nominal)), 5, 2);
+  const std::vector<MonteCarloRun> runs =
+      run_monte_carlo(plan, ControllerKind::digital, nominal,
+                      std::span<const ValveSample<double>>(samples), 1, 2,
+                      [](std::size_t, std::size_t) {});
+  REQUIRE(runs.size() == 2);
+
+  // The same experiments through experiments.hpp alone, seeded as the report seeds 20 bar.
+  std::vector<Row> expected;
+  for (const ExperimentSpec& spec : plan.experiments) {
+    const ExperimentSetup<double> e{
+        nominal,
+        Reference<double>::from_stroke(spec.waveform, spec.stroke, spec.frequency_hz,
+                                       nominal.spool.max_position_m),
+        spec.duration_s, report_noise_seed(1, 20, spec.name)};
+    expected.push_back({ControllerKind::digital, 20, std::string(spec.name),
+                        analyse_run(run_experiment(ControllerKind::digital, e), e.reference,
+                                    nominal.tick_s)
+                            .metrics,
+                        {}});
+  }
+  for (const SweepSpec& sweep_spec : plan.sweeps) {
+    Sweep<double> sweep;
+    for (std::size_t k = 0; k < plan.sweep_frequencies_hz.size(); ++k) {
+      const auto e = frequency_point_setup(
+          nominal, sweep_spec.stroke, plan.sweep_frequencies_hz[k],
+          report_noise_seed(1, 20, std::string(sweep_spec.name) + " " + std::to_string(k)));
+      sweep.points.push_back(measure_frequency_point(run_experiment(ControllerKind::digital, e), e));
+    }
+    sweep.delay_s = find_metric(
+        find_row(expected, ControllerKind::digital, 20, sweep_spec.delay_experiment)->metrics,
+        "delay_s");
+    expected.push_back(
+        {ControllerKind::digital, 20, std::string(sweep_spec.name), sweep_metrics(sweep), {}});
+  }
+  for (const MonteCarloRun& run : runs) {
+    REQUIRE(run.rows.size() == expected.size());
+    for (std::size_t r = 0; r < expected.size(); ++r) {
+      INFO(expected[r].experiment);
+      CHECK(run.rows[r].experiment == expected[r].experiment);
+      CHECK(same_metrics(run.rows[r].metrics, expected[r].metrics));
+    }
+    for (std::size_t k = 0; k < requirements.size(); ++k) {
+      const Verdict v = evaluate(
+          requirements[k], find_row(expected, ControllerKind::digital, 20, requirements[k].experiment));
+      CHECK(run.verdicts[k].met == v.met);
+      CHECK(same_value(run.verdicts[k].value, v.value));
+    }
+  }
+  const MonteCarloSummary s = summarise(runs);
+  for (const RequirementSummary& r : s.by_requirement) CHECK((r.met == 0 || r.met == 2));
+}
