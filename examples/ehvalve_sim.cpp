@@ -566,7 +566,7 @@ int report_command(std::span<char* const> args) {
 constexpr const char* montecarlo_help =
     "usage: ehvalve-sim montecarlo [--runs 100] [--seed K] [--jobs N] [--controller digital]\n"
     "                              [--pressure-bar-min 20] [--pressure-bar-max 100] [--corners]\n"
-    "                              [--points 30] [--out DIR]\n\n"
+    "                              [--spread NAME=LOW:HIGH ...] [--points 30] [--out DIR]\n\n"
     "Robustness of a FIXED design (issue 7): the requirements of Table 3 (SPEC 5) on valves drawn\n"
     "uniformly from the spread tau_a 1-2 ms, dead band 0.2-0.4 A, dK_s -5..+5 %, friction\n"
     "(F_c, F_st, sigma2) x0.5-2, mass x0.8-1.2 (spring K kept) and dp between the pressure bounds,\n"
@@ -584,12 +584,36 @@ constexpr const char* montecarlo_help =
     "  --pressure-bar-max  highest, default 100      --pressure-bar-min 20 --pressure-bar-max 20)\n"
     "  --corners           every corner of the spread instead of --runs random samples (2^d runs\n"
     "                      over the d values of non-zero width)\n"
+    "  --spread NAME=LOW:HIGH ...  other ranges (NAME=V fixes one): lag_time_constant_s,\n"
+    "                      dead_band_width_a, sensor_gain_error, friction_scale, mass_scale,\n"
+    "                      pressure_bar; e.g. --spread sensor_gain_error=0.005 (the nominal dK_s)\n"
     "  --points N          the report's sweep points from 1 to 300 Hz, default 30\n"
     "  --out DIR           writes DIR/montecarlo.json: spread {field: [low, high]},\n"
     "                      sweep_frequencies_hz, summary [{id, label, experiment, metric, bound,\n"
     "                      limit, met, runs, pass_rate, worst_value, worst_run}], all_met,\n"
     "                      all_pass_rate, runs [{index, sample, all_met, results [{id, value,\n"
     "                      met}], experiments {name: metrics}}]\n";
+
+// --spread NAME=LOW:HIGH or NAME=V tokens into `spread`.
+bool read_spread(const Options& o, MonteCarloSpread<double>& spread, std::string& error) {
+  for (const std::string_view token : o.values("--spread")) {
+    const std::size_t eq = token.find('=');
+    const std::string_view name = token.substr(0, eq);
+    const std::string_view range = eq == std::string_view::npos ? "" : token.substr(eq + 1);
+    const std::size_t colon = range.find(':');
+    const auto lo = cli::parse_number(range.substr(0, colon));
+    const auto hi = colon == std::string_view::npos ? lo : cli::parse_number(range.substr(colon + 1));
+    if (!lo || !hi) {
+      error = "--spread: '" + std::string(token) + "' is not NAME=LOW:HIGH or NAME=VALUE";
+      return false;
+    }
+    if (set_range(spread, name, *lo, *hi) != Status::ok) {
+      error = "--spread: unknown value '" + std::string(name) + "' (see --help)";
+      return false;
+    }
+  }
+  return true;
+}
 
 // A sample in one line, in the units people read.
 std::string sample_text(const ValveSample<double>& s) {
@@ -606,7 +630,8 @@ int montecarlo_command(std::span<char* const> args) {
   static constexpr OptionSpec specs[] = {
       {"--runs", 1, 1},         {"--seed", 1, 1},    {"--jobs", 1, 1},
       {"--controller", 1, 1},   {"--corners", 0, 0}, {"--pressure-bar-min", 1, 1},
-      {"--pressure-bar-max", 1, 1}, {"--points", 1, 1}, {"--out", 1, 1}};
+      {"--pressure-bar-max", 1, 1}, {"--spread", 1, cli::unbounded}, {"--points", 1, 1},
+      {"--out", 1, 1}};
   std::string error;
   const auto o = cli::parse_options(args, specs, error);
   if (!o) return fail(error);
@@ -621,7 +646,8 @@ int montecarlo_command(std::span<char* const> args) {
       !read_number(*o, "--pressure-bar-min", spread.low.pressure_bar, error, false, 0, 500, false,
                    "[0, 500] bar") ||
       !read_number(*o, "--pressure-bar-max", spread.high.pressure_bar, error, false, 0, 500, false,
-                   "[0, 500] bar"))
+                   "[0, 500] bar") ||
+      !read_spread(*o, spread, error))
     return fail(error);
   if (spread.high.pressure_bar < spread.low.pressure_bar)
     return fail("--pressure-bar-max " + cli::format(spread.high.pressure_bar) +

@@ -162,6 +162,12 @@ TEST_CASE("the spread's validation names the bad value or the valve field it bre
   s.high.dead_band_width_a = 5;  // above I_max
   CHECK(std::string(s.valid_for(nominal).field) == "hysteresis.dead_band_width_a");
   s = {};
+  CHECK(set_range(s, "friction_scale", 2.5, 3.0) == Status::ok);
+  CHECK(s.low.friction_scale == Approx(2.5));
+  CHECK(s.high.friction_scale == Approx(3.0));
+  CHECK(set_range(s, "friction", 1.0, 1.0) == Status::not_supported);
+  CHECK(s.low.friction_scale == Approx(2.5));
+  s = {};
   s.low.lag_time_constant_s = -1e-3;
   CHECK(std::string(s.valid_for(nominal).field) == "hysteresis.lag_time_constant_s");
 }

@@ -105,6 +105,20 @@ struct MonteCarloSpread {
   }
 };
 
+// Sets the range of the value named `name` (sample_field_names); an unknown name gives
+// Status::not_supported and leaves the spread unchanged.
+template <std::floating_point S>
+[[nodiscard]] constexpr Status set_range(MonteCarloSpread<S>& spread, std::string_view name, S low,
+                                         S high) noexcept {
+  for (std::size_t k = 0; k < sample_fields<S>.size(); ++k) {
+    if (sample_field_names[k] != name) continue;
+    spread.low.*sample_fields<S>[k] = low;
+    spread.high.*sample_fields<S>[k] = high;
+    return Status::ok;
+  }
+  return Status::not_supported;
+}
+
 // Sample `index` of the spread for `seed`: its own stream, so it depends on (seed, index) only,
 // never on the order or the number of workers.
 template <std::floating_point S>
