@@ -11,7 +11,6 @@
 #include <concepts>
 #include <cstdint>
 #include <cstdio>
-#include <ehvalve/design/gain_design.hpp>
 #include <ehvalve/plant/noise.hpp>
 #include <ehvalve/sim/experiments.hpp>
 #include <ehvalve/sim/json.hpp>
