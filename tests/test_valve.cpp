@@ -163,3 +163,38 @@ TEMPLATE_TEST_CASE("halving the plant step barely changes an open-loop response"
   REQUIRE(worst_m < S(1e-3) * peak_m);
   REQUIRE(worst_v < S(1e-3) * S(3300) * peak_m);
 }
+
+TEMPLATE_TEST_CASE("a pressure step at run time moves the spool to the new force balance; friction changes keep the state",
+                   "[valve]", float, double) {
+  using S = TestType;
+  PlantOptions o = PlantOptions::noiseless();
+  o.friction = false;  // the exact balance, not a friction band around it
+  const ValveParams<S> p{};
+  ValvePlant<S> plant(p, o);
+  const double x0 = 0.5e-3, lap = static_cast<double>(p.flow.lap_m);
+  plant.reset_at(S(x0));
+  const S hold = plant.equilibrium_current_a();
+  const auto position_before = plant.position_m();
+  REQUIRE(ehvalve::test::allocations_during([&] { plant.set_pressure_drop_pa(S(100e5)); }) == 0);
+  REQUIRE(identical(plant.position_m(), position_before));  // the state carries over
+  REQUIRE(static_cast<double>(plant.params().flow.pressure_drop_pa) == Approx(100e5));
+  for (int n = 0; n < 20 * 5000; ++n) plant.substep(hold);  // 0.5 s at the same current
+  // phi·c is unchanged: K(X_0 + x) + k_f(x - lap) balances it at both pressures.
+  const double k = static_cast<double>(p.spool.spring_stiffness_n_per_m());
+  const double k20 = static_cast<double>(p.flow.steady_stiffness_n_per_m());
+  const double k100 = static_cast<double>(p.at_pressure_bar(S(100)).flow.steady_stiffness_n_per_m());
+  const double x1 = (k * x0 + k20 * (x0 - lap) + k100 * lap) / (k + k100);
+  REQUIRE(x1 < x0 - 20e-6);  // a visible closing, not a rounding effect
+  REQUIRE(static_cast<double>(plant.position_m()) == Approx(x1).margin(0.05e-6));
+  // Friction ×10 at run time: the bristles and the motion carry over, the parameters change.
+  ValvePlant<S> rubbing(p, PlantOptions::noiseless());
+  rubbing.reset_at(S(x0));
+  for (int n = 0; n < 200; ++n) rubbing.substep(rubbing.equilibrium_current_a() + S(0.2));
+  const auto x_before = rubbing.position_m(), v_before = rubbing.velocity_m_per_s();
+  auto f = p.friction;
+  f.coulomb_n *= S(10);
+  rubbing.set_friction(f);
+  REQUIRE(identical(rubbing.position_m(), x_before));
+  REQUIRE(identical(rubbing.velocity_m_per_s(), v_before));
+  REQUIRE(static_cast<double>(rubbing.params().friction.coulomb_n) == Approx(5.0));
+}

@@ -58,6 +58,15 @@ class Spool {
     friction_.reset();
   }
 
+  // Run-time changes of the operating condition (a pressure step, worn friction): the motion and
+  // the bristle deflection carry over.
+  void set_friction(const FrictionParams<S>& friction) noexcept {
+    const S z = friction_.bristle_deflection_m();
+    friction_ = LugreFriction<S>(friction, step_s_);
+    friction_.reset(z);
+  }
+  void set_flow_force(const FlowForceParams<S>& flow) noexcept { flow_ = FlowForce<S>(flow, max_position_m_); }
+
   // The lagged current that holds the spool at rest at `position_m` with relaxed bristles:
   // (K*(X_0 + x) + F_f(x, 0))/phi (eq. 5 and 31's phi*c = K*x, plus the flow force).
   [[nodiscard]] constexpr S holding_current_a(S position_m) const noexcept {

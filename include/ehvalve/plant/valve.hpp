@@ -46,6 +46,7 @@ class ValvePlant {
 
   ValvePlant(const ValveParams<S>& params, const PlantOptions& options, std::uint64_t seed = 1) noexcept
       : params_(params),
+        options_(options),
         current_(jitter_params(params, options), params.step_s(), stream_seed(seed, 1)),
         play_(params.hysteresis.dead_band_width_a, -S(0.5) * params.hysteresis.dead_band_width_a),
         lag_(params.hysteresis.lag_time_constant_s, params.step_s()),
@@ -86,6 +87,17 @@ class ValvePlant {
     substep_in_tick_ = 0;
   }
 
+  // Run-time changes of the operating condition, exact at the step they are made: the state (motion,
+  // bristles, current, lag, sensor) carries over. The pressure drop is in Pa.
+  void set_pressure_drop_pa(S pressure_drop_pa) noexcept {
+    params_.flow.pressure_drop_pa = pressure_drop_pa;
+    spool_.set_flow_force(flow_params(params_, options_));
+  }
+  void set_friction(const FrictionParams<S>& friction) noexcept {
+    params_.friction = friction;
+    spool_.set_friction(friction);
+  }
+
   // The current reference that holds reset_at's position (may exceed I_max at very high dp).
   [[nodiscard]] constexpr S equilibrium_current_a() const noexcept { return equilibrium_current_a_; }
 
@@ -115,6 +127,7 @@ class ValvePlant {
   }
 
   ValveParams<S> params_;
+  PlantOptions options_;
   CurrentLoop<S, delay_capacity> current_;
   PlayOperator<S> play_;
   FirstOrderLag<S> lag_;

@@ -104,18 +104,16 @@ namespace faults_detail {
 
 // The valve with faults injected (a Plant for sim/closed_loop.hpp). Sensor faults replace the
 // returned voltage; the current limit clamps the reference entering the current loop (the same
-// as the driver's own clamp up to its ±1.5 mA jitter). ValvePlant has no run-time parameter
-// change, so pressure and friction faults swap in a plant built with the new parameters, at rest
-// at the present position (reset_at): the disturbance then reaches the spool through the current
-// delay and lag (over ~τ + τ_a) instead of at once, and the spool's velocity at the switch is lost
-// (a plant setter would make both exact). The swap happens at a tick boundary.
+// as the driver's own clamp up to its ±1.5 mA jitter). Pressure and friction faults change the
+// plant's parameters at the tick boundary where they start or end (ValvePlant's setters), the
+// motion carrying over.
 template <std::floating_point S>
 class FaultyValve {
  public:
   FaultyValve(const ValveParams<S>& params, std::uint64_t seed, std::span<const FaultSpec> faults,
               const PlantOptions& options = {})
-      : nominal_(params), options_(options), seed_(seed), faults_(faults.begin(), faults.end()),
-        plant_(params, options, seed), sensor_v_(plant_.sensor_voltage_v()) {}
+      : nominal_(params), faults_(faults.begin(), faults.end()), plant_(params, options, seed),
+        sensor_v_(plant_.sensor_voltage_v()) {}
 
   void reset_at(S position_m) {
     plant_.reset_at(position_m);
@@ -124,7 +122,7 @@ class FaultyValve {
 
   S substep(S current_reference_a) {
     const double t = static_cast<double>(substep_) * static_cast<double>(nominal_.step_s());
-    if (substep_ % nominal_.substeps == 0) swap_plant_if_changed(t);
+    if (substep_ % nominal_.substeps == 0) apply_operating_condition(t);
     ++substep_;
     S i = current_reference_a;
     for (const FaultSpec& f : faults_)
@@ -157,36 +155,31 @@ class FaultyValve {
     return std::any_of(faults_.begin(), faults_.end(), [&](const FaultSpec& f) { return f.kind == k && f.active_at(t); });
   }
 
-  void swap_plant_if_changed(double t) {
-    ValveParams<S> p = nominal_;
+  void apply_operating_condition(double t) {
+    S pressure_drop_pa = nominal_.flow.pressure_drop_pa;
+    FrictionParams<S> friction = nominal_.friction;
     for (const FaultSpec& f : faults_) {
       if (!f.active_at(t)) continue;
-      if (f.kind == FaultKind::pressure_step) p = p.at_pressure_bar(static_cast<S>(f.value));
+      if (f.kind == FaultKind::pressure_step) pressure_drop_pa = static_cast<S>(f.value) * S(1e5);
       if (f.kind == FaultKind::friction_x10) {
-        p.friction.coulomb_n *= S(10);
-        p.friction.stiction_n *= S(10);
-        p.friction.viscous_n_s_per_m *= S(10);
+        friction.coulomb_n *= S(10);
+        friction.stiction_n *= S(10);
+        friction.viscous_n_s_per_m *= S(10);
       }
     }
-    const bool same = !(p.flow.pressure_drop_pa < plant_.params().flow.pressure_drop_pa) &&
-                      !(p.flow.pressure_drop_pa > plant_.params().flow.pressure_drop_pa) &&
-                      !(p.friction.coulomb_n < plant_.params().friction.coulomb_n) &&
-                      !(p.friction.coulomb_n > plant_.params().friction.coulomb_n);
-    if (same) return;
-    ValvePlant<S> next(p, options_, seed_ + ++swaps_);  // a fresh noise stream, seeded
-    next.reset_at(plant_.position_m());
-    plant_ = next;
+    const ValveParams<S>& now = plant_.params();
+    if (pressure_drop_pa < now.flow.pressure_drop_pa || pressure_drop_pa > now.flow.pressure_drop_pa)
+      plant_.set_pressure_drop_pa(pressure_drop_pa);
+    if (friction.coulomb_n < now.friction.coulomb_n || friction.coulomb_n > now.friction.coulomb_n)
+      plant_.set_friction(friction);
   }
 
   ValveParams<S> nominal_;
-  PlantOptions options_;
-  std::uint64_t seed_;
   std::vector<FaultSpec> faults_;
   ValvePlant<S> plant_;
   S sensor_v_;
   std::optional<S> stuck_v_;
   std::uint64_t substep_ = 0;
-  std::uint64_t swaps_ = 0;
 };
 
 // A change of the supervisor's state at a tick.
