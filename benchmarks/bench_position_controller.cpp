@@ -212,7 +212,7 @@ void BM_DeadBandCompensationTick(benchmark::State& state) {
 template <class S>
 void BM_SmoothGainTick(benchmark::State& state) {
   const Inputs<S> in;
-  const ehvalve::SmoothGain<S> k(ehvalve::SmoothGainParams<S>{S(117), S(11.7), S(0.05)});
+  const ehvalve::SmoothGain<S> k(ehvalve::TwoSlopeGainParams<S>{S(117), S(11.7), S(0.05)});
   std::size_t i = 0;
   for (auto _ : state) {
     const S out = k(S(50) * in.r[i++ & 1023]);

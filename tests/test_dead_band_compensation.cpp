@@ -61,7 +61,7 @@ TEMPLATE_TEST_CASE("paper_literal reshapes K_dp so that its step supplies w/2", 
   using S = TestType;
   DeadBandCompensationParams<S> p;
   p.policy = DeadBandPolicy::paper_literal;
-  const ehvalve::SmoothGainParams<S> base{S(4), S(4), S(0.01)};
+  const ehvalve::TwoSlopeGainParams<S> base{S(4), S(4), S(0.01)};
   const S b = S(282), ks = S(3300);
   const auto kp = ehvalve::proportional_gain_under(p, base, b, ks);
   // In current: b·step/K_s = w/2.

@@ -37,14 +37,14 @@ TEMPLATE_TEST_CASE("the knee supplies the dead band's half width", "[piecewise_g
   const S resistance = S(4);
   const S knee = dead_band_knee_v(S(40), S(4), resistance, valve.hysteresis.dead_band_width_a);
   CHECK(knee == Approx(S(1.2) / S(72)).epsilon(test::relative_tolerance<S>()));  // 16.7 mV
-  CHECK(knee == Approx(PiecewiseGainParams<S>{}.knee_v).epsilon(2e-3));          // the rounded default
-  const PiecewiseGainParams<S> p{S(40), S(4), knee};
+  CHECK(knee == Approx(TwoSlopeGainParams<S>{}.knee_v).epsilon(2e-3));          // the rounded default
+  const TwoSlopeGainParams<S> p{S(40), S(4), knee};
   CHECK(p.step_v() / resistance == Approx(valve.hysteresis.dead_band_width_a / S(2)).epsilon(1e-5));
 }
 
 TEMPLATE_TEST_CASE("validate names the first bad field", "[piecewise_gain]", float, double) {
   using S = TestType;
-  PiecewiseGainParams<S> p{};
+  TwoSlopeGainParams<S> p{};
   p.outer_slope = S(0);
   CHECK(p.validate().status == Status::out_of_range);
   CHECK(std::string(p.validate().field) == "outer_slope");

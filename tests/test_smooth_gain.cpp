@@ -7,7 +7,7 @@
 #include "support/allocation_counter.hpp"
 
 using ehvalve::SmoothGain;
-using ehvalve::SmoothGainParams;
+using ehvalve::TwoSlopeGainParams;
 
 TEST_CASE("smooth_saturation stays within 0.025 of tanh and saturates exactly at 3", "[smooth_gain]") {
   double worst = 0;
@@ -35,7 +35,7 @@ TEMPLATE_TEST_CASE("smooth_saturation_slope is the derivative, continuous at the
 
 TEMPLATE_TEST_CASE("K_dp is odd, monotone, with the set inner and outer slopes", "[smooth_gain]", float, double) {
   using S = TestType;
-  const SmoothGainParams<S> p{S(117), S(11.7), S(0.05)};
+  const TwoSlopeGainParams<S> p{S(117), S(11.7), S(0.05)};
   REQUIRE(p.validate().ok());
   const SmoothGain<S> k(p);
   REQUIRE(k.slope(S(0)) == Approx(117));
@@ -57,11 +57,11 @@ TEMPLATE_TEST_CASE("K_dp is odd, monotone, with the set inner and outer slopes",
 TEMPLATE_TEST_CASE("K_dp validation names the first bad field; evaluation allocates nothing", "[smooth_gain]",
                    float, double) {
   using S = TestType;
-  SmoothGainParams<S> p{S(1), S(-1), S(0.01)};
+  TwoSlopeGainParams<S> p{S(1), S(-1), S(0.01)};
   REQUIRE(std::string(p.validate().field) == "outer_slope");
   p = {S(1), S(1), S(0)};
   REQUIRE(std::string(p.validate().field) == "knee_v");
-  constexpr SmoothGainParams<S> good{S(2), S(1), S(0.01)};
+  constexpr TwoSlopeGainParams<S> good{S(2), S(1), S(0.01)};
   STATIC_REQUIRE(good.validate().ok());
   constexpr SmoothGain<S> k(good);
   STATIC_REQUIRE(!(k(S(0)) < S(0)) && !(k(S(0)) > S(0)));

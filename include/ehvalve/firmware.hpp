@@ -16,3 +16,4 @@
 #include <ehvalve/control/smooth_gain.hpp>
 #include <ehvalve/control/supervisor.hpp>
 #include <ehvalve/control/tustin_pidd2.hpp>
+#include <ehvalve/control/two_slope_gain.hpp>

@@ -21,7 +21,7 @@ namespace ehvalve {
 template <std::floating_point S>
 struct AnalogPidd2Params {
   S feedforward_gain = S(0.3);                 // K_r, V/V
-  PiecewiseGainParams<S> proportional{};       // K_p(·): 40 to 16.7 mV, 4 beyond
+  TwoSlopeGainParams<S> proportional{};       // K_p(·): 40 to 16.7 mV, 4 beyond
   S integral_gain = S(0.5);                    // K_i, V/V (Table 1: 0.4…0.6)
   S derivative_gain = S(4);                    // K_d, V/V
   S measurement_gain = S(1);                   // K_m (SPEC §7: 1, else the integral biases x)

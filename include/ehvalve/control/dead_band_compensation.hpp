@@ -60,8 +60,8 @@ struct DeadBandCompensationParams {
 // (inner - outer)·knee, times b/K_s, is the half width w/2 (SPEC §3's (40 - 4)·16.7 mV = R·w/2);
 // the other policies keep `base`. b in A/m, K_s in V/m.
 template <std::floating_point S>
-[[nodiscard]] constexpr SmoothGainParams<S> proportional_gain_under(
-    const DeadBandCompensationParams<S>& c, const SmoothGainParams<S>& base,
+[[nodiscard]] constexpr TwoSlopeGainParams<S> proportional_gain_under(
+    const DeadBandCompensationParams<S>& c, const TwoSlopeGainParams<S>& base,
     S length_to_current_a_per_m, S sensor_gain_v_per_m) noexcept {
   if (c.policy != DeadBandPolicy::paper_literal) return base;
   const S step_v = S(0.5) * c.dead_band_width_a * sensor_gain_v_per_m / length_to_current_a_per_m;

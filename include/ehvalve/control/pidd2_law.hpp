@@ -31,7 +31,7 @@ struct Pidd2Params {
   S integral = S(0.01);                  // K_di > 0, per tick
   S rate = S(10);                        // K_dv ≥ 0, on v̂ in m/tick
   S acceleration = S(100);               // K_da ≥ 0, on â in m/tick²
-  SmoothGainParams<S> proportional{};    // K_dp(·), V/V (before the policy's reshaping)
+  TwoSlopeGainParams<S> proportional{S(1), S(1), S(0.01)};  // K_dp(·), V/V (before the policy's reshaping)
   DeadBandCompensationParams<S> dead_band{};
   FrictionCompensationParams<S> friction{};
   FlowForceCompensationParams<S> flow_force{};

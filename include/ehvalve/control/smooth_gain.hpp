@@ -4,8 +4,7 @@
 #pragma once
 #include <concepts>
 
-#include <ehvalve/numeric.hpp>
-#include <ehvalve/status.hpp>
+#include <ehvalve/control/two_slope_gain.hpp>
 
 namespace ehvalve {
 
@@ -29,35 +28,14 @@ template <std::floating_point S>
   return S(9) * n * n / (d * d);
 }
 
-// K_dp in volts to volts. The inner line (slope inner_slope) meets the outer asymptote
-// (slope outer_slope, intercept (inner - outer)·knee) at e = knee_v, as in the piecewise-linear
-// K_p of eq. 12; the transition is complete at 3·knee_v.
-template <std::floating_point S>
-struct SmoothGainParams {
-  S inner_slope = S(1);   // K_dp'(0), V/V
-  S outer_slope = S(1);   // K_dp'(e) for |e| ≥ 3·knee_v, V/V
-  S knee_v = S(0.01);     // where the two lines meet, V
-
-  // The offset the steep part adds beyond the knee: (inner - outer)·knee, V.
-  [[nodiscard]] constexpr S step_v() const noexcept { return (inner_slope - outer_slope) * knee_v; }
-
-  // Both slopes positive (so K_dp is monotone, its slope between them) and a positive knee.
-  [[nodiscard]] constexpr Validation validate() const noexcept {
-    if (!is_finite(inner_slope)) return reject(Status::not_finite, "inner_slope");
-    if (!is_finite(outer_slope)) return reject(Status::not_finite, "outer_slope");
-    if (!is_finite(knee_v)) return reject(Status::not_finite, "knee_v");
-    if (!(inner_slope > S(0))) return reject(Status::out_of_range, "inner_slope");
-    if (!(outer_slope > S(0))) return reject(Status::out_of_range, "outer_slope");
-    if (!(knee_v > S(0))) return reject(Status::out_of_range, "knee_v");
-    return {};
-  }
-};
-
+// K_dp in volts to volts on TwoSlopeGainParams: the inner line meets the outer asymptote
+// (intercept step_v()) at e = knee_v, as in the piecewise-linear K_p of eq. 12; the transition is
+// complete at 3·knee_v.
 // K_dp(e) = outer·e + (inner - outer)·knee·sat(e/knee): odd, monotone, C² (eq. 31's K_dp).
 template <std::floating_point S>
 class SmoothGain {
  public:
-  constexpr explicit SmoothGain(const SmoothGainParams<S>& p) noexcept
+  constexpr explicit SmoothGain(const TwoSlopeGainParams<S>& p) noexcept
       : outer_(p.outer_slope),
         step_(p.step_v()),
         inverse_knee_(S(1) / p.knee_v),
@@ -65,8 +43,8 @@ class SmoothGain {
         linear_(!(p.inner_slope > p.outer_slope || p.inner_slope < p.outer_slope)) {}
 
   // The same function in other units: K'(e) = gain·K(scale·e)/scale, e.g. volts to a current.
-  constexpr SmoothGain(const SmoothGainParams<S>& p, S gain, S scale) noexcept
-      : SmoothGain(SmoothGainParams<S>{gain * p.inner_slope, gain * p.outer_slope, p.knee_v / scale}) {}
+  constexpr SmoothGain(const TwoSlopeGainParams<S>& p, S gain, S scale) noexcept
+      : SmoothGain(TwoSlopeGainParams<S>{gain * p.inner_slope, gain * p.outer_slope, p.knee_v / scale}) {}
 
   [[nodiscard]] constexpr S operator()(S error_v) const noexcept {
     // inner == outer (the default design): the step term is exactly 0, skip sat().
