@@ -386,10 +386,12 @@ std::string feedback_csv(const ValveParams<double>& valve) {
   for (const double f : log_frequencies(1.0, 2e4, 401)) {
     out += cli::format(f, 9);
     for (const ControllerKind c : all_controllers) {
+      // Appended piece by piece: GCC 12 misreads "," + std::string as an overlapping copy (-Wrestrict).
       const auto k = feedback_response(c, valve, f);
-      out += k ? "," + cli::format(std::abs(*k), 9) + "," +
-                     cli::format(std::arg(*k) * 180 / std::numbers::pi, 9)
-               : ",,";
+      out += ',';
+      if (k) out += cli::format(std::abs(*k), 9);
+      out += ',';
+      if (k) out += cli::format(std::arg(*k) * 180 / std::numbers::pi, 9);
     }
     out += '\n';
   }
