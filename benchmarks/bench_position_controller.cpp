@@ -36,7 +36,7 @@ struct FlatController {
   // input stage, predictor, reference filter, law, dead band, friction, flow force
   S inv_ks, b0;
   S beta, l_a, l_d, m_a, m_d;
-  S f00, f01, f10, f11, fb0, fb1, w2, zw, inv_t, max_step;
+  S f00, f01, f10, f11, fb0, fb1, w2, zw, inv_t, max_step, rgain;
   S i0, imax, bkr, bkrv, bkra, bkrj, dticks, half_dticks2, bki, bkv, bka, t, t2, t3;
   S kp_outer, kp_step, kp_inv_knee;
   bool kp_linear;
@@ -45,7 +45,7 @@ struct FlatController {
   S fq, fq_lap, fq_travel;
   // states
   S x = 0, vv = 0, d = 0, q = 0, next = 0;
-  S rp = 0, rr = 0, ra = 0, rprev = 0, rlast = 0;
+  S rp = 0, rr = 0, ra = 0, rprev = 0, rlast = 0, rslewed = 0;
   S integral = 0, filtered = 0, play = 0;
 
   explicit FlatController(const ehvalve::PositionControllerParams<S, 4>& p) {
@@ -60,6 +60,7 @@ struct FlatController {
     f10 = -S(2) * h * w * w / det; f11 = (S(1) - h * zw - h * h * w * w) / det;
     fb0 = h * h * w * w / det; fb1 = h * w * w / det; w2 = w * w;
     inv_t = S(1) / p.reference.tick_s; max_step = p.reference.max_rate_m_per_s * p.reference.tick_s;
+    rgain = p.reference.tick_s / (p.reference.input_time_constant_s + p.reference.tick_s);
     const auto& l = p.law;
     // The block's folding: gains times b, K_dp in metres to amperes, powers of T and 1/v_s once.
     const S b = l.length_to_current_a_per_m, ks = l.sensor_gain_v_per_m;
@@ -99,9 +100,11 @@ struct FlatController {
     // reference filter
     if (ehvalve::is_finite(reference)) rlast = reference;
     S rin = rlast;
-    const S change = rin - rprev;
-    if (change > max_step) rin = rprev + max_step;
-    else if (change < -max_step) rin = rprev - max_step;
+    const S change = rin - rslewed;
+    if (change > max_step) rin = rslewed + max_step;
+    else if (change < -max_step) rin = rslewed - max_step;
+    rslewed = rin;
+    rin = rprev + rgain * (rin - rprev);
     const S drive = rprev + rin;
     const S np = f00 * rp + f01 * rr + fb0 * drive;
     rr = f10 * rp + f11 * rr + fb1 * drive;

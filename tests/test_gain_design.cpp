@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <vector>
 
 using ehvalve::DigitalGainTarget;
 using ehvalve::FlowRegion;
@@ -87,7 +88,9 @@ TEST_CASE("the eigenvalue verdict and the Nyquist margins agree; design_for_marg
 TEST_CASE("the linear reference response is delay-like and near unity with the model-inverse feedforward", "[gain_design]") {
   const ValveParams<double> valve{};
   const auto v = ehvalve::linearise(valve, FlowRegion::inside_lap);
-  const auto p = ehvalve::make_digital_controller_params(valve);
+  DigitalGainTarget<double> inverse;
+  inverse.feedforward = ehvalve::ReferenceFeedforward::model_inverse;
+  const auto p = ehvalve::make_digital_controller_params(valve, inverse);
   // At low frequency the integral holds the measured position: the true one is off by the
   // sensor's gain error (+0.5 %), which the controller cannot know.
   REQUIRE(std::abs(ehvalve::reference_to_position_response(v, p, 0.5)) == Approx(1 / 1.005).epsilon(5e-4));
@@ -98,6 +101,70 @@ TEST_CASE("the linear reference response is delay-like and near unity with the m
   t.feedforward = ehvalve::ReferenceFeedforward::integral_zero;
   const auto q = ehvalve::make_digital_controller_params(valve, t);
   REQUIRE(std::abs(ehvalve::reference_to_position_response(v, q, 100.0)) < 0.5);
+}
+
+namespace {
+// The largest |dB| of r_x → x (the reference filter divided out) over 1-100 Hz, 60 log points.
+template <class S>
+double worst_db(const ehvalve::LinearValve<S>& v, const ehvalve::PositionControllerParams<S, 4>& p) {
+  double worst = 0;
+  for (int k = 0; k < 60; ++k) {
+    const S f = S(std::pow(100.0, k / 59.0));
+    const auto h = ehvalve::reference_to_position_response(v, p, f) /
+                   ehvalve::reference_filter_response(p.reference, f);
+    worst = std::max(worst, std::abs(20 * std::log10(static_cast<double>(std::abs(h)))));
+  }
+  return worst;
+}
+}  // namespace
+
+TEMPLATE_TEST_CASE("the fitted feedforward flattens the linear reference response of the exact sampled loop",
+                   "[gain_design]", float, double) {
+  using S = TestType;
+  // The nominal valve and held-out ones (lag, mass, natural frequency): each designed for itself.
+  std::vector<ValveParams<S>> valves(4);
+  valves[1].hysteresis.lag_time_constant_s = S(1e-3);
+  valves[2].hysteresis.lag_time_constant_s = S(2e-3);
+  valves[2].spool.mass_kg = S(0.12);
+  valves[3].spool.natural_frequency_hz = S(40);
+  for (const auto& valve : valves) {
+    const auto v = ehvalve::linearise(valve, FlowRegion::inside_lap);
+    DigitalGainTarget<S> inverse;
+    inverse.feedforward = ehvalve::ReferenceFeedforward::model_inverse;
+    auto p = ehvalve::make_digital_controller_params(valve, inverse);
+    const double before = worst_db(v, p);
+    const auto fit = ehvalve::fit_reference_feedforward(v, p);
+    REQUIRE(fit.validation.ok());
+    const double after = worst_db(v, p);
+    CAPTURE(before, after, fit.delay_s, fit.max_error_db);
+    REQUIRE(after < before);
+    // SPEC §5 asks ±1 dB of the whole nonlinear loop; the linear part keeps at most 0.6 dB of it
+    // on these valves (half of it on the nominal one), the rest is left to friction and dead band.
+    REQUIRE(after < (&valve == &valves[0] ? 0.5 : 0.6));
+    // The grid's own figure agrees with the denser check, and the delay is a real one.
+    REQUIRE(static_cast<double>(fit.max_error_db) <= after + 0.05);
+    REQUIRE(fit.delay_s > S(0));
+    REQUIRE(fit.delay_s < S(2e-3));
+    // The default design is this fit.
+    const auto q = ehvalve::make_digital_controller_params(valve);
+    REQUIRE(static_cast<double>(q.law.reference_jerk) == Approx(static_cast<double>(p.law.reference_jerk)).epsilon(1e-6));
+  }
+  // A band beyond Nyquist or upside down is refused and leaves the gains as they were.
+  auto p = ehvalve::make_digital_controller_params(valves[0]);
+  const S jerk = p.law.reference_jerk;
+  ehvalve::FeedforwardFitBand<S> bad;
+  bad.max_frequency_hz = S(6000);
+  REQUIRE(ehvalve::fit_reference_feedforward(ehvalve::linearise(valves[0], FlowRegion::inside_lap), p, bad).validation.status ==
+          ehvalve::Status::out_of_range);
+  REQUIRE(static_cast<double>(p.law.reference_jerk) == Approx(static_cast<double>(jerk)).margin(0));
+}
+
+TEST_CASE("the float fit agrees with the double one", "[gain_design]") {
+  const auto pf = ehvalve::make_digital_controller_params(ValveParams<float>{});
+  const auto pd = ehvalve::make_digital_controller_params(ValveParams<double>{});
+  REQUIRE(static_cast<double>(pf.law.reference_rate) == Approx(pd.law.reference_rate).epsilon(1e-3));
+  REQUIRE(static_cast<double>(pf.law.reference_acceleration) == Approx(pd.law.reference_acceleration).epsilon(1e-3));
+  REQUIRE(static_cast<double>(pf.law.reference_jerk) == Approx(pd.law.reference_jerk).epsilon(1e-2));
 }
 
 TEST_CASE("analogue emulation follows SPEC §4.3's formulas; b is K/φ, not Table 2's 0.035", "[gain_design]") {

@@ -2,9 +2,11 @@
 #include <ehvalve/control/reference_filter.hpp>
 #include <ehvalve/design/gain_design.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <numbers>
+#include <string>
 
 #include "support/allocation_counter.hpp"
 #include "support/tolerance.hpp"
@@ -68,8 +70,8 @@ TEMPLATE_TEST_CASE("the rate and acceleration outputs are the derivatives of the
     previous_position = double(out.position_m);
     previous_rate = double(out.rate_m_per_s);
   }
-  // Low-frequency delay 2ζ/ω (default 0.64 ms).
-  REQUIRE(p.delay_s() == Approx(2 * 0.8 / (2 * std::numbers::pi * 400)).epsilon(1e-5));
+  // Low-frequency delay 2ζ/ω + τ_in (default 0.64 + 0.2 ms).
+  REQUIRE(p.delay_s() == Approx(2 * 0.8 / (2 * std::numbers::pi * 400) + 0.2e-3).epsilon(1e-5));
 }
 
 TEMPLATE_TEST_CASE("the slew limit turns a jump into a ramp of the set rate", "[reference_filter]", float, double) {
@@ -87,4 +89,30 @@ TEMPLATE_TEST_CASE("the slew limit turns a jump into a ramp of the set rate", "[
   REQUIRE(peak_rate >= S(0.5) * S(0.99));
   p.natural_frequency_hz = S(6000);
   REQUIRE(p.validate().status == ehvalve::Status::out_of_range);
+}
+
+TEMPLATE_TEST_CASE("the input stage spreads a jump's jerk over ticks", "[reference_filter]", float, double) {
+  using S = TestType;
+  // Without it r̈_x jumps by ω²·Δ in the tick a (slew-limited) jump arrives; with it by ω²·g·Δ,
+  // g = T/(τ_in + T), at most: the jerk feedforward then asks g times the current.
+  const auto peak_jerk = [](S input_time_constant_s) {
+    ReferenceFilterParams<S> p;
+    p.input_time_constant_s = input_time_constant_s;
+    ReferenceFilter<S> filter(p);
+    filter.reset(S(0));
+    S peak = S(0);
+    for (int k = 0; k < 100; ++k) peak = std::max(peak, std::abs(filter.step(S(62.5e-6)).jerk_m_per_s3));
+    return double(peak);
+  };
+  const ReferenceFilterParams<S> p;
+  const double w2 = std::pow(2 * std::numbers::pi * 400, 2), g = 1e-4 / (0.2e-3 + 1e-4);
+  const double jump = 50e-6;  // the slew limit's step per tick, 0.5 m/s · T
+  // (The trapezoid lets r_x move within the tick too, so the jumps are a little smaller.)
+  REQUIRE(peak_jerk(S(0)) <= w2 * jump / 1e-4);
+  REQUIRE(peak_jerk(S(0)) >= 0.7 * w2 * jump / 1e-4);
+  REQUIRE(peak_jerk(p.input_time_constant_s) <= g * w2 * jump / 1e-4);
+  REQUIRE(peak_jerk(p.input_time_constant_s) < 0.4 * peak_jerk(S(0)));
+  ReferenceFilterParams<S> bad;
+  bad.input_time_constant_s = S(-1e-3);
+  REQUIRE(std::string(bad.validate().field) == "input_time_constant_s");
 }

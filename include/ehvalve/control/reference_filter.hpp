@@ -9,9 +9,11 @@
 
 namespace ehvalve {
 
-// r_x = ω²/(s² + 2ζω s + ω²)·r (r slew-limited first when max_rate_m_per_s > 0), discretised by the trapezoidal rule (Tustin, DC gain exactly 1,
-// coefficients by arithmetic only, so a design can be constexpr). Its low-frequency delay is
-// 2ζ/ω (delay_s()), part of the ~3 ms budget of SPEC §5.
+// r_x = ω²/(s² + 2ζω s + ω²)·r_s, r_s = r slew-limited (max_rate_m_per_s > 0) then smoothed by a
+// first-order stage (input_time_constant_s); the second-order part by the trapezoidal rule
+// (Tustin), the first-order by backward Euler: DC gain exactly 1, coefficients by arithmetic
+// only, so a design can be constexpr. Its low-frequency delay is 2ζ/ω + τ_in (delay_s()), part of
+// the ~3 ms budget of SPEC §5.
 template <std::floating_point S>
 struct ReferenceFilterParams {
   S natural_frequency_hz = S(400);  // ω/2π; Tustin warps it by less than 2 % below 700 Hz at 10 kHz
@@ -22,13 +24,21 @@ struct ReferenceFilterParams {
   // (twice SPEC §5's slew target) was the best measured compromise on the nominal valve: at
   // 0.8 m/s a 50 % square overshoots more, at 0.3 m/s a 100 % square's delay exceeds 5 ms.
   S max_rate_m_per_s = S(0.5);
+  // A first-order stage after the slew limit, s: r̈_x is then continuous, so its difference (the
+  // jerk the feedforward inverts the solenoid lag with) spreads over ticks instead of one tick's
+  // impulse that the current clamp would cut to a net push the wrong way (a 5 % step went -54 µm
+  // first). 0.2 ms (0.2 ms more delay) was the smallest that removed it on the nominal valve;
+  // 0: none.
+  S input_time_constant_s = S(0.2e-3);
 
   [[nodiscard]] constexpr S angular_frequency_rad_per_s() const noexcept {
     return S(6.283185307179586) * natural_frequency_hz;
   }
   [[nodiscard]] constexpr S delay_s() const noexcept {
-    return S(2) * damping_ratio / angular_frequency_rad_per_s();
+    return S(2) * damping_ratio / angular_frequency_rad_per_s() + input_time_constant_s;
   }
+  // The input stage's gain g of r_s ← r_s + g·(r - r_s) (backward Euler: exact DC, no libm).
+  [[nodiscard]] constexpr S input_gain() const noexcept { return tick_s / (input_time_constant_s + tick_s); }
 
   // A positive frequency below Nyquist, a positive damping ratio and tick.
   [[nodiscard]] constexpr Validation validate() const noexcept {
@@ -41,6 +51,8 @@ struct ReferenceFilterParams {
     if (!(damping_ratio > S(0))) return reject(Status::out_of_range, "damping_ratio");
     if (!is_finite(max_rate_m_per_s)) return reject(Status::not_finite, "max_rate_m_per_s");
     if (!(max_rate_m_per_s >= S(0))) return reject(Status::out_of_range, "max_rate_m_per_s");
+    if (!is_finite(input_time_constant_s)) return reject(Status::not_finite, "input_time_constant_s");
+    if (!(input_time_constant_s >= S(0))) return reject(Status::out_of_range, "input_time_constant_s");
     return {};
   }
 };
@@ -71,6 +83,7 @@ class ReferenceFilter {
     w2_ = w * w;
     zw_ = zw;
     inverse_tick_ = S(1) / p.tick_s;
+    input_gain_ = p.input_gain();
     // No limit (0) as an infinite step, which never binds: the tick needs no test for it.
     max_step_m_ = p.max_rate_m_per_s > S(0) ? p.max_rate_m_per_s * p.tick_s
                                             : std::numeric_limits<S>::infinity();
@@ -78,9 +91,11 @@ class ReferenceFilter {
 
   // One tick: the filtered reference and its rate at this tick (the input enters at once).
   constexpr Output step(S reference_m) noexcept {
-    const S change = reference_m - previous_input_;
-    if (change > max_step_m_) [[unlikely]] reference_m = previous_input_ + max_step_m_;  // layout:
-    else if (change < -max_step_m_) [[unlikely]] reference_m = previous_input_ - max_step_m_;  // no jump
+    const S change = reference_m - slewed_;
+    if (change > max_step_m_) [[unlikely]] reference_m = slewed_ + max_step_m_;  // layout:
+    else if (change < -max_step_m_) [[unlikely]] reference_m = slewed_ - max_step_m_;  // no jump
+    slewed_ = reference_m;
+    reference_m = previous_input_ + input_gain_ * (reference_m - previous_input_);
     const S drive = previous_input_ + reference_m;
     const S position = a00_ * position_ + a01_ * rate_ + b0_ * drive;
     rate_ = a10_ * position_ + a11_ * rate_ + b1_ * drive;
@@ -98,11 +113,13 @@ class ReferenceFilter {
     rate_ = S(0);
     acceleration_ = S(0);
     previous_input_ = value_m;
+    slewed_ = value_m;
   }
   constexpr void reset() noexcept { reset(S(0)); }
 
  private:
-  S a00_, a01_, a10_, a11_, b0_, b1_, w2_, zw_, inverse_tick_, max_step_m_;
+  S a00_, a01_, a10_, a11_, b0_, b1_, w2_, zw_, inverse_tick_, max_step_m_, input_gain_;
+  S slewed_ = S(0);
   S position_ = S(0);
   S rate_ = S(0);
   S acceleration_ = S(0);

@@ -19,9 +19,13 @@
 // - integral_zero (eq. 31 as printed): r → x is ((k_r + k_p)s + k_i)/(a4 Π(s - p_k)), and
 //   k_r = K_dr = k_i/|p_i| - k_p cancels the integral pole; tracking is then only as fast as the
 //   feedback, which the loop's delays cap near ω_n ≈ 2π·55 Hz: -6 dB at 100 Hz, 4-5 ms of delay;
-// - model_inverse (the default): K_dr = 1 and rate, acceleration and jerk feedforward that invert
-//   the lag and the spool, the feedback comparing x̂ with the reference delayed by τ + T + τ_s;
-//   r → x is then the reference filter times e^(-sτ) up to what the model misses.
+// - model_inverse: K_dr = 1 and rate, acceleration and jerk feedforward that invert the lag and
+//   the spool, the feedback comparing x̂ with the reference delayed by τ + T + τ_s; r → x is then
+//   the reference filter times e^(-sτ) up to what the model misses (-0.8 dB at 68 Hz nominally,
+//   from the predictor's lag on v̂ and â, which the feedforward then no longer cancels);
+// - fitted (the default): the same three feedforward gains fitted by least squares on the exact
+//   sampled loop so that r → x is the reference filter times a pure delay over 1-100 Hz
+//   (fit_reference_feedforward: ±0.3 dB over 1-100 Hz for the nominal valve).
 // check_digital_loop() closes the exact sampled loop (linear_valve.hpp) with the predictor and
 // the law and reports the spectral radius and the gain and phase margins; design_for_margins()
 // picks the fastest ω_n that keeps GM ≥ 6 dB and PM ≥ 35° inside and beyond the lap.
@@ -37,6 +41,7 @@
 #include <numbers>
 
 #include <Eigen/Core>
+#include <Eigen/QR>
 
 #include <ehvalve/control/position_controller.hpp>
 #include <ehvalve/design/digital_response.hpp>
@@ -53,8 +58,11 @@ namespace ehvalve {
 // - model_inverse: the law's extension, K_dr = 1, K_rv, K_ra the inverse of the lag and the
 //   spool (and of the rate and acceleration feedback), and the error taken against the
 //   reference delayed by τ + T + τ_s, so that tracking is left to the model and the feedback
-//   only rejects what the model misses (r → x is then about the reference filter times e^(-sτ)).
-enum class ReferenceFeedforward : std::uint8_t { integral_zero, model_inverse };
+//   only rejects what the model misses (r → x is then about the reference filter times e^(-sτ));
+// - fitted (the default): model_inverse's K_rv, K_ra, K_rj refined by least squares on the exact
+//   sampled linear loop (fit_reference_feedforward), which also holds what the reduced model
+//   leaves out: the predictor's own dynamics, the hold, the tick mean and the LVDT.
+enum class ReferenceFeedforward : std::uint8_t { integral_zero, model_inverse, fitted };
 
 // The closed-loop target: a complex pair of natural frequency ω_n and damping ζ, a real pole at
 // real_pole_ratio·ω_n and the integral pole at integral_pole_ratio·ω_n. The defaults put the three
@@ -67,7 +75,7 @@ struct DigitalGainTarget {
   S real_pole_ratio = S(0.9138);
   S integral_pole_ratio = S(0.7);
   bool fold_delays = true;  // fold τ, τ_s and one tick into the lag of the design model
-  ReferenceFeedforward feedforward = ReferenceFeedforward::model_inverse;
+  ReferenceFeedforward feedforward = ReferenceFeedforward::fitted;
 
   [[nodiscard]] constexpr Validation validate() const noexcept {
     if (!is_finite(natural_frequency_hz)) return reject(Status::not_finite, "natural_frequency_hz");
@@ -308,44 +316,160 @@ template <std::floating_point S, std::size_t Order>
   return a;
 }
 
-// The reference filter's response (trapezoidal rule: s = (2/T)(z - 1)/(z + 1)).
+// The reference filter's response (trapezoidal rule: s = (2/T)(z - 1)/(z + 1), and the input stage).
 template <std::floating_point S>
 [[nodiscard]] std::complex<S> reference_filter_response(const ReferenceFilterParams<S>& f,
                                                         S frequency_hz) noexcept {
   const std::complex<S> z = std::polar(S(1), S(2) * std::numbers::pi_v<S> * frequency_hz * f.tick_s);
   const std::complex<S> s = S(2) / f.tick_s * (z - S(1)) / (z + S(1));
   const S w = f.angular_frequency_rad_per_s();
-  return w * w / (s * s + S(2) * f.damping_ratio * w * s + w * w);
+  const S g = f.input_gain();  // the input stage r_s(k) = r_s(k-1) + g·(r(k) - r_s(k-1))
+  return g * z / (z - (S(1) - g)) * w * w / (s * s + S(2) * f.damping_ratio * w * s + w * w);
 }
 
-// The linear closed loop from the reference r to the true spool position x(t_k), with the
-// reference filter: what SPEC §5's small-signal frequency response measures.
+// The linear closed loop from the reference filter's output r_x to the true spool position x(t_k),
+// by terms: u/b enters as to_u·r_x with to_u = K_dr + K_rv·T·s_T + K_ra·T²·s_T² + K_rj·T³·j_T
+// + k_p·shift (s_T the trapezoid's s, j_T the backward difference of r̈_x, shift the error's delay
+// 1 - d·s_T + (d·s_T)²/2) and the integral as shift·r_x, so x = to_u·per_current + shift·per_integral.
+template <std::floating_point S>
+struct ReferenceResponseTerms {
+  std::complex<S> per_current;   // x per unit of u/b (through b and the valve)
+  std::complex<S> per_integral;  // x per unit of the integral's input
+  std::complex<S> rate;          // T·s_T: ṙ_x·T per r_x
+  std::complex<S> acceleration;  // T²·s_T²
+  std::complex<S> jerk;          // T³·j_T
+  std::complex<S> shift;         // the delayed reference the error compares x̂ with, per r_x
+};
+
+template <std::floating_point S, std::size_t Order>
+[[nodiscard]] ReferenceResponseTerms<S> reference_response_terms(
+    const LinearValve<S>& v, const PositionControllerParams<S, Order>& p, const DesignMatrix<S>& loop,
+    const SampledValve<S>& plant, S frequency_hz) {
+  using C = std::complex<S>;
+  using CV = DesignVector<C>;
+  const int np = plant.states();
+  const int n = int(loop.rows());
+  const C z = std::polar(S(1), S(2) * std::numbers::pi_v<S> * frequency_hz * v.tick_s);
+  const C st = S(2) / v.tick_s * (z - S(1)) / (z + S(1));
+  const S t = v.tick_s, d = p.law.error_delay_s;
+  CV to_current = CV::Zero(n), to_integral = CV::Zero(n);
+  for (int k = 0; k < np; ++k) to_current(k) = plant.B(k) * p.law.length_to_current_a_per_m;
+  to_integral(n - 1) = S(1);
+  return {solve_resolvent(loop, z, to_current)(1),  // state 1 is x
+          solve_resolvent(loop, z, to_integral)(1),
+          t * st,
+          t * t * st * st,
+          t * t * st * st * (S(1) - S(1) / z),
+          S(1) - d * st + S(0.5) * d * d * st * st};
+}
+
+// What SPEC §5's small-signal frequency response measures: r → x with the reference filter.
 template <std::floating_point S, std::size_t Order>
 [[nodiscard]] std::complex<S> reference_to_position_response(
     const LinearValve<S>& v, const PositionControllerParams<S, Order>& p, S frequency_hz,
     ProportionalSlope at = ProportionalSlope::outer) {
+  const auto q = reference_response_terms(v, p, closed_loop_matrix(v, p, at), sample(v), frequency_hz);
+  const auto& l = p.law;
+  const std::complex<S> to_u = l.feedforward + l.reference_rate * q.rate +
+                               l.reference_acceleration * q.acceleration + l.reference_jerk * q.jerk +
+                               proportional_slope(l, at) * q.shift;
+  return (to_u * q.per_current + q.shift * q.per_integral) * reference_filter_response(p.reference, frequency_hz);
+}
+
+// The band and delay range of fit_reference_feedforward.
+template <std::floating_point S>
+struct FeedforwardFitBand {
+  S min_frequency_hz = S(1);
+  S max_frequency_hz = S(100);  // SPEC §5's small-signal band
+  S max_delay_s = S(2e-3);      // the delays tried, 0 to this in 5 µs steps
+};
+
+// What the fit found: the delay of the pure-delay target and the largest |r → x / (R_f·e^{-sτ_d})|
+// error on the grid, in dB; validation is not ok (and the gains untouched) when the fit failed.
+template <std::floating_point S>
+struct FeedforwardFit {
+  S delay_s = S(0);
+  S max_error_db = S(0);
+  Validation validation{};
+};
+
+// Fits K_rv, K_ra, K_rj of p (K_dr = 1 and the feedback fixed, so r_x → x is affine in them) by
+// linear least squares over 40 log-spaced frequencies, real and imaginary parts stacked, so that
+// r_x → x is e^{-j2πfτ_d}; τ_d is scanned and the best fit kept (the QR factors once). It acts on
+// the exact sampled loop of `v` (reference_response_terms), so the predictor's dynamics, the hold,
+// the tick mean and the LVDT are in it, unlike in the reduced model of place_digital_gains.
+template <std::floating_point S, std::size_t Order>
+FeedforwardFit<S> fit_reference_feedforward(const LinearValve<S>& v, PositionControllerParams<S, Order>& p,
+                                            const FeedforwardFitBand<S>& band = {}) {
   using C = std::complex<S>;
-  using CV = DesignVector<C>;
-  const auto a = closed_loop_matrix(v, p, at);
+  constexpr int points = 40;
+  FeedforwardFit<S> out;
+  if (!(band.min_frequency_hz > S(0) && band.max_frequency_hz > band.min_frequency_hz &&
+        band.max_frequency_hz * v.tick_s < S(0.5) && band.max_delay_s >= S(0))) {
+    out.validation = reject(Status::out_of_range, "band");
+    return out;
+  }
+  const auto loop = closed_loop_matrix(v, p, ProportionalSlope::outer);
   const auto plant = sample(v);
-  const int np = plant.states();
-  const int n = int(a.rows());
-  // r_x, ṙ_x = s_T·r_x, r̈_x = s_T²·r_x (s_T the trapezoid's s); r_d = (1 - dT s_T + (dT s_T)²/2)r_x
-  // enters through k_p and the integral, the rest through the feedforward gains.
-  const C z = std::polar(S(1), S(2) * std::numbers::pi_v<S> * frequency_hz * v.tick_s);
-  const C st = S(2) / v.tick_s * (z - S(1)) / (z + S(1));
-  const S t = v.tick_s;
-  const C shift = S(1) - p.law.error_delay_s * st + S(0.5) * p.law.error_delay_s * p.law.error_delay_s * st * st;
-  const C jerk = st * st * (S(1) - S(1) / z) / t;  // the backward difference of r̈_x
-  const C to_u = p.law.feedforward + p.law.reference_rate * t * st +
-                 p.law.reference_acceleration * t * t * st * st +
-                 p.law.reference_jerk * t * t * t * jerk + proportional_slope(p.law, at) * shift;
-  CV b_r = CV::Zero(n);
-  const S b = p.law.length_to_current_a_per_m;
-  for (int k = 0; k < np; ++k) b_r(k) = plant.B(k) * b * to_u;
-  b_r(n - 1) = shift;
-  const CV x = solve_resolvent(a, z, b_r);
-  return x(1) * reference_filter_response(p.reference, frequency_hz);  // state 1 is x
+  const S kp = proportional_slope(p.law, ProportionalSlope::outer);
+  // Columns scaled to comparable size (T·s_T is ~ωT, its powers spread by orders of magnitude).
+  const S w_max = S(2) * std::numbers::pi_v<S> * band.max_frequency_hz * v.tick_s;
+  const S scale[3] = {S(1) / w_max, S(1) / (w_max * w_max), S(1) / (w_max * w_max * w_max)};
+  Eigen::Matrix<S, 2 * points, 3> a;
+  std::array<C, points> fixed{};
+  std::array<S, points> omega{};
+  for (int k = 0; k < points; ++k) {
+    const S f = band.min_frequency_hz *
+                std::pow(band.max_frequency_hz / band.min_frequency_hz, S(k) / S(points - 1));
+    const auto q = reference_response_terms(v, p, loop, plant, f);
+    const C cols[3] = {q.rate * q.per_current, q.acceleration * q.per_current, q.jerk * q.per_current};
+    for (int j = 0; j < 3; ++j) {
+      a(2 * k, j) = cols[j].real() * scale[j];
+      a(2 * k + 1, j) = cols[j].imag() * scale[j];
+    }
+    fixed[std::size_t(k)] = (p.law.feedforward + kp * q.shift) * q.per_current + q.shift * q.per_integral;
+    omega[std::size_t(k)] = S(2) * std::numbers::pi_v<S> * f;
+  }
+  const Eigen::ColPivHouseholderQR<Eigen::Matrix<S, 2 * points, 3>> qr(a);
+  if (qr.rank() < 3) {
+    out.validation = reject(Status::unstable, "feedforward");
+    return out;
+  }
+  Eigen::Matrix<S, 2 * points, 1> y;
+  Eigen::Matrix<S, 3, 1> best = Eigen::Matrix<S, 3, 1>::Zero();
+  S best_residual = std::numeric_limits<S>::infinity();
+  const int delays = int(band.max_delay_s / S(5e-6));
+  for (int i = 0; i <= delays; ++i) {
+    const S tau = S(i) * S(5e-6);
+    for (int k = 0; k < points; ++k) {
+      const C r = std::polar(S(1), -omega[std::size_t(k)] * tau) - fixed[std::size_t(k)];
+      y(2 * k) = r.real();
+      y(2 * k + 1) = r.imag();
+    }
+    const Eigen::Matrix<S, 3, 1> c = qr.solve(y);
+    const S residual = (a * c - y).squaredNorm();
+    if (residual < best_residual) {
+      best_residual = residual;
+      best = c;
+      out.delay_s = tau;
+    }
+  }
+  const S rate = best(0) * scale[0], acceleration = best(1) * scale[1], jerk = best(2) * scale[2];
+  if (!(is_finite(rate) && is_finite(acceleration) && is_finite(jerk))) {
+    out.validation = reject(Status::not_finite, "feedforward");
+    return out;
+  }
+  p.law.reference_rate = rate;
+  p.law.reference_acceleration = acceleration;
+  p.law.reference_jerk = jerk;
+  S worst = S(0);
+  for (int k = 0; k < points; ++k) {
+    const C fit = fixed[std::size_t(k)] + C(a(2 * k, 0), a(2 * k + 1, 0)) * best(0) +
+                  C(a(2 * k, 1), a(2 * k + 1, 1)) * best(1) + C(a(2 * k, 2), a(2 * k + 1, 2)) * best(2);
+    worst = std::max(worst, std::abs(S(20) * std::log10(std::abs(fit))));
+  }
+  out.max_error_db = worst;
+  return out;
 }
 
 // Spectral radius of the closed loop and the margins of L(z) = K(z)·P(z) over a log grid from
@@ -443,14 +567,17 @@ template <std::floating_point S>
 // THE DEFAULT DIGITAL CONTROLLER for a valve: gains by pole placement on its linearisation inside
 // the lap (the flow stiffness is fed forward, the rest left to the integral) with the default
 // target (ω_n = 55 Hz for the nominal valve; call design_for_margins() for another valve), the
-// model-inverse reference feedforward, play-inverse dead-band compensation, friction and
+// fitted reference feedforward, play-inverse dead-band compensation, friction and
 // flow-force feedforward.
 template <std::floating_point S>
 [[nodiscard]] PositionControllerParams<S, 4> make_digital_controller_params(
     const ValveParams<S>& valve, const DigitalGainTarget<S>& target = {},
     DeadBandPolicy policy = DeadBandPolicy::play_inverse, bool with_flow_force = true) noexcept {
-  const auto g = design_digital_gains(linearise(valve, FlowRegion::inside_lap), target);
-  return digital_controller_params(valve, g, policy, with_flow_force);
+  const auto inside = linearise(valve, FlowRegion::inside_lap);
+  auto p = digital_controller_params(valve, design_digital_gains(inside, target), policy, with_flow_force);
+  // A failed fit leaves the model inverse's gains (they are the fit's starting point anyway).
+  if (target.feedforward == ReferenceFeedforward::fitted) (void)fit_reference_feedforward(inside, p);
+  return p;
 }
 
 template <std::floating_point S>
