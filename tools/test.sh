@@ -13,6 +13,7 @@ ctest --preset release -j "$jobs"
 cmake --preset sanitize >/dev/null
 cmake --build --preset sanitize -j "$jobs"
 ctest --preset sanitize -j "$jobs"
+bash tools/fuzz.sh
 
 # Install to a throw-away prefix and build a downstream project against it.
 prefix=$(mktemp -d)

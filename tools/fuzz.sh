@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# Fuzzing (issue 7 item 6, tests/fuzz/README.md): builds the libFuzzer harnesses with Debian's
+# clang under ASan and UBSan, replays the kept regression inputs and the seed corpus, then fuzzes
+# each harness for SECONDS (default 25: both together stay under a minute) on a private copy of
+# its corpus. A crash fails the run and is copied into tests/fuzz/regressions/<harness>/.
+#   tools/fuzz.sh [SECONDS_PER_HARNESS]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seconds=${1:-25}
+out=build/fuzz
+harnesses=(fuzz_supervisor_tick fuzz_params)
+mkdir -p "$out"
+
+# The project's warnings as errors (CMake's ehvalve_warnings), for clang.
+flags=(-std=c++20 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
+  -Wall -Wextra -Wpedantic -Wconversion -Wsign-conversion -Wshadow -Wdouble-promotion
+  -Wfloat-equal -Wold-style-cast -Werror -I include -isystem /usr/include/eigen3)
+pids=()
+for h in "${harnesses[@]}"; do
+  clang++ "${flags[@]}" "tests/fuzz/$h.cpp" -o "$out/$h" &
+  pids+=($!)
+done
+for pid in "${pids[@]}"; do wait "$pid"; done
+
+export UBSAN_OPTIONS=print_stacktrace=1
+status=0
+for h in "${harnesses[@]}"; do
+  regressions=tests/fuzz/regressions/$h
+  seeds=tests/fuzz/corpus/$h
+  mkdir -p "$regressions" "$seeds"
+  rm -f "$out/$h.log"
+  # Replay: -runs=0 executes every kept input once and fuzzes nothing.
+  if ! "$out/$h" -runs=0 -artifact_prefix="$out/$h-replay-" "$regressions" "$seeds" \
+      >"$out/$h.replay.log" 2>&1; then
+    tail -n 40 "$out/$h.replay.log"
+    echo "FUZZ $h: a kept regression or seed input fails (log: $out/$h.replay.log)" >&2
+    status=1
+    continue
+  fi
+  work=$out/corpus/$h
+  mkdir -p "$work"
+  cp -n "$seeds"/* "$regressions"/* "$work"/ 2>/dev/null || true
+  rm -f "$out/$h"-crash-* "$out/$h"-leak-* "$out/$h"-timeout-* "$out/$h"-oom-*
+  if ! "$out/$h" -max_total_time="$seconds" -timeout=10 -max_len=4096 -len_control=0 -print_final_stats=1 \
+      -artifact_prefix="$out/$h-" "$work" >"$out/$h.log" 2>&1; then
+    grep -E "ERROR|runtime error|#[0-9]+ 0x" "$out/$h.log" | head -n 20 || true
+    for artifact in "$out/$h"-crash-* "$out/$h"-leak-* "$out/$h"-timeout-* "$out/$h"-oom-*; do
+      [[ -e $artifact ]] || continue
+      kept=$regressions/$(basename "${artifact#"$out/$h"-}")
+      cp "$artifact" "$kept"
+      echo "FUZZ $h: new failing input kept as $kept; fix the bug, then commit the input" \
+        "(it is replayed on every run; reproduce: $out/$h $kept)" >&2
+    done
+    status=1
+  fi
+done
+
+# Execs, rate and coverage of each harness's fuzzing run.
+for h in "${harnesses[@]}"; do
+  [[ -f $out/$h.log ]] || continue
+  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$out/$h.log")
+  rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$out/$h.log")
+  coverage=$(grep -oE 'cov: [0-9]+ ft: [0-9]+ corp: [0-9]+/[0-9]+[a-zA-Z]*' "$out/$h.log" | tail -n 1)
+  echo "fuzz $h: ${execs:-?} execs in ${seconds} s, ${rate:-?} exec/s, $coverage"
+done
+exit "$status"
