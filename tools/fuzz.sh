@@ -28,11 +28,17 @@ for h in "${harnesses[@]}"; do
   regressions=tests/fuzz/regressions/$h
   seeds=tests/fuzz/corpus/$h
   mkdir -p "$regressions" "$seeds"
-  rm -f "$out/$h.log"
-  # Replay: -runs=0 executes every kept input once and fuzzes nothing.
+  rm -f "$out/$h.log" "$out/$h"-replay-*
+  # Replay: -runs=0 executes every kept input once and fuzzes nothing (it stops at a failure,
+  # saved under its SHA-1, which names the kept file).
   if ! "$out/$h" -runs=0 -artifact_prefix="$out/$h-replay-" "$regressions" "$seeds" \
       >"$out/$h.replay.log" 2>&1; then
-    tail -n 40 "$out/$h.replay.log"
+    grep -E "ERROR|runtime error|#[0-9]+ 0x" "$out/$h.replay.log" | head -n 20 || true
+    for artifact in "$out/$h"-replay-*; do
+      for f in "$regressions"/* "$seeds"/*; do
+        if [[ $(sha1sum <"$f") == "${artifact##*-}"* ]]; then echo "FUZZ $h: $f fails" >&2; fi
+      done
+    done
     echo "FUZZ $h: a kept regression or seed input fails (log: $out/$h.replay.log)" >&2
     status=1
     continue
