@@ -10,12 +10,14 @@ cmake_minimum_required(VERSION 3.20)
 # band amplify such 1e-7 relative differences, but the stable loop keeps them bounded. Positions
 # are compared tick by tick; currents as means over each print window, because the play-inverse
 # compensation toggles I_ref by up to w = 0.3 A with the sensor noise (a single tick's current
-# is chaotic in the last bits, its mean is not). The largest differences seen with the default
-# design (printed below as "largest difference") were 22 nm in position and 34 µA in the window
-# means. The bounds are four to seventy times those and still a hundred times below what a real
-# fault produces (the 10 µm residual requirement; a wrong sign, gain or skipped tick moves
-# positions by tens of µm and currents by hundreds of mA).
-set(tolerance_nm 100)    # positions, nm (stroke -2.5 .. +1.25 mm)
+# is chaotic in the last bits, its mean is not). The design itself runs on both (the reference
+# feedforward's least-squares fit calls sinf, cosf, powf), so the two controllers' gains differ in
+# their last bits too, and the friction stick points of the plateaus with them. The largest
+# differences seen with the default design (printed below as "largest difference") were 155 nm
+# in position and 40 µA in the window means. The bounds are three and sixty times those and still
+# twenty times below what a real fault produces (the 10 µm residual requirement; a wrong sign,
+# gain or skipped tick moves positions by tens of µm and currents by hundreds of mA).
+set(tolerance_nm 500)    # positions, nm (stroke -2.5 .. +1.25 mm)
 set(tolerance_ua 2500)   # currents, µA (range 0 .. 3 A)
 
 foreach(var EMULATOR IMAGE HOST)

@@ -41,7 +41,6 @@
 #include <numbers>
 
 #include <Eigen/Core>
-#include <Eigen/QR>
 
 #include <ehvalve/control/position_controller.hpp>
 #include <ehvalve/design/digital_response.hpp>
@@ -155,7 +154,12 @@ template <std::floating_point S>
                                (v.mass_kg + ta * v.damping_n_s_per_m) / ke / (t * t);
     g.reference_jerk = S(0.5) * d * d * g.rate - d * g.acceleration + ta * v.mass_kg / ke / (t * t * t);
   }
-  if (!(kp > S(0))) g.validation = reject(Status::out_of_range, "proportional_slope");
+  const S all[] = {g.length_to_current_a_per_m, g.feedforward, g.reference_rate, g.reference_acceleration,
+                   g.reference_jerk, g.error_delay_s, kp, ki, kv, ka};
+  bool finite = true;
+  for (const S x : all) finite = finite && is_finite(x);
+  if (!finite) g.validation = reject(Status::not_finite, "gains");  // e.g. ω_n far beyond Nyquist
+  else if (!(kp > S(0))) g.validation = reject(Status::out_of_range, "proportional_slope");
   else if (!(ki > S(0))) g.validation = reject(Status::out_of_range, "integral");
   else if (!(kv > S(0))) g.validation = reject(Status::out_of_range, "rate");
   else if (!(ka > S(0))) g.validation = reject(Status::out_of_range, "acceleration");
@@ -395,7 +399,7 @@ struct FeedforwardFit {
 
 // Fits K_rv, K_ra, K_rj of p (K_dr = 1 and the feedback fixed, so r_x → x is affine in them) by
 // linear least squares over 40 log-spaced frequencies, real and imaginary parts stacked, so that
-// r_x → x is e^{-j2πfτ_d}; τ_d is scanned and the best fit kept (the QR factors once). It acts on
+// r_x → x is e^{-j2πfτ_d}; τ_d is scanned and the best fit kept (one QR for all). It acts on
 // the exact sampled loop of `v` (reference_response_terms), so the predictor's dynamics, the hold,
 // the tick mean and the LVDT are in it, unlike in the reduced model of place_digital_gains.
 template <std::floating_point S, std::size_t Order>
@@ -430,10 +434,21 @@ FeedforwardFit<S> fit_reference_feedforward(const LinearValve<S>& v, PositionCon
     fixed[std::size_t(k)] = (p.law.feedforward + kp * q.shift) * q.per_current + q.shift * q.per_integral;
     omega[std::size_t(k)] = S(2) * std::numbers::pi_v<S> * f;
   }
-  const Eigen::ColPivHouseholderQR<Eigen::Matrix<S, 2 * points, 3>> qr(a);
-  if (qr.rank() < 3) {
-    out.validation = reject(Status::unstable, "feedforward");
-    return out;
+  // a = Q·R by modified Gram-Schmidt (3 columns; no Eigen decomposition, so nothing allocates
+  // on a target that designs at start-up); then each delay's fit is R⁻¹·Qᵀ·y.
+  Eigen::Matrix<S, 2 * points, 3> q = a;
+  Eigen::Matrix<S, 3, 3> upper = Eigen::Matrix<S, 3, 3>::Zero();
+  for (int j = 0; j < 3; ++j) {
+    for (int i = 0; i < j; ++i) {
+      upper(i, j) = q.col(i).dot(q.col(j));
+      q.col(j) -= upper(i, j) * q.col(i);
+    }
+    upper(j, j) = q.col(j).norm();
+    if (!(upper(j, j) > S(1e-6) * a.col(j).norm())) {  // dependent columns: no unique fit
+      out.validation = reject(Status::unstable, "feedforward");
+      return out;
+    }
+    q.col(j) /= upper(j, j);
   }
   Eigen::Matrix<S, 2 * points, 1> y;
   Eigen::Matrix<S, 3, 1> best = Eigen::Matrix<S, 3, 1>::Zero();
@@ -446,7 +461,11 @@ FeedforwardFit<S> fit_reference_feedforward(const LinearValve<S>& v, PositionCon
       y(2 * k) = r.real();
       y(2 * k + 1) = r.imag();
     }
-    const Eigen::Matrix<S, 3, 1> c = qr.solve(y);
+    Eigen::Matrix<S, 3, 1> c = q.transpose() * y;
+    for (int row = 2; row >= 0; --row) {
+      for (int col = row + 1; col < 3; ++col) c(row) -= upper(row, col) * c(col);
+      c(row) /= upper(row, row);
+    }
     const S residual = (a * c - y).squaredNorm();
     if (residual < best_residual) {
       best_residual = residual;

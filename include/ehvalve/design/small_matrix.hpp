@@ -4,6 +4,7 @@
 #pragma once
 #include <complex>
 #include <concepts>
+#include <utility>
 
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
@@ -62,14 +63,38 @@ template <class Derived>
   return eigenvalues(DesignMatrix<typename Derived::Scalar>(a));
 }
 
-// x with (z·I - A)·x = b for a real A, by LU with partial pivoting: the resolvent of every
-// frequency response (a caller near z = 1 passes A - I and z - 1 to keep the digits).
+// x with (z·I - A)·x = b for a real A, by Gaussian elimination with partial pivoting written out
+// (Eigen's blocked LU would link a heap path into a target that designs at start-up): the
+// resolvent of every frequency response (a caller near z = 1 passes A - I and z - 1 to keep the
+// digits). A singular z·I - A gives non-finite entries.
 template <std::floating_point S>
 [[nodiscard]] DesignVector<std::complex<S>> solve_resolvent(
     const DesignMatrix<S>& a, std::complex<S> z, const DesignVector<std::complex<S>>& b) noexcept {
-  DesignMatrix<std::complex<S>> m = -a.template cast<std::complex<S>>();
+  using C = std::complex<S>;
+  const Eigen::Index n = a.rows();
+  DesignMatrix<C> m = -a.template cast<C>();
   m.diagonal().array() += z;
-  return m.partialPivLu().solve(b);
+  DesignVector<C> x = b;
+  for (Eigen::Index k = 0; k < n; ++k) {
+    Eigen::Index pivot = k;
+    for (Eigen::Index i = k + 1; i < n; ++i)
+      if (std::norm(m(i, k)) > std::norm(m(pivot, k))) pivot = i;
+    if (pivot != k) {
+      m.row(k).swap(m.row(pivot));
+      std::swap(x(k), x(pivot));
+    }
+    for (Eigen::Index i = k + 1; i < n; ++i) {
+      const C f = m(i, k) / m(k, k);
+      for (Eigen::Index j = k + 1; j < n; ++j) m(i, j) -= f * m(k, j);
+      x(i) -= f * x(k);
+    }
+  }
+  for (Eigen::Index k = n - 1; k >= 0; --k) {
+    C sum = x(k);
+    for (Eigen::Index j = k + 1; j < n; ++j) sum -= m(k, j) * x(j);
+    x(k) = sum / m(k, k);
+  }
+  return x;
 }
 
 }  // namespace ehvalve
