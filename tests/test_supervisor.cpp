@@ -195,7 +195,9 @@ TEMPLATE_TEST_CASE("invalid parameters: validate() names the field and the devic
   REQUIRE(!s.clear_fault());
   s.reset_bumpless(S(0), volts(S(0)), S(1.5));
   REQUIRE(s.state() == DeviceState::fault);
-  REQUIRE(identical(s.step(S(0), volts(S(0))), S(3)));  // the fail-safe current clamped to I_max
+  // Invalid parameters are not trusted for the fail-safe value either: 0 A, the spring's rest.
+  REQUIRE(identical(s.step(S(0), volts(S(0))), S(0)));
+  REQUIRE(identical(s.output_a(), S(0)));
 }
 
 TEMPLATE_TEST_CASE("random inputs with NaN and inf, random commands: I_ref in [0, I_max], zero heap",

@@ -48,8 +48,13 @@ struct DeviationMonitorParams {
   }
 
  private:
+  // Saturating: a negative or NaN duration is 0 ticks, a huge one (or a tiny tick) the largest
+  // count, so no parameter makes the conversion undefined (found by fuzzing).
   [[nodiscard]] constexpr unsigned ticks_of(S seconds) const noexcept {
-    return static_cast<unsigned>(seconds / tick_s + S(0.5));
+    const S ticks = seconds / tick_s + S(0.5);
+    if (!(ticks >= S(1))) return 0U;
+    if (!(ticks < S(1e9))) return 1000000000U;
+    return static_cast<unsigned>(ticks);
   }
 };
 

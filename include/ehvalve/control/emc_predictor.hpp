@@ -31,15 +31,28 @@ struct PredictorGains {
   S m_a = S(0);                         // feedback state q to w_a
   std::array<S, drift_states> m_d{};    // feedback state q to each drift state
 
-  // Every gain finite, and 0 < β < 2 so that q alone is stable (names the first bad field).
-  [[nodiscard]] constexpr Validation validate() const noexcept {
+  // Every gain finite and below 1e3 in magnitude: eigenvalues in (0, 1] give gains of a few tens
+  // at order 8, while a wild free gain l_d beyond that lets the states overflow within ticks
+  // (found by fuzzing). Names the first bad field.
+  [[nodiscard]] constexpr Validation bounded() const noexcept {
+    const auto check = [](S g, const char* name) -> Validation {
+      if (!is_finite(g)) return reject(Status::not_finite, name);
+      if (!(g > S(-1e3) && g < S(1e3))) return reject(Status::out_of_range, name);
+      return {};
+    };
     if (!is_finite(beta)) return reject(Status::not_finite, "beta");
-    if (!is_finite(l_a)) return reject(Status::not_finite, "l_a");
-    if (!is_finite(m_a)) return reject(Status::not_finite, "m_a");
+    if (const auto v = check(l_a, "l_a"); !v) return v;
+    if (const auto v = check(m_a, "m_a"); !v) return v;
     for (std::size_t k = 0; k < drift_states; ++k) {
-      if (!is_finite(l_d[k])) return reject(Status::not_finite, "l_d");
-      if (!is_finite(m_d[k])) return reject(Status::not_finite, "m_d");
+      if (const auto v = check(l_d[k], "l_d"); !v) return v;
+      if (const auto v = check(m_d[k], "m_d"); !v) return v;
     }
+    return {};
+  }
+
+  // bounded(), and 0 < β < 2 so that q alone is stable (what a controller accepts).
+  [[nodiscard]] constexpr Validation validate() const noexcept {
+    if (const auto v = bounded(); !v) return v;
     if (!(beta > S(0) && beta < S(2))) return reject(Status::out_of_range, "beta");
     return {};
   }

@@ -22,7 +22,9 @@ struct InputStageParams {
   [[nodiscard]] constexpr Validation validate() const noexcept {
     if (!is_finite(sensor_gain_v_per_m)) return reject(Status::not_finite, "sensor_gain_v_per_m");
     if (!is_finite(sensor_bias_v)) return reject(Status::not_finite, "sensor_bias_v");
-    if (!(sensor_gain_v_per_m > S(0))) return reject(Status::out_of_range, "sensor_gain_v_per_m");
+    // A physical LVDT gain (the nominal is 3300 V/m): 1/K_s must not overflow the integral.
+    if (!(sensor_gain_v_per_m > S(1e-3) && sensor_gain_v_per_m < S(1e9)))
+      return reject(Status::out_of_range, "sensor_gain_v_per_m");
     return {};
   }
 };

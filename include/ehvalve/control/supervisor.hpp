@@ -117,10 +117,12 @@ class Supervisor {
   constexpr Supervisor(const SupervisorParams<S>& params, const ControllerParams& controller) noexcept
       : p_(params),
         validation_(validate(params, controller)),
-        max_current_a_(controller.law.max_current_a),
+        // Invalid parameters: 0 A from the first read on, whatever I_max says.
+        max_current_a_(validation_ ? controller.law.max_current_a : S(0)),
         inverse_gain_(S(1) / controller.input.sensor_gain_v_per_m),
         bias_v_(controller.input.sensor_bias_v),
-        fail_safe_a_(clamp_or_low(params.fail_safe_current_a, S(0), controller.law.max_current_a)),
+        fail_safe_a_(validation_ ? clamp_or_low(params.fail_safe_current_a, S(0), controller.law.max_current_a)
+                                 : S(0)),
         controller_(controller),
         measurement_(params.measurement),
         deviation_(params.deviation),

@@ -125,11 +125,13 @@ template <std::floating_point S>
   using SV = SampledValve<S>;
   SV out;
   const S ticks = v.current_delay_s / v.tick_s;
-  // Whole ticks of delay; a delay within 1e-6 ticks of an integer counts as that integer.
-  int d = static_cast<int>(std::floor(ticks + S(1e-6)));
+  // Whole ticks of delay; a delay within 1e-6 ticks of an integer counts as that integer. The
+  // range is tested before the conversion, which a huge count would make undefined.
+  const bool fits = ticks >= S(0) && ticks < S(SV::max_delay_ticks + 1);
+  int d = fits ? static_cast<int>(std::floor(ticks + S(1e-6))) : 0;
   S theta = v.current_delay_s - static_cast<S>(d) * v.tick_s;
   if (theta < S(0)) theta = S(0);
-  if (d > SV::max_delay_ticks || !(v.current_delay_s >= S(0))) {
+  if (!fits || d > SV::max_delay_ticks || !(v.current_delay_s >= S(0))) {
     out.status = reject(Status::out_of_range, "current_delay_s");
     d = 0;
     theta = S(0);
@@ -164,6 +166,9 @@ template <std::floating_point S>
 
   out.B(iw) = S(1);  // w_1 <- u(k)
   for (int j = 1; j <= d; ++j) out.A(iw + j, iw + j - 1) = S(1);
+  // Extreme valves that validate (a denormal mass, a sensor at 1e22 Hz) overflow the exponential.
+  if (out.status.ok() && !(out.A.allFinite() && out.B.allFinite()))
+    out.status = reject(Status::not_finite, "sampled valve");
   return out;
 }
 

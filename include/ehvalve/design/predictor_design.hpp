@@ -179,6 +179,7 @@ template <std::floating_point S, std::size_t Order>
     }
   }
   d.gains = predictor_gains(d.c, free_gains);
+  if (const auto v = d.gains.bounded(); !v) d.validation = v;
   return d;
 }
 

@@ -136,7 +136,7 @@ constexpr Validation ValveParams<S>::validate() const noexcept {
       {current.max_current_a, S(0), S(100), true, "current.max_current_a"},
       {current.slew_rate_a_per_s, S(0), inf, false, "current.slew_rate_a_per_s"},
       {hysteresis.dead_band_width_a, S(0), current.max_current_a, false, "hysteresis.dead_band_width_a"},
-      {hysteresis.lag_time_constant_s, S(0), S(1), false, "hysteresis.lag_time_constant_s"},
+      {hysteresis.lag_time_constant_s, S(0), S(1), true, "hysteresis.lag_time_constant_s"},
       {spool.mass_kg, S(0), S(100), true, "spool.mass_kg"},
       {spool.natural_frequency_hz, S(0), S(1e4), true, "spool.natural_frequency_hz"},
       {spool.force_per_current_n_per_a, S(0), S(1e4), true, "spool.force_per_current_n_per_a"},
