@@ -92,8 +92,11 @@ struct FlatController {
   }
 
   S friction(S w) const {
-    const S u2 = fc_stribeck_ratio * w * fc_stribeck_ratio * w;
-    return sat(w) * (fc + fc_hump / (S(1) + u2 * (S(1) + S(0.5) * u2)));
+    const S u = fc_stribeck_ratio * w;
+    const S base = S(1) - S(0.125) * u * u;
+    if (!(base > S(0))) return sat(w) * fc;
+    const S b2 = base * base, b4 = b2 * b2;
+    return sat(w) * (fc + fc_hump * (b4 * b4));
   }
 
   S step(S reference, S volts) {

@@ -83,15 +83,15 @@ TEMPLATE_TEST_CASE("friction and flow-force feedforward: odd, bounded, continuou
   REQUIRE(f.current_for(S(1e-4), S(-0.2)) < S(0));
   f.lead_s = S(0);
   // On the Stribeck curve: breakaway level just off rest, Coulomb level far up the curve, and
-  // within 0.069 of the hump of LuGre's Gaussian e^{-u²} everywhere (the rational's worst, u = 1.62).
+  // within 0.036 of the hump of LuGre's Gaussian e^{-u²} everywhere ((1 - u²/8)⁸'s worst).
   f.breakaway_current_a = S(0.8) / S(35);
   REQUIRE(f.validate().ok());
   const double ic = 0.5 / 35, hump = 0.3 / 35, v_st = 5e-3;
-  REQUIRE(f.current_for(S(0.1) * S(v_st), S(0)) == Approx(ic + hump * std::exp(-0.01)).epsilon(1e-5));
+  REQUIRE(f.current_for(S(0.1) * S(v_st), S(0)) == Approx(ic + hump * std::exp(-0.01)).epsilon(1e-4));
   REQUIRE(f.current_for(S(-40) * S(v_st), S(0)) == Approx(-ic).epsilon(1e-4));
-  for (const double u : {0.5, 1.0, 1.62, 2.0, 3.0}) {
+  for (const double u : {0.5, 1.0, 1.3, 1.62, 2.0, 2.8, 3.0}) {
     const double gaussian = ic + hump * std::exp(-u * u);
-    REQUIRE(static_cast<double>(f.current_for(S(u * v_st), S(0))) == Approx(gaussian).margin(0.069 * hump));
+    REQUIRE(static_cast<double>(f.current_for(S(u * v_st), S(0))) == Approx(gaussian).margin(0.036 * hump));
   }
   f.breakaway_current_a = S(0.4) / S(35);  // below Coulomb: no hump, not an error
   REQUIRE(f.validate().ok());

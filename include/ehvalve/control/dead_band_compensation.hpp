@@ -120,10 +120,10 @@ class FrictionCompensation;
 // Friction feedforward on the Stribeck curve (SPEC §4.3: 0.5 N is a large share of a 5 % signal's
 // force, and a 5 % sine below 13 Hz never leaves the Stribeck region, v < v_st = 5 mm/s):
 // with w = ṙ_x + t_l·r̈_x (the filtered reference's rate led by t_l) and u = w/v_st,
-//   i_f = sat(w/v_s)·(i_c + (i_st - i_c)/(1 + u²(1 + u²/2))),
+//   i_f = sat(w/v_s)·(i_c + (i_st - i_c)·(1 - u²/8)⁸ for u² < 8, i_c beyond),
 // the smooth sign (sat of smooth_gain.hpp) times the steady friction of LuGre's curve
-// F_c + (F_st - F_c)·e^{-u²} over φ, its Gaussian replaced by the rational function with the same
-// Taylor terms to u⁴ (no libm; one division). t_l = τ_a - τ - T/2 so that the force, which lags
+// F_c + (F_st - F_c)·e^{-u²} over φ, its Gaussian replaced by (1 - u²/8)⁸ (within 0.036 of it,
+// C¹ where it reaches 0; three multiplications, no libm, no division). t_l = τ_a - τ - T/2 so that the force, which lags
 // the current by τ_a, turns when the spool (τ + T/2 behind r_x) does. Driven by the reference,
 // sensor noise cannot chatter it. i_c = i_st = 0 turns it off.
 template <std::floating_point S>
@@ -172,8 +172,10 @@ class FrictionCompensation {
   [[nodiscard]] constexpr S step(S reference_rate_m_per_tick, S reference_acceleration_m_per_tick2) const noexcept {
     const S w = rate_gain_ * reference_rate_m_per_tick + acceleration_gain_ * reference_acceleration_m_per_tick2;
     const S u = stribeck_ratio_ * w;
-    const S u2 = u * u;
-    return smooth_saturation(w) * (current_a_ + hump_a_ / (S(1) + u2 * (S(1) + S(0.5) * u2)));
+    const S t = S(1) - S(0.125) * u * u;
+    if (!(t > S(0))) return smooth_saturation(w) * current_a_;  // far up the curve (or NaN)
+    const S t2 = t * t, t4 = t2 * t2;
+    return smooth_saturation(w) * (current_a_ + hump_a_ * (t4 * t4));
   }
 
  private:
