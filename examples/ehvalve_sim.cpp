@@ -116,12 +116,6 @@ std::string shown(const Metrics& m, std::string_view key, double scale) {
   return v ? cli::format(*v * scale, 4) : "n/a";
 }
 
-std::string pressure_tag(double bar) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%gbar", bar);
-  return buffer;
-}
-
 // ---------------------------------------------------------------------------------------------
 // run
 
@@ -439,8 +433,7 @@ int report_command(std::span<char* const> args) {
       for (const SweepSpec& s : report_sweeps) {
         for (std::size_t i = 0; i < frequencies.size(); ++i) {
           point_jobs.push_back({c, nominal.at_pressure_bar(p), s.stroke, frequencies[i],
-                                experiment_seed(seed, pressure_tag(p) + " " + std::string(s.name) +
-                                                          " " + std::to_string(i))});
+                                report_noise_seed(seed, p, std::string(s.name) + " " + std::to_string(i))});
         }
       }
     }
@@ -477,7 +470,7 @@ int report_command(std::span<char* const> args) {
         Reference<double>::from_stroke(j.spec->waveform, j.spec->stroke, j.spec->frequency_hz,
                                        valve.spool.max_position_m),
         j.spec->duration_s,
-        experiment_seed(seed, pressure_tag(j.pressure_bar) + " " + std::string(j.spec->name))};
+        report_noise_seed(seed, j.pressure_bar, j.spec->name)};
     const Trace<double> trace = run_experiment(j.controller, e);
     const auto truth = analyse_run(trace, e.reference, valve.tick_s);
     const auto seen = analyse_run(trace, e.reference, valve.tick_s, PositionSource::measured);

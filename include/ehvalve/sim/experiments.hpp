@@ -173,6 +173,20 @@ template <std::floating_point S>
   return h;
 }
 
+// "<p>bar": the pressure's part of a report experiment's identity and of its files' names.
+[[nodiscard]] inline std::string pressure_tag(double bar) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%gbar", bar);
+  return buffer;
+}
+
+// The report's noise seed of `experiment` at `pressure_bar` (identity "<p>bar <experiment>"):
+// every controller, and every Monte Carlo valve, at one pressure meets the same noise.
+[[nodiscard]] inline std::uint64_t report_noise_seed(std::uint64_t base, double pressure_bar,
+                                                     std::string_view experiment) {
+  return experiment_seed(base, pressure_tag(pressure_bar) + " " + std::string(experiment));
+}
+
 // ---------------------------------------------------------------------------------------------
 // Metrics of a run (SPEC §5), each a named optional figure: absent (null in JSON) where it does
 // not apply to the reference shape. A flag (true/false) is stored as 1/0.

@@ -189,16 +189,6 @@ struct MonteCarloPlan {
   return plan;
 }
 
-// The report's noise seed of `experiment` at `pressure_bar` (identity "<p>bar <experiment>", as
-// ehvalve-sim report builds it): every run at one pressure meets the same noise, so runs differ
-// by their valve only, and the zero-width spread at 20 bar reproduces the report's figures.
-[[nodiscard]] inline std::uint64_t report_noise_seed(std::uint64_t base, double pressure_bar,
-                                                     std::string_view experiment) {
-  char tag[32];
-  std::snprintf(tag, sizeof tag, "%gbar ", pressure_bar);
-  return experiment_seed(base, std::string(tag) + std::string(experiment));
-}
-
 // One run's figures: a Row per experiment and sweep of the plan (the sample's dp as
 // pressure_bar), the verdict of each requirement (Table 3's order) and whether all were met.
 struct MonteCarloRun {
