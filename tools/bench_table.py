@@ -17,13 +17,6 @@ def scalar(name):
     return m.group(1) if m else ""
 
 
-def common_prefix(a, b):
-    n = 0
-    while n < min(len(a), len(b)) and a[n] == b[n]:
-        n += 1
-    return n
-
-
 def main(path, out):
     with open(path) as f:
         report = json.load(f)
@@ -40,12 +33,13 @@ def main(path, out):
         "| --- | ---: | ---: | ---: |",
     ]
     for name, ns in rows.items():
-        family = lambda r: r.split("<")[0].replace("FlatReference", "")
-        same = [r for r in refs if scalar(r) == scalar(name) and r != name
-                and name.startswith(family(r)) and "FlatReference" not in name]
+        # Exactly BM_<Block>Tick beside BM_<Block>FlatReference: a variant (say TickOrder6) runs
+        # other arithmetic than the reference, so it gets no ratio.
+        same = [r for r in refs if scalar(r) == scalar(name)
+                and name.split("<")[0] == r.split("<")[0].replace("FlatReference", "Tick")]
         ratio = "—"
         if same:
-            ref = max(same, key=lambda r: common_prefix(r, name))
+            ref = same[0]
             ratio = f"{ns / rows[ref]:.2f}× ({ref.split('<')[0].removeprefix('BM_')})"
         per_tick = any(k in name for k in ("Tick", "FlatReference", "Substep"))
         share = f"{100 * ns / BUDGET_NS:.4f} %" if per_tick else "—"
