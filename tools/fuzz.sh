@@ -47,7 +47,9 @@ for h in "${harnesses[@]}"; do
   mkdir -p "$work"
   cp -n "$seeds"/* "$regressions"/* "$work"/ 2>/dev/null || true
   rm -f "$out/$h"-crash-* "$out/$h"-leak-* "$out/$h"-timeout-* "$out/$h"-oom-*
-  if ! "$out/$h" -max_total_time="$seconds" -timeout=10 -max_len=4096 -len_control=0 -print_final_stats=1 \
+  # A fixed seed (FUZZ_SEED, default 1) makes CI explore the same inputs on every run, so a landing
+  # never depends on luck; FUZZ_SEED=0 (libFuzzer's random seed) and a longer time search further.
+  if ! "$out/$h" -seed="${FUZZ_SEED:-1}" -max_total_time="$seconds" -timeout=10 -max_len=4096 -len_control=0 -print_final_stats=1 \
       -artifact_prefix="$out/$h-" "$work" >"$out/$h.log" 2>&1; then
     grep -E "ERROR|runtime error|#[0-9]+ 0x" "$out/$h.log" | head -n 20 || true
     for artifact in "$out/$h"-crash-* "$out/$h"-leak-* "$out/$h"-timeout-* "$out/$h"-oom-*; do

@@ -154,8 +154,9 @@ template <std::floating_point S>
                                (v.mass_kg + ta * v.damping_n_s_per_m) / ke / (t * t);
     g.reference_jerk = S(0.5) * d * d * g.rate - d * g.acceleration + ta * v.mass_kg / ke / (t * t * t);
   }
+  // The stored gains (per tick: K_da = k_a/T² can overflow where k_a does not).
   const S all[] = {g.length_to_current_a_per_m, g.feedforward, g.reference_rate, g.reference_acceleration,
-                   g.reference_jerk, g.error_delay_s, kp, ki, kv, ka};
+                   g.reference_jerk, g.error_delay_s, g.proportional_slope, g.integral, g.rate, g.acceleration};
   bool finite = true;
   for (const S x : all) finite = finite && is_finite(x);
   if (!finite) g.validation = reject(Status::not_finite, "gains");  // e.g. ω_n far beyond Nyquist
