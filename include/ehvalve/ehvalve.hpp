@@ -30,6 +30,7 @@
 
 // Host-side simulation and metrics.
 #include <ehvalve/sim/closed_loop.hpp>
+#include <ehvalve/sim/current_metrics.hpp>
 #include <ehvalve/sim/faults.hpp>
 #include <ehvalve/sim/json.hpp>
 #include <ehvalve/sim/metrics.hpp>

@@ -15,5 +15,6 @@
 #include <ehvalve/control/reference_filter.hpp>
 #include <ehvalve/control/smooth_gain.hpp>
 #include <ehvalve/control/supervisor.hpp>
+#include <ehvalve/control/triangle_dither.hpp>
 #include <ehvalve/control/tustin_pidd2.hpp>
 #include <ehvalve/control/two_slope_gain.hpp>

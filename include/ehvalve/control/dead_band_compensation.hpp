@@ -6,6 +6,7 @@
 #include <cstdint>
 
 #include <ehvalve/control/smooth_gain.hpp>
+#include <ehvalve/control/triangle_dither.hpp>
 #include <ehvalve/numeric.hpp>
 #include <ehvalve/plant/play_operator.hpp>
 #include <ehvalve/status.hpp>
@@ -16,6 +17,7 @@ enum class DeadBandPolicy : std::uint8_t {
   none,           // no compensation: the integral alone crosses the dead band
   paper_literal,  // the paper's: a steep K_dp(e) around zero whose step supplies w/2 (eq. 12, 32)
   play_inverse,   // +w/2 while the smoothed control current rises, -w/2 while it falls
+  dither,         // a triangle of amplitude above w/2 keeps the play open (triangle_dither.hpp)
 };
 
 [[nodiscard]] constexpr const char* to_string(DeadBandPolicy p) noexcept {
@@ -23,6 +25,7 @@ enum class DeadBandPolicy : std::uint8_t {
     case DeadBandPolicy::none: return "none";
     case DeadBandPolicy::paper_literal: return "paper_literal";
     case DeadBandPolicy::play_inverse: return "play_inverse";
+    case DeadBandPolicy::dither: return "dither";
   }
   return "unknown";
 }
@@ -37,6 +40,7 @@ struct DeadBandCompensationParams {
   S smoothing_time_constant_s = S(0);  // first-order low-pass on the current before the play
   // paper_literal: the knee of the steep part of K_dp (the step is set to supply w/2).
   S knee_v = S(16.7e-3) * S(2.93);     // the analogue knee times G = K_s/(R·b) of SPEC §4.3
+  TriangleDitherParams<S> dither{};     // dither: its period and amplitude
 
   [[nodiscard]] constexpr Validation validate() const noexcept {
     if (!is_finite(dead_band_width_a)) return reject(Status::not_finite, "dead_band_width_a");
@@ -45,8 +49,13 @@ struct DeadBandCompensationParams {
       return reject(Status::not_finite, "smoothing_time_constant_s");
     if (!is_finite(knee_v)) return reject(Status::not_finite, "knee_v");
     if (policy != DeadBandPolicy::none && policy != DeadBandPolicy::paper_literal &&
-        policy != DeadBandPolicy::play_inverse)
+        policy != DeadBandPolicy::play_inverse && policy != DeadBandPolicy::dither)
       return reject(Status::not_supported, "policy");
+    if (policy == DeadBandPolicy::dither) {
+      if (const auto v = dither.validate(); !v) return v;
+      if (!(dither.amplitude_a >= S(0.5) * dead_band_width_a))
+        return reject(Status::out_of_range, "dither.amplitude_a");  // below w/2 the play sticks
+    }
     if (!(dead_band_width_a >= S(0))) return reject(Status::out_of_range, "dead_band_width_a");
     if (!(transition_width_a > S(0))) return reject(Status::out_of_range, "transition_width_a");
     if (!(smoothing_time_constant_s >= S(0)))
@@ -72,12 +81,16 @@ template <std::floating_point S>
 // u_f = low-pass(u); p = P_ε(u_f) (a play of width ε); ξ = 2(u_f - p)/ε ∈ [-1, 1];
 // compensation = (w/2)·(3ξ - ξ³)/2, i.e. +w/2 after a rise of ε, -w/2 after a fall of ε, a C¹
 // cubic between (its slope in u at most 1.5·(w/2)·2/ε: the transition's extra loop gain).
-// Under the other policies it adds nothing.
+// Under dither it adds the triangle of triangle_dither.hpp whatever u; under the other policies
+// nothing.
 template <std::floating_point S>
 class DeadBandCompensation {
  public:
   constexpr DeadBandCompensation(const DeadBandCompensationParams<S>& p, S tick_s) noexcept
       : active_(p.policy == DeadBandPolicy::play_inverse),
+        dithered_(p.policy == DeadBandPolicy::dither),
+        half_width_a_(S(0.5) * p.dead_band_width_a),
+        dither_(p.dither),
         quarter_width_a_(S(0.25) * p.dead_band_width_a),  // (w/2)·(…)/2 folded
         inverse_half_transition_(S(2) / p.transition_width_a),
         smoothing_(p.smoothing_time_constant_s > S(0)
@@ -87,6 +100,7 @@ class DeadBandCompensation {
 
   // The current to add to the law's output u this tick, A.
   constexpr S step(S control_current_a) noexcept {
+    if (dithered_) return last_dither_a_ = dither_.step();
     if (!active_) return S(0);
     filtered_a_ += smoothing_ * (control_current_a - filtered_a_);
     const S xi = (filtered_a_ - play_.step(filtered_a_)) * inverse_half_transition_;
@@ -99,14 +113,30 @@ class DeadBandCompensation {
     return copy.step(control_current_a);
   }
 
-  // Steady state at control_current_a as after a rising current (+w/2), the plant's default.
+  // How far below the current at rest after a rise the law's output u must sit so that the play's
+  // output does not move when the policy starts: w/2 under dither (the play then follows the
+  // dither's centre), 0 otherwise (play_inverse supplies its +w/2 through step()).
+  [[nodiscard]] constexpr S centre_offset_a() const noexcept { return dithered_ ? half_width_a_ : S(0); }
+
+  // The dither in the last step()'s output, A (0 under the other policies): deliberate, so the
+  // chatter figure leaves it out.
+  [[nodiscard]] constexpr S dither_a() const noexcept { return last_dither_a_; }
+
+  // Steady state at control_current_a as after a rising current (+w/2), the plant's default; the
+  // dither restarts at its phase 0.
   constexpr void reset(S control_current_a) noexcept {
+    dither_.reset();
+    last_dither_a_ = S(0);
     filtered_a_ = control_current_a;
     play_.reset(control_current_a - S(0.5) * play_.width_a());
   }
 
  private:
   bool active_;
+  bool dithered_;
+  S half_width_a_;
+  TriangleDither<S> dither_;
+  S last_dither_a_ = S(0);
   S quarter_width_a_;
   S inverse_half_transition_;
   S smoothing_;

@@ -133,18 +133,23 @@ class Pidd2Law {
 
   // Bumpless start: the next step() with these inputs returns current_a (within [0, I_max]);
   // the integral absorbs the difference and the dead-band compensation starts as after a rise.
+  // Under dither it returns current_a - w/2 instead: the dither's centre, where the play's output
+  // (current_a - w/2 after a rise) stays, so the force is what it was.
   constexpr void reset_bumpless(const Pidd2Inputs<S>& in, S current_a) noexcept {
     integral_ = S(0);
     const S u0 = control_current(in, delayed_reference(in) - in.position_m);
     const S target = clamp_or_low(current_a, S(0), max_);
     dead_band_.reset(target);
-    const S u = target - dead_band_.peek(target);  // at rest after a rise, i_db(u) = +w/2
+    // At rest after a rise: i_db(u) = +w/2 (play inverse), or u at the dither's centre w/2 below.
+    const S u = target - dead_band_.peek(target) - dead_band_.centre_offset_a();
     dead_band_.reset(u);
     integral_ = (u - u0) / bki_;
     if (!is_finite(integral_)) integral_ = S(0);
   }
 
   [[nodiscard]] constexpr S integral_m() const noexcept { return integral_; }
+  // The deliberate dither in the last I_ref, A (DeadBandCompensation::dither_a).
+  [[nodiscard]] constexpr S dither_a() const noexcept { return dead_band_.dither_a(); }
 
  private:
   constexpr S delayed_reference(const Pidd2Inputs<S>& in) const noexcept {

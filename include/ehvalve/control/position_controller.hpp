@@ -155,6 +155,8 @@ class PositionController {
   }
 
   [[nodiscard]] constexpr const Pidd2Law<S>& law() const noexcept { return law_; }
+  // The deliberate dither in the last I_ref, A (0 unless the dead-band policy is dither).
+  [[nodiscard]] constexpr S dither_a() const noexcept { return law_.dither_a(); }
 
  private:
   S tick_s_;

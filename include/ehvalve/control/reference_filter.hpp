@@ -16,7 +16,10 @@ namespace ehvalve {
 // the ~3 ms budget of SPEC §5.
 template <std::floating_point S>
 struct ReferenceFilterParams {
-  S natural_frequency_hz = S(400);  // ω/2π; Tustin warps it by less than 2 % below 700 Hz at 10 kHz
+  // ω/2π. 250 Hz: the feedforward of a triangle's corner (r̈_x, its jerk) then has little left
+  // above 500 Hz, where the coil cannot follow and the chatter figure looks; 0.4 ms more delay
+  // than 400 Hz. Tustin warps it by less than 2 % below 700 Hz at 10 kHz.
+  S natural_frequency_hz = S(250);
   S damping_ratio = S(0.8);         // ζ; 0.8 keeps the overshoot of a step under 1.6 %
   S tick_s = S(100e-6);             // T
   // A slew limit on the input before the filter, m/s (0: none): a jump becomes a ramp the filter

@@ -2,8 +2,10 @@
 // the measured position in volts to the current reference, built from the predictor's responses
 // V_px, V_pv, V_pa (eq. 23) and the law's gains (eq. 31). Host-side design maths.
 #pragma once
+#include <cmath>
 #include <complex>
 #include <concepts>
+#include <numbers>
 #include <cstddef>
 #include <cstdint>
 
@@ -39,6 +41,51 @@ template <std::floating_point S, std::size_t Order>
   const std::complex<S> k = (kp + p.law.integral / delta) * v.position + p.law.rate * v.rate +
                             p.law.acceleration * v.acceleration;
   return p.law.length_to_current_a_per_m / p.input.sensor_gain_v_per_m * k;
+}
+
+// What white LVDT noise puts on I_ref through K(z) (the design's noise-to-current gain): the noise
+// is input-referred, one-sided density A_n (m/√Hz), passes the LVDT's first-order lag (f_s) and the
+// tick mean (sinc(fT), every alias folded onto [0, 1/(2T)]) and the input stage's K_s. `rms_a` is
+// the whole RMS current; `chatter_rms_a` what remains of it after subtracting the centred mean of
+// `window_ticks` ticks (the chatter figure of sim/current_metrics.hpp, 10 ticks = 1 ms).
+template <std::floating_point S>
+struct NoiseCurrent {
+  S rms_a;
+  S chatter_rms_a;
+};
+
+template <std::floating_point S, std::size_t Order>
+[[nodiscard]] NoiseCurrent<S> noise_to_current(const PositionControllerParams<S, Order>& p,
+                                               S noise_density_m_per_sqrt_hz,
+                                               S sensor_bandwidth_hz,
+                                               unsigned window_ticks = 10) noexcept {
+  const S t = p.law.tick_s;
+  const S nyquist = S(0.5) / t;
+  const S density_v = noise_density_m_per_sqrt_hz * p.input.sensor_gain_v_per_m;
+  constexpr int points = 1000, images = 12;
+  const S df = nyquist / S(points);
+  S total = S(0), chatter = S(0);
+  for (int k = 0; k < points; ++k) {
+    const S f = (S(k) + S(0.5)) * df;  // midpoints: never 0 (the integral's pole) nor Nyquist
+    S folded = S(0);
+    for (int m = -images; m <= images; ++m) {
+      const S fa = std::abs(f + S(m) / t);
+      const S x = std::numbers::pi_v<S> * fa * t;
+      const S sinc = std::sin(x) / x;
+      const S lag = fa / sensor_bandwidth_hz;
+      folded += density_v * density_v * sinc * sinc / (S(1) + lag * lag);
+    }
+    const S power = std::norm(digital_feedback_response(p, f)) * folded * df;
+    // 1 - (centred mean over the window): the mean of z^j, j = -window/2 … window/2 - 1.
+    std::complex<S> mean(S(0), S(0));
+    const int half = static_cast<int>(window_ticks / 2);
+    for (int j = -half; j < static_cast<int>(window_ticks) - half; ++j)
+      mean += std::polar(S(1), S(2) * std::numbers::pi_v<S> * f * t * S(j));
+    mean /= static_cast<S>(window_ticks);
+    total += power;
+    chatter += std::norm(S(1) - mean) * power;
+  }
+  return {std::sqrt(total), std::sqrt(chatter)};
 }
 
 }  // namespace ehvalve

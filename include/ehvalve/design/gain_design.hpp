@@ -65,11 +65,12 @@ enum class ReferenceFeedforward : std::uint8_t { integral_zero, model_inverse, f
 
 // The closed-loop target: a complex pair of natural frequency ω_n and damping ζ, a real pole at
 // real_pole_ratio·ω_n and the integral pole at integral_pole_ratio·ω_n. The defaults put the three
-// dynamic poles at a third-order Bessel set (ζ = 0.7236, ratio 0.9138); ω_n = 2π·55 Hz is what
-// design_for_margins() finds for the nominal valve (the fastest with GM ≥ 6 dB, PM ≥ 35°).
+// dynamic poles at a third-order Bessel set (ζ = 0.7236, ratio 0.9138); ω_n = 2π·45.7 Hz is what
+// design_for_margins() finds for the nominal valve with the default predictor (the fastest with
+// GM ≥ 6 dB, PM ≥ 35°).
 template <std::floating_point S>
 struct DigitalGainTarget {
-  S natural_frequency_hz = S(55);
+  S natural_frequency_hz = S(45.7);
   S damping_ratio = S(0.7236);
   S real_pole_ratio = S(0.9138);
   S integral_pole_ratio = S(0.7);
@@ -223,21 +224,51 @@ template <std::floating_point S>
 // ---------------------------------------------------------------------------------------------
 // The full controller.
 
+// The predictor of the default design: γ = {0.15, 0.15, 0.015, 0.015}, slower than the paper's
+// Table 2 {0.4, 0.4, 0.04, 0.04} so that the sensor noise reaching I_ref through v̂ and â stays
+// well inside the coil's reach (noise_to_current_rms in digital_response.hpp; docs/MODEL.md gives
+// the figures); design_for_margins then settles ω_n for it.
+template <std::floating_point S>
+[[nodiscard]] constexpr std::array<S, 4> low_noise_complementary_eigenvalues() noexcept {
+  return {S(0.15), S(0.15), S(0.015), S(0.015)};
+}
+template <std::floating_point S>
+[[nodiscard]] constexpr PredictorGains<S, 4> low_noise_predictor_gains() noexcept {
+  return compile_time_predictor_gains(low_noise_complementary_eigenvalues<S>());
+}
+
+// The dither of the default design (triangle_dither.hpp): about 500 Hz (a period of a multiple of
+// 4 ticks), an amplitude of 1.75·w/2 in the coil, divided by the inner loop's gain at f_d so that
+// the coil current, not only I_ref, reaches it. 1.75 was the best measured on the nominal valve:
+// below about 1.5 the play follows only at the dither's peaks (a staircase), above 2 the ripple
+// grows and the coil runs out of voltage.
+template <std::floating_point S>
+[[nodiscard]] TriangleDitherParams<S> default_dither(const ValveParams<S>& valve,
+                                                    S inner_loop_gain = S(1)) noexcept {
+  TriangleDitherParams<S> d;
+  const S ticks = S(1) / (S(500) * valve.tick_s);
+  const long quarters = std::lround(ticks / S(4));
+  d.period_ticks = static_cast<unsigned>(std::clamp(quarters, 1L, 1000L)) * 4U;
+  d.amplitude_a = S(1.75) * S(0.5) * valve.hysteresis.dead_band_width_a /
+                  (inner_loop_gain > S(0.1) ? inner_loop_gain : S(0.1));
+  return d;
+}
+
 // The controller's parameters from a valve, gains and a dead-band policy: the input stage takes
-// the nominal K_s and b_0, the predictor the paper's Table 2 design, K_dp the designed slope as
+// the nominal K_s and b_0, the predictor low_noise_predictor_gains(), K_dp the designed slope as
 // its outer slope (its inner slope equal unless the policy reshapes it), I_0 and I_max the
-// valve's, the dead band's width the valve's; the friction feedforward on the valve's Stribeck curve (F_c, F_st, v_st over φ) led by
-// τ_a - τ - T/2;
+// valve's, the dead band's width the valve's and, under dither, default_dither(); the friction
+// feedforward on the valve's Stribeck curve (F_c, F_st, v_st over φ) led by τ_a - τ - T/2;
 // the flow-force feedforward k_f/φ at the valve's pressure drop when with_flow_force is set (it
 // needs Δp known; without it the integral alone rejects the flow force).
 template <std::floating_point S>
 [[nodiscard]] PositionControllerParams<S, 4> digital_controller_params(
     const ValveParams<S>& valve, const DigitalGains<S>& g,
-    DeadBandPolicy policy = DeadBandPolicy::play_inverse, bool with_flow_force = true,
+    DeadBandPolicy policy = DeadBandPolicy::dither, bool with_flow_force = true,
     const ReferenceFilterParams<S>& reference = {}) noexcept {
   PositionControllerParams<S, 4> p;
   p.input = {valve.sensor.gain_v_per_m, valve.sensor.bias_v};
-  p.predictor = paper_predictor_gains<S>();
+  p.predictor = low_noise_predictor_gains<S>();
   p.reference = reference;
   p.reference.tick_s = valve.tick_s;
   auto& law = p.law;
@@ -257,6 +288,7 @@ template <std::floating_point S>
   law.proportional = {g.proportional_slope, g.proportional_slope, S(0.01)};
   law.dead_band.policy = policy;
   law.dead_band.dead_band_width_a = valve.hysteresis.dead_band_width_a;
+  law.dead_band.dither = default_dither(valve);
   // The analogue knee (16.7 mV) scaled like the slopes, by G = K_s/(R·b) with R = 4 Ω (Table 1).
   law.dead_band.knee_v = S(16.7e-3) * valve.sensor.gain_v_per_m / (S(4) * g.length_to_current_a_per_m);
   const S phi = valve.spool.force_per_current_n_per_a;
@@ -586,13 +618,13 @@ template <std::floating_point S>
 
 // THE DEFAULT DIGITAL CONTROLLER for a valve: gains by pole placement on its linearisation inside
 // the lap (the flow stiffness is fed forward, the rest left to the integral) with the default
-// target (ω_n = 55 Hz for the nominal valve; call design_for_margins() for another valve), the
-// fitted reference feedforward, play-inverse dead-band compensation, friction and
-// flow-force feedforward.
+// target (ω_n = 45.7 Hz for the nominal valve; call design_for_margins() for another valve), the
+// fitted reference feedforward, a dither for the dead band (play inverse and the others are
+// selectable by policy), friction and flow-force feedforward.
 template <std::floating_point S>
 [[nodiscard]] PositionControllerParams<S, 4> make_digital_controller_params(
     const ValveParams<S>& valve, const DigitalGainTarget<S>& target = {},
-    DeadBandPolicy policy = DeadBandPolicy::play_inverse, bool with_flow_force = true) noexcept {
+    DeadBandPolicy policy = DeadBandPolicy::dither, bool with_flow_force = true) noexcept {
   const auto inside = linearise(valve, FlowRegion::inside_lap);
   auto p = digital_controller_params(valve, design_digital_gains(inside, target), policy, with_flow_force);
   // A failed fit leaves the model inverse's gains (they are the fit's starting point anyway).
@@ -603,7 +635,7 @@ template <std::floating_point S>
 template <std::floating_point S>
 [[nodiscard]] PositionController<S, 4> make_digital_controller(
     const ValveParams<S>& valve, const DigitalGainTarget<S>& target = {},
-    DeadBandPolicy policy = DeadBandPolicy::play_inverse, bool with_flow_force = true) noexcept {
+    DeadBandPolicy policy = DeadBandPolicy::dither, bool with_flow_force = true) noexcept {
   return PositionController<S, 4>(make_digital_controller_params(valve, target, policy, with_flow_force));
 }
 

@@ -26,6 +26,12 @@ concept SubstepController = std::floating_point<S> && requires(C c, S r, S v) {
   { c.substep(r, v) } -> std::convertible_to<S>;
 };
 
+// A controller that says how much of its output is a deliberate dither (control/triangle_dither.hpp).
+template <class C, class S>
+concept DitheringController = requires(const C c) {
+  { c.dither_a() } -> std::convertible_to<S>;
+};
+
 // A controller that can start so that its first output equals current_a (SPEC §4.4).
 template <class C, class S>
 concept BumplessController = requires(C c, S r, S v, S i) { c.reset_bumpless(r, v, i); };
@@ -64,6 +70,7 @@ struct TickSample {
   S i_a;                 // coil current at t_k
   S v_m_per_s;           // true velocity at t_k
   S peak_speed_m_per_s;  // max |ẋ| over the plant steps of (t_{k-1}, t_k]
+  S dither_a = S(0);     // the deliberate dither in i_ref_a (DitheringController), else 0
 };
 
 template <class K, class S>
@@ -73,10 +80,11 @@ concept TickSink = requires(K k, const TickSample<S>& s) { k.record(s); };
 // and recording allocates nothing.
 template <std::floating_point S>
 struct Trace {
-  std::vector<S> t_s, r_m, x_m, y_m, i_ref_a, i_a, v_m_per_s, peak_speed_m_per_s;
+  std::vector<S> t_s, r_m, x_m, y_m, i_ref_a, i_a, v_m_per_s, peak_speed_m_per_s, dither_a;
 
   void reserve(std::size_t ticks) {
-    for (std::vector<S>* c : {&t_s, &r_m, &x_m, &y_m, &i_ref_a, &i_a, &v_m_per_s, &peak_speed_m_per_s}) {
+    for (std::vector<S>* c :
+         {&t_s, &r_m, &x_m, &y_m, &i_ref_a, &i_a, &v_m_per_s, &peak_speed_m_per_s, &dither_a}) {
       c->reserve(ticks);
     }
   }
@@ -89,6 +97,7 @@ struct Trace {
     i_a.push_back(s.i_a);
     v_m_per_s.push_back(s.v_m_per_s);
     peak_speed_m_per_s.push_back(s.peak_speed_m_per_s);
+    dither_a.push_back(s.dither_a);
   }
   [[nodiscard]] std::size_t size() const noexcept { return t_s.size(); }
 };
@@ -141,6 +150,7 @@ class ClosedLoop {
       if constexpr (TickController<C, S>) {
         const S i_ref = static_cast<S>(controller_.step(r0, measurement_v_));
         sample.i_ref_a = i_ref;
+        if constexpr (DitheringController<C, S>) sample.dither_a = static_cast<S>(controller_.dither_a());
         for (unsigned j = 0; j < substeps_; ++j) {
           anti_aliasing_.accumulate(static_cast<S>(plant_.substep(i_ref)));
           peak = std::max(peak, abs_of(plant_.velocity_m_per_s()));
