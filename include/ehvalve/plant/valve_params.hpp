@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <numbers>
 
+#include <ehvalve/control/current_regulator.hpp>
 #include <ehvalve/numeric.hpp>
 #include <ehvalve/status.hpp>
 
@@ -19,6 +20,52 @@ struct CurrentLoopParams {
   S jitter_a = S(1.5e-3);       // |e_t| bound, uniform, redrawn each tick
   S max_current_a = S(3);       // I_max; the current is clamped to [0, I_max]
   S slew_rate_a_per_s = S(0);   // dI/dt limit; 0 turns it off (about 800 A/s when on)
+};
+
+// The true solenoid coil and its bridge (u = R(ϑ)·i + L·di/dt + φ·ẋ, φ from SpoolParams): a
+// typical 24 V proportional solenoid for 2.5-3 A (catalogue coils of this class: 3-5 Ω, 15-30 mH).
+template <std::floating_point S>
+struct CoilParams {
+  S resistance_ohm = S(3.5);                    // R_20, at 20 °C
+  S temperature_coefficient_per_k = S(0.0039);  // α of copper: R(ϑ) = R_20·(1 + α·(ϑ - 20 °C))
+  S temperature_c = S(20);                      // ϑ (80 °C, a hot coil: 4.3 Ω)
+  S inductance_h = S(20e-3);                    // L
+  S supply_v = S(24);                           // U_s, 20-30 V; the bridge gives [-U_s, +U_s]
+  S pwm_frequency_hz = S(20e3);                 // the bridge's period, averaged over
+  S sense_noise_a = S(1e-3);                    // current-sense white noise, RMS per sample
+  S sense_offset_a = S(0);                      // current-sense offset (measured = I + offset)
+
+  // R(ϑ), Ω.
+  [[nodiscard]] constexpr S resistance_at_temperature_ohm() const noexcept {
+    return resistance_ohm * (S(1) + temperature_coefficient_per_k * (temperature_c - S(20)));
+  }
+  [[nodiscard]] constexpr S period_s() const noexcept { return S(1) / pwm_frequency_hz; }
+
+  // Names the first field outside its physical range (or not finite).
+  [[nodiscard]] constexpr Validation validate() const noexcept {
+    struct Rule { S value; S low; S high; const char* name; };
+    const Rule rules[] = {
+        {resistance_ohm, S(1e-3), S(1e3), "coil.resistance_ohm"},
+        {temperature_coefficient_per_k, S(0), S(0.01), "coil.temperature_coefficient_per_k"},
+        {temperature_c, S(-60), S(250), "coil.temperature_c"},
+        {inductance_h, S(1e-6), S(10), "coil.inductance_h"},
+        {supply_v, S(1), S(1e3), "coil.supply_v"},
+        {pwm_frequency_hz, S(100), S(1e6), "coil.pwm_frequency_hz"},
+        {sense_noise_a, S(0), S(1), "coil.sense_noise_a"},
+        {sense_offset_a, S(-1), S(1), "coil.sense_offset_a"},
+    };
+    for (const Rule& r : rules) {
+      if (!is_finite(r.value)) return reject(Status::not_finite, r.name);
+      if (!(r.value >= r.low && r.value <= r.high)) return reject(Status::out_of_range, r.name);
+    }
+    return {};
+  }
+};
+
+// Which inner loop the plant runs between I_ref and the coil current.
+enum class InnerLoop : unsigned char {
+  ideal,           // eq. 1: the paper's delay line (CurrentLoopParams), follows any reference
+  regulated_coil,  // the coil (CoilParams) under the drive's CurrentRegulator at the PWM rate
 };
 
 // Magnetic hysteresis (eq. 6): play operator of total width w, then a first-order lag.
@@ -100,6 +147,15 @@ struct SensorParams {
   std::array<S, ripple_harmonics> ripple_amplitude_v = {S(10e-3), S(3e-3), S(1e-3)};  // E_k
 };
 
+namespace detail {
+// Equal C strings (constexpr, no <cstring>).
+[[nodiscard]] constexpr bool same_name(const char* a, const char* b) noexcept {
+  if (a == nullptr || b == nullptr) return a == b;
+  for (; *a != '\0' && *a == *b; ++a, ++b) {}
+  return *a == *b;
+}
+}  // namespace detail
+
 // The whole valve plus the loop timing: control tick T and plant sub-steps per tick.
 template <std::floating_point S>
 struct ValveParams {
@@ -107,6 +163,10 @@ struct ValveParams {
   unsigned substeps = 20;        // plant steps per tick (5 us by default)
   CurrentLoopParams<S> current{};
   HysteresisParams<S> hysteresis{};
+  // The inner loop; ideal (eq. 1) for now, regulated_coil the coil under the drive's regulator.
+  InnerLoop inner_loop = InnerLoop::ideal;
+  CoilParams<S> coil{};                       // the true coil and bridge (regulated_coil)
+  CurrentRegulatorParams<S> regulator{};      // the drive's regulator settings (R̂, L̂, bandwidth, U_s)
   SpoolParams<S> spool{};
   FrictionParams<S> friction{};
   FlowForceParams<S> flow{};
@@ -173,6 +233,39 @@ constexpr Validation ValveParams<S>::validate() const noexcept {
   }
   if (substeps == 0 || substeps > 1000) return reject(Status::out_of_range, "substeps");
   if (spool.min_position_m >= spool.max_position_m) return reject(Status::out_of_range, "spool.min_position_m");
+  if (inner_loop != InnerLoop::ideal && inner_loop != InnerLoop::regulated_coil)
+    return reject(Status::out_of_range, "inner_loop");
+  if (const Validation c = coil.validate(); !c.ok()) return c;
+  if (const Validation r = regulator.validate(); !r.ok()) {
+    // The regulator's own field names, under "regulator.": a static table, no string building.
+    struct Name { const char* field; const char* qualified; };
+    constexpr Name names[] = {{"resistance_ohm", "regulator.resistance_ohm"},
+                              {"inductance_h", "regulator.inductance_h"},
+                              {"supply_v", "regulator.supply_v"},
+                              {"pwm_frequency_hz", "regulator.pwm_frequency_hz"},
+                              {"bandwidth_hz", "regulator.bandwidth_hz"},
+                              {"max_current_a", "regulator.max_current_a"},
+                              {"law", "regulator.law"},
+                              {"disturbance_bandwidth_hz", "regulator.disturbance_bandwidth_hz"},
+                              {"back_emf_v_per_m_per_s", "regulator.back_emf_v_per_m_per_s"}};
+    for (const Name& n : names)
+      if (detail::same_name(n.field, r.field)) return reject(r.status, n.qualified);
+    return reject(r.status, "regulator");
+  }
+  if (inner_loop == InnerLoop::regulated_coil) {
+    // The regulator runs at the bridge's own clock: a whole number of plant steps per PWM period
+    // and of periods per tick.
+    const S per_tick = tick_s * coil.pwm_frequency_hz;
+    const S per_step = step_s() * coil.pwm_frequency_hz;
+    const auto periods = static_cast<unsigned>(per_tick + S(0.5));
+    if (periods == 0 || !(per_tick - static_cast<S>(periods) < S(1e-4) * per_tick &&
+                          static_cast<S>(periods) - per_tick < S(1e-4) * per_tick) ||
+        !(per_step <= S(1)) || substeps % periods != 0)
+      return reject(Status::out_of_range, "coil.pwm_frequency_hz");
+    const S mismatch = regulator.pwm_frequency_hz - coil.pwm_frequency_hz;
+    if (!(mismatch < S(1e-6) * coil.pwm_frequency_hz && -mismatch < S(1e-6) * coil.pwm_frequency_hz))
+      return reject(Status::out_of_range, "regulator.pwm_frequency_hz");
+  }
   return {};
 }
 
