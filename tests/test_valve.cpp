@@ -3,6 +3,9 @@
 #include <support/allocation_counter.hpp>
 
 #include <algorithm>
+#include <complex>
+#include <limits>
+#include <numbers>
 #include <cmath>
 #include <string>
 #include <cstring>
@@ -197,4 +200,238 @@ TEMPLATE_TEST_CASE("a pressure step at run time moves the spool to the new force
   REQUIRE(identical(rubbing.position_m(), x_before));
   REQUIRE(identical(rubbing.velocity_m_per_s(), v_before));
   REQUIRE(static_cast<double>(rubbing.params().friction.coulomb_n) == Approx(5.0));
+}
+
+// ---- the realistic inner loop: the coil under the drive's current regulator ----
+
+namespace {
+template <class S>
+ValveParams<S> regulated_params() {
+  ValveParams<S> p{};
+  p.inner_loop = ehvalve::InnerLoop::regulated_coil;
+  return p;
+}
+}  // namespace
+
+TEMPLATE_TEST_CASE("the inner loop defaults to the ideal one; the regulated coil's fields are validated", "[valve]", float,
+                   double) {
+  using S = TestType;
+  STATIC_REQUIRE(ValveParams<S>{}.inner_loop == ehvalve::InnerLoop::ideal);
+  REQUIRE(ValveParams<S>{}.validate().ok());
+  REQUIRE(regulated_params<S>().validate().ok());
+  const auto field = [](const ValveParams<S>& p) { return std::string(p.validate().field); };
+  ValveParams<S> p = regulated_params<S>();
+  p.coil.resistance_ohm = S(0);
+  REQUIRE(field(p) == "coil.resistance_ohm");
+  p = regulated_params<S>();
+  p.coil.supply_v = std::numeric_limits<S>::quiet_NaN();
+  REQUIRE(p.validate().status == ehvalve::Status::not_finite);
+  REQUIRE(field(p) == "coil.supply_v");
+  p = regulated_params<S>();
+  p.regulator.bandwidth_hz = S(5000);
+  REQUIRE(field(p) == "regulator.bandwidth_hz");
+  p = regulated_params<S>();
+  p.regulator.pwm_frequency_hz = S(16e3);
+  REQUIRE(field(p) == "regulator.pwm_frequency_hz");
+  p = regulated_params<S>();
+  p.substeps = 25;  // 4 us: 12.5 steps per PWM period
+  REQUIRE(field(p) == "coil.pwm_frequency_hz");
+  p.inner_loop = ehvalve::InnerLoop::ideal;  // the ideal loop has no PWM
+  REQUIRE(p.validate().ok());
+  p = regulated_params<S>();
+  p.coil.pwm_frequency_hz = S(15e3);  // 1.5 periods per tick
+  p.regulator.pwm_frequency_hz = S(15e3);
+  REQUIRE(field(p) == "coil.pwm_frequency_hz");
+}
+
+TEMPLATE_TEST_CASE("reset_at with the regulated coil is a true static equilibrium", "[valve]", float, double) {
+  using S = TestType;
+  for (const S temperature : {S(20), S(80)})
+    for (const S offset : {S(0), S(5e-3)}) {
+      ValveParams<S> p = regulated_params<S>().at_pressure_bar(S(100));
+      p.coil.temperature_c = temperature;
+      p.coil.sense_offset_a = offset;
+      ValvePlant<S> plant(p, PlantOptions::noiseless());
+      REQUIRE(plant.validation().ok());
+      for (const S x : {S(0), S(0.5e-3), S(-1e-3)}) {
+        plant.reset_at(x);
+        const S coil_a = plant.coil_current_a();
+        const S reference = plant.equilibrium_current_a();
+        REQUIRE(static_cast<double>(reference - coil_a) == Approx(static_cast<double>(offset)).margin(1e-6));
+        REQUIRE(static_cast<double>(coil_a - plant.lagged_current_a()) == Approx(0.15).epsilon(1e-5));
+        const double r = 3.5 * (1 + 0.0039 * (static_cast<double>(temperature) - 20));
+        REQUIRE(static_cast<double>(plant.coil_voltage_v()) == Approx(r * static_cast<double>(coil_a)).epsilon(1e-5));
+        S worst_m = S(0), worst_a = S(0);
+        bool saturated = false;
+        for (int n = 0; n < 20 * 2000; ++n) {  // 0.2 s
+          plant.substep(reference);
+          worst_m = std::max(worst_m, std::abs(plant.position_m() - x));
+          worst_a = std::max(worst_a, std::abs(plant.coil_current_a() - coil_a));
+          saturated = saturated || plant.coil_voltage_saturated();
+        }
+        REQUIRE(worst_m < S(1e-9));
+        REQUIRE(worst_a < S(2e-6));
+        REQUIRE_FALSE(saturated);
+      }
+    }
+}
+
+TEMPLATE_TEST_CASE("with the regulated coil the dead band and lag still sit between the coil current and the force", "[valve]",
+                   float, double) {
+  using S = TestType;
+  const ValveParams<S> p = regulated_params<S>();
+  ValvePlant<S> plant(p, PlantOptions::noiseless());
+  plant.reset_at(S(0));
+  // The same eq. 6 chain fed with the plant's own coil current reproduces its lagged current.
+  ehvalve::PlayOperator<S> play(p.hysteresis.dead_band_width_a, plant.lagged_current_a());
+  ehvalve::FirstOrderLag<S> lag(p.hysteresis.lag_time_constant_s, p.step_s(), plant.lagged_current_a());
+  bool same = true;
+  S lowest = S(10), highest = S(0);
+  for (int n = 0; n < 20 * 400; ++n) {  // a 25 Hz square of ±0.4 A about the hold
+    const S reference = plant.equilibrium_current_a() + ((n / 400) % 2 == 0 ? S(0.4) : S(-0.4));
+    plant.substep(reference);
+    lag.step(play.step(plant.coil_current_a()));
+    same = same && identical(lag.output(), plant.lagged_current_a());
+    lowest = std::min(lowest, plant.coil_current_a());
+    highest = std::max(highest, plant.coil_current_a());
+  }
+  REQUIRE(same);
+  REQUIRE(highest > S(2.0));  // the coil followed the square ...
+  REQUIRE(lowest < S(1.3));
+}
+
+TEMPLATE_TEST_CASE("the regulated coil's voltage is bounded by the supply and flags its saturation", "[valve]", float,
+                   double) {
+  using S = TestType;
+  const ValveParams<S> p = regulated_params<S>();
+  ValvePlant<S> plant(p, PlantOptions{}, 4);  // every noise on, the sense noise too
+  plant.reset_at(S(0));
+  const S hold = plant.equilibrium_current_a();
+  int saturated = 0;
+  S highest_v = S(-100), lowest_v = S(100), rising = S(0), falling = S(0), previous = plant.coil_current_a();
+  bool never_negative = true, within_bridge = true;
+  const std::size_t allocations = ehvalve::test::allocations_during([&] {
+    for (int n = 0; n < 20 * 1000; ++n) {  // 1.5 A jumps every 25 ms: the bridge must saturate
+      const S v = plant.velocity_m_per_s();
+      plant.substep((n / 5000) % 2 == 0 ? hold + S(1) : hold - S(1));
+      saturated += plant.coil_voltage_saturated() ? 1 : 0;
+      highest_v = std::max(highest_v, plant.coil_voltage_v());
+      lowest_v = std::min(lowest_v, plant.coil_voltage_v());
+      const S slope = (plant.coil_current_a() - previous) / p.step_s();
+      rising = std::max(rising, slope);
+      falling = std::max(falling, -slope);
+      // |dI/dt| <= (U_s + R·I + φ·|ẋ|)/L: what the bridge can do against the coil.
+      const S bound = (S(24) + S(3.5) * previous + S(35) * (std::abs(v) + std::abs(plant.velocity_m_per_s()))) / S(20e-3);
+      within_bridge = within_bridge && std::abs(slope) <= bound * S(1.01);
+      previous = plant.coil_current_a();
+      never_negative = never_negative && plant.coil_current_a() >= S(0);
+    }
+  });
+  REQUIRE(allocations == 0);
+  REQUIRE(never_negative);
+  REQUIRE(identical(highest_v, S(24)));
+  REQUIRE(identical(lowest_v, S(-24)));
+  REQUIRE(saturated > 20 * 3 * 10);  // at least 1 ms at each of the 4 edges ...
+  REQUIRE(saturated < 20 * 1000 / 4);  // ... but not most of the time
+  WARN("max dI/dt at 24 V: rising " << rising << " A/s, falling " << falling << " A/s (ideal loop: unbounded)");
+  // (±U_s - R·I - φ·ẋ)/L: the rise is slowed by R·I, the fast decay sped up by it, and the spool's
+  // motion adds its back-EMF either way.
+  REQUIRE(within_bridge);
+  REQUIRE(rising > S(0.8) * (S(24) - S(3.5) * S(2.65)) / S(20e-3));
+  // The same plant with the sense noise off differs; with it on it reproduces from its seed.
+  ValvePlant<S> twin(p, PlantOptions{}, 4), quiet(p, [] { PlantOptions o{}; o.current_sense_noise = false; return o; }(), 4);
+  twin.reset_at(S(0));
+  quiet.reset_at(S(0));
+  bool same = true, differs = false;
+  for (int n = 0; n < 2000; ++n) {
+    twin.substep(hold);
+    quiet.substep(hold);
+  }
+  ValvePlant<S> first(p, PlantOptions{}, 4), again(p, PlantOptions{}, 4);
+  first.reset_at(S(0));
+  again.reset_at(S(0));
+  for (int n = 0; n < 2000; ++n) {
+    first.substep(hold);
+    again.substep(hold);
+    same = same && identical(first.coil_current_a(), again.coil_current_a());
+  }
+  differs = !identical(twin.coil_current_a(), quiet.coil_current_a());
+  REQUIRE(same);
+  REQUIRE(differs);
+  REQUIRE(std::abs(quiet.coil_current_a() - hold) < S(1e-5));
+}
+
+TEMPLATE_TEST_CASE("the regulated plant's small-signal I/I_ref matches the inner-loop model", "[valve]", float, double) {
+  using S = TestType;
+  const ValveParams<S> p = regulated_params<S>();
+  const auto model = ehvalve::inner_loop_model(p.regulator);
+  double worst_gain_db = 0, worst_phase_deg = 0;
+  for (const double f : {10.0, 30.0, 100.0, 300.0, 1000.0}) {
+    ValvePlant<S> plant(p, PlantOptions::noiseless());
+    plant.reset_at(S(0));
+    const double bias = static_cast<double>(plant.equilibrium_current_a()), amplitude = 0.02;
+    const double w = 2 * std::numbers::pi * f, h = static_cast<double>(p.step_s());
+    const int settle = static_cast<int>(0.02 / h), span = static_cast<int>(std::lround(std::ceil(0.02 * f) / f / h));
+    std::complex<double> in{}, out{};
+    S reference = S(bias);
+    for (int n = 0; n < settle + span; ++n) {
+      if (n % 20 == 0) reference = static_cast<S>(bias + amplitude * std::sin(w * n * h));  // held per tick
+      plant.substep(reference);
+      if (n < settle) continue;
+      in += (static_cast<double>(reference) - bias) * std::polar(1.0, -w * (n + 0.5) * h);
+      out += (static_cast<double>(plant.coil_current_a()) - bias) * std::polar(1.0, -w * (n + 1) * h);
+    }
+    const std::complex<double> measured = out / in;
+    const std::complex<double> predicted = std::polar(1.0, -w * static_cast<double>(model.delay_s)) /
+                                           std::complex<double>(1.0, w * static_cast<double>(model.time_constant_s));
+    const double gain_db = std::abs(20 * std::log10(std::abs(measured / predicted)));
+    const double phase_deg = std::abs(std::arg(measured / predicted)) * 180 / std::numbers::pi;
+    WARN(f << " Hz: |I/I_ref| " << 20 * std::log10(std::abs(measured)) << " dB, phase "
+           << std::arg(measured) * 180 / std::numbers::pi << " deg; off the model by " << gain_db << " dB, " << phase_deg
+           << " deg");
+    worst_gain_db = std::max(worst_gain_db, gain_db);
+    worst_phase_deg = std::max(worst_phase_deg, phase_deg);
+  }
+  REQUIRE(worst_gain_db < 0.2);
+  REQUIRE(worst_phase_deg < 1.5);
+}
+
+TEMPLATE_TEST_CASE("halving the plant step barely changes the regulated plant's response", "[valve]", double) {
+  using S = TestType;
+  ValveParams<S> coarse_params = regulated_params<S>(), fine_params = regulated_params<S>();
+  fine_params.substeps = 40;
+  REQUIRE(fine_params.validate().ok());
+  ValvePlant<S> coarse(coarse_params, PlantOptions::noiseless()), fine(fine_params, PlantOptions::noiseless());
+  coarse.reset_at(S(0));
+  fine.reset_at(S(0));
+  const S hold = coarse.equilibrium_current_a();
+  S worst_m = S(0), worst_a = S(0), peak_m = S(0);
+  // ±0.2 A keeps the spool off its stops: an inelastic impact lands in a different step at either
+  // step size, and its velocity jump then differs in the back-EMF for one step.
+  for (int tick = 0; tick < 2000; ++tick) {
+    const S reference = (tick / 250) % 2 == 0 ? hold + S(0.2) : hold - S(0.2);
+    for (int k = 0; k < 20; ++k) coarse.substep(reference);
+    for (int k = 0; k < 40; ++k) fine.substep(reference);
+    worst_m = std::max(worst_m, std::abs(coarse.position_m() - fine.position_m()));
+    worst_a = std::max(worst_a, std::abs(coarse.coil_current_a() - fine.coil_current_a()));
+    peak_m = std::max(peak_m, std::abs(coarse.position_m()));
+  }
+  WARN("halving the step: position " << worst_m / peak_m << " of its peak, current " << worst_a * 1e3 << " mA");
+  REQUIRE(peak_m > S(0.1e-3));
+  REQUIRE(peak_m < S(1.2e-3));
+  REQUIRE(worst_m < S(1e-3) * peak_m);
+  REQUIRE(worst_a < S(5e-5));  // 10 uA measured
+}
+
+TEMPLATE_TEST_CASE("a hot coil at run time keeps the regulated current", "[valve]", double) {
+  using S = TestType;
+  ValvePlant<S> plant(regulated_params<S>(), PlantOptions::noiseless());
+  plant.reset_at(S(0));
+  const S hold = plant.equilibrium_current_a(), before = plant.coil_current_a();
+  plant.set_coil_temperature_c(S(80));  // R +23 %: the embedded model's d̂ takes up R error·I
+  REQUIRE(identical(plant.coil_current_a(), before));
+  for (int n = 0; n < 20 * 500; ++n) plant.substep(hold);
+  REQUIRE(static_cast<double>(plant.coil_current_a()) == Approx(static_cast<double>(hold)).margin(1e-5));
+  REQUIRE(static_cast<double>(plant.coil_voltage_v()) ==
+          Approx(3.5 * (1 + 0.0039 * 60) * static_cast<double>(hold)).epsilon(1e-4));
 }

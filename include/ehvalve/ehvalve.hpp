@@ -17,6 +17,7 @@
 
 // Plant models.
 #include <ehvalve/plant/anti_aliasing.hpp>
+#include <ehvalve/plant/coil.hpp>
 #include <ehvalve/plant/current_loop.hpp>
 #include <ehvalve/plant/first_order_lag.hpp>
 #include <ehvalve/plant/flow_force.hpp>

@@ -5,6 +5,7 @@
 #include <ehvalve/numeric.hpp>
 #include <ehvalve/status.hpp>
 
+#include <ehvalve/control/current_regulator.hpp>
 #include <ehvalve/control/dead_band_compensation.hpp>
 #include <ehvalve/control/deviation_monitor.hpp>
 #include <ehvalve/control/emc_predictor.hpp>

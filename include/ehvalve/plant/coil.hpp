@@ -59,6 +59,7 @@ class Coil {
 
   [[nodiscard]] constexpr S current_a() const noexcept { return current_a_; }
   [[nodiscard]] constexpr S resistance_ohm() const noexcept { return resistance_ohm_; }
+  [[nodiscard]] constexpr S sense_offset_a() const noexcept { return sense_offset_a_; }
   // L/R, s.
   [[nodiscard]] constexpr S time_constant_s() const noexcept { return inductance_h_ / resistance_ohm_; }
   // The voltage that holds `current_a` at `velocity_m_per_s`: R·I + φ·ẋ.
@@ -108,17 +109,21 @@ class RegulatedCoil {
   }
 
   // Static equilibrium at `current_a` (the spool at rest): the coil at I, the bridge and the
-  // pending command at R·I, the regulator settled there; the next step starts a PWM period.
+  // pending command at R·I, the regulator settled there (its reference and measurement both
+  // I + the sense offset: equilibrium_reference_a()); the next step starts a PWM period.
   void reset(S current_a) noexcept {
     coil_.reset(current_a);
     const S hold_v = coil_.holding_voltage_v(coil_.current_a());
-    regulator_.reset(coil_.current_a(), hold_v);
+    regulator_.reset(equilibrium_reference_a(), hold_v);
     applied_v_ = pending_v_ = hold_v;
     applied_saturated_ = pending_saturated_ = false;
     step_in_period_ = 0;
   }
 
   void set_resistance(S resistance_ohm) noexcept { coil_.set_resistance(resistance_ohm); }
+
+  // The reference that holds the present coil current: I plus the sense offset the regulator sees.
+  [[nodiscard]] constexpr S equilibrium_reference_a() const noexcept { return coil_.current_a() + coil_.sense_offset_a(); }
 
   [[nodiscard]] constexpr S current_a() const noexcept { return coil_.current_a(); }
   // The bridge's mean voltage over the present period, V.

@@ -1,10 +1,14 @@
-// The valve plant (SPEC §2): current loop (eq. 1), dead band and lag (eq. 6), spool (eq. 2) and
-// LVDT (eq. 7), advanced together one plant step h = T/N at a time.
+// The valve plant: inner current loop (eq. 1's ideal delay line, or the coil under the drive's
+// current regulator), dead band and lag (eq. 6), spool (eq. 2) and LVDT (eq. 7), advanced
+// together one plant step h = T/N at a time.
 #pragma once
+#include <cmath>
 #include <concepts>
 #include <cstddef>
 #include <cstdint>
 
+#include <ehvalve/control/current_regulator.hpp>
+#include <ehvalve/plant/coil.hpp>
 #include <ehvalve/plant/current_loop.hpp>
 #include <ehvalve/plant/first_order_lag.hpp>
 #include <ehvalve/plant/lvdt.hpp>
@@ -22,20 +26,30 @@ struct PlantOptions {
   bool current_jitter = true;
   bool sensor_noise = true;
   bool sensor_ripple = true;
+  bool current_sense_noise = true;  // the regulated coil's current-sense noise (CoilParams)
 
   // Every physical effect, no random or periodic disturbance.
   [[nodiscard]] static constexpr PlantOptions noiseless() noexcept {
-    return PlantOptions{.current_jitter = false, .sensor_noise = false, .sensor_ripple = false};
+    return PlantOptions{.current_jitter = false, .sensor_noise = false, .sensor_ripple = false,
+                        .current_sense_noise = false};
   }
 };
 
-// One sub-step [t_n, t_n+1): the current loop (jitter redrawn at the first sub-step of every
-// tick, counted from construction or reset_at) -> play operator -> exact lag -> spool, kicked by
-// the lagged current at t_n (the staggered reading of semi-implicit Euler, x at t_n and v at
-// t_n+1/2, keeps it second order where the forces are smooth) -> LVDT, driven by the spool's mean
-// position over the step. Halving the step changes an open-loop response by ~2e-4 of its size.
+// One sub-step [t_n, t_n+1): the spool, kicked by the lagged current at t_n (the staggered
+// reading of semi-implicit Euler, x at t_n and v at t_n+1/2, keeps it second order where the
+// forces are smooth); the inner loop -> play operator -> exact lag; the LVDT, driven by the
+// spool's mean position over the step. Halving the step changes an open-loop response by ~2e-4
+// of its size. The inner loop (ValveParams::inner_loop):
+// - ideal: eq. 1's delay line, jitter redrawn at the first sub-step of every tick (counted from
+//   construction or reset_at);
+// - regulated_coil: the coil (coil.hpp: u = R(ϑ)·i + L·di/dt + φ·ẋ, with the spool's mean
+//   velocity over the step for the back-EMF) under `Regulator`, which runs once per PWM period
+//   (10 sub-steps at the default 5 µs step and 20 kHz: two periods per tick, the first at the
+//   tick start) on the sensed current; its voltage takes effect at the next period boundary (one
+//   period of computation delay, in RegulatedCoil). A firmware build may substitute its own
+//   (noinline) regulator type.
 // Constructed powered off: I = 0, c_b = -w/2, c = 0, resting on X_min.
-template <std::floating_point S>
+template <std::floating_point S, CurrentRegulatorBlock<S> Regulator = CurrentRegulator<S>>
 class ValvePlant {
  public:
   // Delay-line capacity in plant steps: tau = 0.2 ms fits down to h = 0.2 us (N = 500).
@@ -48,6 +62,8 @@ class ValvePlant {
       : params_(params),
         options_(options),
         current_(jitter_params(params, options), params.step_s(), stream_seed(seed, 1)),
+        coil_(params.coil, params.regulator, params.spool.force_per_current_n_per_a, params.step_s(),
+              steps_per_period(params), stream_seed(seed, 3), options.current_sense_noise),
         play_(params.hysteresis.dead_band_width_a, -S(0.5) * params.hysteresis.dead_band_width_a),
         lag_(params.hysteresis.lag_time_constant_s, params.step_s()),
         spool_(params.spool, params.friction, flow_params(params, options), params.step_s(), options.friction),
@@ -55,27 +71,36 @@ class ValvePlant {
     sensor_.reset(spool_.position_m());
   }
 
-  // The parameters' verdict, or current.delay_s when tau/h needs more than delay_capacity steps.
+  // The parameters' verdict, or (ideal loop) current.delay_s when tau/h needs more than
+  // delay_capacity steps.
   [[nodiscard]] constexpr Validation validation() const noexcept {
     const Validation v = params_.validate();
-    return v.ok() ? current_.validation() : v;
+    return v.ok() && !regulated() ? current_.validation() : v;
   }
 
   // Advances one plant step (params().step_s()) with the current reference held; returns V_m.
   S substep(S current_reference_a) noexcept {
-    if (substep_in_tick_ == 0) current_.draw_jitter();
-    substep_in_tick_ = substep_in_tick_ + 1 == params_.substeps ? 0 : substep_in_tick_ + 1;
-    const S dead_band_a = play_.step(current_.step(current_reference_a));
+    // The spool first: its kick is the lagged current at t_n, which this step's coil current
+    // does not change; the coil then sees the step's mean velocity (x⁺ - x)/h for its back-EMF.
     const S lagged_at_start_a = lag_.output();
-    lag_.step(dead_band_a);
     const S position_before_m = spool_.position_m();
     spool_.step(lagged_at_start_a);
+    S coil_a;
+    if (regulated()) {
+      coil_a = coil_.substep(current_reference_a, (spool_.position_m() - position_before_m) * inverse_step_);
+    } else {
+      if (substep_in_tick_ == 0) current_.draw_jitter();
+      coil_a = current_.step(current_reference_a);
+    }
+    substep_in_tick_ = substep_in_tick_ + 1 == params_.substeps ? 0 : substep_in_tick_ + 1;
+    lag_.step(play_.step(coil_a));
     return sensor_.step(S(0.5) * (position_before_m + spool_.position_m()));
   }
 
   // Static equilibrium at `position_m` (clamped to the stops): spring and flow force balanced by
-  // phi*c, bristles relaxed, the dead band on its rising-current edge (I = c + w/2), the delay line
-  // full of that current, the sensor settled; the next sub-step starts a tick.
+  // phi*c, bristles relaxed, the dead band on its rising-current edge (I = c + w/2), the inner loop
+  // settled at that current (the delay line full of it; or the coil at I, the bridge at R(ϑ)·I and
+  // the regulator's state holding it), the sensor settled; the next sub-step starts a tick.
   void reset_at(S position_m) noexcept {
     spool_.reset(position_m);
     const S lagged_a = spool_.holding_current_a(spool_.position_m());
@@ -83,6 +108,8 @@ class ValvePlant {
     play_.reset(lagged_a);
     equilibrium_current_a_ = lagged_a + S(0.5) * params_.hysteresis.dead_band_width_a;
     current_.reset(equilibrium_current_a_);
+    coil_.reset(equilibrium_current_a_);
+    if (regulated()) equilibrium_current_a_ = coil_.equilibrium_reference_a();  // I + sense offset
     sensor_.reset(spool_.position_m());
     substep_in_tick_ = 0;
   }
@@ -98,12 +125,31 @@ class ValvePlant {
     spool_.set_friction(friction);
   }
 
-  // The current reference that holds reset_at's position (may exceed I_max at very high dp).
+  // A new coil temperature ϑ (regulated_coil): R(ϑ) = R_20·(1 + α·(ϑ - 20 °C)), the state carried
+  // over; the regulator keeps its design values.
+  void set_coil_temperature_c(S temperature_c) noexcept {
+    params_.coil.temperature_c = temperature_c;
+    coil_.set_resistance(params_.coil.resistance_at_temperature_ohm());
+  }
+
+  // The current reference that holds reset_at's position (may exceed I_max at very high dp); with
+  // the regulated coil it includes the current sense's offset.
   [[nodiscard]] constexpr S equilibrium_current_a() const noexcept { return equilibrium_current_a_; }
 
   [[nodiscard]] constexpr S position_m() const noexcept { return spool_.position_m(); }
   [[nodiscard]] constexpr S velocity_m_per_s() const noexcept { return spool_.velocity_m_per_s(); }
-  [[nodiscard]] constexpr S coil_current_a() const noexcept { return current_.current_a(); }
+  // The true coil current I.
+  [[nodiscard]] constexpr S coil_current_a() const noexcept {
+    return regulated() ? coil_.current_a() : current_.current_a();
+  }
+  // regulated_coil: the bridge's mean voltage over the present PWM period, and whether it is a
+  // regulator output clamped to the supply (the "voltage use"); ideal loop: 0 and false.
+  [[nodiscard]] constexpr S coil_voltage_v() const noexcept { return regulated() ? coil_.voltage_v() : S(0); }
+  [[nodiscard]] constexpr bool coil_voltage_saturated() const noexcept {
+    return regulated() && coil_.voltage_saturated();
+  }
+  [[nodiscard]] constexpr bool regulated() const noexcept { return params_.inner_loop == InnerLoop::regulated_coil; }
+  [[nodiscard]] constexpr const RegulatedCoil<S, Regulator>& regulated_coil() const noexcept { return coil_; }
   [[nodiscard]] constexpr S lagged_current_a() const noexcept { return lag_.output(); }
   [[nodiscard]] constexpr S sensor_voltage_v() const noexcept { return sensor_.output_v(); }
   [[nodiscard]] constexpr const ValveParams<S>& params() const noexcept { return params_; }
@@ -113,6 +159,11 @@ class ValvePlant {
     CurrentLoopParams<S> c = p.current;
     if (!o.current_jitter) c.jitter_a = S(0);
     return c;
+  }
+  // Plant steps per PWM period (validate() checks it is whole when the coil is regulated).
+  static unsigned steps_per_period(const ValveParams<S>& p) noexcept {
+    const S n = S(1) / (p.coil.pwm_frequency_hz * p.step_s());
+    return n >= S(1) && n <= S(1e5) ? static_cast<unsigned>(std::lround(n)) : 1U;
   }
   static constexpr FlowForceParams<S> flow_params(const ValveParams<S>& p, const PlantOptions& o) noexcept {
     FlowForceParams<S> f = p.flow;
@@ -129,11 +180,13 @@ class ValvePlant {
   ValveParams<S> params_;
   PlantOptions options_;
   CurrentLoop<S, delay_capacity> current_;
+  RegulatedCoil<S, Regulator> coil_;
   PlayOperator<S> play_;
   FirstOrderLag<S> lag_;
   Spool<S> spool_;
   Lvdt<S> sensor_;
   S equilibrium_current_a_ = S(0);
+  S inverse_step_ = S(1) / params_.step_s();
   unsigned substep_in_tick_ = 0;
 };
 
