@@ -23,10 +23,24 @@ target_compile_options(fw_options INTERFACE
   -fno-exceptions -fno-rtti -Wall -Wextra -Wconversion -Wdouble-promotion -Werror)
 target_link_libraries(fw_options INTERFACE ehvalve::ehvalve)
 
-# The controller tick alone in an object library: its symbols and disassembly are checked apart.
+# The plant's inner loop in the scenario: ideal (eq. 1, the default) or regulated_coil (the coil
+# under the measured current regulator, its tick at the PWM rate).
+set(EHVALVE_FW_INNER_LOOP ideal CACHE STRING "the scenario's inner loop: ideal or regulated_coil")
+set_property(CACHE EHVALVE_FW_INNER_LOOP PROPERTY STRINGS ideal regulated_coil)
+if(NOT EHVALVE_FW_INNER_LOOP MATCHES "^(ideal|regulated_coil)$")
+  message(FATAL_ERROR "EHVALVE_FW_INNER_LOOP must be ideal or regulated_coil")
+endif()
+
+# The controller tick and the regulator tick, each alone in an object library: their symbols and
+# disassembly are checked apart.
 add_library(fw_tick OBJECT src/controller_tick.cpp)
 target_link_libraries(fw_tick PRIVATE fw_options)
-set(scenario_sources src/scenario.cpp $<TARGET_OBJECTS:fw_tick>)
+add_library(fw_regulator OBJECT src/regulator_tick.cpp)
+target_link_libraries(fw_regulator PRIVATE fw_options)
+set(scenario_sources src/scenario.cpp $<TARGET_OBJECTS:fw_tick> $<TARGET_OBJECTS:fw_regulator>)
+if(EHVALVE_FW_INNER_LOOP STREQUAL "regulated_coil")
+  set_source_files_properties(src/scenario.cpp PROPERTIES COMPILE_DEFINITIONS EHVALVE_FW_REGULATED_COIL=1)
+endif()
 
 if(NOT CMAKE_CROSSCOMPILING)
   add_executable(ehvalve-fw-host src/main_host.cpp ${scenario_sources})
@@ -56,7 +70,7 @@ set(host_dir ${CMAKE_CURRENT_BINARY_DIR}/host)
 ExternalProject_Add(fw_host
   SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR}
   BINARY_DIR ${host_dir}
-  CMAKE_ARGS -DCMAKE_BUILD_TYPE=Release
+  CMAKE_ARGS -DCMAKE_BUILD_TYPE=Release -DEHVALVE_FW_INNER_LOOP=${EHVALVE_FW_INNER_LOOP}
   BUILD_COMMAND ${CMAKE_COMMAND} --build ${host_dir} --target ehvalve-fw-host
   BUILD_ALWAYS ON
   INSTALL_COMMAND ""
@@ -80,4 +94,9 @@ set_tests_properties(firmware_matches_host PROPERTIES TIMEOUT 180)
 add_test(NAME firmware_symbols COMMAND ${CMAKE_COMMAND}
   -DNM=${EHVALVE_FW_NM} -DOBJDUMP=${EHVALVE_FW_OBJDUMP} -DIMAGE=$<TARGET_FILE:ehvalve-fw>
   -DTICK_OBJECT=$<TARGET_OBJECTS:fw_tick> -DTICK_SYMBOL=_ZN2fw15controller_tickEff
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_symbols.cmake)
+# The same for the current regulator's translation unit.
+add_test(NAME firmware_regulator_symbols COMMAND ${CMAKE_COMMAND}
+  -DNM=${EHVALVE_FW_NM} -DOBJDUMP=${EHVALVE_FW_OBJDUMP} -DIMAGE=$<TARGET_FILE:ehvalve-fw>
+  -DTICK_OBJECT=$<TARGET_OBJECTS:fw_regulator> -DTICK_SYMBOL=_ZN2fw14regulator_tickEfff
   -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_symbols.cmake)

@@ -44,15 +44,29 @@ echo "tick: $(arm-none-eabi-nm -S -t d "$image" | awk -v s=$tick '$4 == s {print
   "$(arm-none-eabi-objdump -d --no-show-raw-insn --disassemble=$tick "$image" | grep -cE '^ +[0-9a-f]+:') instructions"
 
 if $report; then
-  # Every executed instruction of the tick, one per translation block (-singlestep), filtered to
-  # the tick's address range; the scenario's 3000 ticks take a few seconds.
-  read -r start size < <(arm-none-eabi-nm -S "$image" | awk -v s=$tick '$4 == s {print $1, $2}')
-  end=$(printf '0x%x' $((16#$start + 16#$size - 1)))
-  log=$build/tick-exec.log
-  arm-none-eabi-objdump -d --no-show-raw-insn --disassemble=$tick "$image" > "$build/tick.dis"
-  qemu-system-arm -M mps2-an386 -nographic -monitor none -serial none -chardev stdio,id=semihosting \
-    -semihosting-config enable=on,target=native,chardev=semihosting \
-    -singlestep -d exec,nochain -dfilter "0x$start..$end" -D "$log" -kernel "$image" >/dev/null
+  # Every executed instruction of a tick, one per translation block (-singlestep), filtered to the
+  # function's address range; the scenario's 3000 ticks take a few seconds.
+  trace() {  # image symbol name expected-calls period-s
+    local image=$1 symbol=$2 start size end dir
+    dir=$(dirname "$image")
+    read -r start size < <(arm-none-eabi-nm -S "$image" | awk -v s="$symbol" '$4 == s {print $1, $2}')
+    end=$(printf '0x%x' $((16#$start + 16#$size - 1)))
+    arm-none-eabi-objdump -d --no-show-raw-insn --disassemble="$symbol" "$image" > "$dir/$3.dis"
+    qemu-system-arm -M mps2-an386 -nographic -monitor none -serial none -chardev stdio,id=semihosting \
+      -semihosting-config enable=on,target=native,chardev=semihosting \
+      -singlestep -d exec,nochain -dfilter "0x$start..$end" -D "$dir/$3-exec.log" -kernel "$image" >/dev/null
+    echo
+    /usr/bin/python3 firmware/scripts/tick_cost.py "$dir/$3.dis" "$dir/$3-exec.log" --name "$3" \
+      --expect-ticks "$4" --tick-s "$5"
+  }
+  trace "$image" $tick controller_tick 3000 100e-6
+  # The same scenario with the realistic inner loop: the regulator's tick at the PWM rate too.
+  regulated=build/firmware-regulated
+  cmake -S firmware --preset firmware -B "$regulated" -DEHVALVE_FW_INNER_LOOP=regulated_coil >/dev/null
+  cmake --build "$regulated" -j "$(nproc)" >/dev/null
+  ctest --test-dir "$regulated" --output-on-failure -j "$(nproc)"
   echo
-  /usr/bin/python3 firmware/scripts/tick_cost.py "$build/tick.dis" "$log"
+  echo "scenario with the regulated coil ($regulated/ehvalve-fw.elf):"
+  trace "$regulated/ehvalve-fw.elf" $tick controller_tick 3000 100e-6
+  trace "$regulated/ehvalve-fw.elf" _ZN2fw14regulator_tickEfff regulator_tick 6000 50e-6
 fi

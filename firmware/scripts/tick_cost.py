@@ -1,7 +1,14 @@
 #!/usr/bin/python3
-"""Instructions and estimated Cortex-M4F cycles of one controller tick, from QEMU's execution log.
+"""Instructions and estimated Cortex-M4F cycles of one tick (the position controller's, or the
+current regulator's), from QEMU's execution log.
 
-Usage: tick_cost.py DISASSEMBLY EXEC_LOG [--clock-hz 168e6] [--tick-s 100e-6]
+Usage: tick_cost.py DISASSEMBLY EXEC_LOG [--clock-hz 168e6] [--tick-s 100e-6] [--name NAME]
+                    [--expect-ticks N]
+
+--tick-s is the period at which the traced function runs (100 us for the controller, 50 us for
+the regulator at 20 kHz); its budget share is per that period. --expect-ticks fails unless exactly
+N calls were traced. A call or a branch whose target lies outside the function fails: the trace of
+its own address range would miss the code it runs there.
 
 DISASSEMBLY: `arm-none-eabi-objdump -d --no-show-raw-insn --disassemble=SYMBOL IMAGE`.
 EXEC_LOG: `qemu-system-arm ... -singlestep -d exec,nochain -dfilter START..END -D EXEC_LOG`,
@@ -85,6 +92,8 @@ def main():
     parser.add_argument("exec_log")
     parser.add_argument("--clock-hz", type=float, default=168e6)
     parser.add_argument("--tick-s", type=float, default=100e-6)
+    parser.add_argument("--name", default="tick")
+    parser.add_argument("--expect-ticks", type=int, default=None)
     args = parser.parse_args()
 
     code = {}  # address -> (mnemonic, operands)
@@ -100,6 +109,13 @@ def main():
                          " address range would miss (build Release, where it is a leaf)")
     addresses = sorted(code)
     entry = addresses[0]
+    # A direct branch (b, cbz, cbnz) leaving the function: a tail call or a jump into shared code.
+    for address, (mnemonic, operands) in code.items():
+        if base_mnemonic(mnemonic) in ("b", "cbz", "cbnz"):
+            target = re.search(r"(?:^|,\s*)([0-9a-f]+)(?:\s|$)", operands)
+            if target and not addresses[0] <= int(target.group(1), 16) <= addresses[-1]:
+                raise SystemExit(f"tick_cost.py: {mnemonic} {operands} at {address:#x} branches out of the"
+                                 " traced function")
     following = {a: b for a, b in zip(addresses, addresses[1:] + [None])}
 
     pcs = []
@@ -128,8 +144,10 @@ def main():
         counts.append(len(call))
         costs.append(total)
 
+    if args.expect_ticks is not None and len(calls) != args.expect_ticks:
+        raise SystemExit(f"tick_cost.py: {len(calls)} calls of {args.name} traced, {args.expect_ticks} expected")
     budget = args.clock_hz * args.tick_s
-    print(f"ticks traced: {len(calls)}")
+    print(f"{args.name}: ticks traced: {len(calls)}")
     print(f"instructions per tick: min {min(counts)}, mean {statistics.mean(counts):.1f}, max {max(counts)}"
           f" (static size of the function: {len(code)} instructions)")
     print(f"estimated Cortex-M4F cycles per tick: min {min(costs)}, mean {statistics.mean(costs):.1f}, max {max(costs)}")

@@ -8,7 +8,14 @@
 #include <ehvalve/sim/reference.hpp>
 
 #include "controller_tick.hpp"
+#include "regulator_tick.hpp"
 #include "text_line.hpp"
+
+// The plant's inner loop: 0, eq. 1's ideal delay line (the default); 1, the coil under the
+// measured current regulator (CMake: -DEHVALVE_FW_INNER_LOOP=regulated_coil).
+#ifndef EHVALVE_FW_REGULATED_COIL
+#define EHVALVE_FW_REGULATED_COIL 0
+#endif
 
 namespace fw {
 namespace {
@@ -83,7 +90,9 @@ class Report {
 
 int run_scenario(Write write) noexcept {
   TextLine line;
-  const ehvalve::ValveParams<float> valve{};
+  ehvalve::ValveParams<float> valve{};
+  constexpr bool regulated = EHVALVE_FW_REGULATED_COIL != 0;
+  if (regulated) valve.inner_loop = ehvalve::InnerLoop::regulated_coil;
   // The library's default design for the nominal valve, computed on the target in float.
   const auto params = ehvalve::make_digital_controller_params(valve);
   if (const auto v = params.validate(); !v) {
@@ -92,7 +101,9 @@ int run_scenario(Write write) noexcept {
   }
   controller_configure(params);
 
-  ehvalve::ValvePlant<float> plant(valve, seed);
+  // The plant always carries the measured regulator; it runs only with the regulated coil.
+  using Plant = ehvalve::ValvePlant<float, MeasuredRegulator>;
+  Plant plant(valve, seed);
   if (const auto v = plant.validation(); !v) {
     write(line.text("plant rejected: ").text(v.field).finish());
     return 1;
@@ -101,10 +112,11 @@ int run_scenario(Write write) noexcept {
   const auto reference = ehvalve::Reference<float>::from_stroke(
       ehvalve::Waveform::square, stroke, frequency_hz, valve.spool.max_position_m);
 
-  write(line.text("scenario: EMC position controller, valve plant at 20 bar, 50 % square at 30 Hz, seed=")
+  write(line.text("scenario: EMC position controller, valve plant at 20 bar, 50 % square at 30 Hz, inner loop ")
+            .text(regulated ? "regulated coil" : "ideal").text(", seed=")
             .integer(static_cast<std::int32_t>(seed)).finish());
   MeasuredController controller;
-  ehvalve::ClosedLoop<float, ehvalve::ValvePlant<float>, MeasuredController> loop(plant, controller, reference);
+  ehvalve::ClosedLoop<float, Plant, MeasuredController> loop(plant, controller, reference);
   Report report(write);
   loop.run(reference, ticks, report);
   report.summary();
