@@ -53,7 +53,7 @@ template <std::floating_point S>
 // The regulator's law; both are designed from R̂, L̂ for the same closed-loop bandwidth.
 enum class CurrentRegulatorLaw : unsigned char {
   pi,              // PI whose zero cancels the electrical pole: K_p = L̂·ω_c, K_i = R̂·ω_c (discretised)
-  embedded_model,  // u = R̂·i_ref + K_p·e - d̂, d̂ the disturbance voltage the nominal model infers
+  embedded_model,  // u = R̂·i_ref + K_p·e + d̂, d̂ the voltage the nominal coil model misses
 };
 
 // The drive's settings. Defaults: the nominal 24 V proportional solenoid (3.5 Ω at 20 °C, 20 mH)
@@ -71,7 +71,8 @@ struct CurrentRegulatorParams {
   CurrentRegulatorLaw law = CurrentRegulatorLaw::embedded_model;
   // embedded_model: the disturbance estimate's bandwidth, Hz (d̂ converges as (1 - ℓ)^k,
   // ℓ = 1 - e^{-2π·f_d·T}): it removes the R̂ error, the sense offset's voltage and most of the
-  // back-EMF below f_d; higher passes more sense noise (≈ √(2ℓ)/b per ampere of noise, in volts).
+  // back-EMF below f_d; higher passes more sense noise into d̂ (≈ √ℓ/b volts RMS per ampere RMS:
+  // 0.1 V for 1 mA at 200 Hz).
   S disturbance_bandwidth_hz = S(200);
   // φ̂ for the optional back-EMF feedforward φ̂·v of step()'s velocity input, V/(m/s); 0: off.
   S back_emf_v_per_m_per_s = S(0);
