@@ -144,6 +144,15 @@ TEMPLATE_TEST_CASE("the closed current loop on the nominal coil: -3 dB near 1 kH
   REQUIRE(s.rise_s < 380e-6);
   REQUIRE(s.overshoot < 1e-3);  // real closed-loop poles
   REQUIRE(s.settle_error < 1e-4);
+  // The PI law, designed for the same bandwidth: the same -3 dB point, the same clean small step.
+  CurrentRegulatorParams<S> pi{};
+  pi.law = ehvalve::CurrentRegulatorLaw::pi;
+  const double pi_bw = bandwidth_hz(quiet_coil<S>(), pi);
+  const StepFigures ps = step_response(quiet_coil<S>(), pi, 1.5, 1.6);
+  WARN("PI: -3 dB " << pi_bw << " Hz, rise " << ps.rise_s * 1e6 << " us, overshoot " << ps.overshoot * 100 << " %");
+  REQUIRE(pi_bw > 960);
+  REQUIRE(pi_bw < 1030);
+  REQUIRE(ps.overshoot < 1e-3);
 }
 
 TEMPLATE_TEST_CASE("the current loop stays within bounds for R ±25 % and L ±20 % of the design values", "[current_regulator]",
