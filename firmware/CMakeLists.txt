@@ -23,9 +23,9 @@ target_compile_options(fw_options INTERFACE
   -fno-exceptions -fno-rtti -Wall -Wextra -Wconversion -Wdouble-promotion -Werror)
 target_link_libraries(fw_options INTERFACE ehvalve::ehvalve)
 
-# The plant's inner loop in the scenario: ideal (eq. 1, the default) or regulated_coil (the coil
-# under the measured current regulator, its tick at the PWM rate).
-set(EHVALVE_FW_INNER_LOOP ideal CACHE STRING "the scenario's inner loop: ideal or regulated_coil")
+# The plant's inner loop in the scenario: regulated_coil (the default: the coil under the measured
+# current regulator, its tick at the PWM rate) or ideal (eq. 1, the paper's comparison).
+set(EHVALVE_FW_INNER_LOOP regulated_coil CACHE STRING "the scenario's inner loop: ideal or regulated_coil")
 set_property(CACHE EHVALVE_FW_INNER_LOOP PROPERTY STRINGS ideal regulated_coil)
 if(NOT EHVALVE_FW_INNER_LOOP MATCHES "^(ideal|regulated_coil)$")
   message(FATAL_ERROR "EHVALVE_FW_INNER_LOOP must be ideal or regulated_coil")
@@ -38,8 +38,8 @@ target_link_libraries(fw_tick PRIVATE fw_options)
 add_library(fw_regulator OBJECT src/regulator_tick.cpp)
 target_link_libraries(fw_regulator PRIVATE fw_options)
 set(scenario_sources src/scenario.cpp $<TARGET_OBJECTS:fw_tick> $<TARGET_OBJECTS:fw_regulator>)
-if(EHVALVE_FW_INNER_LOOP STREQUAL "regulated_coil")
-  set_source_files_properties(src/scenario.cpp PROPERTIES COMPILE_DEFINITIONS EHVALVE_FW_REGULATED_COIL=1)
+if(EHVALVE_FW_INNER_LOOP STREQUAL "ideal")
+  set_source_files_properties(src/scenario.cpp PROPERTIES COMPILE_DEFINITIONS EHVALVE_FW_REGULATED_COIL=0)
 endif()
 
 if(NOT CMAKE_CROSSCOMPILING)

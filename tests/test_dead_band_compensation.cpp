@@ -57,6 +57,34 @@ TEMPLATE_TEST_CASE("the compensation is odd in the direction, bounded by w/2, an
   REQUIRE(off.step(S(2)) == Approx(0).margin(0));
 }
 
+TEMPLATE_TEST_CASE("under dither the dead band's output follows the law's current within a - w/2",
+                   "[dead_band_compensation]", float, double) {
+  using S = TestType;
+  DeadBandCompensationParams<S> p;
+  p.policy = DeadBandPolicy::dither;
+  p.dither = {20, S(0.2)};
+  REQUIRE(p.validate().ok());
+  DeadBandCompensation<S> comp(p, S(1e-4));
+  REQUIRE(comp.centre_offset_a() == Approx(0.15));
+  comp.reset(S(1.5));
+  ehvalve::PlayOperator<S> dead_band(S(0.3), S(1.5) - S(0.15));
+  S worst = S(0), worst_without = S(0);
+  ehvalve::PlayOperator<S> undithered(S(0.3), S(1.5) - S(0.15));
+  REQUIRE(ehvalve::test::allocations_during([&] {
+            for (int k = 0; k < 4000; ++k) {
+              // The same small signal as above, centred where the play's output sits.
+              const S u = S(1.5) - S(0.15) +
+                          S(0.05) * static_cast<S>(std::sin(2 * std::numbers::pi * 10 * k * 1e-4));
+              const S out = dead_band.step(u + comp.step(u));
+              REQUIRE(comp.dither_a() >= S(-0.2) * S(1.0001));
+              if (k >= 20) worst = std::max(worst, std::abs(out - u));
+              worst_without = std::max(worst_without, std::abs(undithered.step(u) - u));
+            }
+          }) == 0);
+  REQUIRE(worst <= S(0.05) + S(4 * 0.2 / 20));  // a - w/2, plus one tick's step of the triangle
+  REQUIRE(worst_without > S(0.04));              // undithered, the play never moves for this signal
+}
+
 TEMPLATE_TEST_CASE("paper_literal reshapes K_dp so that its step supplies w/2", "[dead_band_compensation]", float, double) {
   using S = TestType;
   DeadBandCompensationParams<S> p;

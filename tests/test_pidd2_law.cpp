@@ -99,6 +99,21 @@ TEMPLATE_TEST_CASE("bumpless preset: the first output equals the current at enab
     law.reset_bumpless(in, S(1.83));
     REQUIRE(law.step(in) == Approx(1.83).epsilon(1e-5));
   }
+  // Under dither the first output is the dither's centre w/2 below (the play's output, 1.83 - w/2
+  // after a rise, then stays where it was), and the dither starts at its rising zero.
+  auto p = linear_params<S>();
+  p.dead_band.policy = ehvalve::DeadBandPolicy::dither;
+  p.dead_band.dither = {20, S(0.2625)};
+  REQUIRE(p.validate().ok());
+  Pidd2Law<S> law(p);
+  const Pidd2Inputs<S> in{S(2e-4), S(0), S(0), S(0), S(1.5e-4), S(0), S(0)};
+  law.reset_bumpless(in, S(1.83));
+  REQUIRE(law.step(in) == Approx(1.83 - 0.15).epsilon(1e-5));
+  REQUIRE(law.dither_a() == Approx(0).margin(0));
+  REQUIRE(law.step(in) - law.dither_a() == Approx(1.83 - 0.15).epsilon(1e-4));
+  REQUIRE(law.dither_a() == Approx(4 * 0.2625 / 20));
+  p.dead_band.dither.amplitude_a = S(0.14);  // below w/2: the play would stick
+  REQUIRE(std::string(p.validate().field) == "dither.amplitude_a");
   auto bad = linear_params<S>();
   bad.integral = S(0);
   REQUIRE(std::string(bad.validate().field) == "integral");

@@ -111,5 +111,8 @@ TEMPLATE_TEST_CASE("bumpless enable and zero heap around construction and ticks"
     for (int k = 0; k < 1000; ++k) (void)c.step(S(2e-4), S(0.67));
   });
   REQUIRE(allocations == 0);
-  REQUIRE(first == Approx(1.71).epsilon(sizeof(S) == 4 ? 5e-5 : 1e-9));
+  // The default design dithers the dead band: the first output is the dither's centre, w/2 below
+  // the current at enable (the play's output after a rise), so the force does not move.
+  REQUIRE(params.law.dead_band.policy == ehvalve::DeadBandPolicy::dither);
+  REQUIRE(first == Approx(1.71 - 0.15).epsilon(sizeof(S) == 4 ? 5e-5 : 1e-9));
 }

@@ -60,13 +60,13 @@ if $report; then
       --expect-ticks "$4" --tick-s "$5"
   }
   trace "$image" $tick controller_tick 3000 100e-6
-  # The same scenario with the realistic inner loop: the regulator's tick at the PWM rate too.
-  regulated=build/firmware-regulated
-  cmake -S firmware --preset firmware -B "$regulated" -DEHVALVE_FW_INNER_LOOP=regulated_coil >/dev/null
-  cmake --build "$regulated" -j "$(nproc)" >/dev/null
-  ctest --test-dir "$regulated" --output-on-failure -j "$(nproc)"
+  trace "$image" _ZN2fw14regulator_tickEfff regulator_tick 6000 50e-6
+  # The same scenario with the paper's ideal inner loop (eq. 1): the controller's tick alone.
+  ideal=build/firmware-ideal
+  cmake -S firmware --preset firmware -B "$ideal" -DEHVALVE_FW_INNER_LOOP=ideal >/dev/null
+  cmake --build "$ideal" -j "$(nproc)" >/dev/null
+  ctest --test-dir "$ideal" --output-on-failure -j "$(nproc)"
   echo
-  echo "scenario with the regulated coil ($regulated/ehvalve-fw.elf):"
-  trace "$regulated/ehvalve-fw.elf" $tick controller_tick 3000 100e-6
-  trace "$regulated/ehvalve-fw.elf" _ZN2fw14regulator_tickEfff regulator_tick 6000 50e-6
+  echo "scenario with the ideal inner loop ($ideal/ehvalve-fw.elf):"
+  trace "$ideal/ehvalve-fw.elf" $tick controller_tick 3000 100e-6
 fi

@@ -11,10 +11,10 @@
 #include "regulator_tick.hpp"
 #include "text_line.hpp"
 
-// The plant's inner loop: 0, eq. 1's ideal delay line (the default); 1, the coil under the
-// measured current regulator (CMake: -DEHVALVE_FW_INNER_LOOP=regulated_coil).
+// The plant's inner loop: 1, the coil under the measured current regulator (the default); 0,
+// eq. 1's ideal delay line (CMake: -DEHVALVE_FW_INNER_LOOP=ideal).
 #ifndef EHVALVE_FW_REGULATED_COIL
-#define EHVALVE_FW_REGULATED_COIL 0
+#define EHVALVE_FW_REGULATED_COIL 1
 #endif
 
 namespace fw {
@@ -92,7 +92,7 @@ int run_scenario(Write write) noexcept {
   TextLine line;
   ehvalve::ValveParams<float> valve{};
   constexpr bool regulated = EHVALVE_FW_REGULATED_COIL != 0;
-  if (regulated) valve.inner_loop = ehvalve::InnerLoop::regulated_coil;
+  valve.inner_loop = regulated ? ehvalve::InnerLoop::regulated_coil : ehvalve::InnerLoop::ideal;
   // The library's default design for the nominal valve, computed on the target in float.
   const auto params = ehvalve::make_digital_controller_params(valve);
   if (const auto v = params.validate(); !v) {

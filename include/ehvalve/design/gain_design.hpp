@@ -243,14 +243,18 @@ template <std::floating_point S>
 // below about 1.5 the play follows only at the dither's peaks (a staircase), above 2 the ripple
 // grows and the coil runs out of voltage.
 template <std::floating_point S>
-[[nodiscard]] TriangleDitherParams<S> default_dither(const ValveParams<S>& valve,
-                                                    S inner_loop_gain = S(1)) noexcept {
+[[nodiscard]] TriangleDitherParams<S> default_dither(const ValveParams<S>& valve) noexcept {
   TriangleDitherParams<S> d;
   const S ticks = S(1) / (S(500) * valve.tick_s);
   const long quarters = std::lround(ticks / S(4));
   d.period_ticks = static_cast<unsigned>(std::clamp(quarters, 1L, 1000L)) * 4U;
-  d.amplitude_a = S(1.75) * S(0.5) * valve.hysteresis.dead_band_width_a /
-                  (inner_loop_gain > S(0.1) ? inner_loop_gain : S(0.1));
+  S gain = S(1);  // the ideal loop passes it whole
+  if (valve.inner_loop == InnerLoop::regulated_coil) {
+    const S wt = S(2) * std::numbers::pi_v<S> * d.frequency_hz(valve.tick_s) *
+                 inner_loop_model(valve.regulator).time_constant_s;
+    gain = S(1) / std::sqrt(S(1) + wt * wt);
+  }
+  d.amplitude_a = S(1.75) * S(0.5) * valve.hysteresis.dead_band_width_a / gain;
   return d;
 }
 
@@ -295,7 +299,7 @@ template <std::floating_point S>
   law.friction.current_a = valve.friction.coulomb_n / phi;
   law.friction.breakaway_current_a = valve.friction.stiction_n / phi;
   law.friction.stribeck_velocity_m_per_s = valve.friction.stribeck_velocity_m_per_s;
-  const S lead = valve.hysteresis.lag_time_constant_s - valve.current.delay_s - S(0.5) * valve.tick_s;
+  const S lead = valve.hysteresis.lag_time_constant_s - inner_loop_delay_s(valve) - S(0.5) * valve.tick_s;
   law.friction.lead_s = lead > S(0) ? lead : S(0);
   if (with_flow_force) {
     law.flow_force.current_per_position_a_per_m = valve.flow.steady_stiffness_n_per_m() / phi;

@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 #include <unsupported/Eigen/MatrixFunctions>
 
+#include <ehvalve/control/current_regulator.hpp>
 #include <ehvalve/design/small_matrix.hpp>
 #include <ehvalve/plant/valve_params.hpp>
 
@@ -32,6 +33,17 @@ struct LinearValve {
 // Whether the linear model includes the flow stiffness, which acts only beyond the lap.
 enum class FlowRegion { inside_lap, beyond_lap };
 
+// The delay the position loop sees from I_ref to the coil current: eq. 1's τ for the ideal loop;
+// for the regulated coil its closed loop (current_regulator.hpp's inner_loop_model: a first-order
+// τ_c behind a pure delay D) taken as the delay D + τ_c, which matches its phase within 0.1° and
+// its gain within 0.5 % up to 100 Hz (the position loop's band).
+template <std::floating_point S>
+[[nodiscard]] constexpr S inner_loop_delay_s(const ValveParams<S>& p) noexcept {
+  if (p.inner_loop == InnerLoop::ideal) return p.current.delay_s;
+  const auto m = inner_loop_model(p.regulator);
+  return m.delay_s + m.time_constant_s;
+}
+
 // The linear model of a plant (Coulomb friction and the dead band, being nonlinear, drop out).
 template <std::floating_point S>
 [[nodiscard]] LinearValve<S> linearise(const ValveParams<S>& p,
@@ -44,7 +56,7 @@ template <std::floating_point S>
       p.friction.viscous_n_s_per_m + p.flow.damping_n_s_per_m(),
       p.spool.force_per_current_n_per_a,
       p.hysteresis.lag_time_constant_s,
-      p.current.delay_s,
+      inner_loop_delay_s(p),
       p.sensor.gain_v_per_m * (S(1) + p.sensor.gain_error),
       S(1) / (S(2) * std::numbers::pi_v<S> * p.sensor.bandwidth_hz),
       p.tick_s,

@@ -163,8 +163,9 @@ struct ValveParams {
   unsigned substeps = 20;        // plant steps per tick (5 us by default)
   CurrentLoopParams<S> current{};
   HysteresisParams<S> hysteresis{};
-  // The inner loop; ideal (eq. 1) for now, regulated_coil the coil under the drive's regulator.
-  InnerLoop inner_loop = InnerLoop::ideal;
+  // The inner loop: regulated_coil (the default) the coil under the drive's regulator; ideal the
+  // paper's eq. 1, kept for its comparison.
+  InnerLoop inner_loop = InnerLoop::regulated_coil;
   CoilParams<S> coil{};                       // the true coil and bridge (regulated_coil)
   CurrentRegulatorParams<S> regulator{};      // the drive's regulator settings (R̂, L̂, bandwidth, U_s)
   SpoolParams<S> spool{};

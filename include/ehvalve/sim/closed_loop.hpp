@@ -71,6 +71,8 @@ struct TickSample {
   S v_m_per_s;           // true velocity at t_k
   S peak_speed_m_per_s;  // max |ẋ| over the plant steps of (t_{k-1}, t_k]
   S dither_a = S(0);     // the deliberate dither in i_ref_a (DitheringController), else 0
+  S coil_voltage_v = S(0);    // the bridge's mean voltage over (t_{k-1}, t_k] (0 for the ideal loop)
+  S voltage_saturated = S(0); // the share of (t_{k-1}, t_k]'s plant steps at the supply's limit
 };
 
 template <class K, class S>
@@ -80,11 +82,12 @@ concept TickSink = requires(K k, const TickSample<S>& s) { k.record(s); };
 // and recording allocates nothing.
 template <std::floating_point S>
 struct Trace {
-  std::vector<S> t_s, r_m, x_m, y_m, i_ref_a, i_a, v_m_per_s, peak_speed_m_per_s, dither_a;
+  std::vector<S> t_s, r_m, x_m, y_m, i_ref_a, i_a, v_m_per_s, peak_speed_m_per_s, dither_a,
+      coil_voltage_v, voltage_saturated;
 
   void reserve(std::size_t ticks) {
-    for (std::vector<S>* c :
-         {&t_s, &r_m, &x_m, &y_m, &i_ref_a, &i_a, &v_m_per_s, &peak_speed_m_per_s, &dither_a}) {
+    for (std::vector<S>* c : {&t_s, &r_m, &x_m, &y_m, &i_ref_a, &i_a, &v_m_per_s, &peak_speed_m_per_s,
+                              &dither_a, &coil_voltage_v, &voltage_saturated}) {
       c->reserve(ticks);
     }
   }
@@ -98,6 +101,8 @@ struct Trace {
     v_m_per_s.push_back(s.v_m_per_s);
     peak_speed_m_per_s.push_back(s.peak_speed_m_per_s);
     dither_a.push_back(s.dither_a);
+    coil_voltage_v.push_back(s.coil_voltage_v);
+    voltage_saturated.push_back(s.voltage_saturated);
   }
   [[nodiscard]] std::size_t size() const noexcept { return t_s.size(); }
 };
@@ -146,6 +151,8 @@ class ClosedLoop {
                            static_cast<S>(plant_.coil_current_a()),
                            static_cast<S>(plant_.velocity_m_per_s()),
                            peak_speed_m_per_s_};
+      sample.coil_voltage_v = voltage_sum_v_;
+      sample.voltage_saturated = saturated_share_;
       S peak = S(0);
       if constexpr (TickController<C, S>) {
         const S i_ref = static_cast<S>(controller_.step(r0, measurement_v_));
@@ -154,6 +161,7 @@ class ClosedLoop {
         for (unsigned j = 0; j < substeps_; ++j) {
           anti_aliasing_.accumulate(static_cast<S>(plant_.substep(i_ref)));
           peak = std::max(peak, abs_of(plant_.velocity_m_per_s()));
+          watch_voltage(j);
         }
       } else {
         S v = static_cast<S>(plant_.sensor_voltage_v());
@@ -164,6 +172,7 @@ class ClosedLoop {
           v = static_cast<S>(plant_.substep(i_ref));
           anti_aliasing_.accumulate(v);
           peak = std::max(peak, abs_of(plant_.velocity_m_per_s()));
+          watch_voltage(j);
         }
       }
       sink.record(sample);
@@ -178,6 +187,20 @@ class ClosedLoop {
  private:
   [[nodiscard]] static S abs_of(S v) noexcept { return v < S(0) ? -v : v; }
 
+  // The coil's voltage and its saturation over this tick's plant steps, where the plant has a coil.
+  void watch_voltage(unsigned substep) noexcept {
+    if constexpr (requires(const P& p) { p.coil_voltage_v(); p.coil_voltage_saturated(); }) {
+      const S inverse = S(1) / static_cast<S>(substeps_);
+      if (substep == 0) next_voltage_v_ = next_saturated_ = S(0);
+      next_voltage_v_ += static_cast<S>(plant_.coil_voltage_v()) * inverse;
+      if (plant_.coil_voltage_saturated()) next_saturated_ += inverse;
+      if (substep + 1 == substeps_) {
+        voltage_sum_v_ = next_voltage_v_;
+        saturated_share_ = next_saturated_;
+      }
+    }
+  }
+
   P& plant_;
   C& controller_;
   S tick_s_, step_s_;
@@ -187,6 +210,9 @@ class ClosedLoop {
   S measurement_v_;       // the tick-mean voltage the next step() receives
   S peak_speed_m_per_s_;  // max |ẋ| over the last tick's plant steps
   std::size_t tick_ = 0;
+  S next_voltage_v_ = S(0), next_saturated_ = S(0);
+  S voltage_sum_v_ = S(0);   // the last tick's mean coil voltage
+  S saturated_share_ = S(0); // and the share of its plant steps at the limit
 };
 
 // Runs `ticks` ticks from the plant's present state and returns the whole trace.

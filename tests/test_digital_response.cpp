@@ -1,0 +1,45 @@
+#include <catch2/catch.hpp>
+#include <ehvalve/design/digital_response.hpp>
+#include <ehvalve/design/gain_design.hpp>
+#include <ehvalve/plant/anti_aliasing.hpp>
+#include <ehvalve/plant/lvdt.hpp>
+#include <ehvalve/sim/current_metrics.hpp>
+
+#include <vector>
+
+// noise_to_current (frequency domain: K(z), the LVDT lag, the tick mean and its aliases) against
+// the controller itself fed, in the time domain, by the LVDT plant model's noise at rest.
+TEST_CASE("the design's noise-to-current figure matches the controller driven by LVDT noise",
+          "[digital_response]") {
+  using S = double;
+  ehvalve::ValveParams<S> valve{};
+  auto p = ehvalve::make_digital_controller_params(valve);
+  p.law.dead_band.policy = ehvalve::DeadBandPolicy::none;  // the linear feedback alone
+  const auto predicted =
+      ehvalve::noise_to_current(p, valve.sensor.noise_density_m_per_sqrt_hz, valve.sensor.bandwidth_hz);
+  auto sensor = valve.sensor;
+  sensor.gain_error = S(0);
+  sensor.ripple_amplitude_v.fill(S(0));
+  ehvalve::Lvdt<S> lvdt(sensor, valve.step_s(), 11);
+  lvdt.reset(S(0));
+  ehvalve::IntegrateAndDump<S> mean(lvdt.output_v());
+  ehvalve::PositionController<S, 4> c(p);
+  c.reset_bumpless(S(0), lvdt.output_v(), S(1.5));
+  std::vector<S> current;
+  S v = lvdt.output_v();
+  for (int k = 0; k < 60000; ++k) {
+    current.push_back(c.step(S(0), v));
+    for (unsigned j = 0; j < valve.substeps; ++j) mean.accumulate(lvdt.step(S(0)));
+    v = mean.dump();
+  }
+  const S simulated = ehvalve::current_chatter_rms_a<S>(current, {}, 2000);
+  REQUIRE(predicted.chatter_rms_a > S(1e-3));  // a few mA: the figure is not trivially zero
+  REQUIRE(simulated == Approx(predicted.chatter_rms_a).epsilon(0.04));
+  // The default's low-noise predictor against the paper's Table 2 one: several times less.
+  auto paper = p;
+  paper.predictor = ehvalve::paper_predictor_gains<S>();
+  const auto louder =
+      ehvalve::noise_to_current(paper, valve.sensor.noise_density_m_per_sqrt_hz, valve.sensor.bandwidth_hz);
+  REQUIRE(louder.chatter_rms_a > S(4) * predicted.chatter_rms_a);
+  REQUIRE(predicted.rms_a >= predicted.chatter_rms_a);
+}
