@@ -172,7 +172,10 @@ TEMPLATE_TEST_CASE("a pressure step at run time moves the spool to the new force
   using S = TestType;
   PlantOptions o = PlantOptions::noiseless();
   o.friction = false;  // the exact balance, not a friction band around it
-  const ValveParams<S> p{};
+  ValveParams<S> p{};
+  // The ideal inner loop holds c exactly: with the regulated coil the back-EMF of the closing
+  // spool lifts I, and the play operator keeps a rise of c (physical, but not the spool's balance).
+  p.inner_loop = ehvalve::InnerLoop::ideal;
   ValvePlant<S> plant(p, o);
   const double x0 = 0.5e-3, lap = static_cast<double>(p.flow.lap_m);
   plant.reset_at(S(x0));
@@ -181,14 +184,31 @@ TEMPLATE_TEST_CASE("a pressure step at run time moves the spool to the new force
   REQUIRE(ehvalve::test::allocations_during([&] { plant.set_pressure_drop_pa(S(100e5)); }) == 0);
   REQUIRE(identical(plant.position_m(), position_before));  // the state carries over
   REQUIRE(static_cast<double>(plant.params().flow.pressure_drop_pa) == Approx(100e5));
-  for (int n = 0; n < 20 * 5000; ++n) plant.substep(hold);  // 0.5 s at the same current
   // phi·c is unchanged: K(X_0 + x) + k_f(x - lap) balances it at both pressures.
   const double k = static_cast<double>(p.spool.spring_stiffness_n_per_m());
   const double k20 = static_cast<double>(p.flow.steady_stiffness_n_per_m());
-  const double k100 = static_cast<double>(p.at_pressure_bar(S(100)).flow.steady_stiffness_n_per_m());
+  const auto p100 = p.at_pressure_bar(S(100));
+  const double k100 = static_cast<double>(p100.flow.steady_stiffness_n_per_m());
   const double x1 = (k * x0 + k20 * (x0 - lap) + k100 * lap) / (k + k100);
   REQUIRE(x1 < x0 - 20e-6);  // a visible closing, not a rounding effect
-  REQUIRE(static_cast<double>(plant.position_m()) == Approx(x1).margin(0.05e-6));
+  // With friction off only the transient flow force b_f·v damps the step: a free ring-down at
+  // w = sqrt((K + k_f)/m) = 454 rad/s with zeta = b_f/(2·m·w) = 1.6 %, envelope
+  // (x0 - x1)·exp(-t·b_f/(2m)), time constant 2m/b_f = 0.14 s (188 um -> 5.4 um at 0.5 s).
+  const double m = static_cast<double>(p.spool.mass_kg);
+  const double b100 = static_cast<double>(p100.flow.damping_n_s_per_m());
+  const double w = std::sqrt((k + k100) / m);
+  const auto ringing_m = [&] {
+    const double e = static_cast<double>(plant.position_m()) - x1;
+    const double v = static_cast<double>(plant.velocity_m_per_s()) / w;
+    return std::sqrt(e * e + v * v);
+  };
+  for (int n = 0; n < 20 * 5000; ++n) plant.substep(hold);  // 0.5 s at the same current
+  REQUIRE(ringing_m() == Approx((x0 - x1) * std::exp(-0.5 * b100 / (2 * m))).epsilon(0.02));
+  // 1.5 s more (2 s, 14 time constants): the spool rests on x1 (ringing 0.1 nm in double; float
+  // stops at 3 nm, where h·v is below half an ulp of x and the net force rounds to 0).
+  for (int n = 0; n < 20 * 15000; ++n) plant.substep(hold);
+  REQUIRE(ringing_m() < 0.005e-6);
+  REQUIRE(static_cast<double>(plant.position_m()) == Approx(x1).margin(0.01e-6));
   // Friction ×10 at run time: the bristles and the motion carry over, the parameters change.
   ValvePlant<S> rubbing(p, PlantOptions::noiseless());
   rubbing.reset_at(S(x0));
