@@ -68,7 +68,8 @@ TEMPLATE_TEST_CASE("reset_at then the equilibrium current holds the position", "
 
 TEMPLATE_TEST_CASE("the plant's jitter is drawn once per tick and bounded", "[valve]", float, double) {
   using S = TestType;
-  const ValveParams<S> p{};
+  ValveParams<S> p{};
+  p.inner_loop = ehvalve::InnerLoop::ideal;  // eq. 1's jitter belongs to the ideal loop
   PlantOptions options = PlantOptions::noiseless();
   options.current_jitter = true;
   ValvePlant<S> plant(p, options, 3);
@@ -132,6 +133,7 @@ TEMPLATE_TEST_CASE("the plant reports a current delay that does not fit its dela
                    double) {
   using S = TestType;
   ValveParams<S> p{};
+  p.inner_loop = ehvalve::InnerLoop::ideal;  // the delay line is the ideal loop's
   p.substeps = 1000;  // h = 0.1 us: 2000 samples of delay > the 1024-sample line
   const ValvePlant<S> plant(p);
   REQUIRE(plant.validation().status == ehvalve::Status::out_of_range);
@@ -233,10 +235,10 @@ ValveParams<S> regulated_params() {
 }
 }  // namespace
 
-TEMPLATE_TEST_CASE("the inner loop defaults to the ideal one; the regulated coil's fields are validated", "[valve]", float,
-                   double) {
+TEMPLATE_TEST_CASE("the inner loop defaults to the regulated coil; the regulated coil's fields are validated", "[valve]",
+                   float, double) {
   using S = TestType;
-  STATIC_REQUIRE(ValveParams<S>{}.inner_loop == ehvalve::InnerLoop::ideal);
+  STATIC_REQUIRE(ValveParams<S>{}.inner_loop == ehvalve::InnerLoop::regulated_coil);
   REQUIRE(ValveParams<S>{}.validate().ok());
   REQUIRE(regulated_params<S>().validate().ok());
   const auto field = [](const ValveParams<S>& p) { return std::string(p.validate().field); };
