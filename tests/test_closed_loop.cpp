@@ -203,6 +203,7 @@ TEMPLATE_TEST_CASE("a run continued equals one run; recording into a reserved tr
 
 #include <algorithm>
 
+#include <ehvalve/design/gain_design.hpp>
 #include <ehvalve/plant/valve.hpp>
 #include <ehvalve/sim/metrics.hpp>
 
@@ -236,17 +237,17 @@ struct SettlingPid {
   }
 };
 
-// SPEC §5's metrics of a 0.5 s, 50 % stroke, 10 Hz square-wave run of the noiseless valve.
+// SPEC §5's metrics of a 0.5 s, 50 % stroke, 10 Hz square-wave run of the noiseless valve (the
+// default inner loop, the regulated coil) under the library's default digital controller.
 template <class S>
 std::vector<double> square_wave_metrics(unsigned substeps) {
   ValveParams<S> p{};
   p.substeps = substeps;
   ehvalve::ValvePlant<S> plant(p, ehvalve::PlantOptions::noiseless());
   plant.reset_at(S(0));
-  SettlingPid<S> pid{p.spool.current_per_position_a_per_m(), p.sensor.gain_v_per_m, p.sensor.bias_v, p.tick_s,
-                     p.hysteresis.dead_band_width_a};
+  auto controller = ehvalve::make_digital_controller(ValveParams<S>{});
   const auto ref = ehvalve::Reference<S>::from_stroke(ehvalve::Waveform::square, S(0.5), S(10), p.spool.max_position_m);
-  const Trace<S> tr = ehvalve::simulate<S>(plant, pid, ref, 5000);
+  const Trace<S> tr = ehvalve::simulate<S>(plant, controller, ref, 5000);
   const auto x = ehvalve::tracking<S>(tr.r_m, tr.x_m, p.tick_s, ref.period_s());
   const auto y = ehvalve::tracking<S>(tr.r_m, tr.y_m, p.tick_s, ref.period_s());
   const auto s = ehvalve::slew_rate<S>(tr.r_m, tr.x_m, tr.peak_speed_m_per_s, p.tick_s);

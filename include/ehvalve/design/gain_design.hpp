@@ -70,7 +70,7 @@ enum class ReferenceFeedforward : std::uint8_t { integral_zero, model_inverse, f
 // GM ≥ 6 dB, PM ≥ 35°).
 template <std::floating_point S>
 struct DigitalGainTarget {
-  S natural_frequency_hz = S(45.7);
+  S natural_frequency_hz = S(43.4);
   S damping_ratio = S(0.7236);
   S real_pole_ratio = S(0.9138);
   S integral_pole_ratio = S(0.7);
