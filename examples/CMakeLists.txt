@@ -1,9 +1,20 @@
-# Command-line tools, installed to bin/.
+# Command-line tools, installed to bin/. They parse options with CLI11 and read valve files with
+# nlohmann-json (Debian libcli11-dev, nlohmann-json3-dev); the library itself needs neither.
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
 foreach(tool ehvalve-design ehvalve-sim)
   string(REPLACE "-" "_" source ${tool})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${source}.cpp)
     add_executable(${tool} ${source}.cpp)
-    target_link_libraries(${tool} PRIVATE ehvalve::ehvalve ehvalve_warnings)
+    target_link_libraries(${tool} PRIVATE ehvalve::ehvalve ehvalve_warnings nlohmann_json::nlohmann_json CLI11::CLI11)
     install(TARGETS ${tool} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   endif()
 endforeach()
+
+if(EHVALVE_BUILD_TESTS)
+  # The tools as a user meets them: bad input, and sharded Monte Carlo studies.
+  add_test(NAME "tools: every bad input is one line, a non-zero exit and no output"
+    COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/cli_errors.sh $<TARGET_FILE:ehvalve-sim> $<TARGET_FILE:ehvalve-design>)
+  add_test(NAME "tools: montecarlo shards merge to the whole study's result"
+    COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/montecarlo_shards.sh $<TARGET_FILE:ehvalve-sim>)
+endif()

@@ -13,6 +13,7 @@
 #include <ehvalve/sim/json.hpp>
 
 #include "cli_args.hpp"
+#include "valve_file.hpp"
 
 namespace ehvalve::cli {
 
@@ -28,8 +29,10 @@ in A/V, with K_p / K_dp linearised at their outer slope, for the nominal valve o
   --controller C     analog, tustin or digital (required).
   --freq F...        frequencies, Hz (> 0; below f_max = 5 kHz for tustin and digital);
                      default 20 log-spaced from 1 Hz to 5 kHz (4.9 kHz for the sampled ones).
+  --valve FILE       the valve to design for (a JSON valve file, see ehvalve-design valve);
+                     default the nominal valve.
   --pressure-bar B   pressure drop the digital design assumes (flow-force feedforward), bar,
-                     in [0, 500]; default 20.
+                     in [0, 500]; default the valve's (20 for the nominal one).
   --json             JSON instead of a table. Keys: controller, parameters (every value used,
                      SI units, names as in the library's Params structs), response
                      [{frequency_hz, magnitude (A/V), phase_deg}].
@@ -118,7 +121,8 @@ inline void add_digital(Parameters& out, const PositionControllerParams<double, 
 inline int run_controller(std::span<char* const> args) {
   static constexpr const char* tool = "ehvalve-design";
   static constexpr OptionSpec specs[] = {{"--controller", 1, 1}, {"--freq", 1, unbounded},
-                                         {"--pressure-bar", 1, 1}, {"--json", 0, 0}};
+                                         {"--pressure-bar", 1, 1}, {"--json", 0, 0},
+                                         {"--valve", 1, 1}};
   std::string error;
   const auto o = parse_options(args, specs, error);
   if (!o) return fail(tool, error);
@@ -127,11 +131,16 @@ inline int run_controller(std::span<char* const> args) {
   ControllerKind kind{};
   if (parse_controller(name, kind) != Status::ok)
     return fail(tool, "--controller: unknown controller '" + std::string(name) + "' (analog, tustin or digital)");
-  double pressure_bar = 20;
+  ValveParams<double> valve;
+  if (o->has("--valve") && !read_valve_file(std::string(o->values("--valve").front()), valve, error))
+    return fail(tool, error);
+  double pressure_bar = valve.flow.pressure_drop_pa / 1e5;
   if (!number(*o, "--pressure-bar", pressure_bar, error)) return fail(tool, error);
   if (!(pressure_bar >= 0 && pressure_bar <= 500))
     return fail(tool, "--pressure-bar value " + format(pressure_bar) + " outside [0, 500] bar");
-  const ValveParams<double> valve = ValveParams<double>{}.at_pressure_bar(pressure_bar);
+  if (o->has("--pressure-bar") && kind != ControllerKind::digital)
+    return fail(tool, "--pressure-bar: only the digital design uses the pressure (flow-force feedforward)");
+  valve = valve.at_pressure_bar(pressure_bar);
   const double f_max = 0.5 / valve.tick_s;
   const bool sampled = kind != ControllerKind::analog;
 
@@ -140,7 +149,7 @@ inline int run_controller(std::span<char* const> args) {
   for (int i = 0; i < 20; ++i) frequencies.push_back(std::pow(f_top, i / 19.0));
   if (!numbers(*o, "--freq", frequencies, error)) return fail(tool, error);
   for (double f : frequencies) {
-    if (!(f > 0)) return fail(tool, "--freq value " + format(f) + " is not positive");
+    if (!(f > 0) || f > 1e6) return fail(tool, "--freq value " + format(f) + " is outside (0, 1e6] Hz");
     if (sampled && !(f < f_max))
       return fail(tool, "--freq value " + format(f) + " at or above f_max = " + format(f_max) +
                             " Hz for a sampled controller");
@@ -159,10 +168,14 @@ inline int run_controller(std::span<char* const> args) {
     parameters.emplace_back("pressure_drop_pa", valve.flow.pressure_drop_pa);
   }
 
+  for (const auto& [key, value] : parameters)
+    if (!std::isfinite(value)) return fail(tool, "the design gives a non-finite " + key);
   struct Point { double f, magnitude, phase_deg; };
   std::vector<Point> response;
   for (double f : frequencies) {
     const auto k = feedback_response(kind, valve, f);
+    if (!k || !std::isfinite(k->real()) || !std::isfinite(k->imag()))
+      return fail(tool, "--freq value " + format(f) + ": the response is not finite there");
     response.push_back({f, std::abs(*k), std::arg(*k) * 180.0 / std::numbers::pi});
   }
 

@@ -8,6 +8,7 @@
 #include "cli_args.hpp"
 #include "design_controller_command.hpp"
 #include "design_predictor_command.hpp"
+#include "design_valve_command.hpp"
 
 namespace {
 
@@ -20,6 +21,8 @@ constexpr Command commands[] = {
      ehvalve::cli::bound_help, ehvalve::cli::run_bound},
     {"controller", "feedback transfer function of the analog, tustin or digital controller (Fig. 6)",
      ehvalve::cli::controller_help, ehvalve::cli::run_controller},
+    {"valve", "every field of the nominal valve or of a valve file (SI), as a table or JSON",
+     ehvalve::cli::valve_help, ehvalve::cli::run_valve},
 };
 
 }  // namespace

@@ -58,60 +58,69 @@ TEMPLATE_TEST_CASE("samples stay inside the spread, cover it, and depend on (see
                    "[montecarlo]", float, double) {
   using S = TestType;
   const MonteCarloSpread<S> spread;
+  const std::size_t d = spread.ranges.size();
+  REQUIRE(d == 11);
   const std::vector<ValveSample<S>> a = draw_samples(spread, 7, 200);
   REQUIRE(a.size() == 200);
-  for (std::size_t k = 0; k < sample_fields<S>.size(); ++k) {
-    const auto field = sample_fields<S>[k];
-    const S lo = spread.low.*field, hi = spread.high.*field;
+  for (std::size_t k = 0; k < d; ++k) {
+    const S lo = spread.ranges[k].low, hi = spread.ranges[k].high;
     S seen_lo = hi, seen_hi = lo;
     for (const ValveSample<S>& s : a) {
-      CHECK(s.*field >= lo);
-      CHECK(s.*field <= hi);
-      seen_lo = std::min(seen_lo, s.*field);
-      seen_hi = std::max(seen_hi, s.*field);
+      REQUIRE(s.values.size() == d);
+      CHECK(s.values[k] >= lo);
+      CHECK(s.values[k] <= hi);
+      seen_lo = std::min(seen_lo, s.values[k]);
+      seen_hi = std::max(seen_hi, s.values[k]);
     }
     // 200 uniform draws all miss an end's tenth with probability 0.9^200 < 1e-9.
-    INFO(sample_field_names[k]);
+    INFO(spread.ranges[k].name);
     CHECK(seen_lo < lo + S(0.1) * (hi - lo));
     CHECK(seen_hi > hi - S(0.1) * (hi - lo));
   }
   const std::vector<ValveSample<S>> again = draw_samples(spread, 7, 200);
   const std::vector<ValveSample<S>> other = draw_samples(spread, 8, 200);
+  const std::vector<ValveSample<S>> tail = draw_samples(spread, 7, 50, 150);  // a shard's slice
   std::size_t differ = 0;
   for (std::size_t i = 0; i < a.size(); ++i) {
     const ValveSample<S> alone = draw_sample(spread, 7, i);
-    for (const auto field : sample_fields<S>) {
-      CHECK(!(again[i].*field < a[i].*field));
-      CHECK(!(again[i].*field > a[i].*field));
-      CHECK(!(alone.*field < a[i].*field));
-      CHECK(!(alone.*field > a[i].*field));
-      if (other[i].*field < a[i].*field || other[i].*field > a[i].*field) ++differ;
+    CHECK(again[i].values == a[i].values);
+    CHECK(alone.values == a[i].values);
+    if (i >= 150) CHECK(tail[i - 150].values == a[i].values);
+    for (std::size_t k = 0; k < d; ++k)
+      if (other[i].values[k] < a[i].values[k] || other[i].values[k] > a[i].values[k]) ++differ;
+  }
+  CHECK(differ == a.size() * d);
+}
+
+TEST_CASE("shards are disjoint contiguous slices covering the study", "[montecarlo]") {
+  for (const std::size_t total : {1U, 7U, 100U}) {
+    for (const std::size_t n : {1U, 2U, 3U, 7U}) {
+      std::size_t next = 0;
+      for (std::size_t k = 1; k <= n; ++k) {
+        const Shard s = shard_slice(total, k, n);
+        CHECK(s.first == next);
+        next += s.count;
+      }
+      CHECK(next == total);
     }
   }
-  CHECK(differ == a.size() * sample_fields<S>.size());
 }
 
 TEMPLATE_TEST_CASE("the corners are the 2^d distinct ends of the values of non-zero width",
                    "[montecarlo]", float, double) {
   using S = TestType;
   MonteCarloSpread<S> spread;
-  CHECK(corner_samples(spread).size() == 64);
-  spread.high.pressure_bar = spread.low.pressure_bar;  // dp fixed: 5 free values
+  CHECK(corner_samples(spread).size() == 2048);
+  spread.ranges.resize(6);
+  REQUIRE(spread.set("pressure_bar", S(20), S(20)));  // dp fixed: 5 free values
   const std::vector<ValveSample<S>> c = corner_samples(spread);
   REQUIRE(c.size() == 32);
   for (std::size_t i = 0; i < c.size(); ++i) {
-    for (const auto field : sample_fields<S>) {
-      const bool at_low = !(c[i].*field < spread.low.*field) && !(c[i].*field > spread.low.*field);
-      const bool at_high =
-          !(c[i].*field < spread.high.*field) && !(c[i].*field > spread.high.*field);
-      CHECK((at_low || at_high));
+    for (std::size_t k = 0; k < spread.ranges.size(); ++k) {
+      const S v = c[i].values[k], lo = spread.ranges[k].low, hi = spread.ranges[k].high;
+      CHECK(((!(v < lo) && !(v > lo)) || (!(v < hi) && !(v > hi))));
     }
-    for (std::size_t j = 0; j < i; ++j) {
-      bool equal = true;
-      for (const auto field : sample_fields<S>)
-        equal = equal && !(c[i].*field < c[j].*field) && !(c[i].*field > c[j].*field);
-      CHECK_FALSE(equal);
-    }
+    for (std::size_t j = 0; j < i; ++j) CHECK_FALSE(c[i].values == c[j].values);
   }
 }
 
@@ -119,7 +128,12 @@ TEMPLATE_TEST_CASE("a sample changes its fields of the valve only; mass moves f_
                    "[montecarlo]", float, double) {
   using S = TestType;
   const ValveParams<S> nominal;
-  const ValveParams<S> same = sampled_valve(nominal, nominal_sample(nominal));
+  MonteCarloSpread<S> spread;
+  spread.ranges.resize(6);
+  // The zero-width spread at the nominal values changes nothing.
+  const ValveSample<S> at_nominal{{nominal.hysteresis.lag_time_constant_s, nominal.hysteresis.dead_band_width_a,
+                                   nominal.sensor.gain_error, S(1), S(1), S(20)}};
+  const ValveParams<S> same = sampled_valve(nominal, spread, at_nominal);
   CHECK(!(same.spool.natural_frequency_hz < nominal.spool.natural_frequency_hz));
   CHECK(!(same.spool.natural_frequency_hz > nominal.spool.natural_frequency_hz));
   CHECK(!(same.flow.pressure_drop_pa < nominal.flow.pressure_drop_pa));
@@ -127,24 +141,29 @@ TEMPLATE_TEST_CASE("a sample changes its fields of the valve only; mass moves f_
   CHECK(!(same.friction.coulomb_n < nominal.friction.coulomb_n));
   CHECK(!(same.friction.coulomb_n > nominal.friction.coulomb_n));
 
-  const ValveSample<S> s{S(1.9e-3), S(0.37), S(-0.04), S(1.8), S(0.85), S(70)};
-  const ValveParams<S> v = sampled_valve(nominal, s);
+  REQUIRE(spread.set("spool.force_per_current_n_per_a", S(30), S(40)));
+  REQUIRE(spread.set("sensor.ripple_amplitude_v[1]", S(0), S(1e-2)));
+  REQUIRE(spread.set("spring_scale", S(0.8), S(1.2)));
+  const ValveSample<S> s{{S(1.9e-3), S(0.37), S(-0.04), S(1.8), S(0.85), S(70), S(33), S(4e-3), S(1.1)}};
+  const ValveParams<S> v = sampled_valve(nominal, spread, s);
   const S tol = test::relative_tolerance<S>();
-  CHECK(v.hysteresis.lag_time_constant_s == Approx(s.lag_time_constant_s).epsilon(tol));
-  CHECK(v.hysteresis.dead_band_width_a == Approx(s.dead_band_width_a).epsilon(tol));
-  CHECK(v.sensor.gain_error == Approx(s.sensor_gain_error).epsilon(tol));
+  CHECK(v.hysteresis.lag_time_constant_s == Approx(S(1.9e-3)).epsilon(tol));
+  CHECK(v.hysteresis.dead_band_width_a == Approx(S(0.37)).epsilon(tol));
+  CHECK(v.sensor.gain_error == Approx(S(-0.04)).epsilon(tol));
   CHECK(v.flow.pressure_drop_pa == Approx(S(70e5)).epsilon(tol));
   CHECK(v.friction.coulomb_n == Approx(S(1.8) * nominal.friction.coulomb_n).epsilon(tol));
   CHECK(v.friction.stiction_n == Approx(S(1.8) * nominal.friction.stiction_n).epsilon(tol));
-  CHECK(v.friction.viscous_n_s_per_m ==
-        Approx(S(1.8) * nominal.friction.viscous_n_s_per_m).epsilon(tol));
+  CHECK(v.friction.viscous_n_s_per_m == Approx(S(1.8) * nominal.friction.viscous_n_s_per_m).epsilon(tol));
   CHECK(v.spool.mass_kg == Approx(S(0.85) * nominal.spool.mass_kg).epsilon(tol));
+  // mass x0.85 at K kept, then K x1.1 at that mass.
   CHECK(v.spool.spring_stiffness_n_per_m() ==
-        Approx(nominal.spool.spring_stiffness_n_per_m()).epsilon(S(4) * tol));
-  CHECK(v.spool.preload_deflection_m() ==
-        Approx(nominal.spool.preload_deflection_m()).epsilon(S(4) * tol));
+        Approx(S(1.1) * nominal.spool.spring_stiffness_n_per_m()).epsilon(S(4) * tol));
+  CHECK(v.spool.force_per_current_n_per_a == Approx(S(33)).epsilon(tol));
+  CHECK(v.sensor.ripple_amplitude_v[1] == Approx(S(4e-3)).epsilon(tol));
+  CHECK(v.sensor.ripple_amplitude_v[0] == Approx(nominal.sensor.ripple_amplitude_v[0]).epsilon(tol));
   CHECK(v.sensor.gain_v_per_m == Approx(nominal.sensor.gain_v_per_m).epsilon(tol));
   CHECK(v.validate().ok());
+  CHECK(sample_pressure_bar(spread, s, nominal) == Approx(S(70)).epsilon(tol));
 }
 
 TEST_CASE("the spread's validation names the bad value or the valve field it breaks",
@@ -152,23 +171,24 @@ TEST_CASE("the spread's validation names the bad value or the valve field it bre
   const ValveParams<double> nominal;
   CHECK(MonteCarloSpread<double>{}.valid_for(nominal).ok());
   MonteCarloSpread<double> s;
-  s.low.friction_scale = 3;
-  CHECK(std::string(s.valid_for(nominal).field) == "friction_scale");
+  REQUIRE(s.set("friction_scale", 3, 3));  // F_c, F_st and sigma2 together: still valid
+  CHECK(s.valid_for(nominal).ok());
   s = {};
-  s.high.mass_scale = std::nan("");
+  REQUIRE(s.set("mass_scale", 1, std::nan("")));
   CHECK(s.validate().status == Status::not_finite);
   CHECK(std::string(s.validate().field) == "mass_scale");
   s = {};
-  s.high.dead_band_width_a = 5;  // above I_max
+  REQUIRE(s.set("dead_band_width_a", 0.2, 5));  // above I_max
   CHECK(std::string(s.valid_for(nominal).field) == "hysteresis.dead_band_width_a");
   s = {};
-  CHECK(set_range(s, "friction_scale", 2.5, 3.0) == Status::ok);
-  CHECK(s.low.friction_scale == Approx(2.5));
-  CHECK(s.high.friction_scale == Approx(3.0));
-  CHECK(set_range(s, "friction", 1.0, 1.0) == Status::not_supported);
-  CHECK(s.low.friction_scale == Approx(2.5));
+  REQUIRE(s.set("friction.coulomb_n", 0.5, 1.0));  // above the nominal stiction 0.8
+  CHECK(std::string(s.valid_for(nominal).field) == "friction.stiction_n");
   s = {};
-  s.low.lag_time_constant_s = -1e-3;
+  CHECK_FALSE(s.set("friction", 1.0, 1.0));
+  CHECK_FALSE(s.set("substeps", 1.0, 2.0));  // a count, not a real number
+  CHECK_FALSE(s.set("sensor.ripple_amplitude_v[3]", 0, 0));
+  CHECK(s.ranges.size() == 11);
+  REQUIRE(s.set("lag_time_constant_s", -1e-3, 1e-3));
   CHECK(std::string(s.valid_for(nominal).field) == "hysteresis.lag_time_constant_s");
 }
 
@@ -247,7 +267,7 @@ TEST_CASE("the summary counts passes and finds the worst figure on hand-made run
   for (const Requirement& r : requirements) CHECK(occurrences(table, r.label) == 1);
   CHECK(occurrences(table, "1/3") >= 2);
   CHECK(occurrences(table, "all requirements") == 1);
-  const std::vector<ValveSample<double>> samples(3);
+  const std::vector<ValveSample<double>> samples = draw_samples(MonteCarloSpread<double>{}, 1, 3);
   const std::string json =
       monte_carlo_json(MonteCarloSpread<double>{}, requirement_plan(),
                        std::span<const ValveSample<double>>(samples),
@@ -266,13 +286,14 @@ TEST_CASE("runs do not depend on the worker count; the controller is the nominal
   const ValveParams<double> nominal;
   const std::vector<ValveSample<double>> samples = draw_samples(MonteCarloSpread<double>{}, 3, 3);
   std::vector<std::size_t> progress;
-  const auto one = run_monte_carlo(plan, ControllerKind::digital, nominal,
+  const MonteCarloStudy<double> study;  // the nominal valve, the nominal design
+  const auto one = run_monte_carlo(plan, study,
                                    std::span<const ValveSample<double>>(samples), 1, 1,
                                    [&](std::size_t done, std::size_t total) {
                                      CHECK(total == 3);
                                      progress.push_back(done);
                                    });
-  const auto three = run_monte_carlo(plan, ControllerKind::digital, nominal,
+  const auto three = run_monte_carlo(plan, study,
                                      std::span<const ValveSample<double>>(samples), 1, 3,
                                      [](std::size_t, std::size_t) {});
   CHECK(progress == std::vector<std::size_t>{1, 2, 3});
@@ -280,18 +301,26 @@ TEST_CASE("runs do not depend on the worker count; the controller is the nominal
   REQUIRE(three.size() == 3);
   for (std::size_t i = 0; i < 3; ++i) CHECK(same_runs(one[i], three[i]));
 
-  // Sample 0 by hand: the plant of the sample, the controller of the nominal valve at its dp.
-  const ValveSample<double>& s = samples[0];
-  const ValveParams<double> valve = sampled_valve(nominal, s);
+  // Sample 0 by hand: the plant of the sample, the controller of the nominal valve at 20 bar
+  // (the sampled dp stays unknown to the design).
+  const ValveParams<double> valve = sampled_valve(nominal, study.spread, samples[0]);
+  const double bar = sample_pressure_bar(study.spread, samples[0], nominal);
+  CHECK(bar > 20);
   const ExperimentSetup<double> e{
       valve, Reference<double>::from_stroke(Waveform::sine, 0.05, 10, valve.spool.max_position_m),
-      0.5, report_noise_seed(1, s.pressure_bar, "sine_5")};
-  PositionController<double, 4> fixed = make_digital_controller(nominal.at_pressure_bar(s.pressure_bar));
+      0.5, report_noise_seed(1, bar, "sine_5")};
+  PositionController<double, 4> fixed = make_digital_controller(nominal);
   const Metrics by_hand = analyse_run(run_closed_loop(fixed, e), e.reference, valve.tick_s).metrics;
   REQUIRE(one[0].rows.front().experiment == "sine_5");
   CHECK(same_metrics(one[0].rows.front().metrics, by_hand));
-  const Metrics redesigned = analyse_run(run_experiment(ControllerKind::digital, e), e.reference,
-                                         valve.tick_s).metrics;
+  // --design-per-sample: the sample's own valve designs the controller.
+  MonteCarloStudy<double> own = study;
+  own.design.reset();
+  const auto per_sample = run_monte_carlo(plan, own, std::span<const ValveSample<double>>(samples).first(1), 1, 1,
+                                          [](std::size_t, std::size_t) {});
+  PositionController<double, 4> exact = make_digital_controller(valve);
+  const Metrics redesigned = analyse_run(run_closed_loop(exact, e), e.reference, valve.tick_s).metrics;
+  CHECK(same_metrics(per_sample[0].rows.front().metrics, redesigned));
   CHECK_FALSE(same_metrics(redesigned, by_hand));
 }
 
@@ -299,10 +328,13 @@ TEST_CASE("a zero-width spread at the nominal valve reproduces the nominal exper
           "[montecarlo]") {
   const ValveParams<double> nominal;
   const MonteCarloPlan plan = requirement_plan();
-  const std::vector<ValveSample<double>> samples = draw_samples(
-      MonteCarloSpread<double>::at(nominal_sample(nominal)), 5, 2);
+  MonteCarloStudy<double> study;
+  study.spread.ranges.resize(6);
+  study.spread = study.spread.at({{nominal.hysteresis.lag_time_constant_s, nominal.hysteresis.dead_band_width_a,
+                                   nominal.sensor.gain_error, 1, 1, 20}});
+  const std::vector<ValveSample<double>> samples = draw_samples(study.spread, 5, 2);
   const std::vector<MonteCarloRun> runs =
-      run_monte_carlo(plan, ControllerKind::digital, nominal,
+      run_monte_carlo(plan, study,
                       std::span<const ValveSample<double>>(samples), 1, 2,
                       [](std::size_t, std::size_t) {});
   REQUIRE(runs.size() == 2);

@@ -2,7 +2,7 @@
 # Installs the Debian packages ehvalve needs that this machine lacks (run as root); extra package
 # names given as arguments are installed too (the firmware job adds its cross toolchain).
 set -euo pipefail
-packages=(cmake ninja-build g++ libeigen3-dev catch2 libbenchmark-dev python3-numpy python3-matplotlib
+packages=(cmake ninja-build g++ libeigen3-dev catch2 libbenchmark-dev nlohmann-json3-dev libcli11-dev python3-numpy python3-matplotlib
   clang libclang-rt-14-dev "$@")
 missing=()
 for p in "${packages[@]}"; do

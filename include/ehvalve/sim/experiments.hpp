@@ -89,8 +89,9 @@ template <std::floating_point S>
   return p;
 }
 
-// The seam: builds controller `kind` for `valve` (the digital one by design/gain_design.hpp's
-// factory) and returns f(controller&); f is called with each controller type.
+// The seam: builds controller `kind` from `valve`, the valve the controller is DESIGNED for (the
+// digital one by design/gain_design.hpp's factory; never pass the simulated plant unless the
+// drive is meant to know it exactly), and returns f(controller&); f is called with each type.
 template <std::floating_point S, class F>
 [[nodiscard]] std::invoke_result_t<F, AnalogPidd2<S>&> with_controller(ControllerKind kind,
                                                                        const ValveParams<S>& valve,
@@ -126,12 +127,23 @@ template <std::floating_point S>
 // One experiment: the valve at static equilibrium at the hydraulic zero, then `duration_s` of
 // closed loop with `reference` (plant noise seeded by `seed`).
 
+// `valve` is the simulated plant, `design` the valve the controller is designed from (what a
+// drive knows; the nominal valve by default, never the plant implicitly). The loop timing (T and
+// the plant sub-steps) is the plant's: design_for_loop() copies it into the design.
 template <std::floating_point S>
 struct ExperimentSetup {
   ValveParams<S> valve{};
   Reference<S> reference{};
   S duration_s = S(1);
   std::uint64_t seed = 1;
+  ValveParams<S> design{};
+
+  [[nodiscard]] ValveParams<S> design_for_loop() const noexcept {
+    ValveParams<S> d = design;
+    d.tick_s = valve.tick_s;
+    d.substeps = valve.substeps;
+    return d;
+  }
 
   [[nodiscard]] std::size_t ticks() const noexcept {
     return static_cast<std::size_t>(std::llround(duration_s / valve.tick_s));
@@ -158,7 +170,7 @@ template <std::floating_point S>
 
 template <std::floating_point S>
 [[nodiscard]] Trace<S> run_experiment(ControllerKind kind, const ExperimentSetup<S>& e) {
-  return with_controller(kind, e.valve, [&](auto& c) { return run_closed_loop(c, e); });
+  return with_controller(kind, e.design_for_loop(), [&](auto& c) { return run_closed_loop(c, e); });
 }
 
 // A seed from an experiment's identity (FNV-1a, mixed with the base seed). The identity leaves the
@@ -207,7 +219,8 @@ using Metrics = std::vector<Metric>;
 }
 
 // The keys of a run's metrics, in the order they are written (issue 5 item 2).
-inline constexpr std::array<std::string_view, 11> run_metric_keys = {"delay_s",
+inline constexpr std::array<std::string_view, 12> run_metric_keys = {"delay_s",
+                                                                     "delay_at_search_bound",
                                                                      "residual_max_m",
                                                                      "residual_rms_m",
                                                                      "residual_eq9_max_m",
@@ -218,6 +231,9 @@ inline constexpr std::array<std::string_view, 11> run_metric_keys = {"delay_s",
                                                                      "x_max_m",
                                                                      "i_ref_min_a",
                                                                      "i_ref_max_a"};
+
+// The least-squares delay is searched in [0, delay_search_max_s].
+inline constexpr double delay_search_max_s = 10e-3;
 
 // Which position the metrics are taken on: the true spool position (SPEC §5) or the measured one.
 enum class PositionSource : std::uint8_t { true_position, measured };
@@ -247,10 +263,14 @@ template <std::floating_point S>
   };
 
   RunAnalysis<S> out;
-  std::optional<double> delay, eta_max, eta_rms, eq9_max;
+  std::optional<double> delay, eta_max, eta_rms, eq9_max, at_bound;
   if (periodic) {
-    const DelayFit<S> fit = fit_delay(r, x, tick_s, reference.start_s + reference.period_s());
+    const DelayFit<S> fit =
+        fit_delay(r, x, tick_s, reference.start_s + reference.period_s(), S(delay_search_max_s));
     if (fit.status == Status::ok) {
+      // A minimum on the edge of the search interval is no measured delay.
+      const S edge = S(1e-3) * tick_s;
+      at_bound = !(fit.delay_s > edge) || !(fit.delay_s < S(delay_search_max_s) - edge) ? 1.0 : 0.0;
       out.residual_m = delay_residual(r, x, tick_s, fit);
       const Accuracy<S> eta = accuracy(std::span<const S>(out.residual_m));
       delay = double(fit.delay_s);
@@ -268,6 +288,7 @@ template <std::floating_point S>
   const auto [i_lo, i_hi] = std::minmax_element(trace.i_ref_a.begin(), trace.i_ref_a.end());
   const bool any = !x.empty();
   out.metrics = {{"delay_s", delay},
+                 {"delay_at_search_bound", at_bound, true},
                  {"residual_max_m", eta_max},
                  {"residual_rms_m", eta_rms},
                  {"residual_eq9_max_m", eq9_max},
@@ -308,11 +329,12 @@ template <std::floating_point S>
 
 template <std::floating_point S>
 [[nodiscard]] ExperimentSetup<S> frequency_point_setup(const ValveParams<S>& valve, S stroke,
-                                                       S frequency_hz, std::uint64_t seed) {
+                                                       S frequency_hz, std::uint64_t seed,
+                                                       const ValveParams<S>& design = {}) {
   return {
       valve,
       Reference<S>::from_stroke(Waveform::sine, stroke, frequency_hz, valve.spool.max_position_m),
-      frequency_point_duration_s(frequency_hz, valve.tick_s), seed};
+      frequency_point_duration_s(frequency_hz, valve.tick_s), seed, design};
 }
 
 template <std::floating_point S>
@@ -337,10 +359,12 @@ template <std::floating_point S>
   const auto crossing = [](Crossing<S> c) {
     return c.status == Status::ok ? std::optional<double>(double(c.frequency_hz)) : std::nullopt;
   };
-  bool all_ok = !p.empty();
+  // The band's verdicts need a measured point in the band (n/a otherwise).
+  bool all_ok = false;
+  for (const FrequencyPoint<S>& q : p) all_ok = all_ok || !(q.frequency_hz > max_frequency_hz);
   for (const FrequencyPoint<S>& q : p) all_ok = all_ok && q.status == Status::ok;
   std::optional<double> like;
-  if (sweep.delay_s) like = delay_like(p, *sweep.delay_s, max_frequency_hz) ? 1.0 : 0.0;
+  if (sweep.delay_s && all_ok) like = delay_like(p, *sweep.delay_s, max_frequency_hz) ? 1.0 : 0.0;
   return {{"bandwidth_3db_hz", crossing(bandwidth_3db(p))},
           {"phase_90_hz", crossing(phase_90(p))},
           {"max_magnitude_deviation_db",
@@ -604,17 +628,21 @@ inline constexpr std::array<Requirement, 10> requirements = {{
      Bound::at_least, 1, 1},
 }};
 
-// A measured figure and whether it meets its bound (never met when the figure is missing).
+// A measured figure and whether it meets its bound (never met when the figure is missing, nor
+// for a delay at the edge of its search interval).
 struct Verdict {
   std::optional<double> value;
   bool met = false;
+  bool at_bound = false;
 };
 
 [[nodiscard]] inline Verdict evaluate(const Requirement& req, const Row* row) {
   Verdict v;
   if (row == nullptr || row->experiment != req.experiment) return v;
   v.value = find_metric(row->metrics, req.metric);
-  if (v.value)
+  v.at_bound = req.metric == "delay_s" &&
+               find_metric(row->metrics, "delay_at_search_bound").value_or(0) > 0.5;
+  if (v.value && !v.at_bound)
     v.met = req.bound == Bound::at_most ? !(*v.value > req.limit) : !(*v.value < req.limit);
   return v;
 }
@@ -720,7 +748,8 @@ namespace experiments_detail {
         const std::string figure = req.metric == "delay_like"
                                        ? (v.value ? (v.met ? "yes" : "no") : "n/a")
                                        : experiments_detail::number_text(v.value, req.scale);
-        out += padded(figure + (v.met ? " met" : " not met"), cell_width);
+        out += padded(figure + (v.met ? " met" : v.at_bound ? " not met (at bound)" : " not met"),
+                      cell_width);
       }
     }
     out += '\n';

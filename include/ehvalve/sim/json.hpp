@@ -1,7 +1,8 @@
 // A small JSON writer for host-side reports (sim/experiments.hpp, ehvalve-sim): nested objects and
-// arrays with commas handled, escaped strings, numbers to 12 significant digits, and absent or
+// arrays with commas handled, escaped strings, numbers in the shortest form that reads back exactly, and absent or
 // non-finite numbers written as null. Host-side: builds a std::string.
 #pragma once
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <optional>
@@ -32,8 +33,8 @@ class JsonWriter {
       out_ += "null";
     } else {
       char buffer[32];
-      std::snprintf(buffer, sizeof buffer, "%.12g", v);
-      out_ += buffer;
+      const auto end = std::to_chars(buffer, buffer + sizeof buffer, v).ptr;
+      out_.append(buffer, end);
     }
     return *this;
   }
@@ -52,6 +53,12 @@ class JsonWriter {
   JsonWriter& null() {
     separate();
     out_ += "null";
+    return *this;
+  }
+  // A value already written as JSON text (another writer's document).
+  JsonWriter& raw(std::string_view json_text) {
+    separate();
+    out_ += json_text;
     return *this;
   }
   // An array of numbers.

@@ -1,8 +1,8 @@
-// Monte Carlo robustness of a FIXED design (issue 7 item 7): Table 3's requirements (SPEC §5) run
-// on valves drawn from a spread of tau_a, dead band, dK_s, friction, mass and dp, each with the
-// controller designed for the NOMINAL valve (at the sample's dp, as the report designs per
-// pressure), so it measures how one design copes with the valves it meets. Per requirement: the
-// pass count, rate, and the worst figure with the run that gave it. Host-side (allocates, threads).
+// Monte Carlo robustness of a design as a user ships it: Table 3's requirements (SPEC §5) run on
+// valves drawn from a spread of any valve fields (key paths of sim/valve_fields.hpp) and a few
+// named factors, by default each with ONE controller designed from the design valve (which never
+// learns the sampled valve), optionally each with its own design. Per requirement: the pass
+// count, rate, and the worst figure with the run that gave it. Host-side (allocates, threads).
 #pragma once
 #include <algorithm>
 #include <array>
@@ -14,6 +14,7 @@
 #include <ehvalve/plant/noise.hpp>
 #include <ehvalve/sim/experiments.hpp>
 #include <ehvalve/sim/json.hpp>
+#include <ehvalve/sim/valve_fields.hpp>
 #include <mutex>
 #include <optional>
 #include <span>
@@ -26,118 +27,228 @@ namespace ehvalve {
 // ---------------------------------------------------------------------------------------------
 // The spread and its samples.
 
-// One valve of the spread: the values that differ from the nominal valve. Friction scales F_c,
-// F_st and sigma2 (as the friction-x10 fault does); mass scales m at a fixed spring K (f_o moves).
-template <std::floating_point S>
-struct ValveSample {
-  S lag_time_constant_s = S(1.5e-3);  // tau_a (eq. 6)
-  S dead_band_width_a = S(0.3);       // w, total width
-  S sensor_gain_error = S(0.005);     // dK_s (eq. 7), unknown to the controller
-  S friction_scale = S(1);
-  S mass_scale = S(1);
-  S pressure_bar = S(20);  // dp of the flow force
+// How a spread value acts on the valve: a field set to it (a key path of sim/valve_fields.hpp, or
+// a name below for the classic ones), or a factor on the base valve's fields.
+enum class SpreadAction : unsigned char { set, friction_scale, mass_scale, spring_scale, pressure_bar };
+
+// The named values besides the key paths. friction_scale multiplies F_c, F_st and sigma2 (as the
+// friction-x10 fault does); mass_scale multiplies m at a fixed spring K (f_o moves);
+// spring_scale multiplies K at a fixed mass (f_o times its square root); pressure_bar sets dp.
+struct SpreadName {
+  std::string_view name;
+  std::string_view path;  // the field it sets (SpreadAction::set), empty for a factor
+  SpreadAction action;
 };
 
-inline constexpr std::array<std::string_view, 6> sample_field_names = {
-    "lag_time_constant_s", "dead_band_width_a", "sensor_gain_error",
-    "friction_scale",      "mass_scale",        "pressure_bar"};
+inline constexpr std::array<SpreadName, 7> spread_names = {{
+    {"lag_time_constant_s", "hysteresis.lag_time_constant_s", SpreadAction::set},
+    {"dead_band_width_a", "hysteresis.dead_band_width_a", SpreadAction::set},
+    {"sensor_gain_error", "sensor.gain_error", SpreadAction::set},
+    {"friction_scale", "", SpreadAction::friction_scale},
+    {"mass_scale", "", SpreadAction::mass_scale},
+    {"spring_scale", "", SpreadAction::spring_scale},
+    {"pressure_bar", "", SpreadAction::pressure_bar},
+}};
+
+// One value of the spread, uniform in [low, high] (low == high fixes it). `name` is a spread
+// name or a key path; `label` the static text validation names.
+template <std::floating_point S>
+struct SpreadRange {
+  std::string name;
+  S low = S(0);
+  S high = S(0);
+};
+
+// What a spread name does: the action and the key path it sets (nothing for an unknown name).
+struct ResolvedSpread {
+  SpreadAction action = SpreadAction::set;
+  std::string_view path;  // static storage (the table's or spread_names'), "" for a factor
+  std::string_view name;  // static storage
+};
 
 template <std::floating_point S>
-inline constexpr std::array<S ValveSample<S>::*, 6> sample_fields = {
-    &ValveSample<S>::lag_time_constant_s, &ValveSample<S>::dead_band_width_a,
-    &ValveSample<S>::sensor_gain_error,   &ValveSample<S>::friction_scale,
-    &ValveSample<S>::mass_scale,          &ValveSample<S>::pressure_bar};
-
-// The sample that reproduces `nominal` exactly.
-template <std::floating_point S>
-[[nodiscard]] constexpr ValveSample<S> nominal_sample(const ValveParams<S>& nominal) noexcept {
-  return {nominal.hysteresis.lag_time_constant_s, nominal.hysteresis.dead_band_width_a,
-          nominal.sensor.gain_error,              S(1),
-          S(1),                                   nominal.flow.pressure_drop_pa / S(1e5)};
+[[nodiscard]] std::optional<ResolvedSpread> resolve_spread(std::string_view name) {
+  for (const SpreadName& n : spread_names)
+    if (n.name == name) return ResolvedSpread{n.action, n.path, n.name};
+  std::string_view path = name;
+  if (const std::size_t open = name.find('['); open != std::string_view::npos) path = name.substr(0, open);
+  const ValveField<S>* f = find_valve_field<S>(path);
+  if (f == nullptr) return std::nullopt;
+  ValveParams<S> probe;
+  if (valve_number(probe, name) == nullptr) return std::nullopt;  // a count, or a bad index
+  return ResolvedSpread{SpreadAction::set, name, f->path};
 }
 
-// `nominal` with the sample's values.
+// The spread of issue 7 (tau_a, dead band, dK_s, friction, mass, dp) and of issue 11 (Stribeck
+// velocity, phi, spring, current delay, bias current), in this order: a sample's first six
+// values are drawn as before the last five were added.
 template <std::floating_point S>
-[[nodiscard]] ValveParams<S> sampled_valve(const ValveParams<S>& nominal,
-                                           const ValveSample<S>& s) noexcept {
-  ValveParams<S> v = nominal.at_pressure_bar(s.pressure_bar);
-  v.hysteresis.lag_time_constant_s = s.lag_time_constant_s;
-  v.hysteresis.dead_band_width_a = s.dead_band_width_a;
-  v.sensor.gain_error = s.sensor_gain_error;
-  v.friction.coulomb_n *= s.friction_scale;
-  v.friction.stiction_n *= s.friction_scale;
-  v.friction.viscous_n_s_per_m *= s.friction_scale;
-  v.spool.mass_kg *= s.mass_scale;
-  v.spool.natural_frequency_hz /= std::sqrt(s.mass_scale);  // K = m (2 pi f_o)^2 kept
-  return v;
+[[nodiscard]] std::vector<SpreadRange<S>> default_spread_ranges() {
+  return {{"lag_time_constant_s", S(1e-3), S(2e-3)},
+          {"dead_band_width_a", S(0.2), S(0.4)},
+          {"sensor_gain_error", S(-0.05), S(0.05)},
+          {"friction_scale", S(0.5), S(2)},
+          {"mass_scale", S(0.8), S(1.2)},
+          {"pressure_bar", S(20), S(100)},
+          {"friction.stribeck_velocity_m_per_s", S(2.5e-3), S(10e-3)},
+          {"spool.force_per_current_n_per_a", S(31.5), S(38.5)},
+          {"spring_scale", S(0.8), S(1.2)},
+          {"current.delay_s", S(0.1e-3), S(0.3e-3)},
+          {"spool.bias_current_a", S(1.35), S(1.65)}};
 }
 
-// Each value uniform in [low, high] (issue 7's ranges by default; low == high fixes it).
+// One valve of the spread: a value per range of the spread, in its order.
+template <std::floating_point S>
+struct ValveSample {
+  std::vector<S> values;
+};
+
 template <std::floating_point S>
 struct MonteCarloSpread {
-  ValveSample<S> low{S(1e-3), S(0.2), S(-0.05), S(0.5), S(0.8), S(20)};
-  ValveSample<S> high{S(2e-3), S(0.4), S(0.05), S(2), S(1.2), S(100)};
+  std::vector<SpreadRange<S>> ranges = default_spread_ranges<S>();
 
-  // The spread of zero width at `s`.
-  [[nodiscard]] static constexpr MonteCarloSpread at(const ValveSample<S>& s) noexcept {
-    return {s, s};
+  // The spread of zero width at `sample`'s values.
+  [[nodiscard]] MonteCarloSpread at(const ValveSample<S>& sample) const {
+    MonteCarloSpread out = *this;
+    for (std::size_t k = 0; k < ranges.size() && k < sample.values.size(); ++k)
+      out.ranges[k].low = out.ranges[k].high = sample.values[k];
+    return out;
   }
 
-  // Names the first value that is not finite or whose low is above its high; the valves are
-  // checked by valid_for().
-  [[nodiscard]] constexpr Validation validate() const noexcept {
-    for (std::size_t k = 0; k < sample_fields<S>.size(); ++k) {
-      const S lo = low.*sample_fields<S>[k], hi = high.*sample_fields<S>[k];
-      if (!is_finite(lo) || !is_finite(hi))
-        return reject(Status::not_finite, sample_field_names[k].data());
-      if (lo > hi) return reject(Status::out_of_range, sample_field_names[k].data());
+  // Sets (or adds) the range of `name`; false for an unknown name (spread unchanged).
+  [[nodiscard]] bool set(std::string_view name, S low, S high) {
+    if (!resolve_spread<S>(name)) return false;
+    for (SpreadRange<S>& r : ranges) {
+      if (r.name == name) {
+        r.low = low;
+        r.high = high;
+        return true;
+      }
+    }
+    ranges.push_back({std::string(name), low, high});
+    return true;
+  }
+
+  [[nodiscard]] const SpreadRange<S>* find(std::string_view name) const {
+    for (const SpreadRange<S>& r : ranges)
+      if (r.name == name) return &r;
+    return nullptr;
+  }
+
+  // Names the first value that is unknown, not finite or whose low is above its high; the valves
+  // are checked by valid_for().
+  [[nodiscard]] Validation validate() const {
+    for (const SpreadRange<S>& r : ranges) {
+      const auto resolved = resolve_spread<S>(r.name);
+      if (!resolved) return reject(Status::not_supported, "spread name");
+      const char* label = resolved->name.data();
+      if (!is_finite(r.low) || !is_finite(r.high)) return reject(Status::not_finite, label);
+      if (r.low > r.high) return reject(Status::out_of_range, label);
     }
     return {};
   }
 
   // validate(), then the two extreme valves (each value monotone in its field, so every sample
   // lies between them) by ValveParams::validate(), which names the valve's field.
-  [[nodiscard]] Validation valid_for(const ValveParams<S>& nominal) const noexcept {
-    if (const Validation v = validate(); !v) return v;
-    if (const Validation v = sampled_valve(nominal, low).validate(); !v) return v;
-    return sampled_valve(nominal, high).validate();
+  [[nodiscard]] Validation valid_for(const ValveParams<S>& base) const;
+
+  [[nodiscard]] ValveSample<S> lows() const {
+    ValveSample<S> s;
+    for (const SpreadRange<S>& r : ranges) s.values.push_back(r.low);
+    return s;
+  }
+  [[nodiscard]] ValveSample<S> highs() const {
+    ValveSample<S> s;
+    for (const SpreadRange<S>& r : ranges) s.values.push_back(r.high);
+    return s;
   }
 };
 
-// Sets the range of the value named `name` (sample_field_names); an unknown name gives
-// Status::not_supported and leaves the spread unchanged.
+// The sample's value of `name`, or nothing.
 template <std::floating_point S>
-[[nodiscard]] constexpr Status set_range(MonteCarloSpread<S>& spread, std::string_view name, S low,
-                                         S high) noexcept {
-  for (std::size_t k = 0; k < sample_fields<S>.size(); ++k) {
-    if (sample_field_names[k] != name) continue;
-    spread.low.*sample_fields<S>[k] = low;
-    spread.high.*sample_fields<S>[k] = high;
-    return Status::ok;
+[[nodiscard]] std::optional<S> sample_value(const MonteCarloSpread<S>& spread,
+                                            const ValveSample<S>& s, std::string_view name) {
+  for (std::size_t k = 0; k < spread.ranges.size() && k < s.values.size(); ++k)
+    if (spread.ranges[k].name == name) return s.values[k];
+  return std::nullopt;
+}
+
+// The sample's dp in bar (the base valve's when the spread does not name it).
+template <std::floating_point S>
+[[nodiscard]] S sample_pressure_bar(const MonteCarloSpread<S>& spread, const ValveSample<S>& s,
+                                    const ValveParams<S>& base) {
+  if (const auto bar = sample_value(spread, s, "pressure_bar")) return *bar;
+  if (const auto pa = sample_value(spread, s, "flow.pressure_drop_pa")) return *pa / S(1e5);
+  return base.flow.pressure_drop_pa / S(1e5);
+}
+
+// `base` with the sample's values: fields set first (in the spread's order), then the factors.
+template <std::floating_point S>
+[[nodiscard]] ValveParams<S> sampled_valve(const ValveParams<S>& base,
+                                           const MonteCarloSpread<S>& spread,
+                                           const ValveSample<S>& s) {
+  ValveParams<S> v = base;
+  const std::size_t n = std::min(spread.ranges.size(), s.values.size());
+  for (int pass = 0; pass < 2; ++pass) {
+    for (std::size_t k = 0; k < n; ++k) {
+      const auto r = resolve_spread<S>(spread.ranges[k].name);
+      if (!r) continue;
+      const S x = s.values[k];
+      const bool factor = r->action != SpreadAction::set && r->action != SpreadAction::pressure_bar;
+      if (factor != (pass == 1)) continue;
+      switch (r->action) {
+        case SpreadAction::set:
+          if (S* field = valve_number(v, r->path)) *field = x;
+          break;
+        case SpreadAction::pressure_bar:
+          v.flow.pressure_drop_pa = x * S(1e5);
+          break;
+        case SpreadAction::friction_scale:
+          v.friction.coulomb_n *= x;
+          v.friction.stiction_n *= x;
+          v.friction.viscous_n_s_per_m *= x;
+          break;
+        case SpreadAction::mass_scale:
+          v.spool.mass_kg *= x;
+          v.spool.natural_frequency_hz /= std::sqrt(x);  // K = m (2 pi f_o)^2 kept
+          break;
+        case SpreadAction::spring_scale:
+          v.spool.natural_frequency_hz *= std::sqrt(x);  // K times x at the same mass
+          break;
+      }
+    }
   }
-  return Status::not_supported;
+  return v;
+}
+
+template <std::floating_point S>
+Validation MonteCarloSpread<S>::valid_for(const ValveParams<S>& base) const {
+  if (const Validation v = validate(); !v) return v;
+  if (const Validation v = sampled_valve(base, *this, lows()).validate(); !v) return v;
+  return sampled_valve(base, *this, highs()).validate();
 }
 
 // Sample `index` of the spread for `seed`: its own stream, so it depends on (seed, index) only,
-// never on the order or the number of workers.
+// never on the order, the number of workers or the shard.
 template <std::floating_point S>
 [[nodiscard]] ValveSample<S> draw_sample(const MonteCarloSpread<S>& spread, std::uint64_t seed,
                                          std::size_t index) {
   Noise<S> rng(stream_seed(experiment_seed(seed, "montecarlo sample"), index));
   ValveSample<S> s;
-  for (const auto field : sample_fields<S>) {
+  for (const SpreadRange<S>& r : spread.ranges) {
     const S u = rng.uniform();
-    s.*field = spread.low.*field + (spread.high.*field - spread.low.*field) * u;
+    s.values.push_back(r.low + (r.high - r.low) * u);
   }
   return s;
 }
 
 template <std::floating_point S>
 [[nodiscard]] std::vector<ValveSample<S>> draw_samples(const MonteCarloSpread<S>& spread,
-                                                       std::uint64_t seed, std::size_t count) {
+                                                       std::uint64_t seed, std::size_t count,
+                                                       std::size_t first = 0) {
   std::vector<ValveSample<S>> out;
   out.reserve(count);
-  for (std::size_t i = 0; i < count; ++i) out.push_back(draw_sample(spread, seed, i));
+  for (std::size_t i = 0; i < count; ++i) out.push_back(draw_sample(spread, seed, first + i));
   return out;
 }
 
@@ -145,14 +256,25 @@ template <std::floating_point S>
 // corner's index choosing the high end of the j-th of them.
 template <std::floating_point S>
 [[nodiscard]] std::vector<ValveSample<S>> corner_samples(const MonteCarloSpread<S>& spread) {
-  std::vector<S ValveSample<S>::*> free;
-  for (const auto field : sample_fields<S>)
-    if (spread.low.*field < spread.high.*field) free.push_back(field);
-  std::vector<ValveSample<S>> out(std::size_t{1} << free.size(), spread.low);
+  std::vector<std::size_t> free;
+  for (std::size_t k = 0; k < spread.ranges.size(); ++k)
+    if (spread.ranges[k].low < spread.ranges[k].high) free.push_back(k);
+  std::vector<ValveSample<S>> out(std::size_t{1} << free.size(), spread.lows());
   for (std::size_t c = 0; c < out.size(); ++c)
     for (std::size_t j = 0; j < free.size(); ++j)
-      if ((c >> j) & 1U) out[c].*free[j] = spread.high.*free[j];
+      if ((c >> j) & 1U) out[c].values[free[j]] = spread.ranges[free[j]].high;
   return out;
+}
+
+// The slice [first, first + count) of `total` samples that shard `k` of `n` (1-based) runs:
+// contiguous, disjoint, covering all.
+struct Shard {
+  std::size_t first = 0;
+  std::size_t count = 0;
+};
+[[nodiscard]] constexpr Shard shard_slice(std::size_t total, std::size_t k, std::size_t n) noexcept {
+  const std::size_t lo = total * (k - 1) / n, hi = total * k / n;
+  return {lo, hi - lo};
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -213,16 +335,29 @@ struct MonteCarloRun {
   return run;
 }
 
-// Runs the plan on every sample, the controller `kind` designed for `nominal` at the sample's dp;
-// the experiments of all runs share one pool of `workers` threads, and on_run_done(done, total)
-// is called (under a lock) as each run completes. Results depend on (samples, seed) only.
+// The plant of every run is `base` with the sample's values (sampled_valve). The controller is
+// designed once from `design` (a drive as shipped: it never learns the sampled valve, dp
+// included) or, with nullopt, from each sample's own plant valve (the per-sample design, for
+// comparison).
+template <std::floating_point S>
+struct MonteCarloStudy {
+  ControllerKind kind = ControllerKind::digital;
+  ValveParams<S> base{};
+  MonteCarloSpread<S> spread{};
+  std::optional<ValveParams<S>> design = ValveParams<S>{};
+};
+
+// Runs the plan on every sample; the experiments of all runs share one pool of `workers`
+// threads, and on_run_done(done, total) is called (under a lock) as each run completes. Results
+// depend on (study, samples, seed) only.
 template <std::floating_point S, class OnRunDone>
 [[nodiscard]] std::vector<MonteCarloRun> run_monte_carlo(const MonteCarloPlan& plan,
-                                                         ControllerKind kind,
-                                                         const ValveParams<S>& nominal,
+                                                         const MonteCarloStudy<S>& study,
                                                          std::span<const ValveSample<S>> samples,
                                                          std::uint64_t seed, unsigned workers,
                                                          OnRunDone&& on_run_done) {
+  const ControllerKind kind = study.kind;
+  const ValveParams<S>& nominal = study.base;
   const std::size_t n_time = plan.experiments.size();
   const std::size_t n_freq = plan.sweep_frequencies_hz.size();
   const std::size_t per_run = n_time + plan.sweeps.size() * n_freq;
@@ -249,7 +384,7 @@ template <std::floating_point S, class OnRunDone>
 
   // A run's rows and verdicts once its last task is in: the sweeps' delay from their experiment.
   const auto finish = [&](std::size_t i) {
-    const double bar = double(samples[i].pressure_bar);
+    const double bar = double(sample_pressure_bar(study.spread, samples[i], nominal));
     std::vector<Row> rows;
     for (std::size_t e = 0; e < n_time; ++e)
       rows.push_back({kind, bar, std::string(plan.experiments[e].name),
@@ -273,27 +408,25 @@ template <std::floating_point S, class OnRunDone>
   parallel_for(samples.size() * per_run, workers, [&](std::size_t n) {
     const std::size_t i = n / per_run, t = order[n % per_run];
     const ValveSample<S>& sample = samples[i];
-    const ValveParams<S> design = nominal.at_pressure_bar(sample.pressure_bar);
-    const ValveParams<S> valve = sampled_valve(nominal, sample);
-    const double bar = double(sample.pressure_bar);
+    const ValveParams<S> valve = sampled_valve(nominal, study.spread, sample);
+    const ValveParams<S> design = study.design ? *study.design : valve;
+    const double bar = double(sample_pressure_bar(study.spread, sample, nominal));
     if (t < n_time) {
       const ExperimentSpec& spec = plan.experiments[t];
       const ExperimentSetup<S> e{
           valve,
           Reference<S>::from_stroke(spec.waveform, S(spec.stroke), S(spec.frequency_hz),
                                     valve.spool.max_position_m),
-          S(spec.duration_s), report_noise_seed(seed, bar, spec.name)};
-      const Trace<S> trace =
-          with_controller(kind, design, [&](auto& c) { return run_closed_loop(c, e); });
+          S(spec.duration_s), report_noise_seed(seed, bar, spec.name), design};
+      const Trace<S> trace = run_experiment(kind, e);
       time_metrics[i * n_time + t] = analyse_run(trace, e.reference, valve.tick_s).metrics;
     } else {
       const std::size_t s = (t - n_time) / n_freq, k = (t - n_time) % n_freq;
       const SweepSpec& spec = plan.sweeps[s];
       const auto e = frequency_point_setup(
           valve, S(spec.stroke), S(plan.sweep_frequencies_hz[k]),
-          report_noise_seed(seed, bar, std::string(spec.name) + " " + std::to_string(k)));
-      const Trace<S> trace =
-          with_controller(kind, design, [&](auto& c) { return run_closed_loop(c, e); });
+          report_noise_seed(seed, bar, std::string(spec.name) + " " + std::to_string(k)), design);
+      const Trace<S> trace = run_experiment(kind, e);
       points[(i * plan.sweeps.size() + s) * n_freq + k] = measure_frequency_point(trace, e);
     }
     if (remaining[i].fetch_sub(1) == 1) finish(i);
@@ -354,10 +487,10 @@ struct MonteCarloSummary {
 // Output.
 
 template <std::floating_point S>
-void write_sample(JsonWriter& json, const ValveSample<S>& s) {
+void write_sample(JsonWriter& json, const MonteCarloSpread<S>& spread, const ValveSample<S>& s) {
   json.begin_object();
-  for (std::size_t k = 0; k < sample_fields<S>.size(); ++k)
-    json.key(sample_field_names[k]).value(double(s.*sample_fields<S>[k]));
+  for (std::size_t k = 0; k < spread.ranges.size() && k < s.values.size(); ++k)
+    json.key(spread.ranges[k].name).value(double(s.values[k]));
   json.end_object();
 }
 
@@ -396,22 +529,20 @@ void write_sample(JsonWriter& json, const ValveSample<S>& s) {
 // montecarlo.json: `extra` fields first, then spread {field: [low, high]}, sweep_frequencies_hz,
 // summary [{id, label, experiment, metric, bound, limit, met, runs, pass_rate, worst_value,
 // worst_run}], all_met, all_pass_rate, runs [{index, sample, all_met, results [{id, value, met}],
-// experiments {name: metrics}}].
+// experiments {name: metrics}}]; run i is sample first_index + i of the study.
 template <std::floating_point S, class Extra>
 [[nodiscard]] std::string monte_carlo_json(const MonteCarloSpread<S>& spread,
                                            const MonteCarloPlan& plan,
                                            std::span<const ValveSample<S>> samples,
                                            std::span<const MonteCarloRun> runs,
-                                           const MonteCarloSummary& summary, Extra&& extra) {
+                                           const MonteCarloSummary& summary, Extra&& extra,
+                                           std::size_t first_index = 0) {
   JsonWriter json;
   json.begin_object();
   extra(json);
   json.key("spread").begin_object();
-  for (std::size_t k = 0; k < sample_fields<S>.size(); ++k) {
-    json.key(sample_field_names[k]).begin_array();
-    json.value(double(spread.low.*sample_fields<S>[k]));
-    json.value(double(spread.high.*sample_fields<S>[k])).end_array();
-  }
+  for (const SpreadRange<S>& r : spread.ranges)
+    json.key(r.name).begin_array().value(double(r.low)).value(double(r.high)).end_array();
   json.end_object();
   json.key("sweep_frequencies_hz").numbers(plan.sweep_frequencies_hz);
   json.key("summary").begin_array();
@@ -426,7 +557,7 @@ template <std::floating_point S, class Extra>
     json.key("worst_value").value(s.worst_value);
     json.key("worst_run");
     if (s.runs > 0)
-      json.value(static_cast<double>(s.worst_run));
+      json.value(static_cast<double>(first_index + s.worst_run));
     else
       json.null();
     json.end_object();
@@ -439,8 +570,8 @@ template <std::floating_point S, class Extra>
                  : 0.0);
   json.key("runs").begin_array();
   for (std::size_t i = 0; i < runs.size() && i < samples.size(); ++i) {
-    json.begin_object().key("index").value(static_cast<double>(i)).key("sample");
-    write_sample(json, samples[i]);
+    json.begin_object().key("index").value(static_cast<double>(first_index + i)).key("sample");
+    write_sample(json, spread, samples[i]);
     json.key("all_met").value(runs[i].all_met);
     json.key("results").begin_array();
     for (std::size_t k = 0; k < requirements.size(); ++k) {

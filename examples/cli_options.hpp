@@ -1,0 +1,243 @@
+// Option handling shared by the ehvalve tools, on CLI11: strict number validators that name the
+// option and the value as typed, the plant and design valve options, bounds on simulated time,
+// output directories that appear only complete, and the one-line error convention.
+#pragma once
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <system_error>
+#include <vector>
+
+#include <ehvalve/plant/valve_params.hpp>
+
+#include "valve_file.hpp"
+
+namespace ehvalve::cli {
+
+namespace fs = std::filesystem;
+
+// Prints "tool: message" on stderr and returns the exit status for bad input.
+inline int fail(std::string_view tool, std::string_view message) {
+  std::fprintf(stderr, "%.*s: %.*s\n", static_cast<int>(tool.size()), tool.data(),
+               static_cast<int>(message.size()), message.data());
+  return 2;
+}
+
+// A number for messages and tables: 6 significant digits by default.
+[[nodiscard]] inline std::string format(double v, int digits = 6) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.*g", digits, v);
+  return buffer;
+}
+
+// The whole token as a finite number, or nothing ("1e-3" yes; "1e-3x", "nan", "inf", "" no).
+[[nodiscard]] inline std::optional<double> parse_number(std::string_view text) {
+  double v = 0;
+  const char* end = text.data() + text.size();
+  const auto [ptr, ec] = std::from_chars(text.data(), end, v);
+  if (ec != std::errc() || ptr != end || !std::isfinite(v)) return std::nullopt;
+  return v;
+}
+
+// A real number in [low, high] ((low, high] with low_open); CLI11 reports
+// "--option: value V is outside ..." with V as typed.
+[[nodiscard]] inline CLI::Validator real(double low, double high, bool low_open = false,
+                                         std::string_view unit = "") {
+  const std::string range = std::string(low_open ? "(" : "[") + format(low) + ", " + format(high) +
+                            "]" + (unit.empty() ? "" : " ") + std::string(unit);
+  return CLI::Validator(
+      [=](std::string& text) -> std::string {
+        const auto v = parse_number(text);
+        if (!v) return "value " + text + " is not a finite number";
+        if ((low_open ? !(*v > low) : !(*v >= low)) || *v > high)
+          return "value " + text + " is outside " + range;
+        return {};
+      },
+      range);
+}
+
+// A whole number in [low, high], written as digits.
+[[nodiscard]] inline CLI::Validator whole(std::uint64_t low, std::uint64_t high) {
+  const std::string range = "[" + std::to_string(low) + ", " + std::to_string(high) + "]";
+  return CLI::Validator(
+      [=](std::string& text) -> std::string {
+        std::uint64_t v = 0;
+        const char* end = text.data() + text.size();
+        const auto [ptr, ec] = std::from_chars(text.data(), end, v);
+        if (ec != std::errc() || ptr != end) return "value " + text + " is not a whole number";
+        if (v < low || v > high) return "value " + text + " is outside " + range;
+        return {};
+      },
+      "integer in " + range);
+}
+
+// The value of an option as typed (for messages about combinations).
+[[nodiscard]] inline std::string typed(const CLI::Option* o) {
+  return o->get_name() + " " + (o->results().empty() ? std::string() : o->results().back());
+}
+
+// ---------------------------------------------------------------------------------------------
+// The plant valve and the design valve.
+
+struct ValveOptions {
+  std::string valve_file, design_file;
+  double pressure_bar = 20, design_pressure_bar = 20;
+  unsigned substeps = 20;
+  CLI::Option* pressure = nullptr;
+  CLI::Option* design_pressure = nullptr;
+  CLI::Option* substeps_option = nullptr;
+
+  void add(CLI::App& app, bool monte_carlo = false) {
+    app.add_option("--valve", valve_file,
+                   monte_carlo ? "the base valve the spread acts on (JSON, ehvalve-design valve "
+                                 "--json shows every field); default the nominal valve"
+                               : "the simulated valve, a JSON valve file (ehvalve-design valve "
+                                 "--json shows every field); default the nominal valve")
+        ->check(CLI::ExistingFile);
+    app.add_option("--design-valve", design_file,
+                   "the valve the controller is designed from (what the drive knows); default "
+                   "the nominal valve, not the plant")
+        ->check(CLI::ExistingFile);
+    if (!monte_carlo)
+      pressure = app.add_option("--pressure-bar", pressure_bar,
+                                "the plant's pressure drop dp, bar; default the valve's (20)")
+                     ->check(real(0, 500, false, "bar"));
+    design_pressure =
+        app.add_option("--design-pressure-bar", design_pressure_bar,
+                       monte_carlo ? "the dp the design assumes, bar; default the design valve's "
+                                     "(the sampled dp stays unknown to it)"
+                                   : "the dp the design assumes, bar; default the plant's (a drive "
+                                     "configured for its system's pressure)")
+            ->check(real(0, 500, false, "bar"));
+    substeps_option = app.add_option("--substeps", substeps,
+                                     "plant steps per control tick, default the valve's (20: 5 us)")
+                          ->check(whole(1, 1000));
+  }
+
+  // The plant and the design valve: files over the nominal valve, then the options.
+  [[nodiscard]] bool resolve(ValveParams<double>& plant, ValveParams<double>& design,
+                             std::string& error, bool monte_carlo = false) const {
+    plant = {};
+    design = {};
+    if (!valve_file.empty() && !read_valve_file(valve_file, plant, error)) return false;
+    std::vector<std::string> design_given;
+    if (!design_file.empty() && !read_valve_file(design_file, design, error, &design_given))
+      return false;
+    if (pressure != nullptr && pressure->count() > 0) plant.flow.pressure_drop_pa = pressure_bar * 1e5;
+    if (substeps_option->count() > 0) plant.substeps = substeps;
+    const bool design_file_sets_dp =
+        std::find(design_given.begin(), design_given.end(), "flow.pressure_drop_pa") !=
+        design_given.end();
+    if (design_pressure->count() > 0)
+      design.flow.pressure_drop_pa = design_pressure_bar * 1e5;
+    else if (!monte_carlo && !design_file_sets_dp)
+      design.flow.pressure_drop_pa = plant.flow.pressure_drop_pa;
+    // The loop timing is the plant's (the drive knows its own tick).
+    design.tick_s = plant.tick_s;
+    design.substeps = plant.substeps;
+    if (const Validation v = plant.validate(); !v) {
+      error = "plant valve: " + validation_text(plant, v);
+      return false;
+    }
+    if (const Validation v = design.validate(); !v) {
+      error = "design valve: " + validation_text(design, v);
+      return false;
+    }
+    return true;
+  }
+};
+
+// The ticks of `duration_s` at `tick_s`, or an error naming `what` when it exceeds the bound
+// (before anything is allocated: a trace holds 64 bytes per tick, its CSV about 100).
+inline constexpr double max_run_ticks = 2e6;
+
+[[nodiscard]] inline bool check_ticks(double duration_s, double tick_s, std::string_view what,
+                                      std::string& error) {
+  const double ticks = duration_s / tick_s;
+  if (!(ticks <= max_run_ticks)) {
+    error = std::string(what) + " needs " + format(duration_s) + " s of simulation (" +
+            format(ticks, 3) + " ticks), above the " + format(max_run_ticks, 3) + "-tick bound";
+    return false;
+  }
+  return true;
+}
+
+// ---------------------------------------------------------------------------------------------
+// An output directory that appears complete or not at all: the files are written into a
+// staging directory beside it, which replaces it on commit(); on failure (or an exception)
+// the staging directory and any parent created for it are removed.
+
+class StagedDirectory {
+ public:
+  StagedDirectory() = default;
+  StagedDirectory(const StagedDirectory&) = delete;
+  StagedDirectory& operator=(const StagedDirectory&) = delete;
+  ~StagedDirectory() { discard(); }
+
+  [[nodiscard]] bool open(const fs::path& final_dir, std::string& error) {
+    final_ = final_dir.lexically_normal();
+    if (final_.filename().empty()) final_ = final_.parent_path();
+    std::error_code ec;
+    if (fs::exists(final_, ec) && !fs::is_directory(final_, ec)) {
+      error = "--out " + final_dir.string() + " exists and is not a directory";
+      return false;
+    }
+    fs::path parent = final_.has_parent_path() ? final_.parent_path() : fs::path(".");
+    for (fs::path p = parent; !p.empty() && !fs::exists(p, ec); p = p.parent_path()) created_ = p;
+    fs::create_directories(parent, ec);
+    const std::string tag = std::to_string(::getpid());
+    staging_ = parent / ("." + final_.filename().string() + ".tmp-" + tag);
+    fs::remove_all(staging_, ec);
+    if (!fs::create_directory(staging_, ec)) {
+      error = "--out " + final_dir.string() + ": cannot create a directory in " + parent.string();
+      discard();
+      return false;
+    }
+    return true;
+  }
+
+  // Where to write now.
+  [[nodiscard]] const fs::path& path() const noexcept { return staging_; }
+  // Where the files will be.
+  [[nodiscard]] const fs::path& final_path() const noexcept { return final_; }
+
+  [[nodiscard]] bool commit(std::string& error) {
+    std::error_code ec;
+    const fs::path old = staging_.parent_path() /
+                         ("." + final_.filename().string() + ".old-" + std::to_string(::getpid()));
+    const bool had = fs::exists(final_, ec);
+    if (had) fs::rename(final_, old, ec);
+    if (!ec) fs::rename(staging_, final_, ec);
+    if (ec) {
+      if (had && fs::exists(old)) fs::rename(old, final_, ec);
+      error = "cannot move the output into " + final_.string();
+      return false;
+    }
+    fs::remove_all(old, ec);
+    committed_ = true;
+    return true;
+  }
+
+ private:
+  void discard() noexcept {
+    if (committed_ || staging_.empty()) return;
+    std::error_code ec;
+    fs::remove_all(staging_, ec);
+    if (!created_.empty()) fs::remove_all(created_, ec);
+    staging_.clear();
+  }
+
+  fs::path final_, staging_, created_;
+  bool committed_ = false;
+};
+
+}  // namespace ehvalve::cli

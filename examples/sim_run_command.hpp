@@ -1,0 +1,141 @@
+// `ehvalve-sim run`: one closed-loop run of a valve from rest at the hydraulic zero, trace.csv and
+// metrics.json.
+#pragma once
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <ehvalve/sim/experiments.hpp>
+#include <ehvalve/sim/faults.hpp>
+
+#include "sim_common.hpp"
+
+namespace ehvalve::cli {
+
+inline constexpr const char* run_footer = R"(
+The plant is --valve (default the nominal valve); the controller is designed from --design-valve
+(default the NOMINAL valve: a drive knows its datasheet, not the valve it is fitted to).
+Outputs, written to a staging directory that replaces DIR only when complete:
+  DIR/trace.csv     t_s, r_m, x_m, y_m, i_ref_a, i_a, v_m_per_s, peak_speed_m_per_s, one row per tick
+  DIR/metrics.json  the options, plant_valve and design_valve (every field, SI), delay_s,
+                    residual_max_m, residual_rms_m (eq. 8), residual_eq9_max_m, slew_rate_m_per_s
+                    (10-90 %), transit_10_90_s, peak_velocity_m_per_s, x_min_m, x_max_m,
+                    i_ref_min_a, i_ref_max_a (true position; null where the metric does not apply
+                    to the shape), delay_at_search_bound, the same on the measured position under
+                    "measured"; with --fault also faults, fault_detected_s, transitions
+                    [{t_s, from, to, fault}], final_state and fault.
+Faults (digital controller only, run under control/supervisor.hpp's supervisor): sensor-nan,
+sensor-open, sensor-stuck, pressure-step:BAR, friction-x10, current-limit:A, each @TIME in s and
+optionally +DURATION in s (permanent otherwise).
+)";
+
+struct RunCommand {
+  ControllerKind kind = ControllerKind::digital;
+  std::string reference;
+  double stroke = 0, frequency = 10, duration = 0;
+  std::uint64_t seed = 1;
+  std::vector<std::string> faults;
+  std::string out;
+  ValveOptions valves;
+  CLI::Option *frequency_option = nullptr, *duration_option = nullptr;
+
+  void add(CLI::App& app) {
+    CLI::App* c = app.add_subcommand("run", "one closed-loop run: trace.csv and metrics.json");
+    c->footer(run_footer);
+    add_controller(*c, kind);
+    c->add_option("--reference", reference, "square, triangle, sine (each from its upward start) or step")
+        ->required()
+        ->check(CLI::IsMember({"square", "triangle", "sine", "step"}));
+    c->add_option("--stroke", stroke, "amplitude as a fraction P of X_max (2 P X_max peak to peak)")
+        ->required()
+        ->check(real(0, 1, true));
+    frequency_option = c->add_option("--frequency", frequency,
+                                     "Hz, below the loop's Nyquist limit (required unless step)")
+                           ->check(real(0, 1e6, true, "Hz"));
+    duration_option = c->add_option("--duration", duration, "s; default max(0.5 s, 5 periods)")
+                          ->check(real(0, 200, true, "s"));
+    valves.add(*c);
+    c->add_option("--seed", seed, "plant noise seed, default 1")->check(whole(0, 1ULL << 53));
+    c->add_option("--fault", faults, "KIND@TIME[+DUR] ... faults injected (see below)");
+    c->add_option("--out", out, "output directory")->required();
+    c->callback([this] { result = run(); });
+  }
+
+  int result = 0;
+
+  [[nodiscard]] int run() const {
+    const auto started = std::chrono::steady_clock::now();
+    std::string error;
+    Waveform waveform{};
+    if (parse_waveform(reference, waveform) != Status::ok) return fail(sim_tool, "--reference " + reference);
+    const bool step = waveform == Waveform::step;
+    if (step && frequency_option->count() > 0)
+      return fail(sim_tool, typed(frequency_option) + " has no meaning with --reference step");
+    if (!step && frequency_option->count() == 0)
+      return fail(sim_tool, "--frequency is required for --reference " + reference);
+    ValveParams<double> plant, design;
+    if (!valves.resolve(plant, design, error)) return fail(sim_tool, error);
+    if (!step && !below_nyquist(frequency_option, frequency, plant.tick_s, error))
+      return fail(sim_tool, error);
+    std::vector<FaultSpec> specs;
+    for (const std::string& f : faults)
+      if (!parse_fault(f, specs.emplace_back(), error)) return fail(sim_tool, "--fault: " + error);
+    if (!specs.empty() && kind != ControllerKind::digital)
+      return fail(sim_tool, "--fault: the supervisor wraps the digital controller; use --controller digital");
+    const double run_s = duration_option->count() > 0 ? duration : std::max(0.5, step ? 0.5 : 5 / frequency);
+    if (!check_ticks(run_s, plant.tick_s,
+                     duration_option->count() > 0 ? typed(duration_option)
+                                                  : "5 periods of " + typed(frequency_option) +
+                                                        " (give --duration)",
+                     error))
+      return fail(sim_tool, error);
+    StagedDirectory dir;
+    if (!dir.open(out, error)) return fail(sim_tool, error);
+
+    const ExperimentSetup<double> e{plant, run_reference(waveform, stroke, frequency, plant), run_s,
+                                    seed, design};
+    const std::optional<FaultedRun<double>> faulted =
+        specs.empty() ? std::nullopt
+                      : std::optional(run_faulted_experiment(e, std::span<const FaultSpec>(specs)));
+    const Trace<double> trace = faulted ? faulted->trace : run_experiment(kind, e);
+    const double loop_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    const auto truth = analyse_run(trace, e.reference, plant.tick_s);
+    const auto seen = analyse_run(trace, e.reference, plant.tick_s, PositionSource::measured);
+    JsonWriter json;
+    json.begin_object().key("controller").value(to_string(kind)).key("reference").value(to_string(waveform));
+    json.key("stroke").value(stroke).key("frequency_hz").value(step ? std::optional<double>() : frequency);
+    json.key("duration_s").value(run_s).key("pressure_bar").value(plant.flow.pressure_drop_pa / 1e5);
+    json.key("design_pressure_bar").value(design.flow.pressure_drop_pa / 1e5);
+    json.key("substeps").value(static_cast<double>(plant.substeps)).key("seed").value(static_cast<double>(seed));
+    write_valves(json, plant, &design);
+    write_metrics(json, truth.metrics);
+    if (faulted) write_fault_fields(json, std::span<const FaultSpec>(specs), *faulted);
+    json.key("measured").begin_object();
+    write_metrics(json, seen.metrics);
+    json.end_object().end_object();
+    if (!write_file_atomically(dir.path() / "trace.csv", trace_csv(trace), error) ||
+        !write_file_atomically(dir.path() / "metrics.json", json.str() + "\n", error) ||
+        !dir.commit(error))
+      return fail(sim_tool, error) - 1;
+    const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    std::printf("%s %s %g %% stroke: delay %s ms%s, max |eta| %s um, slew %s m/s -> %s\n", to_string(kind),
+                to_string(waveform), stroke * 100, shown(truth.metrics, "delay_s", 1e3).c_str(),
+                find_metric(truth.metrics, "delay_at_search_bound").value_or(0) > 0.5 ? " (at the search bound)" : "",
+                shown(truth.metrics, "residual_max_m", 1e6).c_str(),
+                shown(truth.metrics, "slew_rate_m_per_s", 1).c_str(), dir.final_path().string().c_str());
+    if (faulted) {
+      std::printf("faults: detected at %s s, %zu transitions, final state %s (fault %s)\n",
+                  faulted->detected_s ? format(*faulted->detected_s, 6).c_str() : "n/a",
+                  faulted->transitions.size(), to_string(faulted->final_state), to_string(faulted->fault));
+    }
+    std::fprintf(stderr, "%s run: %.3g s simulated in %.3f s (loop %.3f s, analysis and files %.3f s)\n",
+                 sim_tool.data(), run_s, total_s, loop_s, total_s - loop_s);
+    return 0;
+  }
+};
+
+}  // namespace ehvalve::cli

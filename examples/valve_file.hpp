@@ -1,0 +1,177 @@
+// Valve files of the tools: JSON mirroring ValveParams (nested objects with its field names, SI
+// units), read and written through sim/valve_fields.hpp's table. A file may give only some
+// fields; the others keep the valve it is read over (the nominal one). Tools only: the firmware
+// headers never see nlohmann-json.
+#pragma once
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <ehvalve/plant/valve_params.hpp>
+#include <ehvalve/sim/valve_fields.hpp>
+
+namespace ehvalve::cli {
+
+using Json = nlohmann::ordered_json;
+
+namespace valve_file_detail {
+
+[[nodiscard]] inline std::string joined(std::string_view prefix, std::string_view key) {
+  return prefix.empty() ? std::string(key) : std::string(prefix) + "." + std::string(key);
+}
+
+// Some field's path starts with "prefix.": prefix names an object of the file.
+[[nodiscard]] inline bool is_object_path(std::string_view prefix) {
+  for (const ValveField<double>& f : valve_fields<double>())
+    if (f.path.size() > prefix.size() && f.path.starts_with(prefix) && f.path[prefix.size()] == '.')
+      return true;
+  return false;
+}
+
+[[nodiscard]] inline bool read_object(const Json& object, std::string_view prefix,
+                                      ValveParams<double>& valve, std::string& error,
+                                      std::vector<std::string>* given) {
+  for (const auto& [key, value] : object.items()) {
+    const std::string path = joined(prefix, key);
+    if (value.is_object()) {
+      if (!is_object_path(path)) {
+        error = "unknown key " + path + " (ehvalve-design valve --json lists every key)";
+        return false;
+      }
+      if (!read_object(value, path, valve, error, given)) return false;
+      continue;
+    }
+    const ValveField<double>* f = find_valve_field<double>(path);
+    if (f == nullptr) {
+      error = is_object_path(path)
+                  ? path + " = " + value.dump() + ": expected an object"
+                  : "unknown key " + path + " (ehvalve-design valve --json lists every key)";
+      return false;
+    }
+    const auto is_real = [](const Json& j) { return j.is_number(); };
+    switch (f->kind) {
+      case FieldKind::number:
+        if (!is_real(value)) {
+          error = path + " = " + value.dump() + ": expected a number (SI units)";
+          return false;
+        }
+        f->number(valve) = value.get<double>();
+        break;
+      case FieldKind::count:
+        if (!value.is_number_unsigned() ||
+            value.get<unsigned long long>() > std::numeric_limits<unsigned>::max()) {
+          error = path + " = " + value.dump() + ": expected a whole number";
+          return false;
+        }
+        f->count(valve) = static_cast<unsigned>(value.get<unsigned long long>());
+        break;
+      case FieldKind::numbers: {
+        bool ok = value.is_array() && value.size() == f->size;
+        for (std::size_t k = 0; ok && k < f->size; ++k) ok = is_real(value[k]);
+        if (!ok) {
+          error = path + " = " + value.dump() + ": expected an array of " +
+                  std::to_string(f->size) + " numbers";
+          return false;
+        }
+        for (std::size_t k = 0; k < f->size; ++k) f->numbers(valve)[k] = value[k].get<double>();
+        break;
+      }
+    }
+    if (given != nullptr) given->push_back(path);
+  }
+  return true;
+}
+
+}  // namespace valve_file_detail
+
+// The value of field `path` as JSON text (for messages), "?" for an unknown path.
+[[nodiscard]] inline std::string field_text(const ValveParams<double>& valve, std::string_view path) {
+  ValveParams<double> v = valve;
+  const ValveField<double>* f = find_valve_field<double>(path);
+  if (f == nullptr) return "?";
+  if (f->kind == FieldKind::count) return std::to_string(f->count(v));
+  if (f->kind == FieldKind::number) return Json(f->number(v)).dump();
+  Json a = Json::array();
+  for (std::size_t k = 0; k < f->size; ++k) a.push_back(f->numbers(v)[k]);
+  return a.dump();
+}
+
+// "friction.coulomb_n = -1 is out of range" for a failed ValveParams::validate().
+[[nodiscard]] inline std::string validation_text(const ValveParams<double>& valve, Validation v) {
+  return std::string(v.field) + " = " + field_text(valve, v.field) + " is " + to_string(v.status);
+}
+
+// `valve` with the fields given in JSON `text` (`source` names it in messages), validated; the
+// key paths given are appended to `given`.
+[[nodiscard]] inline bool parse_valve_json(std::string_view text, std::string_view source,
+                                           ValveParams<double>& valve, std::string& error,
+                                           std::vector<std::string>* given = nullptr) {
+  const std::string where = "valve file " + std::string(source) + ": ";
+  Json j;
+  try {
+    j = Json::parse(text);
+  } catch (const Json::exception& e) {
+    error = where + e.what();
+    return false;
+  }
+  if (!j.is_object()) {
+    error = where + "expected a JSON object with the fields of ValveParams";
+    return false;
+  }
+  ValveParams<double> v = valve;
+  if (!valve_file_detail::read_object(j, "", v, error, given)) {
+    error = where + error;
+    return false;
+  }
+  if (const Validation ok = v.validate(); !ok) {
+    error = where + validation_text(v, ok);
+    return false;
+  }
+  valve = v;
+  return true;
+}
+
+// Reads file `path` over `valve` (the fields it does not give stay), validated.
+[[nodiscard]] inline bool read_valve_file(const std::string& path, ValveParams<double>& valve,
+                                          std::string& error,
+                                          std::vector<std::string>* given = nullptr) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    error = "valve file " + path + ": cannot be read";
+    return false;
+  }
+  std::ostringstream text;
+  text << in.rdbuf();
+  return parse_valve_json(text.str(), path, valve, error, given);
+}
+
+// Every field of `valve`, nested by key path, SI units.
+[[nodiscard]] inline Json valve_json(const ValveParams<double>& valve) {
+  ValveParams<double> v = valve;
+  Json out = Json::object();
+  for (const ValveField<double>& f : valve_fields<double>()) {
+    Json* node = &out;
+    std::string_view rest = f.path;
+    for (std::size_t dot = rest.find('.'); dot != std::string_view::npos; dot = rest.find('.')) {
+      node = &(*node)[std::string(rest.substr(0, dot))];
+      rest = rest.substr(dot + 1);
+    }
+    Json& leaf = (*node)[std::string(rest)];
+    if (f.kind == FieldKind::number) {
+      leaf = f.number(v);
+    } else if (f.kind == FieldKind::count) {
+      leaf = f.count(v);
+    } else {
+      leaf = Json::array();
+      for (std::size_t k = 0; k < f.size; ++k) leaf.push_back(f.numbers(v)[k]);
+    }
+  }
+  return out;
+}
+
+}  // namespace ehvalve::cli

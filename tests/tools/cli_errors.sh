@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# Every bad input of issue 11 item 5 (and the valve file's): exactly one line on stderr, a
+# non-zero exit, nothing left under the output path. Usage: cli_errors.sh SIM DESIGN
+set -u
+sim=$1 design=$2
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+failures=0 cases=0
+expect_error() {  # expect_error DESCRIPTION COMMAND...
+  local what=$1; shift
+  cases=$((cases + 1))
+  rm -rf "$work/out"
+  "$@" >"$work/stdout" 2>"$work/stderr"
+  local rc=$? lines
+  lines=$(wc -l <"$work/stderr")
+  if [[ $rc -eq 0 || $lines -ne 1 || -e $work/out ]]; then
+    echo "FAIL $what: exit $rc, $lines stderr lines, out $( [[ -e $work/out ]] && echo left || echo absent )"
+    sed 's/^/  | /' "$work/stderr" | head -5
+    failures=$((failures + 1))
+  else
+    echo "ok   $what: $(cat "$work/stderr")"
+  fi
+}
+run=("$sim" run --controller digital --reference triangle --stroke 0.5)
+expect_error "tiny frequency" "${run[@]}" --frequency 1e-300 --out "$work/out"
+expect_error "small frequency" "${run[@]}" --frequency 1e-6 --out "$work/out"
+expect_error "0.01 Hz, 500 s" "${run[@]}" --frequency 0.01 --out "$work/out"
+expect_error "at Nyquist" "${run[@]}" --frequency 5000 --out "$work/out"
+expect_error "above Nyquist" "${run[@]}" --frequency 7000 --duration 0.1 --out "$work/out"
+expect_error "nan stroke" "${run[@]}" --frequency 10 --stroke nan --out "$work/out"
+expect_error "duration too long" "${run[@]}" --frequency 10 --duration 1e300 --out "$work/out"
+expect_error "substeps 1000 x long" "${run[@]}" --frequency 10 --substeps 0 --out "$work/out"
+expect_error "frequency with step" "$sim" run --controller digital --reference step --stroke 0.4 --frequency 10 --out "$work/out"
+expect_error "unknown option" "${run[@]}" --frequency 10 --frobnicate --out "$work/out"
+expect_error "unknown controller" "$sim" run --controller pid --reference sine --stroke 0.1 --frequency 10 --out "$work/out"
+expect_error "missing valve file" "${run[@]}" --frequency 10 --valve "$work/none.json" --out "$work/out"
+echo '{"friction": {"coulomb_n": -1}}' >"$work/neg.json"
+expect_error "valve value rejected" "${run[@]}" --frequency 10 --valve "$work/neg.json" --out "$work/out"
+echo '{"friction": {"colomb_n": 1}}' >"$work/typo.json"
+expect_error "valve unknown key" "${run[@]}" --frequency 10 --valve "$work/typo.json" --out "$work/out"
+echo '{"friction": {"coulomb_n": "1"}}' >"$work/type.json"
+expect_error "valve wrong type" "${run[@]}" --frequency 10 --design-valve "$work/type.json" --out "$work/out"
+echo '{"friction": ' >"$work/broken.json"
+expect_error "valve not JSON" "${run[@]}" --frequency 10 --valve "$work/broken.json" --out "$work/out"
+expect_error "bode fmax at Nyquist" "$sim" bode --controller digital --stroke 0.05 --fmax 5000 --out "$work/out"
+expect_error "bode fmin tiny" "$sim" bode --controller digital --stroke 0.05 --fmin 1e-9 --out "$work/out"
+expect_error "bode too long" "$sim" bode --controller digital --stroke 0.05 --fmin 0.1 --fmax 0.2 --points 1000 --out "$work/out"
+mc=("$sim" montecarlo --out "$work/out")
+expect_error "corners with runs" "${mc[@]}" --corners --runs 4
+expect_error "spread given twice" "${mc[@]}" --runs 1 --spread friction_scale=1:2 --spread friction_scale=1
+expect_error "spread unknown" "${mc[@]}" --runs 1 --spread friction=1:2
+expect_error "spread not finite" "${mc[@]}" --runs 1 --spread friction_scale=1:nan
+expect_error "spread breaks the valve" "${mc[@]}" --runs 1 --spread friction.coulomb_n=0.5:1
+expect_error "design per sample with design valve" "${mc[@]}" --runs 1 --design-per-sample --design-valve "$work/neg.json"
+expect_error "bad shard" "${mc[@]}" --runs 4 --shard 3/2
+expect_error "corners too many" "${mc[@]}" --corners --spread current.jitter_a=0:0.002 --spread sensor.bias_v=0:0.01 --spread flow.lap_m=0:1e-4 --spread sensor.bandwidth_hz=400:600 --spread spool.mass_kg=0.09:0.11 --spread flow.area_gradient_m=2e-3:3e-3
+expect_error "runs too many" "${mc[@]}" --runs 1e9
+expect_error "design: freq 1e308" "$design" controller --controller digital --freq 1e308
+expect_error "design: pressure for analog" "$design" controller --controller analog --pressure-bar 30
+expect_error "design: valve typo" "$design" valve --valve "$work/typo.json"
+expect_error "no subcommand" "$sim"
+echo "$((cases - failures)) passed, $failures failed"
+[[ $failures -eq 0 ]]
