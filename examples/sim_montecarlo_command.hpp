@@ -251,7 +251,7 @@ struct MonteCarloCommand {
             valve, Reference<double>::from_stroke(spec.waveform, spec.stroke, spec.frequency_hz, valve.spool.max_position_m),
             spec.duration_s, report_noise_seed(seed, bar, spec.name), d};
         const std::string name = "run" + std::to_string(first + i) + "_" + std::string(spec.name) + ".csv";
-        if (!write_file_atomically(dir / "worst" / name, trace_csv(run_experiment(study.kind, e)), error)) return false;
+        if (!write_trace_csv_atomically(dir / "worst" / name, run_experiment(study.kind, e), error)) return false;
       }
     }
     return true;

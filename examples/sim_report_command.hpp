@@ -185,7 +185,7 @@ struct ReportCommand {
                     seen.metrics};
     const std::string id = std::string(to_string(j.controller)) + "_" +
                            pressure_tag(j.pressure_bar) + "_" + std::string(j.spec->name);
-    bool ok = write_file_atomically(dir.path() / "traces" / (id + ".csv"), trace_csv(trace), errors[i]);
+    bool ok = write_trace_csv_atomically(dir.path() / "traces" / (id + ".csv"), trace, errors[i]);
     if (ok && j.spec->spectrum) {
       const auto psd = [&](const std::vector<double>& eta) {
         return welch_psd(std::span<const double>(eta), valve.tick_s, residual_psd_segment);

@@ -7,6 +7,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <ehvalve/sim/experiments.hpp>
@@ -40,6 +41,7 @@ struct RunCommand {
   std::uint64_t seed = 1;
   std::vector<std::string> faults;
   std::string out;
+  bool timing = false;
   ValveOptions valves;
   CLI::Option *frequency_option = nullptr, *duration_option = nullptr;
 
@@ -62,6 +64,7 @@ struct RunCommand {
     c->add_option("--seed", seed, "plant noise seed, default 1")->check(whole(0, 1ULL << 53));
     c->add_option("--fault", faults, "KIND@TIME[+DUR] ... faults injected (see below)");
     c->add_option("--out", out, "output directory")->required();
+    c->add_flag("--timing", timing, "print the wall time of the loop and of the rest on stderr");
     c->callback([this] { result = run(); });
   }
 
@@ -98,13 +101,21 @@ struct RunCommand {
 
     const ExperimentSetup<double> e{plant, run_reference(waveform, stroke, frequency, plant), run_s,
                                     seed, design};
-    const std::optional<FaultedRun<double>> faulted =
+    std::optional<FaultedRun<double>> faulted =
         specs.empty() ? std::nullopt
                       : std::optional(run_faulted_experiment(e, std::span<const FaultSpec>(specs)));
-    const Trace<double> trace = faulted ? faulted->trace : run_experiment(kind, e);
+    const Trace<double> trace = faulted ? std::move(faulted->trace) : run_experiment(kind, e);
     const double loop_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    // The CSV is written on a second thread while the two analyses run.
+    std::string csv_error;
+    bool csv_ok = false;
+    std::thread writer([&] { csv_ok = write_trace_csv_atomically(dir.path() / "trace.csv", trace, csv_error); });
+    RunAnalysis<double> seen;
+    std::thread measured([&] { seen = analyse_run(trace, e.reference, plant.tick_s, PositionSource::measured); });
     const auto truth = analyse_run(trace, e.reference, plant.tick_s);
-    const auto seen = analyse_run(trace, e.reference, plant.tick_s, PositionSource::measured);
+    measured.join();
+    writer.join();
+    if (!csv_ok) return fail(sim_tool, csv_error) - 1;
     JsonWriter json;
     json.begin_object().key("controller").value(to_string(kind)).key("reference").value(to_string(waveform));
     json.key("stroke").value(stroke).key("frequency_hz").value(step ? std::optional<double>() : frequency);
@@ -117,8 +128,7 @@ struct RunCommand {
     json.key("measured").begin_object();
     write_metrics(json, seen.metrics);
     json.end_object().end_object();
-    if (!write_file_atomically(dir.path() / "trace.csv", trace_csv(trace), error) ||
-        !write_file_atomically(dir.path() / "metrics.json", json.str() + "\n", error) ||
+    if (!write_file_atomically(dir.path() / "metrics.json", json.str() + "\n", error) ||
         !dir.commit(error))
       return fail(sim_tool, error) - 1;
     const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
@@ -132,8 +142,9 @@ struct RunCommand {
                   faulted->detected_s ? format(*faulted->detected_s, 6).c_str() : "n/a",
                   faulted->transitions.size(), to_string(faulted->final_state), to_string(faulted->fault));
     }
-    std::fprintf(stderr, "%s run: %.3g s simulated in %.3f s (loop %.3f s, analysis and files %.3f s)\n",
-                 sim_tool.data(), run_s, total_s, loop_s, total_s - loop_s);
+    if (timing)
+      std::fprintf(stderr, "%s run: %.3g s simulated in %.3f s (loop %.3f s, analysis and files %.3f s)\n",
+                   sim_tool.data(), run_s, total_s, loop_s, total_s - loop_s);
     return 0;
   }
 };

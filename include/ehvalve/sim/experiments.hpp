@@ -420,25 +420,42 @@ inline constexpr std::array<std::string_view, 8> trace_columns = {
     "t_s", "r_m", "x_m", "y_m", "i_ref_a", "i_a", "v_m_per_s", "peak_speed_m_per_s"};
 
 // One header row (trace_columns) and one row per tick.
+namespace experiments_detail {
+// Formats rows [first, last) of `trace` into `p` (room for 16 characters per number) and returns
+// the end: std::to_chars, 9 significant digits, at most 15 characters and a separator each.
 template <std::floating_point S>
-[[nodiscard]] std::string trace_csv(const Trace<S>& trace) {
+char* trace_rows(const Trace<S>& trace, std::size_t first, std::size_t last, char* p) {
+  constexpr std::size_t cell = 16;
+  const std::vector<S>* columns[] = {
+      &trace.t_s,     &trace.r_m, &trace.x_m,       &trace.y_m,
+      &trace.i_ref_a, &trace.i_a, &trace.v_m_per_s, &trace.peak_speed_m_per_s};
+  for (std::size_t k = first; k < last; ++k) {
+    for (std::size_t c = 0; c < trace_columns.size(); ++c) {
+      p = std::to_chars(p, p + cell - 1, double((*columns[c])[k]), std::chars_format::general, 9).ptr;
+      *p++ = c + 1 < trace_columns.size() ? ',' : '\n';
+    }
+  }
+  return p;
+}
+
+[[nodiscard]] inline std::string trace_header() {
   std::string out;
-  out.reserve(96 * (trace.size() + 1));
   for (std::size_t c = 0; c < trace_columns.size(); ++c) {
     if (c > 0) out += ',';
     out += trace_columns[c];
   }
-  out += '\n';
-  const std::vector<S>* columns[] = {
-      &trace.t_s,     &trace.r_m, &trace.x_m,       &trace.y_m,
-      &trace.i_ref_a, &trace.i_a, &trace.v_m_per_s, &trace.peak_speed_m_per_s};
-  for (std::size_t k = 0; k < trace.size(); ++k) {
-    for (std::size_t c = 0; c < trace_columns.size(); ++c) {
-      if (c > 0) out += ',';
-      experiments_detail::append_number(out, double((*columns[c])[k]));
-    }
-    out += '\n';
-  }
+  return out + '\n';
+}
+}  // namespace experiments_detail
+
+// One header row (trace_columns) and one row per tick.
+template <std::floating_point S>
+[[nodiscard]] std::string trace_csv(const Trace<S>& trace) {
+  std::string out = experiments_detail::trace_header();
+  const std::size_t header = out.size();
+  out.resize(header + trace.size() * trace_columns.size() * 16);
+  char* end = experiments_detail::trace_rows(trace, 0, trace.size(), out.data() + header);
+  out.resize(static_cast<std::size_t>(end - out.data()));
   return out;
 }
 
@@ -481,6 +498,34 @@ template <std::floating_point S>
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);
   if (ec) {
+    std::filesystem::remove(tmp, ec);
+    error = "cannot write " + path.string();
+    return false;
+  }
+  return true;
+}
+
+// trace_csv(trace) written as write_file_atomically would, formatted block by block into a
+// fixed buffer (the CSV is never whole in memory).
+template <std::floating_point S>
+[[nodiscard]] bool write_trace_csv_atomically(const std::filesystem::path& path, const Trace<S>& trace,
+                                              std::string& error) {
+  const std::filesystem::path tmp = path.parent_path() / (".tmp-" + path.filename().string());
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  bool ok = f != nullptr;
+  const std::string header = experiments_detail::trace_header();
+  if (ok) ok = std::fwrite(header.data(), 1, header.size(), f) == header.size();
+  constexpr std::size_t rows = 512;
+  std::vector<char> buffer(rows * trace_columns.size() * 16);
+  for (std::size_t k = 0; ok && k < trace.size(); k += rows) {
+    const char* end = experiments_detail::trace_rows(trace, k, std::min(trace.size(), k + rows), buffer.data());
+    const auto n = static_cast<std::size_t>(end - buffer.data());
+    ok = std::fwrite(buffer.data(), 1, n, f) == n;
+  }
+  if (f != nullptr) ok = std::fclose(f) == 0 && ok;
+  std::error_code ec;
+  if (ok) std::filesystem::rename(tmp, path, ec);
+  if (!ok || ec) {
     std::filesystem::remove(tmp, ec);
     error = "cannot write " + path.string();
     return false;
