@@ -287,3 +287,50 @@ TEST_CASE("files are written whole or not at all; a directory that cannot be mad
   CHECK_FALSE(fs::exists(dir / "missing"));
   fs::remove_all(dir);
 }
+
+TEST_CASE("the controller is designed from the design valve, the nominal one by default",
+          "[experiments]") {
+  ValveParams<double> plant;
+  plant.friction.coulomb_n *= 2;
+  plant.friction.stiction_n *= 2;
+  ExperimentSetup<double> e{plant, Reference<double>::from_stroke(Waveform::triangle, 0.7, 10, 1.25e-3), 0.05, 3};
+  const Trace<double> nominal_design = run_experiment(ControllerKind::digital, e);
+  PositionController<double, 4> by_hand = make_digital_controller(ValveParams<double>{});
+  CHECK(run_closed_loop(by_hand, e).i_ref_a == nominal_design.i_ref_a);
+  e.design = plant;
+  const Trace<double> own_design = run_experiment(ControllerKind::digital, e);
+  PositionController<double, 4> exact = make_digital_controller(plant);
+  CHECK(run_closed_loop(exact, e).i_ref_a == own_design.i_ref_a);
+  CHECK(own_design.i_ref_a != nominal_design.i_ref_a);
+  // The loop timing is the plant's whatever the design valve says.
+  e.design.tick_s = 1e-3;
+  e.design.substeps = 3;
+  CHECK(e.design_for_loop().tick_s == Approx(plant.tick_s));
+  CHECK(e.design_for_loop().substeps == plant.substeps);
+}
+
+TEST_CASE("a delay at the edge of the search interval is not met; a band without a point is n/a",
+          "[experiments]") {
+  const Requirement& delay = requirements[0];
+  const Row inside{ControllerKind::digital, 20, "triangle_100", {{"delay_s", 1e-3}, {"delay_at_search_bound", 0.0, true}}, {}};
+  const Row edge{ControllerKind::digital, 20, "triangle_100", {{"delay_s", 0.0}, {"delay_at_search_bound", 1.0, true}}, {}};
+  CHECK(evaluate(delay, &inside).met);
+  const Verdict v = evaluate(delay, &edge);
+  CHECK_FALSE(v.met);
+  CHECK(v.at_bound);
+  const std::vector<Row> rows = {edge};
+  CHECK(requirements_table(rows, all_controllers, report_pressures_bar).find("not met (at bound)") != std::string::npos);
+  // A record that lags by more than the search interval: the fit sits on its edge.
+  const auto ref = Reference<double>::from_stroke(Waveform::triangle, 0.7, 10, 1.25e-3);
+  const Metrics late = analyse_run(delayed_copy(ref, 5000, 150, 1e-4), ref, 1e-4).metrics;
+  CHECK(*find_metric(late, "delay_at_search_bound") > 0.5);
+  const Metrics fine = analyse_run(delayed_copy(ref, 5000, 30, 1e-4), ref, 1e-4).metrics;
+  CHECK(*find_metric(fine, "delay_at_search_bound") < 0.5);
+
+  Sweep<double> above;  // every point above the 100 Hz band
+  for (const double f : {150.0, 200.0}) above.points.push_back({Status::ok, f, 1.0, -10.0});
+  above.delay_s = 1e-3;
+  const Metrics m = sweep_metrics(above);
+  CHECK_FALSE(find_metric(m, "max_magnitude_deviation_db").has_value());
+  CHECK_FALSE(find_metric(m, "delay_like").has_value());
+}

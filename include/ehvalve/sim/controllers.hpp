@@ -1,0 +1,125 @@
+// The controller catalogue of the simulations: the analogue PIDD² (SPEC §3), its Tustin
+// conversion and the EMC digital controller (SPEC §4.4) behind one seam, each built from the valve
+// it is designed for, and their feedback transfer functions. Host-side.
+#pragma once
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <charconv>
+#include <cmath>
+#include <complex>
+#include <concepts>
+#include <cstdint>
+#include <cstdio>
+#include <ehvalve/control/analog_pidd2.hpp>
+#include <ehvalve/control/tustin_pidd2.hpp>
+#include <ehvalve/design/analog_design.hpp>
+#include <ehvalve/design/digital_response.hpp>
+#include <ehvalve/design/gain_design.hpp>
+#include <ehvalve/plant/valve.hpp>
+#include <ehvalve/sim/closed_loop.hpp>
+#include <ehvalve/sim/json.hpp>
+#include <ehvalve/sim/metrics.hpp>
+#include <ehvalve/sim/reference.hpp>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <system_error>
+#include <thread>
+#include <type_traits>
+#include <vector>
+
+namespace ehvalve {
+
+// ---------------------------------------------------------------------------------------------
+// The controllers: analogue PIDD² (SPEC §3), its Tustin conversion and the EMC digital
+// controller (SPEC §4.4), each built for a given valve.
+
+enum class ControllerKind : std::uint8_t { analog, tustin, digital };
+
+inline constexpr std::array<ControllerKind, 3> all_controllers = {
+    ControllerKind::analog, ControllerKind::tustin, ControllerKind::digital};
+
+[[nodiscard]] constexpr const char* to_string(ControllerKind kind) noexcept {
+  switch (kind) {
+    case ControllerKind::analog:
+      return "analog";
+    case ControllerKind::tustin:
+      return "tustin";
+    case ControllerKind::digital:
+      return "digital";
+  }
+  return "unknown";
+}
+
+// Reads "analog", "tustin" or "digital"; an unknown name gives Status::not_supported.
+[[nodiscard]] constexpr Status parse_controller(std::string_view name,
+                                                ControllerKind& kind) noexcept {
+  for (const ControllerKind k : all_controllers) {
+    if (name == to_string(k)) {
+      kind = k;
+      return Status::ok;
+    }
+  }
+  return Status::not_supported;
+}
+
+// The analogue design (Table 1 and design/analog_design.hpp's time constants) with the valve's
+// I_0, I_max and nominal sensor K_s, b_0.
+template <std::floating_point S>
+[[nodiscard]] AnalogPidd2Params<S> analog_params_for(const ValveParams<S>& valve) noexcept {
+  AnalogPidd2Params<S> p;
+  p.bias_current_a = valve.spool.bias_current_a;
+  p.max_current_a = valve.current.max_current_a;
+  p.sensor_gain_v_per_m = valve.sensor.gain_v_per_m;
+  p.sensor_bias_v = valve.sensor.bias_v;
+  return p;
+}
+
+// The same design converted at the valve's tick.
+template <std::floating_point S>
+[[nodiscard]] TustinPidd2Params<S> tustin_params_for(const ValveParams<S>& valve) noexcept {
+  TustinPidd2Params<S> p;
+  p.analog = analog_params_for(valve);
+  p.tick_s = valve.tick_s;
+  return p;
+}
+
+// The seam: builds controller `kind` from `valve`, the valve the controller is DESIGNED for (the
+// digital one by design/gain_design.hpp's factory; never pass the simulated plant unless the
+// drive is meant to know it exactly), and returns f(controller&); f is called with each type.
+template <std::floating_point S, class F>
+[[nodiscard]] std::invoke_result_t<F, AnalogPidd2<S>&> with_controller(ControllerKind kind,
+                                                                       const ValveParams<S>& valve,
+                                                                       F&& f) {
+  if (kind == ControllerKind::analog) {
+    AnalogPidd2<S> c(analog_params_for(valve), valve.step_s());
+    return f(c);
+  }
+  if (kind == ControllerKind::tustin) {
+    TustinPidd2<S> c(tustin_params_for(valve));
+    return f(c);
+  }
+  PositionController<S, 4> c = make_digital_controller(valve);
+  return f(c);
+}
+
+// The feedback transfer function -dI_ref/dV_m of controller `kind` (Fig. 6, SPEC §4.4), A/V, K_p
+// or K_dp at the outer slope; nothing for the sampled controllers at or above the Nyquist
+// frequency.
+template <std::floating_point S>
+[[nodiscard]] std::optional<std::complex<S>> feedback_response(ControllerKind kind,
+                                                               const ValveParams<S>& valve,
+                                                               S frequency_hz) {
+  if (kind == ControllerKind::analog)
+    return analog_feedback_response(analog_params_for(valve), frequency_hz);
+  if (!(frequency_hz * valve.tick_s < S(0.5))) return std::nullopt;
+  if (kind == ControllerKind::tustin)
+    return tustin_feedback_response(tustin_params_for(valve), frequency_hz);
+  return digital_feedback_response(make_digital_controller_params(valve), frequency_hz);
+}
+
+}  // namespace ehvalve

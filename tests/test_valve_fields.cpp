@@ -1,0 +1,100 @@
+// The valve's field table (sim/valve_fields.hpp) and the tools' valve files built on it
+// (examples/valve_file.hpp): every field once, reached by its key path, named as validate() names
+// it; files round-trip, fill from the nominal valve and reject bad keys, types and values.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <ehvalve/sim/valve_fields.hpp>
+#include <set>
+#include <string>
+
+#include "../examples/valve_file.hpp"
+
+using namespace ehvalve;
+
+TEMPLATE_TEST_CASE("every real field is reached by its key path and validate() names it there",
+                   "[valve_fields]", float, double) {
+  using S = TestType;
+  std::set<std::string_view> paths;
+  std::size_t reals = 0;
+  for (const ValveField<S>& f : valve_fields<S>()) {
+    CHECK(paths.insert(f.path).second);  // once
+    if (f.kind == FieldKind::count) continue;
+    for (std::size_t k = 0; k < (f.kind == FieldKind::numbers ? f.size : 1); ++k) {
+      ValveParams<S> v;
+      S& x = f.kind == FieldKind::number ? f.number(v) : f.numbers(v)[k];
+      x = std::numeric_limits<S>::quiet_NaN();
+      const Validation bad = v.validate();
+      INFO(f.path);
+      if (f.path == "sensor.saturation_v") {
+        // validate() meets it first as sensor.bias_v's bound (|b_0| <= V_m,max).
+        CHECK(std::string_view(bad.field) == "sensor.bias_v");
+      } else {
+        CHECK(bad.status == Status::not_finite);
+        CHECK(std::string_view(bad.field) == f.path);
+      }
+      std::string element(f.path);
+      if (f.kind == FieldKind::numbers) {
+        element += '[';
+        element += std::to_string(k);
+        element += ']';
+      }
+      CHECK(valve_number(v, element) == &x);
+      ++reals;
+    }
+  }
+  CHECK(reals == 35);  // 32 numbers and the 3 ripple harmonics: every rule of validate()
+  ValveParams<S> v;
+  CHECK(valve_number(v, "friction") == nullptr);
+  CHECK(valve_number(v, "substeps") == nullptr);
+  CHECK(valve_number(v, "sensor.ripple_amplitude_v") == nullptr);
+  CHECK(valve_number(v, "sensor.ripple_amplitude_v[3]") == nullptr);
+  CHECK(valve_number(v, "friction.coulomb_n[0]") == nullptr);
+}
+
+TEST_CASE("a valve file round-trips, fills from the nominal valve and names what it rejects",
+          "[valve_fields]") {
+  ValveParams<double> mine;
+  mine.friction.coulomb_n = 1.0;
+  mine.friction.stiction_n = 1.6;
+  mine.hysteresis.dead_band_width_a = 0.4;
+  mine.flow.pressure_drop_pa = 50e5;
+  mine.substeps = 10;
+  mine.sensor.ripple_amplitude_v[2] = 2e-3;
+  ValveParams<double> back;
+  std::string error;
+  REQUIRE(cli::parse_valve_json(cli::valve_json(mine).dump(), "t", back, error));
+  for (const ValveField<double>& f : valve_fields<double>())
+    CHECK(cli::field_text(back, f.path) == cli::field_text(mine, f.path));
+
+  ValveParams<double> partial;
+  std::vector<std::string> given;
+  REQUIRE(cli::parse_valve_json(R"({"friction": {"coulomb_n": 0.7}})", "t", partial, error, &given));
+  CHECK(partial.friction.coulomb_n == Approx(0.7));
+  CHECK(partial.friction.stiction_n == Approx(ValveParams<double>{}.friction.stiction_n));
+  CHECK(given == std::vector<std::string>{"friction.coulomb_n"});
+
+  const auto rejected = [&](const char* text) {
+    ValveParams<double> v;
+    const bool ok = cli::parse_valve_json(text, "f.json", v, error);
+    CHECK(error.find('\n') == std::string::npos);
+    return !ok && error.starts_with("valve file f.json: ");
+  };
+  CHECK(rejected(R"({"friction": {"colomb_n": 1}})"));
+  CHECK(error.find("unknown key friction.colomb_n") != std::string::npos);
+  CHECK(rejected(R"({"frction": {"coulomb_n": 1}})"));
+  CHECK(error.find("unknown key frction") != std::string::npos);
+  CHECK(rejected(R"({"friction": 1})"));
+  CHECK(error.find("friction = 1: expected an object") != std::string::npos);
+  CHECK(rejected(R"({"friction": {"coulomb_n": "1"}})"));
+  CHECK(error.find("friction.coulomb_n = \"1\": expected a number") != std::string::npos);
+  CHECK(rejected(R"({"substeps": -3})"));
+  CHECK(error.find("substeps = -3: expected a whole number") != std::string::npos);
+  CHECK(rejected(R"({"sensor": {"ripple_amplitude_v": [1, 2]}})"));
+  CHECK(error.find("expected an array of 3 numbers") != std::string::npos);
+  CHECK(rejected(R"({"friction": {"coulomb_n": 2}})"));  // above the nominal stiction 0.8
+  CHECK(error.find("friction.stiction_n = 0.8 is out of range") != std::string::npos);
+  CHECK(rejected(R"({"current": {"delay_s": -1e-3}})"));
+  CHECK(error.find("current.delay_s = -0.001 is out of range") != std::string::npos);
+  CHECK(rejected("[1, 2]"));
+  CHECK(rejected("{"));
+}
