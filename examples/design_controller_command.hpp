@@ -19,11 +19,11 @@ namespace ehvalve::cli {
 
 inline constexpr const char* controller_help = R"(usage: ehvalve-design controller --controller analog|tustin|digital [options]
 
-The feedback transfer function K = -dI_ref/dV_m of a position controller (Fig. 6, SPEC.md §4.4),
-in A/V, with K_p / K_dp linearised at their outer slope, for the nominal valve of SPEC.md §8:
-  analog    the analogue PIDD² of eq. 10 (SPEC §3), continuous time;
+The feedback transfer function K = -dI_ref/dV_m of a position controller (Fig. 6),
+in A/V, with K_p / K_dp linearised at their outer slope, for the nominal valve (plant/valve_params.hpp) or --valve FILE:
+  analog    the analogue PIDD² of eq. 10, continuous time;
   tustin    the same discretised at T by Tustin (the traditional conversion);
-  digital   the EMC digital controller (predictor + eq. 31 law, SPEC §4.1-4.3), as designed by
+  digital   the EMC digital controller (predictor + eq. 31 law), as designed by
             make_digital_controller for the valve at the given pressure.
 
   --controller C     analog, tustin or digital (required).

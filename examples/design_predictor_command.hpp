@@ -20,7 +20,7 @@ namespace ehvalve::cli {
 
 inline constexpr const char* predictor_help = R"(usage: ehvalve-design predictor --gamma G1 G2 G3 G4 [options]
 
-The EMC state predictor (SPEC.md §4.1-4.2, eqs. 13-30) designed from its complementary
+The EMC state predictor (eqs. 13-30) designed from its complementary
 eigenvalues gamma_k = 1 - lambda_k: gains, characteristic coefficients c_k, eigenvalues of the
 state matrix, peak gain, -3 dB bandwidth, f_v and the eq. 24 checks, both sides of the discrete
 Bode integral (eq. 25) and the responses V_px, V_pv, V_pa (eq. 23).
@@ -51,7 +51,7 @@ a double root splits numerically by about 1e-8.
 inline constexpr const char* bound_help = R"(usage: ehvalve-design bound [--vp-max V] [--alpha A] [--gamma G...] [--json]
 
 The smallest bandwidth ratio nu = f_v/f_max (f_v: |V_px| <= alpha above it, f_max = 1/(2T))
-that the discrete Bode integral allows for a design (SPEC.md §4.2, exact):
+that the discrete Bode integral allows for a design (eqs. 24-29, exact):
   nu >= (ln K_inf - ln alpha) / (ln V_p,max - ln alpha),  K_inf = c2 for the paper's order,
 beside the paper's heuristic of eq. 29, rho(nu) <= 1, which assumes K_inf ~ (pi nu)^2 (eq. 27)
 and does not depend on the design at all.
@@ -97,6 +97,13 @@ std::optional<PredictorDesign<double, N>> design_or_report(const std::vector<dou
     return std::nullopt;
   }
   std::copy(ld.begin(), ld.end(), free.begin());
+  // An eigenvalue 1 - gamma that rounds to 1 (or whose product term underflows) is a marginal
+  // design whose figures mean nothing.
+  for (const double x : g)
+    if (x > 0 && x < 1e-9) {
+      status = fail(tool, "--gamma value " + format(x, 17) + " is below 1e-9: the eigenvalue 1 - gamma is 1 in double precision");
+      return std::nullopt;
+    }
   const auto d = design_predictor<double, N>(g, free);
   if (d.ok()) return d;
   const std::string field = d.validation.field;
@@ -136,8 +143,8 @@ inline bool read_common(const Options& o, CommonInputs& in, int& status) {
     return false;
   }
   in.json = o.has("--json");
-  if (!(in.tick_s > 0.0)) {
-    status = fail(tool, "--tick value " + format(in.tick_s) + " must be positive (seconds)");
+  if (!(in.tick_s >= 1e-7 && in.tick_s <= 1.0)) {
+    status = fail(tool, "--tick value " + std::string(o.values("--tick").front()) + " is outside [1e-7, 1] s");
     return false;
   }
   const auto v = in.requirements.validate();
@@ -161,6 +168,13 @@ int report_predictor(const CommonInputs& in, const std::vector<double>& ld,
   const auto eig = predictor_eigenvalues(g);
   const auto check = check_eq24(d->c, in.tick_s, in.requirements);
   const auto bandwidth = predictor_bandwidth_3db_hz(d->c, in.tick_s);
+  // A design whose figures are not finite answers nothing (eq. 24 would "pass" on NaN).
+  bool finite = std::isfinite(check.peak.gain) && std::isfinite(g.beta) && std::isfinite(g.l_a) &&
+                std::isfinite(g.m_a);
+  for (const double c : d->c) finite = finite && std::isfinite(c);
+  if (!finite)
+    return fail(tool, "the design for --gamma " + join(in.gamma, " ") +
+                          " has non-finite coefficients or gains (an eigenvalue too small?)");
   const auto bode = predictor_bode_integral(d->c);
   std::vector<double> c_high_first(d->c.rbegin(), d->c.rend());
   std::vector<double> l_d(g.l_d.begin(), g.l_d.end()), m_d(g.m_d.begin(), g.m_d.end());
@@ -270,6 +284,9 @@ int report_bound(const CommonInputs& in) {
   const auto fv = predictor_attenuation_frequency_hz(d->c, in.tick_s, alpha);
   const double f_max = nyquist_frequency_hz(in.tick_s);
   const double nu_design = fv ? *fv / f_max : std::numeric_limits<double>::quiet_NaN();
+  if (!(nu_exact > 0 && nu_exact <= 1))
+    return fail(tool, "the bound nu >= " + format(nu_exact, 3) + " is not meaningful for --alpha " +
+                          format(alpha) + " and --vp-max " + format(vp) + " (it must lie in (0, 1])");
 
   if (in.json) {
     JsonWriter j;
@@ -286,7 +303,7 @@ int report_bound(const CommonInputs& in) {
   }
   std::printf("Bandwidth ratio nu = f_v/f_max for V_p,max %s, alpha %s, gamma %s\n", format(vp).c_str(),
               format(alpha).c_str(), join(in.gamma, " ").c_str());
-  std::printf("  exact bound (SPEC §4.2, eqs. 24-25)   nu >= %s   (K_inf = %s%s)\n", format(nu_exact, 4).c_str(),
+  std::printf("  exact bound (eqs. 24-25)             nu >= %s   (K_inf = %s%s)\n", format(nu_exact, 4).c_str(),
               format(k_infinity).c_str(), bode.minimum_phase ? " = c_{N-2}" : ", from the Bode integral: not minimum phase");
   std::printf("  paper's heuristic (eq. 29, rho <= 1)  nu >= %s   (assumes K_inf ~ (pi nu)^2, eq. 27)\n",
               nu_paper ? format(*nu_paper, 4).c_str() : "none in (0, 1]");
@@ -314,6 +331,8 @@ inline int run_predictor(std::span<char* const> args) {
   if (!detail::read_common(*o, in, status)) return status;
   if (in.gamma.empty()) return fail(detail::tool, "--gamma is required (see --help)");
   std::vector<double> ld, frequencies = detail::default_frequencies();
+  // The default frequencies stop at the tick's f_max.
+  std::erase_if(frequencies, [&](double f) { return f > nyquist_frequency_hz(in.tick_s); });
   if (!numbers(*o, "--ld", ld, error) || !numbers(*o, "--freq", frequencies, error))
     return fail(detail::tool, error);
   for (double f : frequencies)

@@ -15,7 +15,7 @@ namespace {
 using ehvalve::cli::Command;
 
 constexpr Command commands[] = {
-    {"predictor", "EMC state predictor from complementary eigenvalues (SPEC §4.2)",
+    {"predictor", "EMC state predictor from complementary eigenvalues (eqs. 13-30)",
      ehvalve::cli::predictor_help, ehvalve::cli::run_predictor},
     {"bound", "smallest bandwidth ratio f_v/f_max the Bode integral allows (eqs. 24-29)",
      ehvalve::cli::bound_help, ehvalve::cli::run_bound},

@@ -7,6 +7,19 @@ import multiprocessing
 import os
 import sys
 
+USAGE = "usage: plot_report.py DIR   (DIR written by `ehvalve-sim report --out DIR`; plots go to DIR/plots)"
+if len(sys.argv) == 2 and sys.argv[1] in ("-h", "--help"):
+    print(USAGE)
+    print(__doc__)
+    sys.exit(0)
+if len(sys.argv) != 2:
+    print(USAGE, file=sys.stderr)
+    sys.exit(2)
+if not os.path.isfile(os.path.join(sys.argv[1], "report.json")):
+    print(f"plot_report.py: {sys.argv[1]} holds no report.json (run ehvalve-sim report --out DIR first)",
+          file=sys.stderr)
+    sys.exit(2)
+
 try:
     import numpy as np
     import matplotlib
@@ -14,7 +27,8 @@ try:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 except ImportError as missing:
-    print(f"plot_report.py: {missing}", file=sys.stderr)
+    print(f"plot_report.py: {missing.name} is missing; install python3-numpy and python3-matplotlib "
+          "(bash tools/install-deps.sh)", file=sys.stderr)
     sys.exit(3)
 
 CONTROLLERS = ("analog", "tustin", "digital")

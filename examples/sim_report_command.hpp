@@ -252,7 +252,7 @@ struct ReportCommand {
     if (status == 0)
       std::printf("plots: %s\n", (dir.final_path() / "plots").string().c_str());
     else if (status == 3)
-      std::printf("plots: not drawn, matplotlib is missing; the data are in %s\n",
+      std::printf("plots: not drawn, numpy or matplotlib is missing (install python3-numpy python3-matplotlib); the data are in %s\n",
                   dir.final_path().string().c_str());
     else
       std::printf("plots: not drawn (%s %s exited with %d); the data are in %s\n",

@@ -96,6 +96,10 @@ struct RunCommand {
                                                         " (give --duration)",
                      error))
       return fail(sim_tool, error);
+    // The metrics of a periodic reference skip its first period and need a whole one after it.
+    if (!step && !(run_s * frequency >= 2))
+      return fail(sim_tool, typed(duration_option) + " holds no whole period after the first of " +
+                                typed(frequency_option) + " (at least " + format(2 / frequency) + " s)");
     StagedDirectory dir;
     if (!dir.open(out, error)) return fail(sim_tool, error);
 

@@ -58,6 +58,10 @@ expect_error "runs too many" "${mc[@]}" --runs 1e9
 expect_error "design: freq 1e308" "$design" controller --controller digital --freq 1e308
 expect_error "design: pressure for analog" "$design" controller --controller analog --pressure-bar 30
 expect_error "design: valve typo" "$design" valve --valve "$work/typo.json"
+expect_error "design: gamma 1e-300" "$design" predictor --gamma 1e-300 0.4 0.04 0.04
+expect_error "design: alpha near 1" "$design" bound --alpha 0.999999
+expect_error "design: tick 1e300" "$design" predictor --gamma 0.4 0.4 0.04 0.04 --tick 1e300
 expect_error "no subcommand" "$sim"
+expect_error "run: duration without a full period" "${run[@]}" --frequency 10 --duration 0.15 --out "$work/out"
 echo "$((cases - failures)) passed, $failures failed"
 [[ $failures -eq 0 ]]

@@ -247,7 +247,7 @@ void write_sample(JsonWriter& json, const MonteCarloSpread<S>& spread, const Val
 [[nodiscard]] inline std::string monte_carlo_table(const MonteCarloSummary& summary) {
   using experiments_detail::padded;
   constexpr std::size_t label_width = 52, cell = 12;
-  std::string out = padded("requirement (SPEC 5, Table 3)", label_width) + padded("met", cell) +
+  std::string out = padded("requirement (Table 3)", label_width) + padded("met", cell) +
                     padded("rate", cell) + padded("worst", cell) + "worst run\n";
   const auto rate = [](std::size_t met, std::size_t runs) {
     char buffer[32];

@@ -242,7 +242,7 @@ namespace experiments_detail {
                                                     std::span<const double> pressures_bar) {
   using experiments_detail::padded;
   constexpr std::size_t label_width = 52, cell_width = 14;
-  std::string out = experiments_detail::table_header("requirement (SPEC 5, Table 3)", label_width,
+  std::string out = experiments_detail::table_header("requirement (Table 3)", label_width,
                                                      cell_width, controllers, pressures_bar);
   for (const Requirement& req : requirements) {
     out += padded(req.label, label_width);
