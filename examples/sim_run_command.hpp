@@ -28,7 +28,9 @@ Outputs, written to a staging directory that replaces DIR only when complete:
                     i_ref_min_a, i_ref_max_a (true position; null where the metric does not apply
                     to the shape), delay_at_search_bound, the same on the measured position under
                     "measured"; with --fault also faults, fault_detected_s, transitions
-                    [{t_s, from, to, fault}], final_state and fault.
+                    [{t_s, from, to, fault}], final_state, fault, before_fault {metrics
+                    before the first onset}, recovered_s and after_recovery {metrics from one
+                    period after the last return to active; null when it does not recover}.
 Faults (digital controller only, run under control/supervisor.hpp's supervisor): sensor-nan,
 sensor-open, sensor-stuck, pressure-step:BAR, friction-x10, current-limit:A, each @TIME in s and
 optionally +DURATION in s (permanent otherwise).
@@ -128,7 +130,32 @@ struct RunCommand {
     json.key("substeps").value(static_cast<double>(plant.substeps)).key("seed").value(static_cast<double>(seed));
     write_valves(json, plant, &design);
     write_metrics(json, truth.metrics);
-    if (faulted) write_fault_fields(json, std::span<const FaultSpec>(specs), *faulted);
+    if (faulted) {
+      write_fault_fields(json, std::span<const FaultSpec>(specs), *faulted);
+      // The metrics before the first fault's onset, and after the last return to active at or
+      // after it (from one reference period on, so the loop has settled); null where empty.
+      double onset = run_s;
+      for (const FaultSpec& f : specs) onset = std::min(onset, f.time_s);
+      std::optional<double> recovered;
+      for (const Transition& t : faulted->transitions)
+        if (t.to == DeviceState::active && t.t_s >= onset) recovered = t.t_s;
+      if (recovered && faulted->final_state != DeviceState::active) recovered.reset();
+      const auto tick_at = [&](double t) { return static_cast<std::size_t>(std::max(0.0, std::floor(t / plant.tick_s))); };
+      json.key("before_fault").begin_object();
+      write_metrics(json, analyse_run(trace_slice(trace, 0, tick_at(onset)), e.reference, plant.tick_s).metrics);
+      json.end_object();
+      json.key("recovered_s").value(recovered);
+      json.key("after_recovery");
+      if (recovered) {
+        Reference<double> after = e.reference;
+        after.start_s = 0;  // the window opens one period after the recovery
+        json.begin_object();
+        write_metrics(json, analyse_run(trace_slice(trace, tick_at(*recovered), trace.size()), after, plant.tick_s).metrics);
+        json.end_object();
+      } else {
+        json.null();
+      }
+    }
     json.key("measured").begin_object();
     write_metrics(json, seen.metrics);
     json.end_object().end_object();

@@ -213,6 +213,27 @@ template <std::floating_point S>
   return out;
 }
 
+// Ticks [first, last) of a trace (clamped to its length), e.g. the part of a faulted run before
+// the fault or after the recovery.
+template <std::floating_point S>
+[[nodiscard]] Trace<S> trace_slice(const Trace<S>& t, std::size_t first, std::size_t last) {
+  Trace<S> out;
+  last = std::min(last, t.size());
+  first = std::min(first, last);
+  const auto cut = [&](const std::vector<S>& c) {
+    return std::vector<S>(c.begin() + static_cast<std::ptrdiff_t>(first), c.begin() + static_cast<std::ptrdiff_t>(last));
+  };
+  out.t_s = cut(t.t_s);
+  out.r_m = cut(t.r_m);
+  out.x_m = cut(t.x_m);
+  out.y_m = cut(t.y_m);
+  out.i_ref_a = cut(t.i_ref_a);
+  out.i_a = cut(t.i_a);
+  out.v_m_per_s = cut(t.v_m_per_s);
+  out.peak_speed_m_per_s = cut(t.peak_speed_m_per_s);
+  return out;
+}
+
 // ---------------------------------------------------------------------------------------------
 // Frequency sweeps (SPEC §5): one closed-loop run per frequency, the fundamental of x over r
 // fitted over whole periods after max(0.1 s, 3 periods).
