@@ -334,3 +334,25 @@ TEST_CASE("a delay at the edge of the search interval is not met; a band without
   CHECK_FALSE(find_metric(m, "max_magnitude_deviation_db").has_value());
   CHECK_FALSE(find_metric(m, "delay_like").has_value());
 }
+
+TEST_CASE("the nominal digital loop keeps the report's figures (bounds near them, not at the limits)",
+          "[experiments]") {
+  // The report's 70 % triangle and 50 % square at 20 bar, seeded as the report seeds them
+  // (README: delay 1.16 ms, max |eta| 12.9 um, RMS 3.78 um, slew 0.396 m/s).
+  const ValveParams<double> valve;
+  const auto run = [&](const ExperimentSpec& spec) {
+    const ExperimentSetup<double> e{
+        valve, Reference<double>::from_stroke(spec.waveform, spec.stroke, spec.frequency_hz, valve.spool.max_position_m),
+        spec.duration_s, report_noise_seed(1, 20, spec.name)};
+    return analyse_run(run_experiment(ControllerKind::digital, e), e.reference, valve.tick_s).metrics;
+  };
+  const Metrics triangle = run(report_experiments[1]);
+  const Metrics square = run(report_experiments[0]);
+  REQUIRE(report_experiments[1].name == "triangle_70");
+  REQUIRE(report_experiments[0].name == "square_50");
+  CHECK(*find_metric(triangle, "delay_s") == Approx(1.16e-3).epsilon(0.05));
+  CHECK(*find_metric(triangle, "residual_max_m") == Approx(12.9e-6).epsilon(0.08));
+  CHECK(*find_metric(triangle, "residual_rms_m") == Approx(3.78e-6).epsilon(0.08));
+  CHECK(*find_metric(triangle, "delay_at_search_bound") < 0.5);
+  CHECK(*find_metric(square, "slew_rate_m_per_s") == Approx(0.396).epsilon(0.05));
+}
