@@ -75,17 +75,19 @@ template <std::floating_point S>
   const auto count = static_cast<W>(n - fit.first);
   W best_cost = W(0), best_shift = W(0), best_offset = W(0);
   bool found = false;
+  // The window sums of x and of r shifted by m, by prefix sums: the means cost nothing per m.
+  std::vector<W> prefix(n + 1, W(0));
+  for (std::size_t k = 0; k < n; ++k) prefix[k + 1] = prefix[k] + W(reference_m[k]);
+  W sum_x = W(0);
+  for (std::size_t k = fit.first; k < n; ++k) sum_x += W(position_m[k]);
   // d_k(alpha) = a_k + alpha*b_k with a_k = x_k - r[k-m], b_k = r[k-m] - r[k-m-1].
   for (std::size_t m = 0; m <= intervals; ++m) {
     const W alpha_max = std::min(W(1), max_shift - static_cast<W>(m));
     if (alpha_max < W(0)) break;
-    W mean_a = W(0), mean_b = W(0);
-    for (std::size_t k = fit.first; k < n; ++k) {
-      mean_a += W(position_m[k]) - W(reference_m[k - m]);
-      mean_b += W(reference_m[k - m]) - W(reference_m[k - m - 1]);
-    }
-    mean_a /= count;
-    mean_b /= count;
+    const W sum_r = prefix[n - m] - prefix[fit.first - m];
+    W mean_a = (sum_x - sum_r) / count;
+    // b telescopes: the sum is r[n-1-m] - r[first-1-m].
+    W mean_b = (W(reference_m[n - 1 - m]) - W(reference_m[fit.first - 1 - m])) / count;
     W saa = W(0), sab = W(0), sbb = W(0);
     for (std::size_t k = fit.first; k < n; ++k) {
       const W a = W(position_m[k]) - W(reference_m[k - m]) - mean_a;
