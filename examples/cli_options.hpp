@@ -89,7 +89,7 @@ inline int fail(std::string_view tool, std::string_view message) {
 // The plant valve and the design valve.
 
 struct ValveOptions {
-  std::string valve_file, design_file;
+  std::string valve_file, design_file, current_loop;
   double pressure_bar = 20, design_pressure_bar = 20;
   unsigned substeps = 20;
   CLI::Option* pressure = nullptr;
@@ -118,6 +118,10 @@ struct ValveOptions {
                                    : "the dp the design assumes, bar; default the plant's (a drive "
                                      "configured for its system's pressure)")
             ->check(real(0, 500, false, "bar"));
+    app.add_option("--current-loop", current_loop,
+                   "the inner loop: regulated_coil (default: the coil under the drive's current "
+                   "regulator) or ideal (eq. 1's 0.2 ms delay, the paper's comparison)")
+        ->check(CLI::IsMember({"regulated_coil", "ideal"}));
     substeps_option = app.add_option("--substeps", substeps,
                                      "plant steps per control tick, default the valve's (20: 5 us)")
                           ->check(whole(1, 1000));
@@ -141,9 +145,14 @@ struct ValveOptions {
       design.flow.pressure_drop_pa = design_pressure_bar * 1e5;
     else if (!monte_carlo && !design_file_sets_dp)
       design.flow.pressure_drop_pa = plant.flow.pressure_drop_pa;
-    // The loop timing is the plant's (the drive knows its own tick).
+    // The loop timing is the plant's (the drive knows its own tick); the current regulator and
+    // the kind of inner loop are the drive's, so the plant runs the design valve's regulator.
     design.tick_s = plant.tick_s;
     design.substeps = plant.substeps;
+    if (!current_loop.empty())
+      plant.inner_loop = current_loop == "ideal" ? InnerLoop::ideal : InnerLoop::regulated_coil;
+    design.inner_loop = plant.inner_loop;
+    plant.regulator = design.regulator;
     if (const Validation v = plant.validate(); !v) {
       error = "plant valve: " + validation_text(plant, v);
       return false;

@@ -28,6 +28,7 @@ inline CLI::Option* add_controller(CLI::App& app, ControllerKind& kind, bool req
 // "plant_valve" and "design_valve": every field of both, SI, nested as in a valve file.
 inline void write_valves(JsonWriter& json, const ValveParams<double>& plant,
                          const ValveParams<double>* design) {
+  json.key("current_loop").value(plant.inner_loop == InnerLoop::ideal ? "ideal" : "regulated_coil");
   json.key("plant_valve").raw(valve_json(plant).dump());
   json.key("design_valve");
   if (design != nullptr)

@@ -338,7 +338,8 @@ TEST_CASE("a delay at the edge of the search interval is not met; a band without
 TEST_CASE("the nominal digital loop keeps the report's figures (bounds near them, not at the limits)",
           "[experiments]") {
   // The report's 70 % triangle and 50 % square at 20 bar, seeded as the report seeds them
-  // (README: delay 1.16 ms, max |eta| 12.9 um, RMS 3.78 um, slew 0.396 m/s).
+  // (README, the regulated coil: delay 1.68 ms, max |eta| 47.7 um, RMS 18.0 um, slew 0.343 m/s,
+  // chatter below the 10 mA bound).
   const ValveParams<double> valve;
   const auto run = [&](const ExperimentSpec& spec) {
     const ExperimentSetup<double> e{
@@ -350,9 +351,11 @@ TEST_CASE("the nominal digital loop keeps the report's figures (bounds near them
   const Metrics square = run(report_experiments[0]);
   REQUIRE(report_experiments[1].name == "triangle_70");
   REQUIRE(report_experiments[0].name == "square_50");
-  CHECK(*find_metric(triangle, "delay_s") == Approx(1.16e-3).epsilon(0.05));
-  CHECK(*find_metric(triangle, "residual_max_m") == Approx(12.9e-6).epsilon(0.08));
-  CHECK(*find_metric(triangle, "residual_rms_m") == Approx(3.78e-6).epsilon(0.08));
+  CHECK(*find_metric(triangle, "delay_s") == Approx(1.68e-3).epsilon(0.05));
+  CHECK(*find_metric(triangle, "residual_max_m") == Approx(47.7e-6).epsilon(0.08));
+  CHECK(*find_metric(triangle, "residual_rms_m") == Approx(18.0e-6).epsilon(0.08));
   CHECK(*find_metric(triangle, "delay_at_search_bound") < 0.5);
-  CHECK(*find_metric(square, "slew_rate_m_per_s") == Approx(0.396).epsilon(0.05));
+  CHECK(*find_metric(triangle, "current_chatter_a") < 9e-3);
+  CHECK(*find_metric(triangle, "voltage_saturated_share") < 1e-3);
+  CHECK(*find_metric(square, "slew_rate_m_per_s") == Approx(0.343).epsilon(0.05));
 }

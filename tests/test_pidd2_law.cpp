@@ -110,7 +110,7 @@ TEMPLATE_TEST_CASE("bumpless preset: the first output equals the current at enab
   law.reset_bumpless(in, S(1.83));
   REQUIRE(law.step(in) == Approx(1.83 - 0.15).epsilon(1e-5));
   REQUIRE(law.dither_a() == Approx(0).margin(0));
-  REQUIRE(law.step(in) - law.dither_a() == Approx(1.83 - 0.15).epsilon(1e-4));
+  REQUIRE(law.step(in) - law.dither_a() == Approx(1.83 - 0.15).epsilon(5e-4));  // + one tick of integral
   REQUIRE(law.dither_a() == Approx(4 * 0.2625 / 20));
   p.dead_band.dither.amplitude_a = S(0.14);  // below w/2: the play would stick
   REQUIRE(std::string(p.validate().field) == "dither.amplitude_a");

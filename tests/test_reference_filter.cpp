@@ -70,8 +70,8 @@ TEMPLATE_TEST_CASE("the rate and acceleration outputs are the derivatives of the
     previous_position = double(out.position_m);
     previous_rate = double(out.rate_m_per_s);
   }
-  // Low-frequency delay 2ζ/ω + τ_in (default 0.64 + 0.2 ms).
-  REQUIRE(p.delay_s() == Approx(2 * 0.8 / (2 * std::numbers::pi * 400) + 0.2e-3).epsilon(1e-5));
+  // Low-frequency delay 2ζ/ω + τ_in (default 1.02 + 0.2 ms at 250 Hz).
+  REQUIRE(p.delay_s() == Approx(2 * 0.8 / (2 * std::numbers::pi * 250) + 0.2e-3).epsilon(1e-5));
 }
 
 TEMPLATE_TEST_CASE("the slew limit turns a jump into a ramp of the set rate", "[reference_filter]", float, double) {
@@ -82,7 +82,7 @@ TEMPLATE_TEST_CASE("the slew limit turns a jump into a ramp of the set rate", "[
   filter.reset(S(0));
   S peak_rate = S(0);
   REQUIRE(ehvalve::test::allocations_during([&] {
-            for (int k = 0; k < 200; ++k) peak_rate = std::max(peak_rate, filter.step(S(1e-3)).rate_m_per_s);
+            for (int k = 0; k < 400; ++k) peak_rate = std::max(peak_rate, filter.step(S(2e-3)).rate_m_per_s);
           }) == 0);
   // The filter's own ramp response overshoots the input's rate by 1.6 % at ζ = 0.8.
   REQUIRE(peak_rate <= S(0.5) * S(1.02));
@@ -105,7 +105,7 @@ TEMPLATE_TEST_CASE("the input stage spreads a jump's jerk over ticks", "[referen
     return double(peak);
   };
   const ReferenceFilterParams<S> p;
-  const double w2 = std::pow(2 * std::numbers::pi * 400, 2), g = 1e-4 / (0.2e-3 + 1e-4);
+  const double w2 = std::pow(2 * std::numbers::pi * 250, 2), g = 1e-4 / (0.2e-3 + 1e-4);
   const double jump = 50e-6;  // the slew limit's step per tick, 0.5 m/s · T
   // (The trapezoid lets r_x move within the tick too, so the jumps are a little smaller.)
   REQUIRE(peak_jerk(S(0)) <= w2 * jump / 1e-4);

@@ -224,6 +224,15 @@ template <std::floating_point S>
 // ---------------------------------------------------------------------------------------------
 // The full controller.
 
+// What a drive knows of a design valve: everything but the LVDT's gain error, which only a
+// calibration measures (the controller's input stage takes the nominal K_s and b_0); the design
+// functions below see the valve through it.
+template <std::floating_point S>
+[[nodiscard]] constexpr ValveParams<S> drive_view(ValveParams<S> valve) noexcept {
+  valve.sensor.gain_error = S(0);
+  return valve;
+}
+
 // The predictor of the default design: γ = {0.15, 0.15, 0.015, 0.015}, slower than the paper's
 // Table 2 {0.4, 0.4, 0.04, 0.04} so that the sensor noise reaching I_ref through v̂ and â stays
 // well inside the coil's reach (noise_to_current_rms in digital_response.hpp; docs/MODEL.md gives
@@ -589,10 +598,11 @@ struct MarginTarget {
 // margins inside and beyond the lap: gains without hand tuning for another valve. The result's
 // validation is `unstable` when no ω_n ≥ 20 Hz keeps them.
 template <std::floating_point S>
-[[nodiscard]] DigitalGainTarget<S> design_for_margins(const ValveParams<S>& valve,
+[[nodiscard]] DigitalGainTarget<S> design_for_margins(const ValveParams<S>& design_valve,
                                                       const DigitalGainTarget<S>& shape = {},
                                                       const MarginTarget<S>& margins = {},
                                                       Validation* verdict = nullptr) {
+  const ValveParams<S> valve = drive_view(design_valve);
   DigitalGainTarget<S> best = shape;
   bool found = false;
   const auto inside = linearise(valve, FlowRegion::inside_lap);
@@ -627,8 +637,9 @@ template <std::floating_point S>
 // selectable by policy), friction and flow-force feedforward.
 template <std::floating_point S>
 [[nodiscard]] PositionControllerParams<S, 4> make_digital_controller_params(
-    const ValveParams<S>& valve, const DigitalGainTarget<S>& target = {},
+    const ValveParams<S>& design_valve, const DigitalGainTarget<S>& target = {},
     DeadBandPolicy policy = DeadBandPolicy::dither, bool with_flow_force = true) noexcept {
+  const ValveParams<S> valve = drive_view(design_valve);
   const auto inside = linearise(valve, FlowRegion::inside_lap);
   auto p = digital_controller_params(valve, design_digital_gains(inside, target), policy, with_flow_force);
   // A failed fit leaves the model inverse's gains (they are the fit's starting point anyway).

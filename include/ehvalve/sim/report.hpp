@@ -109,7 +109,7 @@ struct Requirement {
   double scale;
 };
 
-inline constexpr std::array<Requirement, 10> requirements = {{
+inline constexpr std::array<Requirement, 13> requirements = {{
     {"delay_100", "delay, 100 % triangle 10 Hz <= 5 ms", "triangle_100", "delay_s", Bound::at_most,
      5e-3, 1e3},
     {"delay_70", "delay, 70 % triangle 10 Hz <= 3.5 ms", "triangle_70", "delay_s", Bound::at_most,
@@ -130,6 +130,14 @@ inline constexpr std::array<Requirement, 10> requirements = {{
      "max_magnitude_deviation_db", Bound::at_most, 1, 1},
     {"small_signal_phase", "5 % sine phase delay-like 1-100 Hz (+-10 deg)", "sweep_5", "delay_like",
      Bound::at_least, 1, 1},
+    // A current reference a coil can follow (docs/MODEL.md): I_ref less the deliberate dither,
+    // less its 1 ms mean.
+    {"chatter_70", "chatter, 70 % triangle <= 10 mA RMS", "triangle_70", "current_chatter_a",
+     Bound::at_most, 10e-3, 1e3},
+    {"chatter_5", "chatter, 5 % sine <= 10 mA RMS", "sine_5", "current_chatter_a", Bound::at_most,
+     10e-3, 1e3},
+    {"chatter_square", "chatter, 50 % square <= 10 mA RMS", "square_50", "current_chatter_a",
+     Bound::at_most, 10e-3, 1e3},
 }};
 
 // A measured figure and whether it meets its bound (never met when the figure is missing, nor
@@ -185,7 +193,10 @@ struct Figure {
   bool measured;
 };
 
-inline constexpr std::array<Figure, 14> report_figures = {{
+inline constexpr std::array<Figure, 17> report_figures = {{
+    {"coil voltage RMS, 70 % triangle [V]", "triangle_70", "coil_voltage_rms_v", 1, false},
+    {"coil voltage at the supply, 70 % triangle [%]", "triangle_70", "voltage_saturated_share", 100, false},
+    {"coil voltage at the supply, 50 % square [%]", "square_50", "voltage_saturated_share", 100, false},
     {"delay, 50 % square [ms]", "square_50", "delay_s", 1e3, false},
     {"transit 10-90 %, 50 % square [ms]", "square_50", "transit_10_90_s", 1e3, false},
     {"peak |x_dot|, 50 % square [m/s]", "square_50", "peak_velocity_m_per_s", 1, false},
