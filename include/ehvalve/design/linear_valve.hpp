@@ -126,7 +126,21 @@ HeldInterval<S> held_interval(const LinearValve<S>& v, S h) {
   M(3, 1) = v.sensor_gain_v_per_m / v.sensor_time_constant_s;
   M(3, 3) = -S(1) / v.sensor_time_constant_s;
   M(4, 3) = S(1);  // the running integral of x_s
-  const Eigen::Matrix<S, 6, 6> E = (M * h).exp();
+  // Balanced first, exp(D⁻¹MhD) = D⁻¹·exp(Mh)·D: in natural units the entries span ten decades
+  // (K_s/τ_s ~ 1e7 against 1), and float's scaling and squaring then loses whole percent.
+  // D scales each state to its size per ampere: x by φ/K, v by φ/K·ω_o, x_s by K_s·φ/K, its
+  // integral by that times h.
+  const S x_per_a = v.force_per_current_n_per_a / v.stiffness_n_per_m;
+  const S w0 = std::sqrt(v.stiffness_n_per_m / v.mass_kg);
+  const S d[6] = {S(1), x_per_a, x_per_a * w0, v.sensor_gain_v_per_m * x_per_a,
+                  v.sensor_gain_v_per_m * x_per_a * (h > S(0) ? h : S(1)), S(1)};
+  Eigen::Matrix<S, 6, 6> balanced;
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) balanced(i, j) = M(i, j) * h * d[j] / d[i];
+  const Eigen::Matrix<S, 6, 6> Eb = balanced.exp();
+  Eigen::Matrix<S, 6, 6> E;
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) E(i, j) = Eb(i, j) * d[i] / d[j];
   return {E.template block<4, 4>(0, 0), E.template block<4, 1>(0, 5),
           E.template block<1, 4>(4, 0), E(4, 5)};
 }
