@@ -9,4 +9,5 @@
 template class ehvalve::EmcPredictor<float, 4>;
 template class ehvalve::PositionController<float, 4>;
 template class ehvalve::TustinPidd2<float>;
-template class ehvalve::Supervisor<float, 4>;
+template class ehvalve::Supervisor<float>;
+template class ehvalve::InnovationMonitor<float>;

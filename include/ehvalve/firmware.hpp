@@ -5,9 +5,11 @@
 #include <ehvalve/numeric.hpp>
 #include <ehvalve/status.hpp>
 
+#include <ehvalve/control/controller_concepts.hpp>
 #include <ehvalve/control/dead_band_compensation.hpp>
 #include <ehvalve/control/deviation_monitor.hpp>
 #include <ehvalve/control/emc_predictor.hpp>
+#include <ehvalve/control/innovation_monitor.hpp>
 #include <ehvalve/control/measurement_monitor.hpp>
 #include <ehvalve/control/pidd2_law.hpp>
 #include <ehvalve/control/piecewise_gain.hpp>

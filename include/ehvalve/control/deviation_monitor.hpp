@@ -5,6 +5,7 @@
 #include <array>
 #include <concepts>
 #include <cstddef>
+#include <cstdint>
 
 #include <ehvalve/numeric.hpp>
 #include <ehvalve/plant/valve_params.hpp>
@@ -25,6 +26,11 @@ struct DeviationMonitorParams {
   // After reset the count starts once the deviation has first been inside the window, or after
   // settle_s: a start from the rest stop (2.5 mm away) takes ~25 ms to arrive.
   S settle_s = S(0.1);
+  // The spool not following its model: the mean square of d over mean_square_s (an exponential
+  // average) above window_m². It cannot exceed max d², so a loop that stays inside the window
+  // never trips it, while stick-slip or a jam that crosses the window often does, even where
+  // the persistence count restarts at every crossing. 0 turns it off.
+  S mean_square_s = S(10e-3);
 
   [[nodiscard]] constexpr Validation validate() const noexcept {
     if (!is_finite(tick_s)) return reject(Status::not_finite, "tick_s");
@@ -38,11 +44,15 @@ struct DeviationMonitorParams {
     if (!is_finite(settle_s)) return reject(Status::not_finite, "settle_s");
     if (!(reference_delay_s >= S(0))) return reject(Status::out_of_range, "reference_delay_s");
     if (!(settle_s >= S(0) && settle_s <= S(1e6) * tick_s)) return reject(Status::out_of_range, "settle_s");
+    if (!is_finite(mean_square_s)) return reject(Status::not_finite, "mean_square_s");
+    if (!(mean_square_s >= S(0) && mean_square_s <= S(1e6) * tick_s))
+      return reject(Status::out_of_range, "mean_square_s");
     return {};
   }
   // The delays in ticks, rounded to the nearest.
   [[nodiscard]] constexpr unsigned trip_ticks() const noexcept { return ticks_of(trip_delay_s); }
   [[nodiscard]] constexpr unsigned settle_ticks() const noexcept { return ticks_of(settle_s); }
+  [[nodiscard]] constexpr unsigned mean_square_ticks() const noexcept { return ticks_of(mean_square_s); }
   [[nodiscard]] constexpr unsigned reference_delay_ticks() const noexcept {
     return ticks_of(reference_delay_s);
   }
@@ -58,10 +68,15 @@ struct DeviationMonitorParams {
   }
 };
 
+// Which statistic tripped: the deviation outside the window for trip_ticks in a row, or its
+// mean square above window² (the spool not following the design's response).
+enum class DeviationTrip : std::uint8_t { none = 0, persistent, mean_square };
+
 // update(r, y): d = y - r(i - D) with D = reference_delay_ticks; tripped() once |d| > window_m on
-// max(trip_ticks, 1) consecutive ticks (latched until reset), counted once armed: from the first
-// tick inside the window after reset(r), or settle_ticks after it. The delay line holds Capacity
-// ticks; validate(params) rejects a longer reference delay. reset(r) fills it with r.
+// max(trip_ticks, 1) consecutive ticks, or once m² = mean of d² over mean_square_ticks exceeds
+// window_m² (latched until reset), counted once armed: from the first tick inside the window
+// after reset(r), or settle_ticks after it. The delay line holds Capacity ticks;
+// validate(params) rejects a longer reference delay. reset(r) fills it with r.
 template <std::floating_point S, std::size_t Capacity = 128>
 class DeviationMonitor {
  public:
@@ -71,7 +86,9 @@ class DeviationMonitor {
       : window_m_(p.window_m),
         trip_ticks_(p.trip_ticks() > 0 ? p.trip_ticks() : 1U),  // at least the tick outside
         settle_ticks_(p.settle_ticks()),
-        delay_(p.reference_delay_ticks() < Capacity ? p.reference_delay_ticks() : Capacity - 1) {}
+        delay_(p.reference_delay_ticks() < Capacity ? p.reference_delay_ticks() : Capacity - 1),
+        window2_(p.window_m * p.window_m),
+        mean_gain_(p.mean_square_ticks() > 0 ? S(1) / static_cast<S>(p.mean_square_ticks()) : S(0)) {}
 
   [[nodiscard]] static constexpr Validation validate(const Params& p) noexcept {
     if (const auto v = p.validate(); !v) return v;
@@ -95,8 +112,22 @@ class DeviationMonitor {
     } else {
       outside_ticks_ = 0;
     }
-    tripped_ = tripped_ || outside_ticks_ >= trip_ticks_;
+    // A NaN deviation is outside: the mean square takes the window's square instead.
+    const S d2 = is_finite(deviation_m_) ? deviation_m_ * deviation_m_ : window2_;
+    mean_square_m2_ += mean_gain_ * (d2 - mean_square_m2_);
+    if (trip_ == DeviationTrip::none) {
+      if (outside_ticks_ >= trip_ticks_) trip_ = DeviationTrip::persistent;
+      else if (mean_gain_ > S(0) && mean_square_m2_ > window2_) trip_ = DeviationTrip::mean_square;
+    }
+    tripped_ = trip_ != DeviationTrip::none;
     return tripped_;
+  }
+
+  // A tick without a trusted measurement: the reference enters the delay line, nothing is judged,
+  // so the comparison resumes against the right delayed reference.
+  constexpr void skip(S reference_m) noexcept {
+    line_[head_] = reference_m;
+    head_ = head_ + 1 == Capacity ? 0 : head_ + 1;
   }
 
   constexpr void reset(S reference_m) noexcept {
@@ -105,6 +136,8 @@ class DeviationMonitor {
     outside_ticks_ = 0;
     deviation_m_ = S(0);
     tripped_ = false;
+    trip_ = DeviationTrip::none;
+    mean_square_m2_ = S(0);
     armed_ = false;
     since_reset_ = 0;
   }
@@ -113,6 +146,9 @@ class DeviationMonitor {
   [[nodiscard]] constexpr S deviation_m() const noexcept { return deviation_m_; }
   [[nodiscard]] constexpr unsigned outside_ticks() const noexcept { return outside_ticks_; }
   [[nodiscard]] constexpr bool armed() const noexcept { return armed_; }
+  [[nodiscard]] constexpr DeviationTrip trip() const noexcept { return trip_; }
+  // The run-time estimate the spool verdict rests on: the mean square of d, m² (0 until armed).
+  [[nodiscard]] constexpr S mean_square_m2() const noexcept { return mean_square_m2_; }
 
  private:
   [[nodiscard]] static constexpr S abs_of(S v) noexcept { return v < S(0) ? -v : v; }
@@ -125,6 +161,10 @@ class DeviationMonitor {
   std::size_t head_ = 0;
   unsigned outside_ticks_ = 0;
   S deviation_m_ = S(0);
+  S window2_;
+  S mean_gain_;
+  S mean_square_m2_ = S(0);
+  DeviationTrip trip_ = DeviationTrip::none;
   bool tripped_ = false;
   bool armed_ = false;
   unsigned since_reset_ = 0;

@@ -107,6 +107,9 @@ class EmcPredictor {
   // x̂(i+1), the prediction the next update() compares with its measurement.
   [[nodiscard]] constexpr S predicted_position_m() const noexcept { return position_; }
 
+  // v̂(i+1), m/tick: the motion the model predicts for the next tick.
+  [[nodiscard]] constexpr S predicted_rate_m_per_tick() const noexcept { return rate_; }
+
   [[nodiscard]] constexpr const PredictorGains<S, Order>& gains() const noexcept { return gains_; }
 
  private:

@@ -125,6 +125,9 @@ class PositionController {
         tick3_s3_(tick2_s2_ * tick_s_),
         inverse_gain_(S(1) / p.input.sensor_gain_v_per_m),
         bias_v_(p.input.sensor_bias_v),
+        max_current_a_(p.law.max_current_a),
+        delay_ticks_(p.law.error_delay_s / p.law.tick_s),
+        half_delay_ticks2_(S(0.5) * delay_ticks_ * delay_ticks_),
         predictor_(p.predictor),
         reference_(p.reference),
         law_(p.law) {}
@@ -135,10 +138,29 @@ class PositionController {
     last_reference_m_ = reference_m;
     const auto r = reference_.step(last_reference_m_);
     const S y = (measurement_v - bias_v_) * inverse_gain_;
-    const auto e = predictor_.update(is_finite(y) ? y : predictor_.predicted_position_m());
+    const S y_used = is_finite(y) ? y : predictor_.predicted_position_m();
+    model_error_m_ = y_used - predictor_.predicted_position_m();
+    const auto e = predictor_.update(y_used);
     return law_.step({r.position_m, r.rate_m_per_s * tick_s_, r.acceleration_m_per_s2 * tick2_s2_,
                       r.jerk_m_per_s3 * tick3_s3_, e.position_m, e.rate_m_per_tick,
                       e.acceleration_m_per_tick2});
+  }
+
+  // One tick with the reading distrusted (an explicit command, no NaN sentinel): the predictor is
+  // fed what the design says the loop makes the spool do, the reference delayed by the loop
+  // (r_d of eq. 31's error, a Taylor shift), so x̂, v̂, â follow the reference and the law acts on
+  // its feedforward and held integral instead of on an extrapolation or a frozen error.
+  constexpr S coast(S reference_m) noexcept {
+    if (!is_finite(reference_m)) [[unlikely]] reference_m = last_reference_m_;
+    last_reference_m_ = reference_m;
+    const auto r = reference_.step(last_reference_m_);
+    const S rate = r.rate_m_per_s * tick_s_;
+    const S acceleration = r.acceleration_m_per_s2 * tick2_s2_;
+    const S delayed = r.position_m - delay_ticks_ * rate + half_delay_ticks2_ * acceleration;
+    model_error_m_ = S(0);
+    const auto e = predictor_.update(delayed);
+    return law_.step({r.position_m, rate, acceleration, r.jerk_m_per_s3 * tick3_s3_, e.position_m,
+                      e.rate_m_per_tick, e.acceleration_m_per_tick2});
   }
 
   // Bumpless start (SPEC §4.4): the filter and predictor at rest at the present reference and
@@ -152,6 +174,19 @@ class PositionController {
     last_reference_m_ = r;
     predictor_.reset(y);
     law_.reset_bumpless({r, S(0), S(0), S(0), y, S(0), S(0)}, current_a);
+    model_error_m_ = S(0);
+  }
+
+  // The model error e_m = y_x - x̂ of the last step (eqs. 14-17; 0 after coast or reset), m.
+  [[nodiscard]] constexpr S model_error_m() const noexcept { return model_error_m_; }
+  [[nodiscard]] constexpr const EmcPredictor<S, Order>& predictor() const noexcept { return predictor_; }
+  [[nodiscard]] constexpr S tick_s() const noexcept { return tick_s_; }
+  [[nodiscard]] constexpr S max_current_a() const noexcept { return max_current_a_; }
+  // x̂(i+1), the position the next reading is compared with.
+  [[nodiscard]] constexpr S predicted_position_m() const noexcept { return predictor_.predicted_position_m(); }
+  // y_x = (V_m - b_0)/K_s, the input stage alone (what a supervisor compares with x̂).
+  [[nodiscard]] constexpr S measured_position_m(S measurement_v) const noexcept {
+    return (measurement_v - bias_v_) * inverse_gain_;
   }
 
   [[nodiscard]] constexpr const Pidd2Law<S>& law() const noexcept { return law_; }
@@ -162,10 +197,14 @@ class PositionController {
   S tick3_s3_;
   S inverse_gain_;
   S bias_v_;
+  S max_current_a_;
+  S delay_ticks_;        // D = d/T of the law's delayed reference, for coast()
+  S half_delay_ticks2_;
   EmcPredictor<S, Order> predictor_;
   ReferenceFilter<S> reference_;
   Pidd2Law<S> law_;
   S last_reference_m_ = S(0);
+  S model_error_m_ = S(0);
 };
 
 }  // namespace ehvalve

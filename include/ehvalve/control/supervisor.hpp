@@ -1,14 +1,17 @@
-// The device supervisor (issue 7 items 1-2): a small state machine around the EMC position
-// controller that validates every measurement and reference, watches the control deviation, and
-// commands a documented fail-safe current on a fault. Firmware block: no heap, no libm, no virtual,
-// bounded work per tick; step(reference_m, measurement_v) -> I_ref, always in [0, I_max].
+// The device supervisor: a small state machine around any predictive position controller
+// (control/controller_concepts.hpp) that validates every measurement and reference, judges the
+// reading against the controller's model (control/innovation_monitor.hpp), coasts on the model
+// while the reading is distrusted, watches whether the spool follows the design, and commands a
+// documented fail-safe current on a fault. Firmware block: no heap, no libm, no virtual, bounded
+// work per tick; step(reference_m, measurement_v) -> I_ref, always in [0, I_max].
 #pragma once
 #include <concepts>
 #include <cstddef>
 #include <cstdint>
-#include <limits>
 
+#include <ehvalve/control/controller_concepts.hpp>
 #include <ehvalve/control/deviation_monitor.hpp>
+#include <ehvalve/control/innovation_monitor.hpp>
 #include <ehvalve/control/measurement_monitor.hpp>
 #include <ehvalve/control/position_controller.hpp>
 #include <ehvalve/numeric.hpp>
@@ -27,7 +30,10 @@ enum class Fault : std::uint8_t {
   sensor_at_rail,
   sensor_out_of_range,
   sensor_stuck,         // MeasurementMonitor's stuck verdict
-  control_deviation,    // DeviationMonitor tripped
+  control_deviation,    // DeviationMonitor: outside its window for its trip time
+  sensor_frozen,        // InnovationMonitor: the reading held still, distrusted past distrust_ticks
+  sensor_inconsistent,  // InnovationMonitor: a step of the model error that did not come back
+  spool_not_following,  // DeviationMonitor: the mean square deviation above the window's square
 };
 
 // How the reference of the last tick was taken.
@@ -53,6 +59,9 @@ enum class ReferenceStatus : std::uint8_t { ok = 0, clamped, not_finite };
     case Fault::sensor_out_of_range: return "sensor_out_of_range";
     case Fault::sensor_stuck: return "sensor_stuck";
     case Fault::control_deviation: return "control_deviation";
+    case Fault::sensor_frozen: return "sensor_frozen";
+    case Fault::sensor_inconsistent: return "sensor_inconsistent";
+    case Fault::spool_not_following: return "spool_not_following";
   }
   return "unknown";
 }
@@ -67,26 +76,34 @@ enum class ReferenceStatus : std::uint8_t { ok = 0, clamped, not_finite };
 }
 
 // The fault reaction and the admissible reference. Defaults: the nominal valve's stroke; coast
-// 5 ms on the prediction (50 ticks: x̂ drifts by at most v̂·50 + â·50²/2), then 0 A, at which the
-// spring preload returns the spool to its rest stop X_min (K·(X_0 + X_min) ≈ 27.8 N).
+// 5 ms over an invalid reading and 20 ms over a distrusted one (longer than the 10 ms freezes the
+// loop is meant to ride through), then 0 A, at which the spring preload returns the spool to its
+// rest stop X_min (K·(X_0 + X_min) ≈ 27.8 N).
 template <std::floating_point S>
 struct SupervisorParams {
   MeasurementMonitorParams<S> measurement{};
+  InnovationMonitorParams<S> innovation{};
   DeviationMonitorParams<S> deviation{};
   S min_position_m = SpoolParams<S>{}.min_position_m;  // the reference is clamped to the stroke
   S max_position_m = SpoolParams<S>{}.max_position_m;
   unsigned coast_ticks = 50;       // invalid readings tolerated in a row (0: none)
+  unsigned distrust_ticks = 200;   // ticks coasted on a distrusted reading before the fault
+  unsigned resume_ticks = 3;       // trusted readings in a row that end a distrust
   S fail_safe_current_a = S(0);    // in [0, I_max]
   bool monitor_deviation = true;
+  bool monitor_innovation = true;
 
   [[nodiscard]] constexpr Validation validate() const noexcept {
     if (const auto v = measurement.validate(); !v) return v;
+    if (const auto v = innovation.validate(); !v) return v;
     if (const auto v = DeviationMonitor<S>::validate(deviation); !v) return v;
     if (!is_finite(min_position_m)) return reject(Status::not_finite, "min_position_m");
     if (!is_finite(max_position_m)) return reject(Status::not_finite, "max_position_m");
     if (!is_finite(fail_safe_current_a)) return reject(Status::not_finite, "fail_safe_current_a");
     if (!(min_position_m < max_position_m)) return reject(Status::out_of_range, "min_position_m");
     if (coast_ticks > 100000U) return reject(Status::out_of_range, "coast_ticks");
+    if (distrust_ticks > 100000U) return reject(Status::out_of_range, "distrust_ticks");
+    if (resume_ticks < 1 || resume_ticks > 100000U) return reject(Status::out_of_range, "resume_ticks");
     if (!(fail_safe_current_a >= S(0))) return reject(Status::out_of_range, "fail_safe_current_a");
     return {};
   }
@@ -102,29 +119,34 @@ struct SupervisorParams {
 //   hold     -> active     enable()
 //   active, hold -> disabled   disable()
 //   disabled -> fault      an invalid measurement
-//   active, hold -> fault  an invalid measurement for more than coast_ticks ticks in a row (the
-//                          controller coasts on its prediction meanwhile, and resumes when the
-//                          reading recovers in time), a stuck sensor, or the deviation monitor
+//   active, hold -> fault  an invalid measurement for more than coast_ticks ticks in a row, or a
+//                          distrusted one (InnovationMonitor: frozen or inconsistent) for more
+//                          than distrust_ticks (the controller coasts meanwhile, C::coast, and
+//                          resumes when the reading is trusted again in time), or
+//                          the deviation monitor (control_deviation or spool_not_following); a
+//                          stuck sensor (MeasurementMonitor) latches at once only without the
+//                          innovation monitor, and is a frozen reading with it
 //   fault    -> init       clear_fault() (refused with invalid parameters)
+// A distrust ends after resume_ticks trusted readings; one begun by an inconsistent reading also
+// needs the model error back within the monitor's threshold (a jump that stays is not trusted).
 // Output: the controller's I_ref in active and hold; the fail-safe current in init, disabled and
 // fault; always clamped to [0, I_max] (NaN gives 0). A reference outside [min, max]_position_m is
 // clamped and a non-finite one replaced by the last good one, both reported by reference_status().
-template <std::floating_point S, std::size_t Order = 4>
+template <std::floating_point S, PredictiveControl<S> C = PositionController<S, 4>>
 class Supervisor {
  public:
-  using ControllerParams = PositionControllerParams<S, Order>;
+  using Controller = C;
+  using ControllerParams = typename C::Params;
 
   constexpr Supervisor(const SupervisorParams<S>& params, const ControllerParams& controller) noexcept
       : p_(params),
         validation_(validate(params, controller)),
-        // Invalid parameters: 0 A from the first read on, whatever I_max says.
-        max_current_a_(validation_ ? controller.law.max_current_a : S(0)),
-        inverse_gain_(S(1) / controller.input.sensor_gain_v_per_m),
-        bias_v_(controller.input.sensor_bias_v),
-        fail_safe_a_(validation_ ? clamp_or_low(params.fail_safe_current_a, S(0), controller.law.max_current_a)
-                                 : S(0)),
         controller_(controller),
+        // Invalid parameters: 0 A from the first read on, whatever I_max says.
+        max_current_a_(validation_ ? controller_.max_current_a() : S(0)),
+        fail_safe_a_(validation_ ? clamp_or_low(params.fail_safe_current_a, S(0), max_current_a_) : S(0)),
         measurement_(params.measurement),
+        innovation_(params.innovation),
         deviation_(params.deviation),
         output_a_(fail_safe_a_) {
     if (!validation_) latch(Fault::invalid_parameters);
@@ -135,9 +157,9 @@ class Supervisor {
                                                      const ControllerParams& controller) noexcept {
     if (const auto v = params.validate(); !v) return v;
     if (const auto v = controller.validate(); !v) return v;
-    if (params.fail_safe_current_a > controller.law.max_current_a)
-      return reject(Status::out_of_range, "fail_safe_current_a");
-    if (params.deviation.tick_s > controller.law.tick_s || params.deviation.tick_s < controller.law.tick_s)
+    const C c(controller);
+    if (params.fail_safe_current_a > c.max_current_a()) return reject(Status::out_of_range, "fail_safe_current_a");
+    if (params.deviation.tick_s > c.tick_s() || params.deviation.tick_s < c.tick_s())
       return reject(Status::out_of_range, "deviation.tick_s");
     return {};
   }
@@ -179,7 +201,8 @@ class Supervisor {
     status_ = measurement_.classify(measurement_v);
     if (status_ != MeasurementStatus::ok) return latch(fault_of(status_));
     output_a_ = clamp_or_low(current_a, S(0), max_current_a_);
-    last_reference_m_ = clamp_reference(is_finite(reference_m) ? reference_m : measured_m(measurement_v));
+    last_reference_m_ =
+        clamp_reference(is_finite(reference_m) ? reference_m : controller_.measured_position_m(measurement_v));
     start(last_reference_m_, measurement_v);
     state_ = DeviceState::active;
   }
@@ -229,11 +252,17 @@ class Supervisor {
   [[nodiscard]] constexpr Validation validation() const noexcept { return validation_; }
   [[nodiscard]] constexpr MeasurementStatus measurement_status() const noexcept { return status_; }
   [[nodiscard]] constexpr ReferenceStatus reference_status() const noexcept { return reference_status_; }
+  // The innovation monitor's verdict on the last reading (ok when it was not judged).
+  [[nodiscard]] constexpr InnovationStatus innovation_status() const noexcept { return innovation_status_; }
+  // Whether the loop coasted on the model at the last tick because the reading was distrusted.
+  [[nodiscard]] constexpr bool distrusted() const noexcept { return distrust_ != InnovationStatus::ok; }
+  [[nodiscard]] constexpr unsigned distrusted_ticks() const noexcept { return distrusted_; }
   // Invalid readings in a row the loop has coasted over (0 when the last one was valid).
   [[nodiscard]] constexpr unsigned coasted_ticks() const noexcept { return coasted_; }
   [[nodiscard]] constexpr S output_a() const noexcept { return output_a_; }
   [[nodiscard]] constexpr const DeviationMonitor<S>& deviation() const noexcept { return deviation_; }
-  [[nodiscard]] constexpr const PositionController<S, Order>& controller() const noexcept { return controller_; }
+  [[nodiscard]] constexpr const InnovationMonitor<S>& innovation() const noexcept { return innovation_; }
+  [[nodiscard]] constexpr const C& controller() const noexcept { return controller_; }
 
  private:
   [[nodiscard]] static constexpr Fault fault_of(MeasurementStatus s) noexcept {
@@ -252,10 +281,7 @@ class Supervisor {
     fault_ = f;
     starting_ = false;
     hold_at_measurement_ = false;
-  }
-
-  [[nodiscard]] constexpr S measured_m(S measurement_v) const noexcept {
-    return (measurement_v - bias_v_) * inverse_gain_;
+    distrust_ = InnovationStatus::ok;
   }
 
   [[nodiscard]] constexpr S clamp_reference(S r) const noexcept {
@@ -276,38 +302,78 @@ class Supervisor {
   constexpr void start(S reference_m, S measurement_v) noexcept {
     controller_.reset_bumpless(reference_m, measurement_v, output_a_);
     deviation_.reset(reference_m);
+    innovation_.reset();
     coasted_ = 0;
+    distrust_ = InnovationStatus::ok;
+    distrusted_ = 0;
+    trusted_ = 0;
     starting_ = false;
   }
 
-  // active or hold: start if just enabled, then one controller tick on the measurement, or on the
-  // prediction (a NaN makes PositionController coast) while the reading is invalid.
+  // The innovation verdict on a valid reading and the distrust it leads to; returns false when
+  // the loop must coast. A distrust that outlasts distrust_ticks latches its fault.
+  constexpr bool trust(S y_m, bool stuck) noexcept {
+    innovation_status_ = innovation_.update(y_m, controller_.predicted_position_m());
+    if (stuck && innovation_status_ == InnovationStatus::ok) innovation_status_ = InnovationStatus::frozen;
+    if (innovation_status_ != InnovationStatus::ok) {
+      if (distrust_ == InnovationStatus::ok) distrust_ = innovation_status_;
+      trusted_ = 0;
+    } else if (distrust_ != InnovationStatus::ok) {
+      const bool back = distrust_ == InnovationStatus::frozen || innovation_.within_threshold(y_m - controller_.predicted_position_m());
+      trusted_ = back ? trusted_ + 1 : 0U;
+      if (trusted_ >= p_.resume_ticks) distrust_ = InnovationStatus::ok;
+    }
+    if (distrust_ == InnovationStatus::ok) {
+      distrusted_ = 0;
+      return true;
+    }
+    if (++distrusted_ > p_.distrust_ticks)
+      latch(distrust_ == InnovationStatus::frozen ? Fault::sensor_frozen : Fault::sensor_inconsistent);
+    return false;
+  }
+
+  // active or hold: start if just enabled, then one controller tick on the measurement, or coast
+  // on the controller's model while the reading is invalid or distrusted.
   constexpr S run_loop(S r, S measurement_v, bool valid) noexcept {
     if (starting_) {
       if (!valid) {
         latch(fault_of(status_));
         return fail_safe_a_;
       }
-      if (hold_at_measurement_) held_reference_m_ = clamp_reference(measured_m(measurement_v));
+      if (hold_at_measurement_) held_reference_m_ = clamp_reference(controller_.measured_position_m(measurement_v));
       hold_at_measurement_ = false;
       start(state_ == DeviceState::hold ? held_reference_m_ : r, measurement_v);
     }
-    if (status_ == MeasurementStatus::stuck) {
+    // With the innovation monitor on, the measurement monitor's stuck verdict is one more sign of
+    // a frozen reading (coasted over, latched as sensor_frozen); without it, latched at once.
+    const bool stuck = status_ == MeasurementStatus::stuck;
+    if (stuck && !p_.monitor_innovation) {
       latch(Fault::sensor_stuck);
       return fail_safe_a_;
     }
-    if (!valid) {
+    innovation_status_ = InnovationStatus::ok;
+    bool use = valid;
+    if (!valid && !stuck) {
+      innovation_.reset();  // its history ends at a reading it cannot judge
       if (++coasted_ > p_.coast_ticks) {
         latch(fault_of(status_));
         return fail_safe_a_;
       }
     } else {
       coasted_ = 0;
+      if (p_.monitor_innovation) {
+        use = trust(controller_.measured_position_m(measurement_v), stuck);
+        if (state_ == DeviceState::fault) return fail_safe_a_;
+      }
     }
     const S target = state_ == DeviceState::hold ? held_reference_m_ : r;
-    const S out = controller_.step(target, valid ? measurement_v : std::numeric_limits<S>::quiet_NaN());
-    if (valid && p_.monitor_deviation && deviation_.update(target, measured_m(measurement_v))) {
-      latch(Fault::control_deviation);
+    if (!use) {
+      deviation_.skip(target);
+      return controller_.coast(target);
+    }
+    const S out = controller_.step(target, measurement_v);
+    if (p_.monitor_deviation && deviation_.update(target, controller_.measured_position_m(measurement_v))) {
+      latch(deviation_.trip() == DeviationTrip::mean_square ? Fault::spool_not_following : Fault::control_deviation);
       return fail_safe_a_;
     }
     return out;
@@ -315,12 +381,11 @@ class Supervisor {
 
   SupervisorParams<S> p_;
   Validation validation_;
+  C controller_;
   S max_current_a_;
-  S inverse_gain_;
-  S bias_v_;
   S fail_safe_a_;
-  PositionController<S, Order> controller_;
   MeasurementMonitor<S> measurement_;
+  InnovationMonitor<S> innovation_;
   DeviationMonitor<S> deviation_;
   S output_a_;
   S last_reference_m_ = S(0);
@@ -329,7 +394,11 @@ class Supervisor {
   Fault fault_ = Fault::none;
   MeasurementStatus status_ = MeasurementStatus::ok;
   ReferenceStatus reference_status_ = ReferenceStatus::ok;
+  InnovationStatus innovation_status_ = InnovationStatus::ok;
+  InnovationStatus distrust_ = InnovationStatus::ok;  // ok: trusted; else what began the distrust
   unsigned coasted_ = 0;
+  unsigned distrusted_ = 0;
+  unsigned trusted_ = 0;
   bool starting_ = false;
   bool hold_at_measurement_ = false;
 };
