@@ -20,10 +20,18 @@ TEMPLATE_TEST_CASE("defaults: ±3 % of X_max for 30 ms against the reference 1.5
   REQUIRE(p.reference_delay_ticks() == 15U);
 }
 
+// The persistence statistic alone (the mean square off) in the next three cases.
+template <class S>
+DeviationMonitorParams<S> persistence_only() {
+  DeviationMonitorParams<S> p;
+  p.mean_square_s = S(0);
+  return p;
+}
+
 TEMPLATE_TEST_CASE("a deviation outside the window trips after exactly trip_ticks ticks", "[deviation_monitor]",
                    float, double) {
   using S = TestType;
-  const DeviationMonitorParams<S> p;
+  const DeviationMonitorParams<S> p = persistence_only<S>();
   DeviationMonitor<S> m(p);
   m.reset(S(0));
   REQUIRE(!m.update(S(0), S(0)));  // inside once: armed
@@ -41,7 +49,7 @@ TEMPLATE_TEST_CASE("a deviation outside the window trips after exactly trip_tick
 TEMPLATE_TEST_CASE("after reset, a deviation that never enters the window trips settle + trip ticks later",
                    "[deviation_monitor]", float, double) {
   using S = TestType;
-  const DeviationMonitorParams<S> p;
+  const DeviationMonitorParams<S> p = persistence_only<S>();
   DeviationMonitor<S> m(p);
   m.reset(S(0));
   unsigned first = 0;
@@ -52,9 +60,57 @@ TEMPLATE_TEST_CASE("after reset, a deviation that never enters the window trips 
 
 TEMPLATE_TEST_CASE("one tick back inside the window restarts the count", "[deviation_monitor]", float, double) {
   using S = TestType;
-  DeviationMonitor<S> m(DeviationMonitorParams<S>{});
+  DeviationMonitor<S> m(persistence_only<S>());
   m.reset(S(0));
   for (unsigned k = 0; k < 3000; ++k) REQUIRE(!m.update(S(0), k % 299 == 0 ? S(0) : S(-1e-4)));
+  REQUIRE(m.trip() == ehvalve::DeviationTrip::none);
+}
+
+// m_k = d²·(1 - (1 - g)^k) for a constant d from m = 0 (g = 1/mean_square_ticks): it first exceeds
+// w² at k = ceil(ln(1 - w²/d²) / ln(1 - g)), where the persistence count still runs.
+TEMPLATE_TEST_CASE("the mean square trips at the tick the exponential average predicts, even where the count restarts",
+                   "[deviation_monitor]", float, double) {
+  using S = TestType;
+  const DeviationMonitorParams<S> p;
+  REQUIRE(p.mean_square_ticks() == 100U);
+  REQUIRE(p.following_window_m == Approx(75e-6));
+  const double d = 100e-6, w = double(p.following_window_m), g = 1.0 / 100;
+  const auto expected = static_cast<unsigned>(std::ceil(std::log(1 - w * w / (d * d)) / std::log(1 - g)));
+  DeviationMonitor<S> m(p);
+  m.reset(S(0));
+  REQUIRE(!m.update(S(0), S(0)));  // armed
+  unsigned first = 0;
+  for (unsigned k = 1; k <= 1000 && first == 0; ++k)
+    if (m.update(S(0), k % 150 == 0 ? S(0) : S(d))) first = k;  // back inside now and then
+  // One tick inside (k = 150) pulls m down by g·m: at most one tick later than the constant case.
+  REQUIRE(first >= expected);
+  REQUIRE(first <= expected + 1);
+  REQUIRE(m.trip() == ehvalve::DeviationTrip::mean_square);
+  REQUIRE(m.mean_square_m2() > p.following_window_m * p.following_window_m);
+  REQUIRE(m.outside_ticks() < p.trip_ticks());  // the persistence statistic had not tripped
+}
+
+TEMPLATE_TEST_CASE("a deviation inside the following window never trips the mean square; skip() keeps the delay line",
+                   "[deviation_monitor]", float, double) {
+  using S = TestType;
+  DeviationMonitorParams<S> p;
+  p.window_m = S(1);  // the persistence statistic out of the way
+  DeviationMonitor<S> m(p);
+  m.reset(S(0));
+  for (unsigned k = 0; k < 5000; ++k) REQUIRE(!m.update(S(0), S(74e-6) * (k % 2 == 0 ? S(1) : S(-1))));
+  REQUIRE(m.mean_square_m2() <= S(74e-6) * S(74e-6) * S(1.0001));
+  // A ramp skipped for 50 ticks, then judged: the delayed reference is the ramp's, not a stale one.
+  const S slope = S(1e-7);
+  const auto d = static_cast<int>(p.reference_delay_ticks());
+  DeviationMonitor<S> n(p);
+  n.reset(S(0));
+  for (int k = 0; k < 200; ++k) {
+    const S r = slope * static_cast<S>(k);
+    const S y = k >= d ? slope * static_cast<S>(k - d) : S(0);
+    if (k >= 100 && k < 150) n.skip(r);
+    else (void)n.update(r, y);
+    if (k >= 150) REQUIRE(std::abs(n.deviation_m()) <= S(1e-9));
+  }
 }
 
 TEMPLATE_TEST_CASE("the measurement is compared with the reference as delayed by the loop", "[deviation_monitor]",
@@ -95,6 +151,8 @@ TEMPLATE_TEST_CASE("a NaN deviation counts as outside; validate() names the bad 
   REQUIRE(field([](P& q) { q.trip_delay_s = S(-1); }) == "trip_delay_s");
   REQUIRE(field([](P& q) { q.reference_delay_s = S(0.1); }) == "reference_delay_s");  // > 128 ticks
   REQUIRE(field([](P& q) { q.settle_s = S(-1); }) == "settle_s");
+  REQUIRE(field([](P& q) { q.mean_square_s = S(-1); }) == "mean_square_s");
+  REQUIRE(field([](P& q) { q.following_window_m = S(0); }) == "following_window_m");
   REQUIRE(ehvalve::test::allocations_during([] {
             DeviationMonitor<S> n(DeviationMonitorParams<S>{});
             n.reset(S(0));

@@ -6,6 +6,8 @@
 #include <ehvalve/sim/faults.hpp>
 #include <ehvalve/sim/reference.hpp>
 
+#include <algorithm>
+#include <cmath>
 #include <optional>
 #include <vector>
 
@@ -22,17 +24,28 @@ struct Outcome {
   std::vector<DeviceState> states;
   std::optional<double> detected_s;
   Fault fault;
+  FaultTiming timing;
 };
 
-// 30 % sine at 10 Hz from rest at the hydraulic zero, the supervisor active from t = 0; `fault`
-// from onset_s; after `clear_at_s` (if given) clear_fault(), one tick, enable().
-Outcome run(const FaultSpec& fault, double duration_s, std::optional<double> clear_at_s = std::nullopt) {
+Reference<S> sine30() { return Reference<S>::from_stroke(Waveform::sine, 0.3, 10, ValveParams<S>{}.spool.max_position_m); }
+Reference<S> triangle70() {
+  return Reference<S>::from_stroke(Waveform::triangle, 0.7, 10, ValveParams<S>{}.spool.max_position_m);
+}
+Reference<S> sine5() { return Reference<S>::from_stroke(Waveform::sine, 0.05, 10, ValveParams<S>{}.spool.max_position_m); }
+
+// From rest at the hydraulic zero (30 % sine at 10 Hz unless told), the supervisor active from
+// t = 0; `faults` (none: the undisturbed run) from their onsets; after `clear_at_s` (if given)
+// clear_fault(), one tick, enable().
+Outcome run(std::span<const FaultSpec> faults, double duration_s, std::optional<double> clear_at_s = std::nullopt,
+            const Reference<S>& reference = sine30()) {
   const ValveParams<S> valve;
-  const auto reference = Reference<S>::from_stroke(Waveform::sine, 0.3, 10, valve.spool.max_position_m);
-  FaultyValve<S> plant(valve, 11, std::span<const FaultSpec>(&fault, 1));
+  FaultyValve<S> plant(valve, 11, faults);
   plant.reset_at(0);
   Supervisor<S> supervisor(SupervisorParams<S>{}, make_digital_controller_params(valve));
-  SupervisorRecorder<S> recorder(supervisor, valve.tick_s, onset_s);
+  std::vector<double> onsets;
+  for (const FaultSpec& f : faults) onsets.push_back(f.time_s);
+  if (onsets.empty()) onsets.push_back(onset_s);
+  SupervisorRecorder<S> recorder(supervisor, valve.tick_s, std::span<const double>(onsets));
   Outcome out;
   ClosedLoop<S, FaultyValve<S>, SupervisorRecorder<S>> loop(plant, recorder, reference);
   const auto ticks = [](double s) { return static_cast<std::size_t>(s / tick_s + 0.5); };
@@ -50,7 +63,29 @@ Outcome run(const FaultSpec& fault, double duration_s, std::optional<double> cle
   out.transitions = recorder.transitions;
   out.states = recorder.states;
   out.detected_s = recorder.detected_s;
+  out.timing = recorder.timings.front();
   return out;
+}
+Outcome run(const FaultSpec& fault, double duration_s, std::optional<double> clear_at_s = std::nullopt,
+            const Reference<S>& reference = sine30()) {
+  return run(std::span<const FaultSpec>(&fault, 1), duration_s, clear_at_s, reference);
+}
+
+// max |x - x_undisturbed| over the run, m.
+double excursion_m(const Outcome& o, const Outcome& undisturbed) {
+  double worst = 0;
+  for (std::size_t k = 0; k < o.trace.size() && k < undisturbed.trace.size(); ++k)
+    worst = std::max(worst, std::abs(o.trace.x_m[k] - undisturbed.trace.x_m[k]));
+  return worst;
+}
+
+// Strictly inside the stops: the spool never reaches one.
+void require_off_the_stops(const Outcome& o) {
+  const ValveParams<S> v;
+  for (std::size_t k = 0; k < o.trace.size(); ++k) {
+    REQUIRE(o.trace.x_m[k] > v.spool.min_position_m + 1e-6);
+    REQUIRE(o.trace.x_m[k] < v.spool.max_position_m - 1e-6);
+  }
 }
 
 void require_safe(const Outcome& o) {
@@ -92,16 +127,20 @@ TEST_CASE("sensor-open: the reading at the rail, latched after the coast", "[fau
   require_latched_and_at_rest(o, Fault::sensor_at_rail, 5e-3 + 2 * tick_s);
 }
 
-TEST_CASE("sensor-stuck: seen within 15 ms while the 30 % sine moves the current", "[fault_injection]") {
+TEST_CASE("sensor-stuck for good: seen in 0.6 ms, coasted over for distrust_ticks, then sensor_frozen", "[fault_injection]") {
   const Outcome o = run({FaultKind::sensor_stuck, 0, onset_s}, 0.4);
   require_safe(o);
-  require_latched_and_at_rest(o, Fault::sensor_stuck, 15e-3);
+  REQUIRE(o.timing.first_sign_s);
+  REQUIRE(*o.timing.first_sign_s <= onset_s + 0.7e-3);
+  // 4 frozen ticks after the first fully frozen one, then 200 coasted ticks.
+  require_latched_and_at_rest(o, Fault::sensor_frozen, 21e-3);
+  REQUIRE(*o.timing.latch_s >= onset_s + 20e-3);
 }
 
-TEST_CASE("current-limit:1 A: the spool cannot follow; the deviation monitor trips within 40 ms", "[fault_injection]") {
+TEST_CASE("current-limit:1 A: the spool cannot follow; spool_not_following within 40 ms", "[fault_injection]") {
   const Outcome o = run({FaultKind::current_limit, 1.0, onset_s}, 0.4);
   require_safe(o);
-  require_latched_and_at_rest(o, Fault::control_deviation, 40e-3);
+  require_latched_and_at_rest(o, Fault::spool_not_following, 40e-3);
 }
 
 TEST_CASE("pressure-step to 50 bar is absorbed: no fault, the loop stays active", "[fault_injection]") {
@@ -113,14 +152,13 @@ TEST_CASE("pressure-step to 50 bar is absorbed: no fault, the loop stays active"
 }
 
 // The gains are designed at 20 bar: at 100 bar the 30 % sine is followed within ~60 µm, and ten
-// times the friction gives stick-slip of ~0.25 mm; both stay outside ±3 % long enough to trip.
-TEST_CASE("pressure-step to 100 bar and friction x10 degrade tracking: the deviation monitor trips within 100 ms",
-          "[fault_injection]") {
-  for (const FaultSpec& f : {FaultSpec{FaultKind::pressure_step, 100, onset_s}, FaultSpec{FaultKind::friction_x10, 0, onset_s}}) {
-    const Outcome o = run(f, 0.4);
-    require_safe(o);
-    require_latched_and_at_rest(o, Fault::control_deviation, 100e-3);
-  }
+// times the friction gives stick-slip of ~0.25 mm; both leave the design's response.
+TEST_CASE("pressure-step to 100 bar degrades tracking but the spool still follows its model: no fault", "[fault_injection]") {
+  const Outcome o = run({FaultKind::pressure_step, 100, onset_s}, 0.4);
+  require_safe(o);
+  require_off_the_stops(o);
+  REQUIRE(o.fault == Fault::none);
+  REQUIRE(o.states.back() == DeviceState::active);
 }
 
 TEST_CASE("a NaN burst shorter than the coast is ridden through; a longer one latches and recovers after clear_fault()",
@@ -145,4 +183,140 @@ TEST_CASE("a NaN burst shorter than the coast is ridden through; a longer one la
     const std::size_t n = o.trace.size(), d = 15;
     for (std::size_t k = n - 1000; k < n; ++k) REQUIRE(std::abs(o.trace.x_m[k] - o.trace.r_m[k - d]) < 37.5e-6);
   }
+}
+
+// Issue 13's acceptance: freezes of 2, 5 and 10 ms at eight phases of the 70 % triangle and the
+// 5 % sine at 10 Hz. Each is seen within 1 ms (the goal is 5 ms), the loop coasts on the delayed
+// reference and resumes, no fault latches, the spool stays within 70 µm of the undisturbed run
+// (the goal is 100 µm; measured worst 54 µm) and off the stops, I_ref in [0, I_max].
+TEST_CASE("freezes of 2, 5, 10 ms during motion: seen within 1 ms, ridden through, the spool near the undisturbed run",
+          "[fault_injection]") {
+  for (const Reference<S>& reference : {triangle70(), sine5()}) {
+    const Outcome undisturbed = run(std::span<const FaultSpec>(), 0.35, std::nullopt, reference);
+    REQUIRE(undisturbed.fault == Fault::none);
+    for (const double duration_s : {2e-3, 5e-3, 10e-3}) {
+      for (int phase = 0; phase < 8; ++phase) {
+        const FaultSpec f{FaultKind::sensor_stuck, 0, onset_s + 0.0125 * phase, duration_s};
+        const Outcome o = run(f, 0.35, std::nullopt, reference);
+        INFO("duration " << duration_s << " s, onset " << f.time_s << " s");
+        require_safe(o);
+        require_off_the_stops(o);
+        REQUIRE(o.timing.first_sign_s);
+        REQUIRE(*o.timing.first_sign_s <= f.time_s + 1e-3);
+        REQUIRE(!o.timing.latch_s);
+        REQUIRE(o.fault == Fault::none);
+        REQUIRE(o.transitions.size() == 1);  // only the start
+        REQUIRE(o.states.back() == DeviceState::active);
+        REQUIRE(excursion_m(o, undisturbed) <= 70e-6);
+      }
+    }
+  }
+}
+
+TEST_CASE("sensor-stuck@T+D down to one tick: the injection freezes exactly D of readings", "[fault_injection]") {
+  const ValveParams<S> valve;
+  for (const unsigned ticks : {1U, 3U}) {
+    const FaultSpec f{FaultKind::sensor_stuck, 0, 10 * tick_s, ticks * tick_s};
+    FaultyValve<S> plant(valve, 11, std::span<const FaultSpec>(&f, 1));
+    plant.reset_at(0);
+    std::vector<S> v;
+    for (unsigned n = 0; n < (10 + ticks + 2) * valve.substeps; ++n) v.push_back(plant.substep(S(2)));  // moving
+    const std::size_t first = 10 * valve.substeps, last = (10 + ticks) * valve.substeps;
+    for (std::size_t n = first; n < last; ++n) REQUIRE((!(v[n] < v[first]) && !(v[n] > v[first])));
+    REQUIRE(std::abs(v[last] - v[first]) > 0);
+    REQUIRE(std::abs(v[first] - v[first - 1]) > 0);
+  }
+  // In closed loop a one-tick freeze is below the frozen test's 4 ticks: not seen, no effect.
+  const Outcome undisturbed = run(std::span<const FaultSpec>(), 0.3, std::nullopt, triangle70());
+  const Outcome o = run({FaultKind::sensor_stuck, 0, onset_s, tick_s}, 0.3, std::nullopt, triangle70());
+  require_safe(o);
+  REQUIRE(o.fault == Fault::none);
+  REQUIRE(excursion_m(o, undisturbed) <= 2e-6);
+}
+
+TEST_CASE("sensor-jump: a step of the reading is inconsistent at the next tick; coasted over, latched if it stays",
+          "[fault_injection]") {
+  SECTION("0.5 V for good: sensor_inconsistent after distrust_ticks, the spool near the undisturbed run meanwhile") {
+    const Outcome undisturbed = run(std::span<const FaultSpec>(), 0.3);
+    const Outcome o = run({FaultKind::sensor_jump, -0.5, onset_s}, 0.4);
+    require_safe(o);
+    REQUIRE(*o.timing.first_sign_s <= onset_s + 2 * tick_s);
+    require_latched_and_at_rest(o, Fault::sensor_inconsistent, 20.5e-3);
+    double worst = 0;  // before the latch: coasting, not following the jumped reading
+    for (std::size_t k = 0; o.trace.t_s[k] < *o.timing.latch_s; ++k)
+      worst = std::max(worst, std::abs(o.trace.x_m[k] - undisturbed.trace.x_m[k]));
+    REQUIRE(worst <= 30e-6);
+  }
+  SECTION("0.2 V for 2 ms: ridden through") {
+    const Outcome undisturbed = run(std::span<const FaultSpec>(), 0.3);
+    const Outcome o = run({FaultKind::sensor_jump, 0.2, onset_s, 2e-3}, 0.3);
+    require_safe(o);
+    require_off_the_stops(o);
+    REQUIRE(*o.timing.first_sign_s <= onset_s + 2 * tick_s);
+    REQUIRE(o.fault == Fault::none);
+    REQUIRE(excursion_m(o, undisturbed) <= 5e-6);
+  }
+}
+
+// The predictor is kinematic (no current enters eqs. 13-17), so a creep is motion to it: a slow
+// one is followed by the loop, the spool moving the other way, and only a fast one is seen.
+TEST_CASE("sensor-drift: 100 V/s is seen within 1.5 ms and latched within 12 ms; 1 V/s is not seen in 0.2 s",
+          "[fault_injection]") {
+  const Outcome fast = run({FaultKind::sensor_drift, 100, onset_s}, 0.4);
+  require_safe(fast);
+  REQUIRE(*fast.timing.first_sign_s <= onset_s + 1.5e-3);
+  require_latched_and_at_rest(fast, fast.fault, 12e-3);
+  REQUIRE(fast.fault == Fault::spool_not_following);  // attributed to the spool: see docs/SUPERVISION.md
+  const Outcome slow = run({FaultKind::sensor_drift, 1, onset_s}, 0.4);
+  require_safe(slow);
+  REQUIRE(!slow.timing.first_sign_s);
+  REQUIRE(slow.fault == Fault::none);
+}
+
+TEST_CASE("spool-jam and friction x10: spool_not_following, never a sensor fault, within 20 ms on the 30 % sine",
+          "[fault_injection]") {
+  for (const FaultSpec& f : {FaultSpec{FaultKind::spool_jam, 0, onset_s}, FaultSpec{FaultKind::spool_jam, 0, onset_s + 0.025},
+                             FaultSpec{FaultKind::friction_x10, 0, onset_s}}) {
+    const Outcome o = run(f, 0.4);
+    INFO(to_string(f.kind) << " at " << f.time_s);
+    require_safe(o);
+    REQUIRE(*o.timing.first_sign_s <= f.time_s + 10e-3);
+    REQUIRE(o.fault == Fault::spool_not_following);
+    REQUIRE(*o.timing.latch_s <= f.time_s + 20e-3);
+    REQUIRE(o.trace.i_ref_a.back() <= 0.0);  // the fail-safe current (a jammed spool stays put)
+    for (const Transition& t : o.transitions) REQUIRE(t.fault != Fault::sensor_frozen);
+  }
+  // Friction x10 on the 70 % triangle: within 10 ms (the goal is 50 ms).
+  const Outcome o = run({FaultKind::friction_x10, 0, onset_s}, 0.4, std::nullopt, triangle70());
+  require_safe(o);
+  require_latched_and_at_rest(o, Fault::spool_not_following, 10e-3);
+}
+
+TEST_CASE("parse_fault reads the new kinds with signed values; FaultedRun reports first sign and latch per fault",
+          "[fault_injection]") {
+  FaultSpec f;
+  std::string error;
+  REQUIRE(parse_fault("sensor-drift:-2.5@0.1", f, error));
+  REQUIRE(f.kind == FaultKind::sensor_drift);
+  REQUIRE(f.value == Approx(-2.5));
+  REQUIRE(parse_fault("sensor-jump:0.3@0.2+0.001", f, error));
+  REQUIRE(f.duration_s == Approx(0.001));
+  REQUIRE(parse_fault("spool-jam@0.2", f, error));
+  REQUIRE(f.kind == FaultKind::spool_jam);
+  REQUIRE(!parse_fault("spool-jam:1@0.2", f, error));
+  REQUIRE(!parse_fault("sensor-jump@0.2", f, error));
+  REQUIRE(parse_fault("sensor-stuck@0.2+0.0001", f, error));
+
+  const ValveParams<S> valve;
+  ExperimentSetup<S> e{valve, sine30(), S(0.35), 11};
+  const FaultSpec two[] = {{FaultKind::sensor_stuck, 0, 0.1, 2e-3}, {FaultKind::spool_jam, 0, 0.2}};
+  const FaultedRun<S> r = run_faulted_experiment(e, std::span<const FaultSpec>(two));
+  REQUIRE(r.timings.size() == 2);
+  REQUIRE(r.timings[0].first_sign_s);
+  REQUIRE(*r.timings[0].first_sign_s <= 0.1 + 1e-3);
+  REQUIRE((!r.timings[0].latch_s || *r.timings[0].latch_s >= 0.2));  // the freeze itself latched nothing
+  REQUIRE(r.timings[1].latch_s);
+  REQUIRE(*r.timings[1].latch_s <= 0.2 + 20e-3);
+  REQUIRE(r.fault == Fault::spool_not_following);
+  REQUIRE(*r.detected_s == Approx(*r.timings[0].first_sign_s));
 }

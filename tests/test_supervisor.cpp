@@ -1,4 +1,5 @@
 #include <catch2/catch.hpp>
+#include <ehvalve/control/controller_concepts.hpp>
 #include <ehvalve/control/supervisor.hpp>
 #include <ehvalve/design/gain_design.hpp>
 
@@ -129,6 +130,7 @@ TEMPLATE_TEST_CASE("an invalid reading is coasted over for coast_ticks, then the
 TEMPLATE_TEST_CASE("a stuck sensor and a lasting deviation latch their faults", "[supervisor]", float, double) {
   using S = TestType;
   SupervisorParams<S> sp;
+  sp.monitor_innovation = false;  // the measurement and deviation monitors alone
   Supervisor<S> s(sp, design<S>());
   s.reset_bumpless(S(0), volts(S(0)), S(1.5));
   SECTION("stuck: the reading frozen while the reference (and so the current) moves") {
@@ -146,8 +148,144 @@ TEMPLATE_TEST_CASE("a stuck sensor and a lasting deviation latch their faults", 
       (void)s.step(S(0), volts(ticks < 5 ? S(0) : S(1e-4) + S(1e-6) * static_cast<S>(ticks % 3)));
       ++ticks;
     }
-    REQUIRE(s.fault() == Fault::control_deviation);
-    REQUIRE(ticks == 5 + static_cast<int>(sp.deviation.trip_ticks()));
+    // 100-102 µm against a 75 µm following window: the mean square (m_k = d²(1 - 0.99^k)) trips
+    // first, at k = ceil(ln(1 - (75/d)²)/ln(0.99)) = 78..83 ticks outside, before the 300-tick count.
+    REQUIRE(s.fault() == Fault::spool_not_following);
+    REQUIRE(ticks >= 5 + 78);
+    REQUIRE(ticks <= 5 + 83);
+  }
+  SECTION("deviation, the mean square off: the count trips after trip_ticks") {
+    SupervisorParams<S> q = sp;
+    q.deviation.mean_square_s = S(0);
+    Supervisor<S> t(q, design<S>());
+    t.reset_bumpless(S(0), volts(S(0)), S(1.5));
+    int ticks = 0;
+    while (t.state() == DeviceState::active && ticks < 1000) {
+      (void)t.step(S(0), volts(ticks < 5 ? S(0) : S(1e-4) + S(1e-6) * static_cast<S>(ticks % 3)));
+      ++ticks;
+    }
+    REQUIRE(t.fault() == Fault::control_deviation);
+    REQUIRE(ticks == 5 + static_cast<int>(q.deviation.trip_ticks()));
+  }
+}
+
+namespace {
+// A reading with white noise of σ = 0.5 µm around a position, as the LVDT's tick mean gives it.
+template <class S>
+struct NoisyReading {
+  std::mt19937 rng{3};
+  std::normal_distribution<double> n{0, 0.5e-6};
+  S operator()(double x_m) { return volts(static_cast<S>(x_m + n(rng))); }
+};
+
+// A controller of the user's own that satisfies the concept: counts its calls, records whether a
+// NaN ever reached it, and outputs a fixed current (the supervisor must not need more of it).
+template <class S>
+struct CountingController {
+  struct Params {
+    S max_current_a = S(3);
+    [[nodiscard]] constexpr ehvalve::Validation validate() const noexcept { return {}; }
+  };
+  explicit constexpr CountingController(const Params& p) noexcept : max_(p.max_current_a) {}
+  constexpr S step(S r, S v) noexcept {
+    ++steps;
+    saw_nan = saw_nan || !ehvalve::is_finite(v) || !ehvalve::is_finite(r);
+    predicted_ = measured_position_m(v);
+    return S(1);
+  }
+  constexpr S coast(S r) noexcept {
+    ++coasts;
+    filtered_ = r;
+    return S(1.25);
+  }
+  constexpr void reset_bumpless(S r, S v, S) noexcept {
+    filtered_ = r;
+    predicted_ = measured_position_m(v);
+  }
+  [[nodiscard]] constexpr S measured_position_m(S v) const noexcept { return v; }  // K_s = 1, b_0 = 0
+  [[nodiscard]] constexpr S predicted_position_m() const noexcept { return predicted_; }
+  [[nodiscard]] constexpr S filtered_reference_m() const noexcept { return filtered_; }
+  [[nodiscard]] constexpr S max_current_a() const noexcept { return max_; }
+  [[nodiscard]] constexpr S tick_s() const noexcept { return S(100e-6); }
+  S max_;
+  S predicted_ = S(0), filtered_ = S(0);
+  int steps = 0, coasts = 0;
+  bool saw_nan = false;
+};
+}  // namespace
+
+static_assert(ehvalve::PredictiveControl<ehvalve::PositionController<float, 4>, float>);
+static_assert(ehvalve::PredictiveControl<ehvalve::PositionController<double, 6>, double>);
+static_assert(ehvalve::PredictiveControl<CountingController<float>, float>);
+static_assert(!ehvalve::PredictiveControl<ehvalve::Pidd2Law<float>, float>);  // no input stage, no model
+
+TEMPLATE_TEST_CASE("over any controller of the concept: an invalid reading is coasted over by coast(), never a NaN",
+                   "[supervisor]", float, double) {
+  using S = TestType;
+  using C = CountingController<S>;
+  SupervisorParams<S> sp;
+  sp.monitor_deviation = false;
+  Supervisor<S, C> s(sp, typename C::Params{});
+  REQUIRE(s.validation().ok());
+  s.reset_bumpless(S(0), S(0), S(1));
+  REQUIRE(identical(s.step(S(0), S(1e-4)), S(1)));
+  for (unsigned k = 0; k < sp.coast_ticks; ++k) REQUIRE(identical(s.step(S(0), not_a_number<S>), S(1.25)));
+  REQUIRE(s.controller().coasts == static_cast<int>(sp.coast_ticks));
+  REQUIRE(s.controller().steps == 1);
+  REQUIRE(!s.controller().saw_nan);
+  REQUIRE(identical(s.step(S(0), not_a_number<S>), sp.fail_safe_current_a));
+  REQUIRE(s.fault() == Fault::sensor_not_finite);
+}
+
+TEMPLATE_TEST_CASE("a reading that freezes is distrusted within freeze_ticks, coasted over, and trusted again after it moves",
+                   "[supervisor]", float, double) {
+  using S = TestType;
+  SupervisorParams<S> sp;
+  Supervisor<S> s(sp, design<S>());
+  NoisyReading<S> reading;
+  s.reset_bumpless(S(0), volts(S(0)), S(1.5));
+  for (int k = 0; k < 2000; ++k) (void)s.step(S(0), reading(0));  // the noise learnt
+  REQUIRE(s.innovation().noise_variance_m2() == Approx(0.25e-12).epsilon(0.15));
+  const S frozen = reading(0);
+  SECTION("a 10 ms freeze: distrusted at the 4th frozen tick, ridden through, no fault") {
+    (void)s.step(S(0), frozen);  // the first reading of the value: nothing to compare yet
+    for (unsigned k = 1; k <= 100; ++k) {
+      (void)s.step(S(0), frozen);
+      REQUIRE(s.distrusted() == (k >= sp.innovation.freeze_ticks));
+      REQUIRE(s.state() == DeviceState::active);
+    }
+    for (unsigned k = 1; k <= sp.resume_ticks; ++k) {
+      (void)s.step(S(0), reading(0));
+      REQUIRE(s.distrusted() == (k < sp.resume_ticks));
+    }
+    REQUIRE(s.fault() == Fault::none);
+  }
+  SECTION("a lasting freeze: sensor_frozen after distrust_ticks coasted ticks, the fail-safe current") {
+    int ticks = 0;
+    while (s.state() == DeviceState::active && ticks < 1000) {
+      (void)s.step(S(0), frozen);
+      ++ticks;
+    }
+    REQUIRE(s.fault() == Fault::sensor_frozen);
+    REQUIRE(ticks == static_cast<int>(sp.innovation.freeze_ticks + sp.distrust_ticks) + 1);
+    REQUIRE(identical(s.output_a(), sp.fail_safe_current_a));
+  }
+  SECTION("a jump of the reading: inconsistent at once, and it stays so: sensor_inconsistent") {
+    int ticks = 0;
+    while (s.state() == DeviceState::active && ticks < 1000) {
+      (void)s.step(S(0), reading(100e-6));
+      REQUIRE((s.distrusted() || s.state() == DeviceState::fault));
+      ++ticks;
+    }
+    REQUIRE(s.fault() == Fault::sensor_inconsistent);
+    REQUIRE(ticks == static_cast<int>(sp.distrust_ticks) + 1);
+  }
+  SECTION("a jump that comes back within the threshold is trusted again after resume_ticks") {
+    (void)s.step(S(0), reading(100e-6));
+    REQUIRE(s.innovation_status() == ehvalve::InnovationStatus::inconsistent);
+    for (unsigned k = 1; k <= 10; ++k) (void)s.step(S(0), reading(0));
+    REQUIRE(!s.distrusted());
+    REQUIRE(s.fault() == Fault::none);
   }
 }
 
@@ -183,6 +321,8 @@ TEMPLATE_TEST_CASE("invalid parameters: validate() names the field and the devic
   REQUIRE(field([](P& p) { p.deviation.tick_s = S(1e-3); }) == "deviation.tick_s");
   REQUIRE(field([](P& p) { p.measurement.stuck_current_a = not_a_number<S>; }) == "stuck_current_a");
   REQUIRE(field([](P& p) { p.coast_ticks = 1000000; }) == "coast_ticks");
+  REQUIRE(field([](P& p) { p.resume_ticks = 0; }) == "resume_ticks");
+  REQUIRE(field([](P& p) { p.innovation.window_ticks = 0; }) == "window_ticks");
   auto bad_design = design<S>();
   bad_design.predictor.beta = S(3);
   REQUIRE(std::string(Supervisor<S>::validate(P{}, bad_design).field) == "beta");

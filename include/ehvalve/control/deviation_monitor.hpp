@@ -27,10 +27,11 @@ struct DeviationMonitorParams {
   // settle_s: a start from the rest stop (2.5 mm away) takes ~25 ms to arrive.
   S settle_s = S(0.1);
   // The spool not following its model: the mean square of d over mean_square_s (an exponential
-  // average) above window_m². It cannot exceed max d², so a loop that stays inside the window
-  // never trips it, while stick-slip or a jam that crosses the window often does, even where
-  // the persistence count restarts at every crossing. 0 turns it off.
+  // average) above following_window_m². It cannot exceed max d², so a loop that stays inside that
+  // window never trips it, while stick-slip or a jam that crosses it often does, even where the
+  // persistence count restarts at every crossing. mean_square_s = 0 turns it off.
   S mean_square_s = S(10e-3);
+  S following_window_m = S(0.06) * SpoolParams<S>{}.max_position_m;
 
   [[nodiscard]] constexpr Validation validate() const noexcept {
     if (!is_finite(tick_s)) return reject(Status::not_finite, "tick_s");
@@ -45,6 +46,8 @@ struct DeviationMonitorParams {
     if (!(reference_delay_s >= S(0))) return reject(Status::out_of_range, "reference_delay_s");
     if (!(settle_s >= S(0) && settle_s <= S(1e6) * tick_s)) return reject(Status::out_of_range, "settle_s");
     if (!is_finite(mean_square_s)) return reject(Status::not_finite, "mean_square_s");
+    if (!is_finite(following_window_m)) return reject(Status::not_finite, "following_window_m");
+    if (!(following_window_m > S(0))) return reject(Status::out_of_range, "following_window_m");
     if (!(mean_square_s >= S(0) && mean_square_s <= S(1e6) * tick_s))
       return reject(Status::out_of_range, "mean_square_s");
     return {};
@@ -74,7 +77,7 @@ enum class DeviationTrip : std::uint8_t { none = 0, persistent, mean_square };
 
 // update(r, y): d = y - r(i - D) with D = reference_delay_ticks; tripped() once |d| > window_m on
 // max(trip_ticks, 1) consecutive ticks, or once m² = mean of d² over mean_square_ticks exceeds
-// window_m² (latched until reset), counted once armed: from the first tick inside the window
+// following_window_m² (latched until reset), counted once armed: from the first tick inside the window
 // after reset(r), or settle_ticks after it. The delay line holds Capacity ticks;
 // validate(params) rejects a longer reference delay. reset(r) fills it with r.
 template <std::floating_point S, std::size_t Capacity = 128>
@@ -87,7 +90,7 @@ class DeviationMonitor {
         trip_ticks_(p.trip_ticks() > 0 ? p.trip_ticks() : 1U),  // at least the tick outside
         settle_ticks_(p.settle_ticks()),
         delay_(p.reference_delay_ticks() < Capacity ? p.reference_delay_ticks() : Capacity - 1),
-        window2_(p.window_m * p.window_m),
+        window2_(p.following_window_m * p.following_window_m),
         mean_gain_(p.mean_square_ticks() > 0 ? S(1) / static_cast<S>(p.mean_square_ticks()) : S(0)) {}
 
   [[nodiscard]] static constexpr Validation validate(const Params& p) noexcept {

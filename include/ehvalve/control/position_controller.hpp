@@ -137,6 +137,7 @@ class PositionController {
     if (!is_finite(reference_m)) [[unlikely]] reference_m = last_reference_m_;
     last_reference_m_ = reference_m;
     const auto r = reference_.step(last_reference_m_);
+    filtered_m_ = r.position_m;
     const S y = (measurement_v - bias_v_) * inverse_gain_;
     const S y_used = is_finite(y) ? y : predictor_.predicted_position_m();
     model_error_m_ = y_used - predictor_.predicted_position_m();
@@ -154,6 +155,7 @@ class PositionController {
     if (!is_finite(reference_m)) [[unlikely]] reference_m = last_reference_m_;
     last_reference_m_ = reference_m;
     const auto r = reference_.step(last_reference_m_);
+    filtered_m_ = r.position_m;
     const S rate = r.rate_m_per_s * tick_s_;
     const S acceleration = r.acceleration_m_per_s2 * tick2_s2_;
     const S delayed = r.position_m - delay_ticks_ * rate + half_delay_ticks2_ * acceleration;
@@ -172,6 +174,7 @@ class PositionController {
     if (!is_finite(y)) y = r;
     reference_.reset(r);
     last_reference_m_ = r;
+    filtered_m_ = r;
     predictor_.reset(y);
     law_.reset_bumpless({r, S(0), S(0), S(0), y, S(0), S(0)}, current_a);
     model_error_m_ = S(0);
@@ -182,6 +185,8 @@ class PositionController {
   [[nodiscard]] constexpr const EmcPredictor<S, Order>& predictor() const noexcept { return predictor_; }
   [[nodiscard]] constexpr S tick_s() const noexcept { return tick_s_; }
   [[nodiscard]] constexpr S max_current_a() const noexcept { return max_current_a_; }
+  // r_x of the last step: the reference as the design shapes it, what the spool should follow.
+  [[nodiscard]] constexpr S filtered_reference_m() const noexcept { return filtered_m_; }
   // x̂(i+1), the position the next reading is compared with.
   [[nodiscard]] constexpr S predicted_position_m() const noexcept { return predictor_.predicted_position_m(); }
   // y_x = (V_m - b_0)/K_s, the input stage alone (what a supervisor compares with x̂).
@@ -205,6 +210,7 @@ class PositionController {
   Pidd2Law<S> law_;
   S last_reference_m_ = S(0);
   S model_error_m_ = S(0);
+  S filtered_m_ = S(0);
 };
 
 }  // namespace ehvalve

@@ -367,12 +367,16 @@ class Supervisor {
       }
     }
     const S target = state_ == DeviceState::hold ? held_reference_m_ : r;
+    // The deviation is judged against the filtered reference r_x: the design's own model of where
+    // the spool goes (a step of r is a ramp of r_x the spool can follow).
     if (!use) {
-      deviation_.skip(target);
-      return controller_.coast(target);
+      const S out = controller_.coast(target);
+      deviation_.skip(controller_.filtered_reference_m());
+      return out;
     }
     const S out = controller_.step(target, measurement_v);
-    if (p_.monitor_deviation && deviation_.update(target, controller_.measured_position_m(measurement_v))) {
+    if (p_.monitor_deviation &&
+        deviation_.update(controller_.filtered_reference_m(), controller_.measured_position_m(measurement_v))) {
       latch(deviation_.trip() == DeviationTrip::mean_square ? Fault::spool_not_following : Fault::control_deviation);
       return fail_safe_a_;
     }

@@ -69,13 +69,22 @@ namespace faults_detail {
   const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
   return ec == std::errc() && end == s.data() + s.size() && v > -1e9 && v < 1e9;
 }
+// 'text' (built by appending: GCC 12 at -O3 warns falsely on "'" + std::string(literal)).
+[[nodiscard]] inline std::string quoted(std::string_view text) {
+  std::string s;
+  s.reserve(text.size() + 2);
+  s += '\'';
+  s.append(text.data(), text.size());
+  s += '\'';
+  return s;
+}
 }  // namespace faults_detail
 
 // Parses KIND[:VALUE]@TIME[+DURATION]; `error` says what is wrong in one line.
 [[nodiscard]] inline bool parse_fault(std::string_view text, FaultSpec& out, std::string& error) {
   const auto at = text.find('@');
   if (at == std::string_view::npos) {
-    error = "'" + std::string(text) + "': expected KIND@TIME";
+    error = faults_detail::quoted(text) + ": expected KIND@TIME";
     return false;
   }
   std::string_view kind = text.substr(0, at), when = text.substr(at + 1), value;
@@ -91,8 +100,8 @@ namespace faults_detail {
       known = true;
     }
   if (!known) {
-    error = "unknown fault '" + std::string(kind) +
-            "' (sensor-nan, sensor-open, sensor-stuck, pressure-step:BAR, friction-x10, current-limit:A, "
+    error = "unknown fault " + faults_detail::quoted(kind) +
+            " (sensor-nan, sensor-open, sensor-stuck, pressure-step:BAR, friction-x10, current-limit:A, "
             "sensor-drift:V_PER_S, sensor-jump:V, spool-jam)";
     return false;
   }
@@ -100,12 +109,12 @@ namespace faults_detail {
   const bool is_signed = f.kind == FaultKind::sensor_drift || f.kind == FaultKind::sensor_jump;
   const bool read = is_signed ? faults_detail::signed_number(value, f.value) : faults_detail::number(value, f.value);
   if (needs_value != !value.empty() || (needs_value && !read)) {
-    error = "'" + std::string(text) + "': " + std::string(kind) +
+    error = faults_detail::quoted(text) + ": " + std::string(kind) +
             (needs_value ? (is_signed ? " needs a number after ':'" : " needs a value ≥ 0 after ':'") : " takes no value");
     return false;
   }
   if (f.kind == FaultKind::pressure_step && f.value > 500) {
-    error = "'" + std::string(text) + "': pressure above 500 bar";
+    error = faults_detail::quoted(text) + ": pressure above 500 bar";
     return false;
   }
   std::string_view duration;
@@ -114,7 +123,7 @@ namespace faults_detail {
     when = when.substr(0, plus);
   }
   if (!faults_detail::number(when, f.time_s) || (!duration.empty() && !faults_detail::number(duration, f.duration_s))) {
-    error = "'" + std::string(text) + "': TIME and DURATION are seconds ≥ 0";
+    error = faults_detail::quoted(text) + ": TIME and DURATION are seconds ≥ 0";
     return false;
   }
   out = f;
