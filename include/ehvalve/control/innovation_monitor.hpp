@@ -35,8 +35,8 @@ enum class InnovationStatus : std::uint8_t { ok = 0, frozen, inconsistent };
 
 // Why these numbers (measured figures in docs/SUPERVISION.md): white tick noise σ gives a second
 // difference of variance 6σ² (the estimate n²) and a one-tick change of e_m of 2σ² = n²/3. A live
-// reading is below ε·n with probability ≈ 2ε per tick: ε = 1e-3 on 4 ticks is ~1e-11 per tick,
-// 1e-4 in ten minutes. The change test adds to k = 7 noise sigmas what the design's model error
+// reading moves less than ε·n with probability erf(ε·√6/2) ≈ 1.4ε per tick: ε = 1e-3 on 4 ticks
+// is ~4e-12 per tick, 2e-5 in ten minutes. The change test adds to k = 7 noise sigmas what the design's model error
 // does in one tick on normal motion (the predictor lags a change of acceleration), a few µm on a
 // triangle and up to ~25 µm at a 50 % square's step: a one-tick step beyond that is a jump.
 template <std::floating_point S>
