@@ -1,7 +1,7 @@
 // libFuzzer harness for the controller tick (issue 7 item 6): a Supervisor (float or double, the
-// default design, fuzzed supervisor parameters) driven by a fuzz-chosen sequence of ticks and
-// commands, or a PositionController with fuzzed but validated parameters ticked on arbitrary
-// inputs. Invariants: see tests/fuzz/README.md.
+// default design, fuzzed supervisor parameters with its innovation monitor) driven by a
+// fuzz-chosen sequence of ticks and commands, or a PositionController with fuzzed but validated
+// parameters stepped or coasted on arbitrary inputs. Invariants: see tests/fuzz/README.md.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -64,15 +64,29 @@ SupervisorParams<S> supervisor_params(FuzzedDataProvider& in) {
   m.stuck_band_v = fuzz::around(in, m.stuck_band_v);
   m.stuck_ticks = in.ConsumeIntegralInRange<unsigned>(0, 400);
   m.stuck_current_a = fuzz::around(in, m.stuck_current_a);
+  auto& n = p.innovation;
+  n.noise_m = fuzz::around(in, n.noise_m);
+  n.noise_ticks = in.ConsumeIntegralInRange<unsigned>(0, 4096);
+  n.freeze_ratio = fuzz::around(in, n.freeze_ratio);
+  n.freeze_ticks = in.ConsumeIntegralInRange<unsigned>(0, 64);
+  n.window_ticks = in.ConsumeIntegralInRange<unsigned>(0, 20);
+  n.sigmas = fuzz::around(in, n.sigmas);
+  n.model_change_m = fuzz::around(in, n.model_change_m);
+  n.persist_ticks = in.ConsumeIntegralInRange<unsigned>(0, 64);
   auto& d = p.deviation;
   d.window_m = fuzz::around(in, d.window_m);
   d.trip_delay_s = fuzz::around(in, d.trip_delay_s);
   d.reference_delay_s = fuzz::around(in, d.reference_delay_s);
   d.settle_s = fuzz::around(in, d.settle_s);
+  d.mean_square_s = fuzz::around(in, d.mean_square_s);
+  d.following_window_m = fuzz::around(in, d.following_window_m);
   if (in.ConsumeBool()) d.tick_s = fuzz::around(in, d.tick_s);
   p.min_position_m = fuzz::around(in, p.min_position_m);
   p.max_position_m = fuzz::around(in, p.max_position_m);
   p.coast_ticks = in.ConsumeIntegralInRange<unsigned>(0, 200);
+  p.distrust_ticks = in.ConsumeIntegralInRange<unsigned>(0, 400);
+  p.resume_ticks = in.ConsumeIntegralInRange<unsigned>(0, 8);
+  p.monitor_innovation = in.ConsumeBool();
   p.fail_safe_current_a = fuzz::around(in, S(0.5));
   p.monitor_deviation = in.ConsumeBool();
   return p;
@@ -121,7 +135,10 @@ PositionControllerParams<S, 4> controller_params(FuzzedDataProvider& in) {
 template <class S>
 void check_supervisor(const Supervisor<S>& s, S out, S max_current_a, bool valid) {
   check(static_cast<unsigned>(s.state()) <= static_cast<unsigned>(DeviceState::fault));
-  check(static_cast<unsigned>(s.fault()) <= static_cast<unsigned>(Fault::control_deviation));
+  check(static_cast<unsigned>(s.fault()) <= static_cast<unsigned>(Fault::spool_not_following));
+  check(static_cast<unsigned>(s.innovation_status()) <= static_cast<unsigned>(InnovationStatus::inconsistent));
+  check(!s.distrusted() || s.state() == DeviceState::active || s.state() == DeviceState::hold);
+  check(!(s.innovation().noise_variance_m2() < S(0)) && !std::isnan(s.innovation().noise_variance_m2()));
   check(static_cast<unsigned>(s.measurement_status()) <= static_cast<unsigned>(MeasurementStatus::stuck));
   check(static_cast<unsigned>(s.reference_status()) <= static_cast<unsigned>(ReferenceStatus::not_finite));
   check((s.state() == DeviceState::fault) == (s.fault() != Fault::none));
@@ -130,6 +147,7 @@ void check_supervisor(const Supervisor<S>& s, S out, S max_current_a, bool valid
     check(finite(out) && out >= S(0) && out <= max_current_a);
     // Measurements are range-checked and references clamped, so no state may leave the reals.
     check(finite(s.controller().law().integral_m()));
+    check(finite(s.controller().predicted_position_m()));
   } else {
     check(s.state() == DeviceState::fault && s.fault() == Fault::invalid_parameters);
     check(!(out < S(0)) && !std::isnan(out));
@@ -194,7 +212,7 @@ void fuzz_controller(FuzzedDataProvider& in) {
   S v = S(0);
   for (int ticks = 0; ticks < max_ticks && in.remaining_bytes() > 0; ++ticks) {
     v = measurement<S>(in, v);
-    const S out = c.step(reference<S>(in), v);
+    const S out = in.ConsumeIntegralInRange<int>(0, 7) == 0 ? c.coast(reference<S>(in)) : c.step(reference<S>(in), v);
     check(finite(out) && out >= S(0) && out <= p.law.max_current_a);
     check(!std::isnan(c.law().integral_m()));
   }
