@@ -72,9 +72,9 @@ TEMPLATE_TEST_CASE("the mean square trips at the tick the exponential average pr
                    "[deviation_monitor]", float, double) {
   using S = TestType;
   const DeviationMonitorParams<S> p;
-  REQUIRE(p.mean_square_ticks() == 100U);
-  REQUIRE(p.following_window_m == Approx(75e-6));
-  const double d = 100e-6, w = double(p.following_window_m), g = 1.0 / 100;
+  REQUIRE(p.mean_square_ticks() == 200U);
+  REQUIRE(p.following_window_m == Approx(100e-6));
+  const double d = 150e-6, w = double(p.following_window_m), g = 1.0 / 200;
   const auto expected = static_cast<unsigned>(std::ceil(std::log(1 - w * w / (d * d)) / std::log(1 - g)));
   DeviationMonitor<S> m(p);
   m.reset(S(0));
@@ -97,8 +97,8 @@ TEMPLATE_TEST_CASE("a deviation inside the following window never trips the mean
   p.window_m = S(1);  // the persistence statistic out of the way
   DeviationMonitor<S> m(p);
   m.reset(S(0));
-  for (unsigned k = 0; k < 5000; ++k) REQUIRE(!m.update(S(0), S(74e-6) * (k % 2 == 0 ? S(1) : S(-1))));
-  REQUIRE(m.mean_square_m2() <= S(74e-6) * S(74e-6) * S(1.0001));
+  for (unsigned k = 0; k < 5000; ++k) REQUIRE(!m.update(S(0), S(99e-6) * (k % 2 == 0 ? S(1) : S(-1))));
+  REQUIRE(m.mean_square_m2() <= S(99e-6) * S(99e-6) * S(1.0001));
   // A ramp skipped for 50 ticks, then judged: the delayed reference is the ramp's, not a stale one.
   const S slope = S(1e-7);
   const auto d = static_cast<int>(p.reference_delay_ticks());

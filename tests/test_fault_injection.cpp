@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 #include <ehvalve/design/gain_design.hpp>
 #include <ehvalve/sim/faults.hpp>
+#include <ehvalve/sim/montecarlo.hpp>
 #include <ehvalve/sim/reference.hpp>
 
 #include <algorithm>
@@ -260,12 +261,12 @@ TEST_CASE("sensor-jump: a step of the reading is inconsistent at the next tick; 
 
 // The predictor is kinematic (no current enters eqs. 13-17), so a creep is motion to it: a slow
 // one is followed by the loop, the spool moving the other way, and only a fast one is seen.
-TEST_CASE("sensor-drift: 100 V/s is seen within 1.5 ms and latched within 12 ms; 1 V/s is not seen in 0.2 s",
+TEST_CASE("sensor-drift: 100 V/s is seen within 1.5 ms and latched within 20 ms; 1 V/s is not seen in 0.2 s",
           "[fault_injection]") {
   const Outcome fast = run({FaultKind::sensor_drift, 100, onset_s}, 0.4);
   require_safe(fast);
   REQUIRE(*fast.timing.first_sign_s <= onset_s + 1.5e-3);
-  require_latched_and_at_rest(fast, fast.fault, 12e-3);
+  require_latched_and_at_rest(fast, fast.fault, 20e-3);
   REQUIRE(fast.fault == Fault::spool_not_following);  // attributed to the spool: see docs/SUPERVISION.md
   const Outcome slow = run({FaultKind::sensor_drift, 1, onset_s}, 0.4);
   require_safe(slow);
@@ -273,7 +274,7 @@ TEST_CASE("sensor-drift: 100 V/s is seen within 1.5 ms and latched within 12 ms;
   REQUIRE(slow.fault == Fault::none);
 }
 
-TEST_CASE("spool-jam and friction x10: spool_not_following, never a sensor fault, within 20 ms on the 30 % sine",
+TEST_CASE("spool-jam and friction x10: spool_not_following, never a sensor fault, within 25 and 50 ms on the 30 % sine",
           "[fault_injection]") {
   for (const FaultSpec& f : {FaultSpec{FaultKind::spool_jam, 0, onset_s}, FaultSpec{FaultKind::spool_jam, 0, onset_s + 0.025},
                              FaultSpec{FaultKind::friction_x10, 0, onset_s}}) {
@@ -282,14 +283,14 @@ TEST_CASE("spool-jam and friction x10: spool_not_following, never a sensor fault
     require_safe(o);
     REQUIRE(*o.timing.first_sign_s <= f.time_s + 10e-3);
     REQUIRE(o.fault == Fault::spool_not_following);
-    REQUIRE(*o.timing.latch_s <= f.time_s + 20e-3);
+    REQUIRE(*o.timing.latch_s <= f.time_s + (f.kind == FaultKind::friction_x10 ? 50e-3 : 25e-3));
     REQUIRE(o.trace.i_ref_a.back() <= 0.0);  // the fail-safe current (a jammed spool stays put)
     for (const Transition& t : o.transitions) REQUIRE(t.fault != Fault::sensor_frozen);
   }
-  // Friction x10 on the 70 % triangle: within 10 ms (the goal is 50 ms).
+  // Friction x10 on the 70 % triangle: within 20 ms (the goal is 50 ms).
   const Outcome o = run({FaultKind::friction_x10, 0, onset_s}, 0.4, std::nullopt, triangle70());
   require_safe(o);
-  require_latched_and_at_rest(o, Fault::spool_not_following, 10e-3);
+  require_latched_and_at_rest(o, Fault::spool_not_following, 20e-3);
 }
 
 TEST_CASE("parse_fault reads the new kinds with signed values; FaultedRun reports first sign and latch per fault",
@@ -319,4 +320,63 @@ TEST_CASE("parse_fault reads the new kinds with signed values; FaultedRun report
   REQUIRE(*r.timings[1].latch_s <= 0.2 + 20e-3);
   REQUIRE(r.fault == Fault::spool_not_following);
   REQUIRE(*r.detected_s == Approx(*r.timings[0].first_sign_s));
+}
+
+namespace {
+// 10 s segments cycling through normal motions: 70 % triangle 10 Hz, 5 % sine 10 Hz, 50 % square
+// 10 Hz, 30 % sine 40 Hz, 20 % triangle 2 Hz.
+struct MixedMotion {
+  S max_position_m;
+  S operator()(S t_s) const {
+    const double segment = std::floor(t_s / 10);
+    const S t = t_s - 10 * segment;
+    switch (static_cast<int>(segment) % 5) {
+      case 0: return Reference<S>::from_stroke(Waveform::triangle, 0.7, 10, max_position_m)(t);
+      case 1: return Reference<S>::from_stroke(Waveform::sine, 0.05, 10, max_position_m)(t);
+      case 2: return Reference<S>::from_stroke(Waveform::square, 0.5, 10, max_position_m)(t);
+      case 3: return Reference<S>::from_stroke(Waveform::sine, 0.3, 40, max_position_m)(t);
+      default: return Reference<S>::from_stroke(Waveform::triangle, 0.2, 2, max_position_m)(t);
+    }
+  }
+};
+struct Discard {
+  void record(const TickSample<S>&) {}
+};
+// Counts the innovation monitor's verdicts other than ok, and the distrusted ticks.
+struct InnovationCounter {
+  Supervisor<S>& s;
+  long flagged = 0;
+  S step(S r, S v) {
+    const S i = s.step(r, v);
+    flagged += s.innovation_status() != InnovationStatus::ok || s.distrusted() ? 1 : 0;
+    return i;
+  }
+  void reset_bumpless(S r, S v, S i) { s.reset_bumpless(r, v, i); }
+};
+}  // namespace
+
+// Ten minutes of normal operation on the nominal valve and each of the Monte Carlo spread's 64
+// corner valves (the controller designed for the nominal valve at the corner's dp): the innovation
+// monitor flags no tick. The deviation monitors are off here (docs/SUPERVISION.md: they trip on
+// corner valves and on 50 % square steps). Hidden: run with [long] (about a minute).
+TEST_CASE("no false alarm of the innovation monitor in 10 minutes, nominal valve and every corner", "[.][long]") {
+  const ValveParams<S> nominal;
+  const auto corners = corner_samples(MonteCarloSpread<S>{});
+  for (int c = -1; c < static_cast<int>(corners.size()); ++c) {
+    const ValveSample<S> sample = c < 0 ? nominal_sample(nominal) : corners[static_cast<std::size_t>(c)];
+    const ValveParams<S> valve = sampled_valve(nominal, sample);
+    FaultyValve<S> plant(valve, 100 + static_cast<std::uint64_t>(c + 1), std::span<const FaultSpec>());
+    plant.reset_at(0);
+    SupervisorParams<S> sp;
+    sp.monitor_deviation = false;
+    Supervisor<S> supervisor(sp, make_digital_controller_params(nominal.at_pressure_bar(sample.pressure_bar)));
+    InnovationCounter counter{supervisor};
+    const MixedMotion motion{valve.spool.max_position_m};
+    ClosedLoop<S, FaultyValve<S>, InnovationCounter> loop(plant, counter, motion);
+    Discard sink;
+    loop.run(motion, 6000000, sink);
+    INFO("corner " << c);
+    REQUIRE(counter.flagged == 0);
+    REQUIRE(supervisor.state() == DeviceState::active);
+  }
 }

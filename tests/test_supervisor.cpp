@@ -142,17 +142,17 @@ TEMPLATE_TEST_CASE("a stuck sensor and a lasting deviation latch their faults", 
     REQUIRE(s.fault() == Fault::sensor_stuck);
     REQUIRE(ticks <= static_cast<int>(sp.measurement.stuck_ticks) + 5);
   }
-  SECTION("deviation: the measurement 0.1 mm off for 30 ms (after 5 ticks on target), noise moving it") {
+  SECTION("deviation: the measurement 0.15 mm off (after 5 ticks on target), noise moving it") {
     int ticks = 0;
     while (s.state() == DeviceState::active && ticks < 1000) {
-      (void)s.step(S(0), volts(ticks < 5 ? S(0) : S(1e-4) + S(1e-6) * static_cast<S>(ticks % 3)));
+      (void)s.step(S(0), volts(ticks < 5 ? S(0) : S(1.5e-4) + S(1e-6) * static_cast<S>(ticks % 3)));
       ++ticks;
     }
-    // 100-102 µm against a 75 µm following window: the mean square (m_k = d²(1 - 0.99^k)) trips
-    // first, at k = ceil(ln(1 - (75/d)²)/ln(0.99)) = 78..83 ticks outside, before the 300-tick count.
+    // 150-152 µm against a 100 µm following window: the mean square (m_k = d²(1 - 0.995^k))
+    // trips first, at k = ceil(ln(1 - (100/d)²)/ln(0.995)) = 114..118 ticks, before the 300-tick count.
     REQUIRE(s.fault() == Fault::spool_not_following);
-    REQUIRE(ticks >= 5 + 78);
-    REQUIRE(ticks <= 5 + 83);
+    REQUIRE(ticks >= 5 + 114);
+    REQUIRE(ticks <= 5 + 118);
   }
   SECTION("deviation, the mean square off: the count trips after trip_ticks") {
     SupervisorParams<S> q = sp;

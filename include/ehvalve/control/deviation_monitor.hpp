@@ -30,8 +30,10 @@ struct DeviationMonitorParams {
   // average) above following_window_m². It cannot exceed max d², so a loop that stays inside that
   // window never trips it, while stick-slip or a jam that crosses it often does, even where the
   // persistence count restarts at every crossing. mean_square_s = 0 turns it off.
-  S mean_square_s = S(10e-3);
-  S following_window_m = S(0.06) * SpoolParams<S>{}.max_position_m;
+  // Defaults: 8 % of X_max (100 µm) RMS over 20 ms, above the nominal valve's worst on the
+  // paper's motions (a 50 % square's steps included; docs/SUPERVISION.md has the figures).
+  S mean_square_s = S(20e-3);
+  S following_window_m = S(0.08) * SpoolParams<S>{}.max_position_m;
 
   [[nodiscard]] constexpr Validation validate() const noexcept {
     if (!is_finite(tick_s)) return reject(Status::not_finite, "tick_s");

@@ -234,6 +234,8 @@ class Supervisor {
     if (state_ == DeviceState::active || state_ == DeviceState::hold) {
       state_ = DeviceState::disabled;
       starting_ = false;
+      distrust_ = InnovationStatus::ok;  // the next enable() starts afresh
+      distrusted_ = 0;
       return true;
     }
     return state_ == DeviceState::disabled;
