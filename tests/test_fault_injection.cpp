@@ -9,7 +9,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <optional>
+#include <string>
+#include <utility>
 #include <vector>
 
 using namespace ehvalve;
@@ -378,5 +381,39 @@ TEST_CASE("no false alarm of the innovation monitor in 10 minutes, nominal valve
     INFO("corner " << c);
     REQUIRE(counter.flagged == 0);
     REQUIRE(supervisor.state() == DeviceState::active);
+  }
+}
+
+// The figures of docs/SUPERVISION.md, printed: per freeze length and phase the first sign and the
+// spool's excursion from the undisturbed run; per spool or sensor fault its first sign and latch.
+// Hidden: run with [figures].
+TEST_CASE("supervision figures", "[.][figures]") {
+  const auto ms = [](const std::optional<double>& t, double onset) { return t ? (*t - onset) * 1e3 : -1.0; };
+  const std::pair<const char*, Reference<S>> motions[] = {{"triangle 70 % 10 Hz", triangle70()},
+                                                          {"sine 5 % 10 Hz", sine5()},
+                                                          {"sine 30 % 10 Hz", sine30()}};
+  for (const auto& [name, reference] : motions) {
+    const Outcome undisturbed = run(std::span<const FaultSpec>(), 0.35, std::nullopt, reference);
+    std::printf("%s: freeze (ms), phase (s), first sign (ms), latch, excursion (µm), I_ref range (A)\n", name);
+    for (const double duration_s : {1e-4, 2e-3, 5e-3, 10e-3})
+      for (int phase = 0; phase < 8; ++phase) {
+        const FaultSpec f{FaultKind::sensor_stuck, 0, onset_s + 0.0125 * phase, duration_s};
+        const Outcome o = run(f, 0.35, std::nullopt, reference);
+        const auto [lo, hi] = std::minmax_element(o.trace.i_ref_a.begin(), o.trace.i_ref_a.end());
+        std::printf("  %5.1f %.4f %+5.1f %-20s %6.1f [%.2f, %.2f]\n", duration_s * 1e3, 0.0125 * phase,
+                    ms(o.timing.first_sign_s, f.time_s), o.timing.latch_s ? to_string(o.fault) : "-",
+                    excursion_m(o, undisturbed) * 1e6, *lo, *hi);
+      }
+    std::printf("%s: fault, first sign (ms), latch (ms), fault latched\n", name);
+    for (const char* spec : {"friction-x10@0.2", "spool-jam@0.2", "spool-jam@0.225", "sensor-jump:0.1@0.2",
+                             "sensor-jump:-0.5@0.2", "sensor-jump:0.2@0.2+0.002", "sensor-drift:1@0.2",
+                             "sensor-drift:10@0.2", "sensor-drift:100@0.2", "sensor-stuck@0.2", "current-limit:1@0.2"}) {
+      FaultSpec f;
+      std::string error;
+      REQUIRE(parse_fault(spec, f, error));
+      const Outcome o = run(f, 0.4, std::nullopt, reference);
+      std::printf("  %-26s %+6.1f %+6.1f %s\n", spec, ms(o.timing.first_sign_s, f.time_s), ms(o.timing.latch_s, f.time_s),
+                  to_string(o.fault));
+    }
   }
 }
