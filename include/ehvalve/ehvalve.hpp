@@ -17,6 +17,7 @@
 
 // Plant models.
 #include <ehvalve/plant/anti_aliasing.hpp>
+#include <ehvalve/plant/coil.hpp>
 #include <ehvalve/plant/current_loop.hpp>
 #include <ehvalve/plant/first_order_lag.hpp>
 #include <ehvalve/plant/flow_force.hpp>
@@ -30,6 +31,7 @@
 
 // Host-side simulation and metrics.
 #include <ehvalve/sim/closed_loop.hpp>
+#include <ehvalve/sim/current_metrics.hpp>
 #include <ehvalve/sim/faults.hpp>
 #include <ehvalve/sim/json.hpp>
 #include <ehvalve/sim/metrics.hpp>

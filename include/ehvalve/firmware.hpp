@@ -6,6 +6,7 @@
 #include <ehvalve/status.hpp>
 
 #include <ehvalve/control/controller_concepts.hpp>
+#include <ehvalve/control/current_regulator.hpp>
 #include <ehvalve/control/dead_band_compensation.hpp>
 #include <ehvalve/control/deviation_monitor.hpp>
 #include <ehvalve/control/emc_predictor.hpp>
@@ -17,5 +18,6 @@
 #include <ehvalve/control/reference_filter.hpp>
 #include <ehvalve/control/smooth_gain.hpp>
 #include <ehvalve/control/supervisor.hpp>
+#include <ehvalve/control/triangle_dither.hpp>
 #include <ehvalve/control/tustin_pidd2.hpp>
 #include <ehvalve/control/two_slope_gain.hpp>

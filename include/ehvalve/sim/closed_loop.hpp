@@ -26,6 +26,12 @@ concept SubstepController = std::floating_point<S> && requires(C c, S r, S v) {
   { c.substep(r, v) } -> std::convertible_to<S>;
 };
 
+// A controller that says how much of its output is a deliberate dither (control/triangle_dither.hpp).
+template <class C, class S>
+concept DitheringController = requires(const C c) {
+  { c.dither_a() } -> std::convertible_to<S>;
+};
+
 // A controller that can start so that its first output equals current_a (SPEC §4.4).
 template <class C, class S>
 concept BumplessController = requires(C c, S r, S v, S i) { c.reset_bumpless(r, v, i); };
@@ -64,6 +70,9 @@ struct TickSample {
   S i_a;                 // coil current at t_k
   S v_m_per_s;           // true velocity at t_k
   S peak_speed_m_per_s;  // max |ẋ| over the plant steps of (t_{k-1}, t_k]
+  S dither_a = S(0);     // the deliberate dither in i_ref_a (DitheringController), else 0
+  S coil_voltage_v = S(0);    // the bridge's mean voltage over (t_{k-1}, t_k] (0 for the ideal loop)
+  S voltage_saturated = S(0); // the share of (t_{k-1}, t_k]'s plant steps at the supply's limit
 };
 
 template <class K, class S>
@@ -73,10 +82,12 @@ concept TickSink = requires(K k, const TickSample<S>& s) { k.record(s); };
 // and recording allocates nothing.
 template <std::floating_point S>
 struct Trace {
-  std::vector<S> t_s, r_m, x_m, y_m, i_ref_a, i_a, v_m_per_s, peak_speed_m_per_s;
+  std::vector<S> t_s, r_m, x_m, y_m, i_ref_a, i_a, v_m_per_s, peak_speed_m_per_s, dither_a,
+      coil_voltage_v, voltage_saturated;
 
   void reserve(std::size_t ticks) {
-    for (std::vector<S>* c : {&t_s, &r_m, &x_m, &y_m, &i_ref_a, &i_a, &v_m_per_s, &peak_speed_m_per_s}) {
+    for (std::vector<S>* c : {&t_s, &r_m, &x_m, &y_m, &i_ref_a, &i_a, &v_m_per_s, &peak_speed_m_per_s,
+                              &dither_a, &coil_voltage_v, &voltage_saturated}) {
       c->reserve(ticks);
     }
   }
@@ -89,6 +100,9 @@ struct Trace {
     i_a.push_back(s.i_a);
     v_m_per_s.push_back(s.v_m_per_s);
     peak_speed_m_per_s.push_back(s.peak_speed_m_per_s);
+    dither_a.push_back(s.dither_a);
+    coil_voltage_v.push_back(s.coil_voltage_v);
+    voltage_saturated.push_back(s.voltage_saturated);
   }
   [[nodiscard]] std::size_t size() const noexcept { return t_s.size(); }
 };
@@ -137,13 +151,17 @@ class ClosedLoop {
                            static_cast<S>(plant_.coil_current_a()),
                            static_cast<S>(plant_.velocity_m_per_s()),
                            peak_speed_m_per_s_};
+      sample.coil_voltage_v = voltage_sum_v_;
+      sample.voltage_saturated = saturated_share_;
       S peak = S(0);
       if constexpr (TickController<C, S>) {
         const S i_ref = static_cast<S>(controller_.step(r0, measurement_v_));
         sample.i_ref_a = i_ref;
+        if constexpr (DitheringController<C, S>) sample.dither_a = static_cast<S>(controller_.dither_a());
         for (unsigned j = 0; j < substeps_; ++j) {
           anti_aliasing_.accumulate(static_cast<S>(plant_.substep(i_ref)));
           peak = std::max(peak, abs_of(plant_.velocity_m_per_s()));
+          watch_voltage(j);
         }
       } else {
         S v = static_cast<S>(plant_.sensor_voltage_v());
@@ -154,6 +172,7 @@ class ClosedLoop {
           v = static_cast<S>(plant_.substep(i_ref));
           anti_aliasing_.accumulate(v);
           peak = std::max(peak, abs_of(plant_.velocity_m_per_s()));
+          watch_voltage(j);
         }
       }
       sink.record(sample);
@@ -168,6 +187,20 @@ class ClosedLoop {
  private:
   [[nodiscard]] static S abs_of(S v) noexcept { return v < S(0) ? -v : v; }
 
+  // The coil's voltage and its saturation over this tick's plant steps, where the plant has a coil.
+  void watch_voltage(unsigned substep) noexcept {
+    if constexpr (requires(const P& p) { p.coil_voltage_v(); p.coil_voltage_saturated(); }) {
+      const S inverse = S(1) / static_cast<S>(substeps_);
+      if (substep == 0) next_voltage_v_ = next_saturated_ = S(0);
+      next_voltage_v_ += static_cast<S>(plant_.coil_voltage_v()) * inverse;
+      if (plant_.coil_voltage_saturated()) next_saturated_ += inverse;
+      if (substep + 1 == substeps_) {
+        voltage_sum_v_ = next_voltage_v_;
+        saturated_share_ = next_saturated_;
+      }
+    }
+  }
+
   P& plant_;
   C& controller_;
   S tick_s_, step_s_;
@@ -177,6 +210,9 @@ class ClosedLoop {
   S measurement_v_;       // the tick-mean voltage the next step() receives
   S peak_speed_m_per_s_;  // max |ẋ| over the last tick's plant steps
   std::size_t tick_ = 0;
+  S next_voltage_v_ = S(0), next_saturated_ = S(0);
+  S voltage_sum_v_ = S(0);   // the last tick's mean coil voltage
+  S saturated_share_ = S(0); // and the share of its plant steps at the limit
 };
 
 // Runs `ticks` ticks from the plant's present state and returns the whole trace.
