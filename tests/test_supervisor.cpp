@@ -62,7 +62,11 @@ TEMPLATE_TEST_CASE("disabled -> active is bumpless; active -> hold freezes the r
   REQUIRE(s.enable());
   REQUIRE(s.state() == DeviceState::active);
   const S first = s.step(S(0), volts(S(-2.5e-3)));
-  REQUIRE(first == Approx(0.4).epsilon(1e-4));  // the integral preset to the current being output
+  // The integral preset to the current being output: the controller's own bumpless start (0.4 A,
+  // or under the dither policy its centre, 0.4 A - w/2).
+  ehvalve::PositionController<S, 4> alone(design<S>());
+  alone.reset_bumpless(S(0), volts(S(-2.5e-3)), S(0.4));
+  REQUIRE(first == Approx(alone.step(S(0), volts(S(-2.5e-3)))).epsilon(1e-4));
   for (int k = 0; k < 50; ++k) (void)s.step(S(0), volts(S(-2.5e-3)));
   REQUIRE(s.output_a() > S(0.5));  // the loop acts: the spool is 2.5 mm short of the reference
 

@@ -154,6 +154,8 @@ class DeviationMonitor {
   [[nodiscard]] constexpr DeviationTrip trip() const noexcept { return trip_; }
   // The run-time estimate the spool verdict rests on: the mean square of d, m² (0 until armed).
   [[nodiscard]] constexpr S mean_square_m2() const noexcept { return mean_square_m2_; }
+  // m² / following_window_m²: 1 trips the mean square.
+  [[nodiscard]] constexpr S mean_square_ratio() const noexcept { return mean_square_m2_ / window2_; }
 
  private:
   [[nodiscard]] static constexpr S abs_of(S v) noexcept { return v < S(0) ? -v : v; }
