@@ -104,7 +104,7 @@ TEMPLATE_TEST_CASE("a one-tick step of the model error beyond k·√(n²/3) + a 
     Ramp<S> y(0.5e-6, 1e-6);
     for (int k = 0; k < 3000; ++k) (void)feed(m, y);
     const double threshold = std::sqrt(double(m.threshold2()));
-    REQUIRE(threshold == Approx(std::sqrt(49 * 0.25e-12 * 6 / 3 + 30e-6 * 30e-6)).epsilon(0.01));
+    REQUIRE(threshold == Approx(std::sqrt(49 * 0.25e-12 * 6 / 3 + 50e-6 * 50e-6)).epsilon(0.01));
     const S jumped = static_cast<S>(static_cast<double>(y.next()) + factor * threshold);
     const InnovationStatus s = m.update(jumped, static_cast<S>(y.truth()));
     REQUIRE((s == InnovationStatus::inconsistent) == (factor > 1));

@@ -50,7 +50,7 @@ struct InnovationMonitorParams {
   unsigned freeze_ticks = 4;
   unsigned window_ticks = 1;    // W ≤ max_window: the change of e_m is over W ticks
   S sigmas = S(7);              // k
-  S model_change_m = S(30e-6);  // a: the change of e_m over W ticks the design's model error allows
+  S model_change_m = S(50e-6);  // a: the change of e_m over W ticks the design's model error allows
   unsigned persist_ticks = 1;
 
   static constexpr unsigned max_window = 16;
