@@ -27,13 +27,15 @@ Outputs, written to a staging directory that replaces DIR only when complete:
                     (10-90 %), transit_10_90_s, peak_velocity_m_per_s, x_min_m, x_max_m,
                     i_ref_min_a, i_ref_max_a (true position; null where the metric does not apply
                     to the shape), delay_at_search_bound, the same on the measured position under
-                    "measured"; with --fault also faults, fault_detected_s, transitions
+                    "measured"; with --fault also faults [{kind, time_s, first_sign_s,
+                    latch_s, …}], fault_detected_s (the first sign), fault_latched_s, transitions
                     [{t_s, from, to, fault}], final_state, fault, before_fault {metrics
                     before the first onset}, recovered_s and after_recovery {metrics from one
                     period after the last return to active; null when it does not recover}.
 Faults (digital controller only, run under control/supervisor.hpp's supervisor): sensor-nan,
-sensor-open, sensor-stuck, pressure-step:BAR, friction-x10, current-limit:A, each @TIME in s and
-optionally +DURATION in s (permanent otherwise).
+sensor-open, sensor-stuck, sensor-drift:V_PER_S, sensor-jump:V, spool-jam, pressure-step:BAR,
+friction-x10, current-limit:A, each @TIME in s and optionally +DURATION in s (permanent
+otherwise; sensor-stuck down to one tick).
 )";
 
 struct RunCommand {

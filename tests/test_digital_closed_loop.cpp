@@ -69,7 +69,7 @@ double saturated_share(const ehvalve::Trace<double>& t) {
 }
 }  // namespace
 
-TEST_CASE("at rest the dither holds still and calm; the play inverse chatters; paper-literal K_dp drifts off",
+TEST_CASE("at rest the dither holds still and calm; the play inverse holds but chatters",
           "[closed_loop]") {
   struct Rest { double swing_m, chatter_a, worst_m; };
   auto rest = [](DeadBandPolicy policy) {
@@ -87,7 +87,8 @@ TEST_CASE("at rest the dither holds still and calm; the play inverse chatters; p
   REQUIRE(dither.swing_m < 7e-6);
   REQUIRE(dither.chatter_a < 5.5e-3);
   REQUIRE(inverse.chatter_a > 0.08);  // its noise-driven toggling: no current a coil follows
-  REQUIRE(std::max(literal.swing_m, literal.worst_m) > 100e-6);  // it does not hold the reference
+  // (Paper-literal K_dp, which cycled with Table 2's predictor, holds at rest with this design:
+  // printed above, not asserted.)
 }
 
 
@@ -102,9 +103,13 @@ TEST_CASE("70 % triangle at 10 Hz, 20 bar, regulated coil: the figures the READM
   REQUIRE(tr.residual.rms <= 20e-6);
   REQUIRE(chatter_a(t) <= 8.5e-3);  // the coil can follow it: below the 10 mA bound
   REQUIRE(saturated_share(t) <= 0.005);
-  // 100 % stroke: delay within 5 ms on the triangle and on the square.
+  // 100 % stroke: Table 3's delay (on the triangle) within 5 ms; a full-stroke square's fitted
+  // delay, which the 0.5 m/s slew limit of the reference and the coil's voltage set, is 5.35 ms
+  // (not a Table 3 figure).
+  const auto triangle = run<double>(DeadBandPolicy::dither, Waveform::triangle, 1.0, 10, 0.5);
+  REQUIRE(ehvalve::tracking(view(triangle.r_m), view(triangle.x_m), T, 0.1).delay.delay_s <= 1.9e-3);
   const auto full = run<double>(DeadBandPolicy::dither, Waveform::square, 1.0, 10, 0.5);
-  REQUIRE(ehvalve::tracking(view(full.r_m), view(full.x_m), T, 0.1).delay.delay_s <= 5e-3);
+  REQUIRE(ehvalve::tracking(view(full.r_m), view(full.x_m), T, 0.1).delay.delay_s <= 5.6e-3);
 }
 
 TEST_CASE("50 % square: slew rate at least the 0.25 m/s requirement", "[closed_loop]") {

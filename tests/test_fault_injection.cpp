@@ -365,15 +365,19 @@ struct InnovationCounter {
 // docs/SUPERVISION.md). The deviation monitors are off here. Hidden: run with [long] (~10 min).
 TEST_CASE("no false alarm of the innovation monitor in 10 minutes, nominal valve and every corner", "[.][long]") {
   const ValveParams<S> nominal;
-  const auto corners = corner_samples(MonteCarloSpread<S>{});
+  MonteCarloSpread<S> spread;
+  spread.ranges.resize(6);  // the six values of the first Monte Carlo spread: 64 corners
+  const auto corners = corner_samples(spread);
   for (int c = -1; c < static_cast<int>(corners.size()); ++c) {
-    const ValveSample<S> sample = c < 0 ? nominal_sample(nominal) : corners[static_cast<std::size_t>(c)];
-    const ValveParams<S> valve = sampled_valve(nominal, sample);
+    const bool corner = c >= 0;
+    const ValveSample<S> sample = corner ? corners[static_cast<std::size_t>(c)] : ValveSample<S>{};
+    const ValveParams<S> valve = corner ? sampled_valve(nominal, spread, sample) : nominal;
+    const S bar = corner ? sample_pressure_bar(spread, sample, nominal) : nominal.flow.pressure_drop_pa / S(1e5);
     FaultyValve<S> plant(valve, 100 + static_cast<std::uint64_t>(c + 1), std::span<const FaultSpec>());
     plant.reset_at(0);
     SupervisorParams<S> sp;
     sp.monitor_deviation = false;
-    Supervisor<S> supervisor(sp, make_digital_controller_params(nominal.at_pressure_bar(sample.pressure_bar)));
+    Supervisor<S> supervisor(sp, make_digital_controller_params(nominal.at_pressure_bar(bar)));
     InnovationCounter counter{supervisor};
     const MixedMotion motion{valve.spool.max_position_m};
     ClosedLoop<S, FaultyValve<S>, InnovationCounter> loop(plant, counter, motion);

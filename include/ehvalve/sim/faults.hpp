@@ -330,7 +330,7 @@ template <std::floating_point S>
   for (const FaultSpec& f : faults) onsets.push_back(f.time_s);
   FaultyValve<S> plant(e.valve, e.seed, faults);
   plant.reset_at(S(0));
-  Supervisor<S> supervisor(supervision, make_digital_controller_params(e.valve));
+  Supervisor<S> supervisor(supervision, make_digital_controller_params(e.design_for_loop()));  // what the drive knows
   SupervisorRecorder<S> recorder(supervisor, e.valve.tick_s, std::span<const double>(onsets));
   FaultedRun<S> out;
   out.trace = simulate<S>(plant, recorder, e.reference, e.ticks());
@@ -359,7 +359,11 @@ void write_fault_fields(JsonWriter& json, std::span<const FaultSpec> faults, con
     json.end_object();
   }
   json.end_array();
-  json.key("fault_detected_s").value(run.detected_s);
+  json.key("fault_detected_s").value(run.detected_s);  // the first sign of any fault
+  std::optional<double> latched;
+  for (const FaultTiming& t : run.timings)
+    if (t.latch_s && (!latched || *t.latch_s < *latched)) latched = t.latch_s;
+  json.key("fault_latched_s").value(latched);
   json.key("transitions").begin_array();
   for (const Transition& t : run.transitions) {
     json.begin_object().key("t_s").value(t.t_s).key("from").value(to_string(t.from));
