@@ -125,6 +125,27 @@ def time_figure(rep, experiment, title, name):
     rep.save(fig, name)
 
 
+def coil(rep):
+    """The current a coil must follow: I_ref, the coil current and the bridge voltage of the digital
+    controller on the 70 % triangle at 20 bar (the realistic inner loop; zero for the ideal one)."""
+    data = np.loadtxt(rep.path("traces", "digital_20bar_triangle_70.csv"), delimiter=",", skiprows=1,
+                      usecols=(0, 4, 5, 9))
+    t, i_ref, i, u = data[:, 0], data[:, 1], data[:, 2], data[:, 3]
+    view = (t >= 0.2) & (t <= 0.26)
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(13, 7), sharex=True)
+    top.plot(t[view], i_ref[view], color="tab:blue", lw=0.8, label="I_ref (with the 500 Hz dither)")
+    top.plot(t[view], i[view], color="tab:red", lw=0.8, label="coil current")
+    top.set_ylabel("current [A]")
+    top.set_title("digital controller, 70 % triangle 10 Hz, 20 bar: current and coil voltage")
+    bottom.plot(t[view], u[view], color="tab:green", lw=0.8, label="bridge voltage (tick mean)")
+    bottom.set_ylabel("voltage [V]")
+    bottom.set_xlabel("time [s]")
+    for a in (top, bottom):
+        a.grid(True, alpha=0.3)
+        a.legend(fontsize=8, loc="upper right")
+    rep.save(fig, "coil_triangle_70.png")
+
+
 def fig09(rep):
     time_figure(rep, "square_50", "Fig. 9: 50 % square wave, 10 Hz", "fig09_square_50.png")
 
@@ -209,7 +230,7 @@ def fig13_psd(rep):
     rep.save(fig, "fig13_residual_psd.png")
 
 
-FIGURES = (fig13, fig13_psd, fig09, fig10, fig11, fig12, fig06)  # the slowest first
+FIGURES = (fig13, fig13_psd, fig09, fig10, fig11, fig12, fig06, coil)  # the slowest first
 
 
 def draw(job):

@@ -101,11 +101,11 @@ TEMPLATE_TEST_CASE("a short closed-loop run of each controller has the trace's c
     std::istringstream csv(trace_csv(trace));
     std::string line;
     std::getline(csv, line);
-    CHECK(line == "t_s,r_m,x_m,y_m,i_ref_a,i_a,v_m_per_s,peak_speed_m_per_s");
+    CHECK(line == "t_s,r_m,x_m,y_m,i_ref_a,i_a,v_m_per_s,peak_speed_m_per_s,dither_a,coil_voltage_v");
     std::size_t rows = 0;
     while (std::getline(csv, line)) {
       ++rows;
-      CHECK(std::count(line.begin(), line.end(), ',') == 7);
+      CHECK(std::count(line.begin(), line.end(), ',') == 9);
     }
     CHECK(rows == 100);
   }

@@ -76,8 +76,9 @@ inline void append_number(std::string& out, double v) {
 }
 }  // namespace experiments_detail
 
-inline constexpr std::array<std::string_view, 8> trace_columns = {
-    "t_s", "r_m", "x_m", "y_m", "i_ref_a", "i_a", "v_m_per_s", "peak_speed_m_per_s"};
+inline constexpr std::array<std::string_view, 10> trace_columns = {
+    "t_s", "r_m", "x_m", "y_m", "i_ref_a", "i_a", "v_m_per_s", "peak_speed_m_per_s", "dither_a",
+    "coil_voltage_v"};
 
 namespace experiments_detail {
 // Formats rows [first, last) of `trace` into `p` (room for 16 characters per number) and returns
@@ -87,7 +88,8 @@ char* trace_rows(const Trace<S>& trace, std::size_t first, std::size_t last, cha
   constexpr std::size_t cell = 16;
   const std::vector<S>* columns[] = {
       &trace.t_s,     &trace.r_m, &trace.x_m,       &trace.y_m,
-      &trace.i_ref_a, &trace.i_a, &trace.v_m_per_s, &trace.peak_speed_m_per_s};
+      &trace.i_ref_a, &trace.i_a, &trace.v_m_per_s, &trace.peak_speed_m_per_s,
+      &trace.dither_a, &trace.coil_voltage_v};
   for (std::size_t k = first; k < last; ++k) {
     for (std::size_t c = 0; c < trace_columns.size(); ++c) {
       p = std::to_chars(p, p + cell - 1, double((*columns[c])[k]), std::chars_format::general, 9).ptr;
