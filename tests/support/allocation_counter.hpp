@@ -4,8 +4,9 @@
 
 namespace ehvalve::test {
 
-// Calls to the global operator new (every form) and, outside sanitizer builds, to malloc,
-// calloc and realloc, since the start of the program.
+// Calls to the global operator new (every form: plain, array, aligned, nothrow) and, outside
+// sanitizer builds, to malloc, calloc, realloc, aligned_alloc, posix_memalign and memalign,
+// since the start of the program.
 std::size_t allocation_count() noexcept;
 
 // True where malloc itself is counted (it is not under AddressSanitizer, which owns malloc).
