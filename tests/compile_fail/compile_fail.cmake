@@ -1,9 +1,15 @@
 # Compile-time design checks (issue 7 item 3): a constexpr design with γ outside (0, 1] or an
 # unstable predictor must not compile; the valid one must. Run at configure time by try_compile;
 # included from tests/CMakeLists.txt (needs the ehvalve target's include directory and Eigen).
+# Each failing case must fail with its own diagnostic (a failure for any other reason, say a
+# typo or gains rejected before the stability test, is an error of the test).
 set(ehvalve_design_labels valid gamma_out_of_range unstable_predictor)  # EHVALVE_DESIGN 0, 1, 2
+set(ehvalve_design_diagnostics ""
+  "complementary_eigenvalue_outside_0_1_or_free_gain_outside_its_interval"
+  "ehvalve design check: the predictor is unstable")
 foreach(define RANGE 2)
   list(GET ehvalve_design_labels ${define} label)
+  list(GET ehvalve_design_diagnostics ${define} diagnostic)
   if(define EQUAL 0)
     set(expected TRUE)
   else()
@@ -21,6 +27,16 @@ foreach(define RANGE 2)
     message(FATAL_ERROR "compile_fail: the ${label} design should compile:\n${ehvalve_design_output}")
   elseif(NOT expected AND ehvalve_design_${label})
     message(FATAL_ERROR "compile_fail: the ${label} design compiled; its static check is missing")
+  elseif(NOT expected)
+    string(FIND "${ehvalve_design_output}" "${diagnostic}" at)
+    if(at EQUAL -1)
+      message(FATAL_ERROR "compile_fail: the ${label} design failed without the diagnostic "
+                          "\"${diagnostic}\":\n${ehvalve_design_output}")
+    endif()
   endif()
-  message(STATUS "compile_fail: ${label} design ${ehvalve_design_${label}} as expected")
+  if(expected)
+    message(STATUS "compile_fail: ${label} design compiles as expected")
+  else()
+    message(STATUS "compile_fail: ${label} design fails as expected: \"${diagnostic}\"")
+  endif()
 endforeach()

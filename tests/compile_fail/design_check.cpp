@@ -1,10 +1,14 @@
 // A constexpr design is checked at compile time (issue 7 item 3). Built by try_compile with
-// EHVALVE_DESIGN = 0 (valid: must compile), 1 (γ = 1.5, outside (0, 1]: must fail) or 2 (γ = 2.5
-// taken unchecked, an eigenvalue λ = 1 - γ = -1.5 outside the unit circle: must fail).
+// EHVALVE_DESIGN = 0 (valid: must compile), 1 (γ = 1.5, outside (0, 1]: must fail in the
+// consteval design) or 2 (gains taken unchecked from γ = {-0.2, 0.4, 0.04, 0.04}: β = c_3 = 0.28
+// passes the gains' own check 0 < β < 2, but the eigenvalue λ = 1 - γ = 1.2 lies outside the unit
+// circle, so only the stability test of validate() rejects it). compile_fail.cmake matches each
+// failure's diagnostic, so a case that fails for another reason does not pass.
 #include <ehvalve/control/position_controller.hpp>
 #include <ehvalve/design/predictor_design.hpp>
 
 #include <array>
+#include <string_view>
 
 #ifndef EHVALVE_DESIGN
 #error "define EHVALVE_DESIGN to 0, 1 or 2"
@@ -13,7 +17,7 @@
 namespace {
 [[maybe_unused]] constexpr std::array<double, 4> gamma_valid = {0.4, 0.4, 0.04, 0.04};
 [[maybe_unused]] constexpr std::array<double, 4> gamma_out_of_range = {1.5, 0.4, 0.04, 0.04};
-[[maybe_unused]] constexpr std::array<double, 4> gamma_unstable = {2.5, 0.4, 0.04, 0.04};
+[[maybe_unused]] constexpr std::array<double, 4> gamma_unstable = {-0.2, 0.4, 0.04, 0.04};
 
 constexpr ehvalve::PositionControllerParams<double, 4> design() {
   ehvalve::PositionControllerParams<double, 4> p;
@@ -27,7 +31,12 @@ constexpr ehvalve::PositionControllerParams<double, 4> design() {
   return p;
 }
 constexpr auto params = design();
-static_assert(params.validate().ok(), "the frozen design must be valid and its predictor stable");
+constexpr ehvalve::Validation verdict = params.validate();
+// The reason is spelled out so that the test can tell the stability test from any other check.
+static_assert(verdict.ok() || verdict.status != ehvalve::Status::unstable ||
+                  std::string_view(verdict.field) != "predictor",
+              "ehvalve design check: the predictor is unstable");
+static_assert(verdict.ok(), "ehvalve design check: the frozen design must be valid");
 }  // namespace
 
 int main() { return 0; }
