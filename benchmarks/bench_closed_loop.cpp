@@ -1,10 +1,13 @@
 // One simulated second of closed loop (issue 3 item 5): the valve plant at N sub-steps per tick
-// against a trivial proportional tick controller; the counter realtime_factor is simulated
-// seconds per wall-clock second (goal: at least 200 at N = 20).
+// against the library's default digital controller (make_digital_controller, designed for the
+// nominal valve) and, for the plant's share of the cost, against a trivial proportional tick
+// controller; the counter realtime_factor is simulated seconds per wall-clock second (goal: at
+// least 200 at N = 20).
 #include <benchmark/benchmark.h>
 
 #include <cstddef>
 
+#include <ehvalve/design/gain_design.hpp>
 #include <ehvalve/plant/valve.hpp>
 #include <ehvalve/sim/closed_loop.hpp>
 #include <ehvalve/sim/reference.hpp>
@@ -25,8 +28,30 @@ struct LastSample {
   void record(const ehvalve::TickSample<S>& s) { last = s; }
 };
 
+// The default digital controller (a fresh copy of one design each second) against the valve plant.
 template <class S>
 void BM_ClosedLoopSecond(benchmark::State& state) {
+  ehvalve::ValveParams<S> p{};
+  p.substeps = static_cast<unsigned>(state.range(0));
+  ehvalve::ValvePlant<S> plant(p);
+  const auto ref = ehvalve::Reference<S>::from_stroke(ehvalve::Waveform::sine, S(0.5), S(10), p.spool.max_position_m);
+  const auto ticks = static_cast<std::size_t>(S(1) / p.tick_s + S(0.5));
+  const ehvalve::PositionController<S, 4> designed = ehvalve::make_digital_controller(p);
+  LastSample<S> sink;
+  for (auto _ : state) {
+    plant.reset_at(S(0));
+    ehvalve::PositionController<S, 4> controller = designed;
+    ehvalve::ClosedLoop<S, ehvalve::ValvePlant<S>, ehvalve::PositionController<S, 4>> loop(plant, controller, ref);
+    loop.run(ref, ticks, sink);
+    benchmark::DoNotOptimize(sink.last);
+    benchmark::ClobberMemory();
+  }
+  state.counters["realtime_factor"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+
+// The same second with the proportional controller: the plant's and the loop's cost alone.
+template <class S>
+void BM_ClosedLoopSecondProportional(benchmark::State& state) {
   ehvalve::ValveParams<S> p{};
   p.substeps = static_cast<unsigned>(state.range(0));
   ehvalve::ValvePlant<S> plant(p);
@@ -49,3 +74,5 @@ void BM_ClosedLoopSecond(benchmark::State& state) {
 
 BENCHMARK_TEMPLATE(BM_ClosedLoopSecond, float)->Arg(20)->Arg(40)->Unit(benchmark::kMillisecond);
 BENCHMARK_TEMPLATE(BM_ClosedLoopSecond, double)->Arg(20)->Arg(40)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_ClosedLoopSecondProportional, float)->Arg(20)->Arg(40)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_ClosedLoopSecondProportional, double)->Arg(20)->Arg(40)->Unit(benchmark::kMillisecond);
