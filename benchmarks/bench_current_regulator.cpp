@@ -1,24 +1,26 @@
 // The current regulator's tick (CurrentRegulator::step, the default embedded-model law, once per
 // PWM period) in float and double beside a flat hand-written version of the same arithmetic, so
 // the block's cost reads as a ratio from one run.
-#include <benchmark/benchmark.h>
-
 #include <array>
 #include <cmath>
 #include <cstddef>
+
+#include <benchmark/benchmark.h>
 
 #include <ehvalve/control/current_regulator.hpp>
 
 namespace {
 
-// Reference and measured current records the compiler cannot fold: 1.5 A, a 0.1 A sine, 1 mA dither.
+// Reference and measured current records the compiler cannot fold: 1.5 A, a 0.1 A sine, 1 mA
+// dither.
 template <class S>
 struct Records {
   std::array<S, 1024> reference{}, measured{};
   Records() {
     for (std::size_t i = 0; i < reference.size(); ++i) {
       reference[i] = S(1.5) + S(0.1) * std::sin(S(0.0123) * S(i));
-      measured[i] = reference[i] - S(0.01) * std::sin(S(0.0123) * S(i) - S(0.3)) + S(1e-3) * S(i % 7);
+      measured[i] =
+          reference[i] - S(0.01) * std::sin(S(0.0123) * S(i) - S(0.3)) + S(1e-3) * S(i % 7);
     }
   }
 };
@@ -65,8 +67,13 @@ template <class S>
 void BM_CurrentRegulatorFlatReference(benchmark::State& state) {
   const Records<S> rec;
   const auto d = ehvalve::design_current_regulator(ehvalve::CurrentRegulatorParams<S>{});
-  FlatRegulator<S> reg{d.pole, d.input_gain_a_per_v, d.estimator_gain / d.input_gain_a_per_v, d.proportional_v_per_a,
-                       d.feedforward_ohm, S(24), S(3)};
+  FlatRegulator<S> reg{d.pole,
+                       d.input_gain_a_per_v,
+                       d.estimator_gain / d.input_gain_a_per_v,
+                       d.proportional_v_per_a,
+                       d.feedforward_ohm,
+                       S(24),
+                       S(3)};
   std::size_t i = 0;
   for (auto _ : state) {
     const std::size_t k = i++ & 1023;

@@ -1,10 +1,10 @@
 // The predictor tick (eqs. 13-17) in float and double beside a flat hand-written version of the
 // same order-4 recursion, so the cost of the generic template reads as a ratio from one run.
-#include <benchmark/benchmark.h>
-
 #include <array>
 #include <cmath>
 #include <cstddef>
+
+#include <benchmark/benchmark.h>
 
 #include <ehvalve/control/emc_predictor.hpp>
 #include <ehvalve/design/predictor_design.hpp>
@@ -73,8 +73,9 @@ void BM_PredictorFlatReference(benchmark::State& state) {
 template <class S>
 void BM_PredictorTickOrder6(benchmark::State& state) {
   const auto y = measurements<S>();
-  ehvalve::EmcPredictor<S, 6> p(ehvalve::design_predictor<S, 6>(
-      {S(0.8), S(0.46), S(0.26), S(0.15), S(0.087), S(0.05)}).gains);
+  ehvalve::EmcPredictor<S, 6> p(
+      ehvalve::design_predictor<S, 6>({S(0.8), S(0.46), S(0.26), S(0.15), S(0.087), S(0.05)})
+          .gains);
   p.reset(S(0));
   std::size_t i = 0;
   for (auto _ : state) {

@@ -1,11 +1,11 @@
 // The EMC digital position controller (SPEC §4.4): each block's tick and the whole controller tick
 // in float and double, beside a flat hand-written version of the whole tick (same arithmetic, no
 // blocks, no templates on the order), so the cost of the composition reads as a ratio.
-#include <benchmark/benchmark.h>
-
 #include <array>
 #include <cmath>
 #include <cstddef>
+
+#include <benchmark/benchmark.h>
 
 #include <ehvalve/control/position_controller.hpp>
 #include <ehvalve/design/gain_design.hpp>
@@ -51,23 +51,41 @@ struct FlatController {
   explicit FlatController(const ehvalve::PositionControllerParams<S, 4>& p) {
     inv_ks = S(1) / p.input.sensor_gain_v_per_m;
     b0 = p.input.sensor_bias_v;
-    beta = p.predictor.beta; l_a = p.predictor.l_a; l_d = p.predictor.l_d[0];
-    m_a = p.predictor.m_a; m_d = p.predictor.m_d[0];
+    beta = p.predictor.beta;
+    l_a = p.predictor.l_a;
+    l_d = p.predictor.l_d[0];
+    m_a = p.predictor.m_a;
+    m_d = p.predictor.m_d[0];
     const S h = S(0.5) * p.reference.tick_s, w = p.reference.angular_frequency_rad_per_s();
     zw = S(2) * p.reference.damping_ratio * w;
     const S det = S(1) + h * zw + h * h * w * w;
-    f00 = (S(1) + h * zw - h * h * w * w) / det; f01 = S(2) * h / det;
-    f10 = -S(2) * h * w * w / det; f11 = (S(1) - h * zw - h * h * w * w) / det;
-    fb0 = h * h * w * w / det; fb1 = h * w * w / det; w2 = w * w;
-    inv_t = S(1) / p.reference.tick_s; max_step = p.reference.max_rate_m_per_s * p.reference.tick_s;
+    f00 = (S(1) + h * zw - h * h * w * w) / det;
+    f01 = S(2) * h / det;
+    f10 = -S(2) * h * w * w / det;
+    f11 = (S(1) - h * zw - h * h * w * w) / det;
+    fb0 = h * h * w * w / det;
+    fb1 = h * w * w / det;
+    w2 = w * w;
+    inv_t = S(1) / p.reference.tick_s;
+    max_step = p.reference.max_rate_m_per_s * p.reference.tick_s;
     rgain = p.reference.tick_s / (p.reference.input_time_constant_s + p.reference.tick_s);
     const auto& l = p.law;
     // The block's folding: gains times b, K_dp in metres to amperes, powers of T and 1/v_s once.
     const S b = l.length_to_current_a_per_m, ks = l.sensor_gain_v_per_m;
-    i0 = l.bias_current_a; imax = l.max_current_a; bkr = b * l.feedforward; bkrv = b * l.reference_rate;
-    bkra = b * l.reference_acceleration; bkrj = b * l.reference_jerk; dticks = l.error_delay_s / l.tick_s;
+    i0 = l.bias_current_a;
+    imax = l.max_current_a;
+    bkr = b * l.feedforward;
+    bkrv = b * l.reference_rate;
+    bkra = b * l.reference_acceleration;
+    bkrj = b * l.reference_jerk;
+    dticks = l.error_delay_s / l.tick_s;
     half_dticks2 = S(0.5) * dticks * dticks;
-    bki = b * l.integral; bkv = b * l.rate; bka = b * l.acceleration; t = l.tick_s; t2 = t * t; t3 = t2 * t;
+    bki = b * l.integral;
+    bkv = b * l.rate;
+    bka = b * l.acceleration;
+    t = l.tick_s;
+    t2 = t * t;
+    t3 = t2 * t;
     const auto kp = ehvalve::proportional_gain_under(l.dead_band, l.proportional, b, ks);
     kp_outer = b * kp.outer_slope;
     kp_step = (b * kp.inner_slope - kp_outer) * (kp.knee_v / ks);
@@ -82,7 +100,9 @@ struct FlatController {
     fc_acceleration_gain = l.friction.lead_s / (t * t * l.friction.velocity_scale_m_per_s);
     fc_hump = l.friction.breakaway_current_a > fc ? l.friction.breakaway_current_a - fc : S(0);
     fc_stribeck_ratio = l.friction.velocity_scale_m_per_s / l.friction.stribeck_velocity_m_per_s;
-    fq = l.flow_force.current_per_position_a_per_m; fq_lap = l.flow_force.lap_m; fq_travel = l.flow_force.max_opening_m - fq_lap;
+    fq = l.flow_force.current_per_position_a_per_m;
+    fq_lap = l.flow_force.lap_m;
+    fq_travel = l.flow_force.max_opening_m - fq_lap;
   }
 
   static S sat(S u) {
@@ -104,8 +124,10 @@ struct FlatController {
     if (ehvalve::is_finite(reference)) rlast = reference;
     S rin = rlast;
     const S change = rin - rslewed;
-    if (change > max_step) rin = rslewed + max_step;
-    else if (change < -max_step) rin = rslewed - max_step;
+    if (change > max_step)
+      rin = rslewed + max_step;
+    else if (change < -max_step)
+      rin = rslewed - max_step;
     rslewed = rin;
     rin = rprev + rgain * (rin - rprev);
     const S drive = rprev + rin;
@@ -122,12 +144,16 @@ struct FlatController {
     const S e = y - x;
     const S a = d + l_a * e + m_a * q;
     const S xh = x, vh = vv;
-    x += vv; vv += a; d += l_d * e + m_d * q; q = (S(1) - beta) * q + e;
+    x += vv;
+    vv += a;
+    d += l_d * e + m_d * q;
+    q = (S(1) - beta) * q + e;
     next = xh + vh;
     // law
     const S r1 = rr * t, r2 = acc * t2, r3 = jerk * t3;
     const S error = rp - dticks * r1 + half_dticks2 * r2 - xh;
-    const S kp = kp_linear ? kp_outer * error : kp_outer * error + kp_step * sat(error * kp_inv_knee);
+    const S kp =
+        kp_linear ? kp_outer * error : kp_outer * error + kp_step * sat(error * kp_inv_knee);
     const S mag = rp < S(0) ? -rp : rp;
     S open = mag - fq_lap;
     S iq = S(0);
@@ -135,8 +161,8 @@ struct FlatController {
       if (open > fq_travel) open = fq_travel;
       iq = rp < S(0) ? -fq * open : fq * open;
     }
-    const S u = i0 + bkr * rp + bkrv * r1 + bkra * r2 + bkrj * r3 + bki * integral + kp - bkv * vh - bka * a +
-                friction(fc_rate_gain * r1 + fc_acceleration_gain * r2) + iq;
+    const S u = i0 + bkr * rp + bkrv * r1 + bkra * r2 + bkrj * r3 + bki * integral + kp - bkv * vh -
+                bka * a + friction(fc_rate_gain * r1 + fc_acceleration_gain * r2) + iq;
     // play inverse
     filtered += db_smoothing * (u - filtered);
     play = std::min(filtered + db_half_play, std::max(filtered - db_half_play, play));

@@ -1,11 +1,11 @@
 // The supervision blocks' host cost per tick: the innovation monitor beside a flat hand-written
 // version of the same arithmetic (frozen and change tests, the noise estimate), and the whole
 // supervised tick beside the bare PositionController tick, in float and double.
-#include <benchmark/benchmark.h>
-
 #include <array>
 #include <cmath>
 #include <cstddef>
+
+#include <benchmark/benchmark.h>
 
 #include <ehvalve/control/innovation_monitor.hpp>
 #include <ehvalve/control/supervisor.hpp>
@@ -36,9 +36,13 @@ struct FlatInnovation {
   S noise2 = S(1e-12), last = S(0), last_d1 = S(0), last_e = S(0);
   unsigned still = 0, far_count = 0;
   explicit FlatInnovation(const ehvalve::InnovationMonitorParams<S>& p)
-      : freeze2(p.freeze_ratio * p.freeze_ratio), sig2_third(p.sigmas * p.sigmas / S(3)),
-        allowance2(p.model_change_m * p.model_change_m), min_noise2(S(6e-4) * p.noise_m * p.noise_m),
-        gain(S(1) / static_cast<S>(p.noise_ticks)), freeze_ticks(p.freeze_ticks), persist(p.persist_ticks) {}
+      : freeze2(p.freeze_ratio * p.freeze_ratio),
+        sig2_third(p.sigmas * p.sigmas / S(3)),
+        allowance2(p.model_change_m * p.model_change_m),
+        min_noise2(S(6e-4) * p.noise_m * p.noise_m),
+        gain(S(1) / static_cast<S>(p.noise_ticks)),
+        freeze_ticks(p.freeze_ticks),
+        persist(p.persist_ticks) {}
   int update(S y, S x) {
     const S e = y - x, d1 = y - last, d2 = d1 - last_d1, change = e - last_e;
     last = y;
@@ -86,7 +90,8 @@ void BM_InnovationMonitorFlatReference(benchmark::State& state) {
 template <class S>
 void BM_SupervisedTick(benchmark::State& state) {
   const Readings<S> in;
-  ehvalve::Supervisor<S> s(ehvalve::SupervisorParams<S>{}, ehvalve::make_digital_controller_params(ehvalve::ValveParams<S>{}));
+  ehvalve::Supervisor<S> s(ehvalve::SupervisorParams<S>{},
+                           ehvalve::make_digital_controller_params(ehvalve::ValveParams<S>{}));
   s.reset_bumpless(in.r[0], in.v[0], S(1.5));
   std::size_t i = 0;
   for (auto _ : state) {
@@ -95,15 +100,15 @@ void BM_SupervisedTick(benchmark::State& state) {
     benchmark::DoNotOptimize(out);
   }
   // The figure counts only for the active loop with every monitor judging.
-  if (s.state() != ehvalve::DeviceState::active)
-    state.SkipWithError(ehvalve::to_string(s.fault()));
+  if (s.state() != ehvalve::DeviceState::active) state.SkipWithError(ehvalve::to_string(s.fault()));
   state.SetItemsProcessed(state.iterations());
 }
 
 template <class S>
 void BM_UnsupervisedControllerTick(benchmark::State& state) {
   const Readings<S> in;
-  ehvalve::PositionController<S, 4> c(ehvalve::make_digital_controller_params(ehvalve::ValveParams<S>{}));
+  ehvalve::PositionController<S, 4> c(
+      ehvalve::make_digital_controller_params(ehvalve::ValveParams<S>{}));
   c.reset_bumpless(in.r[0], in.v[0], S(1.5));
   std::size_t i = 0;
   for (auto _ : state) {

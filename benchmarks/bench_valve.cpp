@@ -3,6 +3,7 @@
 // "rt_factor_N20" is simulated seconds per wall-clock second for the plant alone at N = 20
 // (1 s = 200 000 sub-steps); the closed loop adds the controller's tick on top.
 #include <benchmark/benchmark.h>
+
 #include <ehvalve/plant/valve.hpp>
 
 namespace {
@@ -21,8 +22,9 @@ void run_substeps(benchmark::State& state, const ehvalve::PlantOptions& options)
   }
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
   const double substeps_per_simulated_second = 1.0 / static_cast<double>(params.step_s());
-  state.counters["rt_factor_N20"] = benchmark::Counter(
-      static_cast<double>(state.iterations()) / substeps_per_simulated_second, benchmark::Counter::kIsRate);
+  state.counters["rt_factor_N20"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) / substeps_per_simulated_second,
+                         benchmark::Counter::kIsRate);
 }
 
 template <class S>

@@ -71,10 +71,10 @@ class Options {
     for (++i; i < args.size() && !is_option(args[i]) && count < spec->max_values; ++i, ++count)
       out.add_value(args[i]);
     if (count < spec->min_values) {
-      error = std::string(name) + (spec->min_values == 1 ? " needs a value"
-                                                         : " needs at least " +
-                                                               std::to_string(spec->min_values) +
-                                                               " values");
+      error = std::string(name) +
+              (spec->min_values == 1
+                   ? " needs a value"
+                   : " needs at least " + std::to_string(spec->min_values) + " values");
       return std::nullopt;
     }
   }
@@ -158,7 +158,8 @@ inline int run_command_line(std::string_view tool, std::span<const Command> comm
   if (args.empty() || is_help(args[0])) {
     std::FILE* out = args.empty() ? stderr : stdout;
     std::fprintf(out, "usage: %.*s <command> [options]   (%.*s <command> --help)\n\n",
-                 static_cast<int>(tool.size()), tool.data(), static_cast<int>(tool.size()), tool.data());
+                 static_cast<int>(tool.size()), tool.data(), static_cast<int>(tool.size()),
+                 tool.data());
     for (const auto& c : commands)
       std::fprintf(out, "  %-10.*s %.*s\n", static_cast<int>(c.name.size()), c.name.data(),
                    static_cast<int>(c.summary.size()), c.summary.data());

@@ -2,9 +2,6 @@
 // option and the value as typed, the plant and design valve options, bounds on simulated time,
 // output directories that appear only complete, and the one-line error convention.
 #pragma once
-#include <unistd.h>
-
-#include <CLI/CLI.hpp>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -15,7 +12,10 @@
 #include <string>
 #include <string_view>
 #include <system_error>
+#include <unistd.h>
 #include <vector>
+
+#include <CLI/CLI.hpp>
 
 #include <ehvalve/plant/valve_params.hpp>
 
@@ -136,11 +136,11 @@ struct ValveOptions {
     std::vector<std::string> design_given;
     if (!design_file.empty() && !read_valve_file(design_file, design, error, &design_given))
       return false;
-    if (pressure != nullptr && pressure->count() > 0) plant.flow.pressure_drop_pa = pressure_bar * 1e5;
+    if (pressure != nullptr && pressure->count() > 0)
+      plant.flow.pressure_drop_pa = pressure_bar * 1e5;
     if (substeps_option->count() > 0) plant.substeps = substeps;
-    const bool design_file_sets_dp =
-        std::find(design_given.begin(), design_given.end(), "flow.pressure_drop_pa") !=
-        design_given.end();
+    const bool design_file_sets_dp = std::find(design_given.begin(), design_given.end(),
+                                               "flow.pressure_drop_pa") != design_given.end();
     if (design_pressure->count() > 0)
       design.flow.pressure_drop_pa = design_pressure_bar * 1e5;
     else if (!monte_carlo && !design_file_sets_dp)

@@ -17,7 +17,8 @@
 
 namespace ehvalve::cli {
 
-inline constexpr const char* controller_help = R"(usage: ehvalve-design controller --controller analog|tustin|digital [options]
+inline constexpr const char* controller_help =
+    R"(usage: ehvalve-design controller --controller analog|tustin|digital [options]
 
 The feedback transfer function K = -dI_ref/dV_m of a position controller (Fig. 6),
 in A/V, with K_p / K_dp linearised at their outer slope, for the nominal valve (plant/valve_params.hpp) or --valve FILE:
@@ -43,7 +44,8 @@ namespace detail {
 // Every parameter of a controller as (name, value) pairs, SI units.
 using Parameters = std::vector<std::pair<std::string, double>>;
 
-inline void add_analog(Parameters& out, const AnalogPidd2Params<double>& p, const std::string& prefix) {
+inline void add_analog(Parameters& out, const AnalogPidd2Params<double>& p,
+                       const std::string& prefix) {
   const std::pair<const char*, double> fields[] = {
       {"feedforward_gain", p.feedforward_gain},
       {"proportional.inner_slope", p.proportional.inner_slope},
@@ -120,8 +122,10 @@ inline void add_digital(Parameters& out, const PositionControllerParams<double, 
 
 inline int run_controller(std::span<char* const> args) {
   static constexpr const char* tool = "ehvalve-design";
-  static constexpr OptionSpec specs[] = {{"--controller", 1, 1}, {"--freq", 1, unbounded},
-                                         {"--pressure-bar", 1, 1}, {"--json", 0, 0},
+  static constexpr OptionSpec specs[] = {{"--controller", 1, 1},
+                                         {"--freq", 1, unbounded},
+                                         {"--pressure-bar", 1, 1},
+                                         {"--json", 0, 0},
                                          {"--valve", 1, 1}};
   std::string error;
   const auto o = parse_options(args, specs, error);
@@ -130,16 +134,19 @@ inline int run_controller(std::span<char* const> args) {
   const std::string_view name = o->values("--controller").front();
   ControllerKind kind{};
   if (parse_controller(name, kind) != Status::ok)
-    return fail(tool, "--controller: unknown controller '" + std::string(name) + "' (analog, tustin or digital)");
+    return fail(tool, "--controller: unknown controller '" + std::string(name) +
+                          "' (analog, tustin or digital)");
   ValveParams<double> valve;
-  if (o->has("--valve") && !read_valve_file(std::string(o->values("--valve").front()), valve, error))
+  if (o->has("--valve") &&
+      !read_valve_file(std::string(o->values("--valve").front()), valve, error))
     return fail(tool, error);
   double pressure_bar = valve.flow.pressure_drop_pa / 1e5;
   if (!number(*o, "--pressure-bar", pressure_bar, error)) return fail(tool, error);
   if (!(pressure_bar >= 0 && pressure_bar <= 500))
     return fail(tool, "--pressure-bar value " + format(pressure_bar) + " outside [0, 500] bar");
   if (o->has("--pressure-bar") && kind != ControllerKind::digital)
-    return fail(tool, "--pressure-bar: only the digital design uses the pressure (flow-force feedforward)");
+    return fail(
+        tool, "--pressure-bar: only the digital design uses the pressure (flow-force feedforward)");
   valve = valve.at_pressure_bar(pressure_bar);
   const double f_max = 0.5 / valve.tick_s;
   const bool sampled = kind != ControllerKind::analog;
@@ -149,7 +156,8 @@ inline int run_controller(std::span<char* const> args) {
   for (int i = 0; i < 20; ++i) frequencies.push_back(std::pow(f_top, i / 19.0));
   if (!numbers(*o, "--freq", frequencies, error)) return fail(tool, error);
   for (double f : frequencies) {
-    if (!(f > 0) || f > 1e6) return fail(tool, "--freq value " + format(f) + " is outside (0, 1e6] Hz");
+    if (!(f > 0) || f > 1e6)
+      return fail(tool, "--freq value " + format(f) + " is outside (0, 1e6] Hz");
     if (sampled && !(f < f_max))
       return fail(tool, "--freq value " + format(f) + " at or above f_max = " + format(f_max) +
                             " Hz for a sampled controller");
@@ -170,7 +178,9 @@ inline int run_controller(std::span<char* const> args) {
 
   for (const auto& [key, value] : parameters)
     if (!std::isfinite(value)) return fail(tool, "the design gives a non-finite " + key);
-  struct Point { double f, magnitude, phase_deg; };
+  struct Point {
+    double f, magnitude, phase_deg;
+  };
   std::vector<Point> response;
   for (double f : frequencies) {
     const auto k = feedback_response(kind, valve, f);
@@ -185,8 +195,14 @@ inline int run_controller(std::span<char* const> args) {
     for (const auto& [key, value] : parameters) j.key(key).value(value);
     j.end_object().key("response").begin_array();
     for (const auto& p : response)
-      j.begin_object().key("frequency_hz").value(p.f).key("magnitude").value(p.magnitude)
-          .key("phase_deg").value(p.phase_deg).end_object();
+      j.begin_object()
+          .key("frequency_hz")
+          .value(p.f)
+          .key("magnitude")
+          .value(p.magnitude)
+          .key("phase_deg")
+          .value(p.phase_deg)
+          .end_object();
     j.end_array().end_object();
     std::printf("%s\n", j.str().c_str());
     return 0;
@@ -198,7 +214,8 @@ inline int run_controller(std::span<char* const> args) {
     std::printf("  %-12s %14s %12s\n", format(p.f, 5).c_str(), format(p.magnitude, 5).c_str(),
                 format(p.phase_deg, 4).c_str());
   std::printf("\nParameters (SI):\n");
-  for (const auto& [key, value] : parameters) std::printf("  %-44s %s\n", key.c_str(), format(value).c_str());
+  for (const auto& [key, value] : parameters)
+    std::printf("  %-44s %s\n", key.c_str(), format(value).c_str());
   return 0;
 }
 

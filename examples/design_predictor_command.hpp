@@ -18,7 +18,8 @@
 
 namespace ehvalve::cli {
 
-inline constexpr const char* predictor_help = R"(usage: ehvalve-design predictor --gamma G1 G2 G3 G4 [options]
+inline constexpr const char* predictor_help =
+    R"(usage: ehvalve-design predictor --gamma G1 G2 G3 G4 [options]
 
 The EMC state predictor (eqs. 13-30) designed from its complementary
 eigenvalues gamma_k = 1 - lambda_k: gains, characteristic coefficients c_k, eigenvalues of the
@@ -48,7 +49,8 @@ V_pv is per tick (m/tick per m), V_pa per tick^2. Eigenvalues are computed from 
 a double root splits numerically by about 1e-8.
 )";
 
-inline constexpr const char* bound_help = R"(usage: ehvalve-design bound [--vp-max V] [--alpha A] [--gamma G...] [--json]
+inline constexpr const char* bound_help =
+    R"(usage: ehvalve-design bound [--vp-max V] [--alpha A] [--gamma G...] [--json]
 
 The smallest bandwidth ratio nu = f_v/f_max (f_v: |V_px| <= alpha above it, f_max = 1/(2T))
 that the discrete Bode integral allows for a design (eqs. 24-29, exact):
@@ -72,12 +74,18 @@ inline constexpr std::string_view tool = "ehvalve-design";
 template <class F>
 int with_order(std::size_t count, F&& f) {
   switch (count) {
-    case 3: return f.template operator()<3>();
-    case 4: return f.template operator()<4>();
-    case 5: return f.template operator()<5>();
-    case 6: return f.template operator()<6>();
-    case 7: return f.template operator()<7>();
-    case 8: return f.template operator()<8>();
+    case 3:
+      return f.template operator()<3>();
+    case 4:
+      return f.template operator()<4>();
+    case 5:
+      return f.template operator()<5>();
+    case 6:
+      return f.template operator()<6>();
+    case 7:
+      return f.template operator()<7>();
+    case 8:
+      return f.template operator()<8>();
     default:
       return fail(tool, "--gamma needs 3 to 8 values (the order), got " + std::to_string(count));
   }
@@ -101,7 +109,8 @@ std::optional<PredictorDesign<double, N>> design_or_report(const std::vector<dou
   // design whose figures mean nothing.
   for (const double x : g)
     if (x > 0 && x < 1e-9) {
-      status = fail(tool, "--gamma value " + format(x, 17) + " is below 1e-9: the eigenvalue 1 - gamma is 1 in double precision");
+      status = fail(tool, "--gamma value " + format(x, 17) +
+                              " is below 1e-9: the eigenvalue 1 - gamma is 1 in double precision");
       return std::nullopt;
     }
   const auto d = design_predictor<double, N>(g, free);
@@ -144,14 +153,17 @@ inline bool read_common(const Options& o, CommonInputs& in, int& status) {
   }
   in.json = o.has("--json");
   if (!(in.tick_s >= 1e-7 && in.tick_s <= 1.0)) {
-    status = fail(tool, "--tick value " + std::string(o.values("--tick").front()) + " is outside [1e-7, 1] s");
+    status = fail(tool, "--tick value " + std::string(o.values("--tick").front()) +
+                            " is outside [1e-7, 1] s");
     return false;
   }
   const auto v = in.requirements.validate();
   if (!v.ok()) {
     const bool peak = std::string_view(v.field) == "peak_gain_max";
-    status = fail(tool, peak ? "--vp-max value " + format(in.requirements.peak_gain_max) + " must exceed 1"
-                             : "--alpha value " + format(in.requirements.attenuation) + " must lie in (0, 1)");
+    status =
+        fail(tool,
+             peak ? "--vp-max value " + format(in.requirements.peak_gain_max) + " must exceed 1"
+                  : "--alpha value " + format(in.requirements.attenuation) + " must lie in (0, 1)");
     return false;
   }
   return true;
@@ -186,34 +198,64 @@ int report_predictor(const CommonInputs& in, const std::vector<double>& ld,
     j.begin_object().key("order").value(double(N)).key("tick_s").value(in.tick_s);
     j.key("gamma").numbers(in.gamma).key("c").numbers(c_high_first);
     j.key("gains").begin_object().key("beta").value(g.beta).key("l_a").value(g.l_a);
-    if constexpr (N == 4) j.key("l_d").value(g.l_d[0]);
-    else j.key("l_d").numbers(l_d);
+    if constexpr (N == 4)
+      j.key("l_d").value(g.l_d[0]);
+    else
+      j.key("l_d").numbers(l_d);
     j.key("m_a").value(g.m_a);
-    if constexpr (N == 4) j.key("m_d").value(g.m_d[0]);
-    else j.key("m_d").numbers(m_d);
+    if constexpr (N == 4)
+      j.key("m_d").value(g.m_d[0]);
+    else
+      j.key("m_d").numbers(m_d);
     j.end_object().key("l_d_interval").begin_array();
     for (const auto& r : intervals) j.numbers(std::array<double, 2>{r.low, r.high});
     j.end_array().key("eigenvalues").begin_array();
-    for (const auto& e : eig) j.begin_object().key("re").value(e.real()).key("im").value(e.imag()).end_object();
+    for (const auto& e : eig)
+      j.begin_object().key("re").value(e.real()).key("im").value(e.imag()).end_object();
     j.end_array();
-    j.key("peak_gain").value(check.peak.gain).key("peak_frequency_hz").value(check.peak.frequency_hz);
+    j.key("peak_gain")
+        .value(check.peak.gain)
+        .key("peak_frequency_hz")
+        .value(check.peak.frequency_hz);
     j.key("bandwidth_3db_hz");
     bandwidth ? j.value(*bandwidth) : j.null();
     j.key("f_v_hz");
     check.attenuation_frequency_hz ? j.value(*check.attenuation_frequency_hz) : j.null();
-    j.key("eq24").begin_object().key("peak_gain_max").value(in.requirements.peak_gain_max)
-        .key("alpha").value(in.requirements.attenuation).key("peak_ok").value(check.peak_ok)
-        .key("attenuation_below_f_max").value(check.attenuation_ok).key("passes").value(check.passes())
+    j.key("eq24")
+        .begin_object()
+        .key("peak_gain_max")
+        .value(in.requirements.peak_gain_max)
+        .key("alpha")
+        .value(in.requirements.attenuation)
+        .key("peak_ok")
+        .value(check.peak_ok)
+        .key("attenuation_below_f_max")
+        .value(check.attenuation_ok)
+        .key("passes")
+        .value(check.passes())
         .end_object();
-    j.key("bode_integral").begin_object().key("mean_ln_gain").value(bode.mean_ln_gain)
-        .key("ln_c2").value(bode.ln_k_infinity).key("minimum_phase").value(bode.minimum_phase).end_object();
+    j.key("bode_integral")
+        .begin_object()
+        .key("mean_ln_gain")
+        .value(bode.mean_ln_gain)
+        .key("ln_c2")
+        .value(bode.ln_k_infinity)
+        .key("minimum_phase")
+        .value(bode.minimum_phase)
+        .end_object();
     j.key("response").begin_array();
     for (double f : frequencies) {
       const auto r = predictor_response(d->c, f, in.tick_s);
       j.begin_object().key("frequency_hz").value(f);
       for (const auto& [name, v] : {std::pair{"position", r.position}, std::pair{"rate", r.rate},
                                     std::pair{"acceleration", r.acceleration}})
-        j.key(name).begin_object().key("magnitude").value(std::abs(v)).key("phase_deg").value(phase_deg(v)).end_object();
+        j.key(name)
+            .begin_object()
+            .key("magnitude")
+            .value(std::abs(v))
+            .key("phase_deg")
+            .value(phase_deg(v))
+            .end_object();
       j.end_object();
     }
     j.end_array().end_object();
@@ -225,12 +267,12 @@ int report_predictor(const CommonInputs& in, const std::vector<double>& ld,
               format(in.tick_s).c_str(), format(f_max).c_str());
   std::printf("  complementary eigenvalues gamma  %s\n", join(in.gamma).c_str());
   std::printf("  coefficients c_%zu .. c_0         %s\n", N - 1, join(c_high_first).c_str());
-  std::printf("  gains   beta %s   l_a %s   m_a %s\n", format(g.beta).c_str(), format(g.l_a).c_str(),
-              format(g.m_a).c_str());
+  std::printf("  gains   beta %s   l_a %s   m_a %s\n", format(g.beta).c_str(),
+              format(g.l_a).c_str(), format(g.m_a).c_str());
   for (std::size_t k = 0; k < N - 3; ++k)
     std::printf("          l_d[%zu] %s   m_d[%zu] %s   (l_d[%zu] admissible in [%s, %s])\n", k,
-                format(l_d[k]).c_str(), k, format(m_d[k]).c_str(), k, format(intervals[k].low).c_str(),
-                format(intervals[k].high).c_str());
+                format(l_d[k]).c_str(), k, format(m_d[k]).c_str(), k,
+                format(intervals[k].low).c_str(), format(intervals[k].high).c_str());
   std::string eigs;
   for (const auto& e : eig) {
     if (!eigs.empty()) eigs += "  ";
@@ -248,12 +290,14 @@ int report_predictor(const CommonInputs& in, const std::vector<double>& ld,
   std::printf("  -3 dB bandwidth                  %s\n",
               bandwidth ? (format(*bandwidth) + " Hz").c_str() : "none below f_max");
   if (check.attenuation_frequency_hz)
-    std::printf("  f_v (|V_px| <= %s above it)     %s Hz = %s f_max\n", format(in.requirements.attenuation).c_str(),
+    std::printf("  f_v (|V_px| <= %s above it)     %s Hz = %s f_max\n",
+                format(in.requirements.attenuation).c_str(),
                 format(*check.attenuation_frequency_hz).c_str(),
                 format(*check.attenuation_frequency_hz / f_max, 4).c_str());
   else
     std::printf("  f_v (|V_px| <= %s above it)     none: |V_px(f_max)| > %s  (FAIL)\n",
-                format(in.requirements.attenuation).c_str(), format(in.requirements.attenuation).c_str());
+                format(in.requirements.attenuation).c_str(),
+                format(in.requirements.attenuation).c_str());
   std::printf("  eq. 24                           %s\n", check.passes() ? "pass" : "FAIL");
   std::printf("  Bode integral (eq. 25)           mean ln|V_px| = %s, ln c_%zu = %s%s\n",
               format(bode.mean_ln_gain, 9).c_str(), N - 2, format(bode.ln_k_infinity, 9).c_str(),
@@ -286,13 +330,22 @@ int report_bound(const CommonInputs& in) {
   const double nu_design = fv ? *fv / f_max : std::numeric_limits<double>::quiet_NaN();
   if (!(nu_exact > 0 && nu_exact <= 1))
     return fail(tool, "the bound nu >= " + format(nu_exact, 3) + " is not meaningful for --alpha " +
-                          format(alpha) + " and --vp-max " + format(vp) + " (it must lie in (0, 1])");
+                          format(alpha) + " and --vp-max " + format(vp) +
+                          " (it must lie in (0, 1])");
 
   if (in.json) {
     JsonWriter j;
-    j.begin_object().key("vp_max").value(vp).key("alpha").value(alpha).key("gamma").numbers(in.gamma);
-    j.key("exact_bound").begin_object().key("nu_min").value(nu_exact).key("k_infinity").value(k_infinity)
-        .key("minimum_phase").value(bode.minimum_phase).end_object();
+    j.begin_object().key("vp_max").value(vp).key("alpha").value(alpha).key("gamma").numbers(
+        in.gamma);
+    j.key("exact_bound")
+        .begin_object()
+        .key("nu_min")
+        .value(nu_exact)
+        .key("k_infinity")
+        .value(k_infinity)
+        .key("minimum_phase")
+        .value(bode.minimum_phase)
+        .end_object();
     j.key("paper_heuristic_eq29").begin_object().key("nu_min");
     nu_paper ? j.value(*nu_paper) : j.null();
     j.key("k_infinity_at_design_nu").value(paper_heuristic_k_infinity(nu_design)).end_object();
@@ -301,16 +354,20 @@ int report_bound(const CommonInputs& in) {
     std::printf("%s\n", j.str().c_str());
     return 0;
   }
-  std::printf("Bandwidth ratio nu = f_v/f_max for V_p,max %s, alpha %s, gamma %s\n", format(vp).c_str(),
-              format(alpha).c_str(), join(in.gamma, " ").c_str());
-  std::printf("  exact bound (eqs. 24-25)             nu >= %s   (K_inf = %s%s)\n", format(nu_exact, 4).c_str(),
-              format(k_infinity).c_str(), bode.minimum_phase ? " = c_{N-2}" : ", from the Bode integral: not minimum phase");
-  std::printf("  paper's heuristic (eq. 29, rho <= 1)  nu >= %s   (assumes K_inf ~ (pi nu)^2, eq. 27)\n",
-              nu_paper ? format(*nu_paper, 4).c_str() : "none in (0, 1]");
+  std::printf("Bandwidth ratio nu = f_v/f_max for V_p,max %s, alpha %s, gamma %s\n",
+              format(vp).c_str(), format(alpha).c_str(), join(in.gamma, " ").c_str());
+  std::printf("  exact bound (eqs. 24-25)             nu >= %s   (K_inf = %s%s)\n",
+              format(nu_exact, 4).c_str(), format(k_infinity).c_str(),
+              bode.minimum_phase ? " = c_{N-2}" : ", from the Bode integral: not minimum phase");
+  std::printf(
+      "  paper's heuristic (eq. 29, rho <= 1)  nu >= %s   (assumes K_inf ~ (pi nu)^2, eq. 27)\n",
+      nu_paper ? format(*nu_paper, 4).c_str() : "none in (0, 1]");
   if (fv)
-    std::printf("  this design                           nu  = %s   (f_v %s Hz; the heuristic's K_inf there: %s)\n",
-                format(nu_design, 4).c_str(), format(*fv).c_str(),
-                format(paper_heuristic_k_infinity(nu_design), 3).c_str());
+    std::printf(
+        "  this design                           nu  = %s   (f_v %s Hz; the heuristic's K_inf "
+        "there: %s)\n",
+        format(nu_design, 4).c_str(), format(*fv).c_str(),
+        format(paper_heuristic_k_infinity(nu_design), 3).c_str());
   else
     std::printf("  this design                           |V_px| > alpha at f_max: no f_v\n");
   return 0;
@@ -319,10 +376,9 @@ int report_bound(const CommonInputs& in) {
 }  // namespace detail
 
 inline int run_predictor(std::span<char* const> args) {
-  static constexpr OptionSpec specs[] = {{"--gamma", 1, unbounded}, {"--ld", 1, unbounded},
-                                         {"--freq", 1, unbounded},  {"--tick", 1, 1},
-                                         {"--vp-max", 1, 1},        {"--alpha", 1, 1},
-                                         {"--json", 0, 0}};
+  static constexpr OptionSpec specs[] = {
+      {"--gamma", 1, unbounded}, {"--ld", 1, unbounded}, {"--freq", 1, unbounded}, {"--tick", 1, 1},
+      {"--vp-max", 1, 1},        {"--alpha", 1, 1},      {"--json", 0, 0}};
   std::string error;
   const auto o = parse_options(args, specs, error);
   if (!o) return fail(detail::tool, error);
@@ -348,8 +404,10 @@ inline int run_predictor(std::span<char* const> args) {
 }
 
 inline int run_bound(std::span<char* const> args) {
-  static constexpr OptionSpec specs[] = {{"--vp-max", 1, 1}, {"--alpha", 1, 1},
-                                         {"--gamma", 1, unbounded}, {"--tick", 1, 1},
+  static constexpr OptionSpec specs[] = {{"--vp-max", 1, 1},
+                                         {"--alpha", 1, 1},
+                                         {"--gamma", 1, unbounded},
+                                         {"--tick", 1, 1},
                                          {"--json", 0, 0}};
   std::string error;
   const auto o = parse_options(args, specs, error);
@@ -359,7 +417,8 @@ inline int run_bound(std::span<char* const> args) {
   const auto paper = paper_complementary_eigenvalues<double>();
   in.gamma.assign(paper.begin(), paper.end());
   if (!detail::read_common(*o, in, status)) return status;
-  return detail::with_order(in.gamma.size(), [&]<std::size_t N>() { return detail::report_bound<N>(in); });
+  return detail::with_order(in.gamma.size(),
+                            [&]<std::size_t N>() { return detail::report_bound<N>(in); });
 }
 
 }  // namespace ehvalve::cli

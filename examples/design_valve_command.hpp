@@ -29,14 +29,16 @@ inline int run_valve(std::span<char* const> args) {
   const auto o = parse_options(args, specs, error);
   if (!o) return fail(tool, error);
   ValveParams<double> valve;
-  if (o->has("--valve") && !read_valve_file(std::string(o->values("--valve").front()), valve, error))
+  if (o->has("--valve") &&
+      !read_valve_file(std::string(o->values("--valve").front()), valve, error))
     return fail(tool, error);
   if (o->has("--json")) {
     std::printf("%s\n", valve_json(valve).dump(2).c_str());
     return 0;
   }
   for (const ValveField<double>& f : valve_fields<double>())
-    std::printf("  %-40.*s %s\n", static_cast<int>(f.path.size()), f.path.data(), field_text(valve, f.path).c_str());
+    std::printf("  %-40.*s %s\n", static_cast<int>(f.path.size()), f.path.data(),
+                field_text(valve, f.path).c_str());
   return 0;
 }
 

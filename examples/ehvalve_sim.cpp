@@ -2,11 +2,12 @@
 // on a valve file: one run, one frequency sweep, the whole report with Table 3 and the plots, and
 // the Monte Carlo pass rates of a design. Each subcommand lives in its own header; the
 // experiments themselves in ehvalve/sim/.
-#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
 #include <new>
 #include <string>
+
+#include <CLI/CLI.hpp>
 
 #include "sim_bode_command.hpp"
 #include "sim_montecarlo_command.hpp"

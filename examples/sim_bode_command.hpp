@@ -57,17 +57,22 @@ struct BodeCommand {
   int result = 0;
 
   void add(CLI::App& app) {
-    CLI::App* c = app.add_subcommand("bode", "closed-loop sine sweep: bode.json, -3 dB and -90 deg");
+    CLI::App* c =
+        app.add_subcommand("bode", "closed-loop sine sweep: bode.json, -3 dB and -90 deg");
     c->footer(bode_footer);
     add_controller(*c, kind);
-    c->add_option("--stroke", stroke, "amplitude as a fraction of X_max")->required()->check(real(0, 1, true));
-    fmin_option = c->add_option("--fmin", fmin, "lowest frequency, Hz, default 1")->check(real(0.1, 1e6, false, "Hz"));
+    c->add_option("--stroke", stroke, "amplitude as a fraction of X_max")
+        ->required()
+        ->check(real(0, 1, true));
+    fmin_option = c->add_option("--fmin", fmin, "lowest frequency, Hz, default 1")
+                      ->check(real(0.1, 1e6, false, "Hz"));
     fmax_option = c->add_option("--fmax", fmax, "highest frequency, Hz, default 300; below Nyquist")
                       ->check(real(0.1, 1e6, false, "Hz"));
     c->add_option("--points", points, "frequencies, default 30")->check(whole(1, 1000));
     valves.add(*c);
     c->add_option("--seed", seed, "base noise seed, default 1")->check(whole(0, 1ULL << 53));
-    c->add_option("--jobs", workers, "worker threads, default the cores (results do not depend on it)")
+    c->add_option("--jobs", workers,
+                  "worker threads, default the cores (results do not depend on it)")
         ->check(whole(1, 256));
     c->add_option("--out", out, "output directory")->required();
     c->callback([this] { result = run(); });
@@ -81,13 +86,16 @@ struct BodeCommand {
     if (fmax_option->count() > 0 && !below_nyquist(fmax_option, fmax, plant.tick_s, error))
       return fail(sim_tool, error);
     if (!(fmax < 0.5 / plant.tick_s))
-      return fail(sim_tool, "--fmax (default 300 Hz) is at or above the loop's Nyquist limit; give --fmax");
+      return fail(sim_tool,
+                  "--fmax (default 300 Hz) is at or above the loop's Nyquist limit; give --fmax");
     const std::vector<double> f = log_frequencies(fmin, fmax, static_cast<std::size_t>(points));
-    if (const double s = sweep_seconds(f, plant.tick_s); !(s <= max_sweep_seconds) ||
-                                                         !check_ticks(s, plant.tick_s, "the sweep", error))
-      return fail(sim_tool, error.empty() ? "the sweep needs " + format(s) + " s of simulation, above the " +
-                                                format(max_sweep_seconds) + " s bound (raise --fmin or lower --points)"
-                                          : error);
+    if (const double s = sweep_seconds(f, plant.tick_s);
+        !(s <= max_sweep_seconds) || !check_ticks(s, plant.tick_s, "the sweep", error))
+      return fail(sim_tool, error.empty()
+                                ? "the sweep needs " + format(s) + " s of simulation, above the " +
+                                      format(max_sweep_seconds) +
+                                      " s bound (raise --fmin or lower --points)"
+                                : error);
     StagedDirectory dir;
     if (!dir.open(out, error)) return fail(sim_tool, error);
 
@@ -97,23 +105,28 @@ struct BodeCommand {
     parallel_for(f.size() + 1, workers, [&](std::size_t i) {
       if (i == f.size()) {
         const ExperimentSetup<double> e{
-            plant, Reference<double>::from_stroke(Waveform::sine, stroke, 10, plant.spool.max_position_m), 0.5,
-            experiment_seed(seed, "delay"), design};
-        delay = find_metric(analyse_run(run_experiment(kind, e), e.reference, plant.tick_s).metrics, "delay_s");
+            plant,
+            Reference<double>::from_stroke(Waveform::sine, stroke, 10, plant.spool.max_position_m),
+            0.5, experiment_seed(seed, "delay"), design};
+        delay = find_metric(analyse_run(run_experiment(kind, e), e.reference, plant.tick_s).metrics,
+                            "delay_s");
       } else {
-        const auto e = frequency_point_setup(plant, stroke, f[i], experiment_seed(seed, "point " + std::to_string(i)),
-                                             design);
+        const auto e = frequency_point_setup(
+            plant, stroke, f[i], experiment_seed(seed, "point " + std::to_string(i)), design);
         sweep.points[i] = measure_frequency_point(run_experiment(kind, e), e);
       }
     });
     sweep.delay_s = delay;
-    if (!write_file_atomically(dir.path() / "bode.json", bode_json(kind, plant, design, stroke, sweep), error) ||
+    if (!write_file_atomically(dir.path() / "bode.json",
+                               bode_json(kind, plant, design, stroke, sweep), error) ||
         !dir.commit(error))
       return fail(sim_tool, error) - 1;
     const Metrics m = sweep_metrics(sweep);
-    std::printf("%s %g %% stroke: -3 dB %s Hz, -90 deg %s Hz, max |dB| 1-100 Hz %s -> %s\n", to_string(kind),
-                stroke * 100, shown(m, "bandwidth_3db_hz", 1).c_str(), shown(m, "phase_90_hz", 1).c_str(),
-                shown(m, "max_magnitude_deviation_db", 1).c_str(), (dir.final_path() / "bode.json").string().c_str());
+    std::printf("%s %g %% stroke: -3 dB %s Hz, -90 deg %s Hz, max |dB| 1-100 Hz %s -> %s\n",
+                to_string(kind), stroke * 100, shown(m, "bandwidth_3db_hz", 1).c_str(),
+                shown(m, "phase_90_hz", 1).c_str(),
+                shown(m, "max_magnitude_deviation_db", 1).c_str(),
+                (dir.final_path() / "bode.json").string().c_str());
     return 0;
   }
 };

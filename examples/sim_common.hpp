@@ -1,10 +1,11 @@
 // What the ehvalve-sim subcommands share: the controller option, the valves as JSON for the
 // output files, and the one-line figures of a summary.
 #pragma once
-#include <CLI/CLI.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
+
+#include <CLI/CLI.hpp>
 
 #include <ehvalve/sim/experiments.hpp>
 
@@ -18,7 +19,8 @@ inline constexpr std::string_view sim_tool = "ehvalve-sim";
 inline CLI::Option* add_controller(CLI::App& app, ControllerKind& kind, bool required = true) {
   CLI::Option* o =
       app.add_option_function<std::string>(
-             "--controller", [&kind](const std::string& name) { (void)parse_controller(name, kind); },
+             "--controller",
+             [&kind](const std::string& name) { (void)parse_controller(name, kind); },
              "analog (the paper's analogue PIDD2), tustin (its conversion at T) or digital (EMC)")
           ->check(CLI::IsMember({"analog", "tustin", "digital"}));
   if (required) o->required();

@@ -41,7 +41,8 @@ value, met}], experiments {name: metrics}}]; with --worst N, DIR/worst/run<i>_<e
 )";
 
 // A sample in one line.
-[[nodiscard]] inline std::string sample_text(const MonteCarloSpread<double>& spread, const ValveSample<double>& s) {
+[[nodiscard]] inline std::string sample_text(const MonteCarloSpread<double>& spread,
+                                             const ValveSample<double>& s) {
   std::string out;
   for (std::size_t k = 0; k < spread.ranges.size() && k < s.values.size(); ++k) {
     if (!(spread.ranges[k].low < spread.ranges[k].high)) continue;
@@ -64,21 +65,26 @@ struct MonteCarloCommand {
   int result = 0;
 
   void add(CLI::App& app) {
-    CLI::App* c = app.add_subcommand("montecarlo", "requirement pass rates of a design over a spread of valves");
+    CLI::App* c = app.add_subcommand("montecarlo",
+                                     "requirement pass rates of a design over a spread of valves");
     c->footer(montecarlo_footer);
     runs_option = c->add_option("--runs", runs, "samples, default 100")->check(whole(1, 1000000));
-    c->add_option("--seed", seed, "base seed of the samples and the noise, default 1")->check(whole(0, 1ULL << 53));
-    c->add_option("--jobs", workers, "worker threads, default the cores (results do not depend on it)")
+    c->add_option("--seed", seed, "base seed of the samples and the noise, default 1")
+        ->check(whole(0, 1ULL << 53));
+    c->add_option("--jobs", workers,
+                  "worker threads, default the cores (results do not depend on it)")
         ->check(whole(1, 256));
     add_controller(*c, kind, false);
     pmin = c->add_option("--pressure-bar-min", pressure_min, "lowest sampled dp, bar, default 20")
                ->check(real(0, 500, false, "bar"));
     pmax = c->add_option("--pressure-bar-max", pressure_max, "highest sampled dp, bar, default 100")
                ->check(real(0, 500, false, "bar"));
-    c->add_flag("--corners", corners, "every corner of the spread instead of random samples (2^d runs)")
+    c->add_flag("--corners", corners,
+                "every corner of the spread instead of random samples (2^d runs)")
         ->excludes(runs_option);
     spread_option = c->add_option("--spread", spreads, "NAME=LOW:HIGH or NAME=V ... (see below)");
-    c->add_option("--points", points, "the report's sweep points from 1 to 300 Hz, default 30")->check(whole(2, 1000));
+    c->add_option("--points", points, "the report's sweep points from 1 to 300 Hz, default 30")
+        ->check(whole(2, 1000));
     c->add_option("--worst", worst, "write the traces of the N worst valves")->check(whole(0, 100));
     c->add_option("--shard", shard, "K/N: the K-th of N disjoint slices of the study");
     c->add_option("--out", out, "output directory");
@@ -137,13 +143,16 @@ struct MonteCarloCommand {
     MonteCarloSpread<double> spread;
     if (!read_spread(spread, error)) return fail(sim_tool, error);
     if (const Validation v = spread.valid_for(base); !v)
-      return fail(sim_tool, std::string("--spread: at an end of the spread ") + v.field + " is " + to_string(v.status));
+      return fail(sim_tool, std::string("--spread: at an end of the spread ") + v.field + " is " +
+                                to_string(v.status));
     std::size_t shard_k = 1, shard_n = 1;
     if (!shard.empty()) {
       const std::size_t slash = shard.find('/');
       const auto k = parse_number(shard.substr(0, slash));
-      const auto n = slash == std::string::npos ? std::nullopt : parse_number(shard.substr(slash + 1));
-      if (!k || !n || *k < 1 || *n < 1 || *k > *n || *n > 1e6 || std::floor(*k) < *k || std::floor(*n) < *n)
+      const auto n =
+          slash == std::string::npos ? std::nullopt : parse_number(shard.substr(slash + 1));
+      if (!k || !n || *k < 1 || *n < 1 || *k > *n || *n > 1e6 || std::floor(*k) < *k ||
+          std::floor(*n) < *n)
         return fail(sim_tool, "--shard " + shard + ": expected K/N with 1 <= K <= N");
       shard_k = static_cast<std::size_t>(*k);
       shard_n = static_cast<std::size_t>(*n);
@@ -151,11 +160,14 @@ struct MonteCarloCommand {
     std::size_t free = 0;
     for (const auto& r : spread.ranges) free += r.low < r.high ? 1 : 0;
     if (corners && free > 16)
-      return fail(sim_tool, "--corners: " + std::to_string(free) + " values of non-zero width give 2^" +
-                                std::to_string(free) + " runs (at most 16; fix some with --spread NAME=V)");
+      return fail(sim_tool, "--corners: " + std::to_string(free) +
+                                " values of non-zero width give 2^" + std::to_string(free) +
+                                " runs (at most 16; fix some with --spread NAME=V)");
     const std::size_t total = corners ? std::size_t{1} << free : static_cast<std::size_t>(runs);
     const Shard slice = shard_slice(total, shard_k, shard_n);
-    if (slice.count == 0) return fail(sim_tool, "--shard " + shard + ": no sample in this slice of " + std::to_string(total));
+    if (slice.count == 0)
+      return fail(sim_tool,
+                  "--shard " + shard + ": no sample in this slice of " + std::to_string(total));
     std::optional<StagedDirectory> dir;
     if (!out.empty()) {
       dir.emplace();
@@ -176,12 +188,14 @@ struct MonteCarloCommand {
     MonteCarloStudy<double> study{kind, base, spread, design};
     if (per_sample) study.design.reset();
     const auto started = std::chrono::steady_clock::now();
-    const auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count(); };
-    const std::vector<MonteCarloRun> results =
-        run_monte_carlo(plan, study, std::span<const ValveSample<double>>(samples), seed, workers,
-                        [&](std::size_t done, std::size_t n) {
-                          std::fprintf(stderr, "\rmontecarlo: %zu/%zu runs, %.1f s", done, n, elapsed());
-                        });
+    const auto elapsed = [&] {
+      return std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    };
+    const std::vector<MonteCarloRun> results = run_monte_carlo(
+        plan, study, std::span<const ValveSample<double>>(samples), seed, workers,
+        [&](std::size_t done, std::size_t n) {
+          std::fprintf(stderr, "\rmontecarlo: %zu/%zu runs, %.1f s", done, n, elapsed());
+        });
     std::fputc('\n', stderr);
     const double wall_s = elapsed();
     const MonteCarloSummary summary = summarise(results);
@@ -192,44 +206,54 @@ struct MonteCarloCommand {
 
     if (dir) {
       const std::string json = monte_carlo_json(
-          spread, plan, std::span<const ValveSample<double>>(samples), std::span<const MonteCarloRun>(results),
-          summary,
+          spread, plan, std::span<const ValveSample<double>>(samples),
+          std::span<const MonteCarloRun>(results), summary,
           [&](JsonWriter& w) {
             w.key("tool").value("ehvalve-sim montecarlo").key("controller").value(to_string(kind));
             w.key("design").value(design_text);
             w.key("sampling").value(corners ? "corners" : "uniform");
             w.key("seed").value(static_cast<double>(seed));
             w.key("study_runs").value(static_cast<double>(total));
-            w.key("shard").begin_array().value(static_cast<double>(shard_k)).value(static_cast<double>(shard_n)).end_array();
+            w.key("shard")
+                .begin_array()
+                .value(static_cast<double>(shard_k))
+                .value(static_cast<double>(shard_n))
+                .end_array();
             write_valves(w, base, per_sample ? nullptr : &design);
             w.key("workers").value(static_cast<double>(workers)).key("wall_time_s").value(wall_s);
           },
           slice.first);
-      if (!write_file_atomically(dir->path() / "montecarlo.json", json, error)) return fail(sim_tool, error) - 1;
+      if (!write_file_atomically(dir->path() / "montecarlo.json", json, error))
+        return fail(sim_tool, error) - 1;
       if (worst > 0 && !write_worst(dir->path(), plan, study, samples, results, slice.first, error))
         return fail(sim_tool, error) - 1;
       if (!dir->commit(error)) return fail(sim_tool, error) - 1;
     }
-    std::printf("%s montecarlo: %zu runs (%s%s), %s controller, design %s\n\n%s\n", sim_tool.data(), samples.size(),
-                corners ? "corners" : "uniform samples",
-                shard_n > 1 ? (", shard " + std::to_string(shard_k) + "/" + std::to_string(shard_n)).c_str() : "",
+    std::printf("%s montecarlo: %zu runs (%s%s), %s controller, design %s\n\n%s\n", sim_tool.data(),
+                samples.size(), corners ? "corners" : "uniform samples",
+                shard_n > 1
+                    ? (", shard " + std::to_string(shard_k) + "/" + std::to_string(shard_n)).c_str()
+                    : "",
                 to_string(kind), design_text.c_str(), monte_carlo_table(summary).c_str());
     std::vector<std::size_t> worst_runs;
     for (std::size_t k = 0; k < requirements.size(); ++k) {
       const RequirementSummary& s = summary.by_requirement[k];
-      if (s.met < s.runs && std::find(worst_runs.begin(), worst_runs.end(), s.worst_run) == worst_runs.end())
+      if (s.met < s.runs &&
+          std::find(worst_runs.begin(), worst_runs.end(), s.worst_run) == worst_runs.end())
         worst_runs.push_back(s.worst_run);
     }
     std::sort(worst_runs.begin(), worst_runs.end());
     for (const std::size_t i : worst_runs)
       std::printf("run %zu: %s\n", slice.first + i, sample_text(spread, samples[i]).c_str());
-    std::printf("%zu runs on %u threads in %.2f s%s%s\n", samples.size(), workers, wall_s, dir ? "; " : "",
+    std::printf("%zu runs on %u threads in %.2f s%s%s\n", samples.size(), workers, wall_s,
+                dir ? "; " : "",
                 dir ? (dir->final_path() / "montecarlo.json").string().c_str() : "");
     return 0;
   }
 
   // The traces of the `worst` runs with the most requirements not met (ties: the lower index).
-  [[nodiscard]] bool write_worst(const fs::path& dir, const MonteCarloPlan& plan, const MonteCarloStudy<double>& study,
+  [[nodiscard]] bool write_worst(const fs::path& dir, const MonteCarloPlan& plan,
+                                 const MonteCarloStudy<double>& study,
                                  const std::vector<ValveSample<double>>& samples,
                                  const std::vector<MonteCarloRun>& results, std::size_t first,
                                  std::string& error) const {
@@ -239,7 +263,8 @@ struct MonteCarloCommand {
       order[i] = i;
       for (const Verdict& v : results[i].verdicts) failed[i] += v.met ? 0 : 1;
     }
-    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return failed[a] > failed[b]; });
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t a, std::size_t b) { return failed[a] > failed[b]; });
     order.resize(std::min<std::size_t>(order.size(), static_cast<std::size_t>(worst)));
     fs::create_directory(dir / "worst");
     for (const std::size_t i : order) {
@@ -248,10 +273,14 @@ struct MonteCarloCommand {
       const double bar = sample_pressure_bar(study.spread, samples[i], study.base);
       for (const ExperimentSpec& spec : plan.experiments) {
         const ExperimentSetup<double> e{
-            valve, Reference<double>::from_stroke(spec.waveform, spec.stroke, spec.frequency_hz, valve.spool.max_position_m),
+            valve,
+            Reference<double>::from_stroke(spec.waveform, spec.stroke, spec.frequency_hz,
+                                           valve.spool.max_position_m),
             spec.duration_s, report_noise_seed(seed, bar, spec.name), d};
-        const std::string name = "run" + std::to_string(first + i) + "_" + std::string(spec.name) + ".csv";
-        if (!write_trace_csv_atomically(dir / "worst" / name, run_experiment(study.kind, e), error)) return false;
+        const std::string name =
+            "run" + std::to_string(first + i) + "_" + std::string(spec.name) + ".csv";
+        if (!write_trace_csv_atomically(dir / "worst" / name, run_experiment(study.kind, e), error))
+          return false;
       }
     }
     return true;
@@ -274,9 +303,12 @@ struct MergeCommand {
   int result = 0;
 
   void add(CLI::App& app) {
-    CLI::App* c = app.add_subcommand("merge", "join the montecarlo.json of --shard runs into the study's");
+    CLI::App* c =
+        app.add_subcommand("merge", "join the montecarlo.json of --shard runs into the study's");
     c->footer(merge_footer);
-    c->add_option("dirs", inputs, "the shards' output directories")->required()->check(CLI::ExistingDirectory);
+    c->add_option("dirs", inputs, "the shards' output directories")
+        ->required()
+        ->check(CLI::ExistingDirectory);
     c->add_option("--out", out, "output directory")->required();
     c->callback([this] { result = run(); });
   }
@@ -297,32 +329,38 @@ struct MergeCommand {
     }
     // The study's identity: every field but the shard's own.
     const auto identity = [](Json j) {
-      for (const char* k : {"runs", "summary", "all_met", "all_pass_rate", "shard", "workers", "wall_time_s"}) j.erase(k);
+      for (const char* k :
+           {"runs", "summary", "all_met", "all_pass_rate", "shard", "workers", "wall_time_s"})
+        j.erase(k);
       return j;
     };
     const Json study = identity(shards.front());
-    if (!study.contains("study_runs")) return fail(sim_tool, inputs.front() + ": not a montecarlo.json of this tool");
+    if (!study.contains("study_runs"))
+      return fail(sim_tool, inputs.front() + ": not a montecarlo.json of this tool");
     for (std::size_t i = 1; i < shards.size(); ++i)
-      if (identity(shards[i]) != study) return fail(sim_tool, inputs[i] + ": a shard of another study");
+      if (identity(shards[i]) != study)
+        return fail(sim_tool, inputs[i] + ": a shard of another study");
     const auto total = study["study_runs"].get<std::size_t>();
     std::map<std::size_t, Json> by_index;
     for (std::size_t s = 0; s < shards.size(); ++s) {
       for (const Json& run : shards[s]["runs"]) {
         const auto i = run["index"].get<std::size_t>();
         if (i >= total || !by_index.emplace(i, run).second)
-          return fail(sim_tool, inputs[s] + ": run " + std::to_string(i) + " is out of the study or given twice");
+          return fail(sim_tool, inputs[s] + ": run " + std::to_string(i) +
+                                    " is out of the study or given twice");
       }
     }
     if (by_index.size() != total)
-      return fail(sim_tool, "the shards hold " + std::to_string(by_index.size()) + " of the study's " +
-                                std::to_string(total) + " runs");
+      return fail(sim_tool, "the shards hold " + std::to_string(by_index.size()) +
+                                " of the study's " + std::to_string(total) + " runs");
     std::vector<MonteCarloRun> runs;
     for (const auto& [i, run] : by_index) {
       MonteCarloRun r;
       r.all_met = run["all_met"].get<bool>();
       for (std::size_t k = 0; k < requirements.size(); ++k) {
         const Json& v = run["results"].at(k);
-        if (v["id"].get<std::string>() != requirements[k].id) return fail(sim_tool, "results out of Table 3's order");
+        if (v["id"].get<std::string>() != requirements[k].id)
+          return fail(sim_tool, "results out of Table 3's order");
         if (!v["value"].is_null()) r.verdicts[k].value = v["value"].get<double>();
         r.verdicts[k].met = v["met"].get<bool>();
       }
@@ -355,7 +393,8 @@ struct MergeCommand {
       } else if (key == "all_met") {
         json.key("all_met").value(static_cast<double>(summary.all_met));
       } else if (key == "all_pass_rate") {
-        json.key("all_pass_rate").value(static_cast<double>(summary.all_met) / static_cast<double>(summary.runs));
+        json.key("all_pass_rate")
+            .value(static_cast<double>(summary.all_met) / static_cast<double>(summary.runs));
       } else if (key == "runs") {
         json.key("runs").begin_array();
         for (const auto& [i, run] : by_index) json.raw(run.dump());
@@ -366,11 +405,12 @@ struct MergeCommand {
     }
     json.end_object();
     StagedDirectory dir;
-    if (!dir.open(out, error) || !write_file_atomically(dir.path() / "montecarlo.json", json.str() + "\n", error) ||
+    if (!dir.open(out, error) ||
+        !write_file_atomically(dir.path() / "montecarlo.json", json.str() + "\n", error) ||
         !dir.commit(error))
       return fail(sim_tool, error);
-    std::printf("%s merge: %zu runs from %zu shards\n\n%s\n", sim_tool.data(), runs.size(), shards.size(),
-                monte_carlo_table(summary).c_str());
+    std::printf("%s merge: %zu runs from %zu shards\n\n%s\n", sim_tool.data(), runs.size(),
+                shards.size(), monte_carlo_table(summary).c_str());
     return 0;
   }
 };

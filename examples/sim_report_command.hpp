@@ -1,15 +1,14 @@
 // `ehvalve-sim report`: the paper's experiment set for the three controllers, Table 3, the data
 // behind every figure and the plots.
 #pragma once
-#include <spawn.h>
-#include <sys/wait.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <spawn.h>
 #include <string>
+#include <sys/wait.h>
 #include <vector>
 
 #include <ehvalve/sim/experiments.hpp>
@@ -64,7 +63,8 @@ struct TimeJob {
   for (const double f : log_frequencies(1.0, 2e4, 401)) {
     out += format(f, 9);
     for (const ControllerKind c : all_controllers) {
-      // Appended piece by piece: GCC 12 misreads "," + std::string as an overlapping copy (-Wrestrict).
+      // Appended piece by piece: GCC 12 misreads "," + std::string as an overlapping copy
+      // (-Wrestrict).
       const auto k = feedback_response(c, valve, f);
       out += ',';
       if (k) out += format(std::abs(*k), 9);
@@ -77,7 +77,8 @@ struct TimeJob {
 }
 
 // Runs `python script dir`; returns its exit status (127 when it cannot start).
-[[nodiscard]] inline int run_plot_script(const std::string& python, const std::string& script, const std::string& dir) {
+[[nodiscard]] inline int run_plot_script(const std::string& python, const std::string& script,
+                                         const std::string& dir) {
   std::string a0 = python, a1 = script, a2 = dir;
   char* argv[] = {a0.data(), a1.data(), a2.data(), nullptr};
   pid_t pid = 0;
@@ -96,16 +97,20 @@ struct ReportCommand {
   int result = 0;
 
   void add(CLI::App& app) {
-    CLI::App* c = app.add_subcommand("report", "the paper's experiments for the three controllers, Table 3 and the plots");
+    CLI::App* c = app.add_subcommand(
+        "report", "the paper's experiments for the three controllers, Table 3 and the plots");
     c->footer(report_footer);
     c->add_option("--out", out, "output directory")->required();
     c->add_option("--points", points, "sweep points, default 30")->check(whole(2, 1000));
-    c->add_option("--seed", seed, "base noise seed, default 1; each experiment is seeded by its identity")
+    c->add_option("--seed", seed,
+                  "base noise seed, default 1; each experiment is seeded by its identity")
         ->check(whole(0, 1ULL << 53));
-    c->add_option("--jobs", workers, "worker threads, default the cores (results do not depend on it)")
+    c->add_option("--jobs", workers,
+                  "worker threads, default the cores (results do not depend on it)")
         ->check(whole(1, 256));
     c->add_flag("--no-plots", no_plots, "skip the plots");
-    c->add_option("--plot-script", plot_script, "the plotting script, default plot_report.py beside this tool's source")
+    c->add_option("--plot-script", plot_script,
+                  "the plotting script, default plot_report.py beside this tool's source")
         ->check(CLI::ExistingFile);
     valves.add(*c);
     c->callback([this] { result = run(); });
@@ -127,145 +132,152 @@ struct ReportCommand {
     StagedDirectory dir;
     if (!dir.open(out, error)) return fail(sim_tool, error);
     for (const char* sub : {"traces", "psd", "bode"}) fs::create_directory(dir.path() / sub);
-  const auto started = std::chrono::steady_clock::now();
+    const auto started = std::chrono::steady_clock::now();
 
-  const auto pressures = report_pressures(valves);
-  const std::vector<double> frequencies =
-      log_frequencies(1.0, 300.0, static_cast<std::size_t>(points));
-  std::vector<TimeJob> time_jobs;
-  std::vector<PointJob> point_jobs;
-  for (const ControllerKind c : all_controllers) {
-    for (const double p : pressures) {
-      for (const ExperimentSpec& e : report_experiments) time_jobs.push_back({c, p, &e});
-      for (const SweepSpec& s : report_sweeps) {
-        for (std::size_t i = 0; i < frequencies.size(); ++i) {
-          point_jobs.push_back({c, plant.at_pressure_bar(p), design_at(p), s.stroke, frequencies[i],
-                                report_noise_seed(seed, p, std::string(s.name) + " " + std::to_string(i))});
+    const auto pressures = report_pressures(valves);
+    const std::vector<double> frequencies =
+        log_frequencies(1.0, 300.0, static_cast<std::size_t>(points));
+    std::vector<TimeJob> time_jobs;
+    std::vector<PointJob> point_jobs;
+    for (const ControllerKind c : all_controllers) {
+      for (const double p : pressures) {
+        for (const ExperimentSpec& e : report_experiments) time_jobs.push_back({c, p, &e});
+        for (const SweepSpec& s : report_sweeps) {
+          for (std::size_t i = 0; i < frequencies.size(); ++i) {
+            point_jobs.push_back(
+                {c, plant.at_pressure_bar(p), design_at(p), s.stroke, frequencies[i],
+                 report_noise_seed(seed, p, std::string(s.name) + " " + std::to_string(i))});
+          }
         }
       }
     }
-  }
-  // Longest first, so the pool ends together (results depend on the job, not on the order).
-  std::vector<std::size_t> order(time_jobs.size() + point_jobs.size());
-  std::vector<double> cost(order.size());
-  for (std::size_t i = 0; i < order.size(); ++i) {
-    order[i] = i;
-    const bool timed = i < time_jobs.size();
-    const PointJob* point = timed ? nullptr : &point_jobs[i - time_jobs.size()];
-    const ControllerKind c = timed ? time_jobs[i].controller : point->controller;
-    const double seconds = timed ? time_jobs[i].spec->duration_s
-                                 : frequency_point_duration_s(point->frequency_hz, plant.tick_s);
-    cost[i] =
-        seconds * (c == ControllerKind::analog ? 2 : 1);  // the analogue runs at every plant step
-  }
-  std::stable_sort(order.begin(), order.end(),
-                   [&](std::size_t a, std::size_t b) { return cost[a] > cost[b]; });
-
-  std::vector<Row> time_rows(time_jobs.size());
-  std::vector<std::string> errors(time_jobs.size());
-  std::vector<FrequencyPoint<double>> point_results(point_jobs.size());
-  parallel_for(order.size(), workers, [&](std::size_t n) {
-    const std::size_t i = order[n];
-    if (i >= time_jobs.size()) {
-      point_results[i - time_jobs.size()] = run_point(point_jobs[i - time_jobs.size()]);
-      return;
+    // Longest first, so the pool ends together (results depend on the job, not on the order).
+    std::vector<std::size_t> order(time_jobs.size() + point_jobs.size());
+    std::vector<double> cost(order.size());
+    for (std::size_t i = 0; i < order.size(); ++i) {
+      order[i] = i;
+      const bool timed = i < time_jobs.size();
+      const PointJob* point = timed ? nullptr : &point_jobs[i - time_jobs.size()];
+      const ControllerKind c = timed ? time_jobs[i].controller : point->controller;
+      const double seconds = timed ? time_jobs[i].spec->duration_s
+                                   : frequency_point_duration_s(point->frequency_hz, plant.tick_s);
+      cost[i] =
+          seconds * (c == ControllerKind::analog ? 2 : 1);  // the analogue runs at every plant step
     }
-    const TimeJob& j = time_jobs[i];
-    const ValveParams<double> valve = plant.at_pressure_bar(j.pressure_bar);
-    const ExperimentSetup<double> e{
-        valve,
-        Reference<double>::from_stroke(j.spec->waveform, j.spec->stroke, j.spec->frequency_hz,
-                                       valve.spool.max_position_m),
-        j.spec->duration_s,
-        report_noise_seed(seed, j.pressure_bar, j.spec->name), design_at(j.pressure_bar)};
-    const Trace<double> trace = run_experiment(j.controller, e);
-    const auto truth = analyse_run(trace, e.reference, valve.tick_s);
-    const auto seen = analyse_run(trace, e.reference, valve.tick_s, PositionSource::measured);
-    time_rows[i] = {j.controller, j.pressure_bar, std::string(j.spec->name), truth.metrics,
-                    seen.metrics};
-    const std::string id = std::string(to_string(j.controller)) + "_" +
-                           pressure_tag(j.pressure_bar) + "_" + std::string(j.spec->name);
-    bool ok = write_trace_csv_atomically(dir.path() / "traces" / (id + ".csv"), trace, errors[i]);
-    if (ok && j.spec->spectrum) {
-      const auto psd = [&](const std::vector<double>& eta) {
-        return welch_psd(std::span<const double>(eta), valve.tick_s, residual_psd_segment);
-      };
-      ok = write_file_atomically(dir.path() / "psd" / (id + ".csv"),
-                                 spectrum_csv(psd(truth.residual_m), psd(seen.residual_m)),
-                                 errors[i]);
-    }
-  });
-  for (const std::string& e : errors)
-    if (!e.empty()) return fail(sim_tool, e) - 1;
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t a, std::size_t b) { return cost[a] > cost[b]; });
 
-  // Rows in a fixed order: controller, pressure, then the time experiments and the sweeps.
-  std::vector<Row> rows;
-  std::size_t next_time = 0, next_point = 0;
-  for (const ControllerKind c : all_controllers) {
-    for (const double p : pressures) {
-      for (std::size_t k = 0; k < report_experiments.size(); ++k)
-        rows.push_back(time_rows[next_time++]);
-      for (const SweepSpec& s : report_sweeps) {
-        Sweep<double> sweep;
-        sweep.points.assign(
-            point_results.begin() + static_cast<std::ptrdiff_t>(next_point),
-            point_results.begin() + static_cast<std::ptrdiff_t>(next_point + frequencies.size()));
-        next_point += frequencies.size();
-        const Row* delay_row = find_row(rows, c, p, s.delay_experiment);
-        if (const auto d = delay_row ? find_metric(delay_row->metrics, "delay_s") : std::nullopt)
-          sweep.delay_s = *d;
-        rows.push_back({c, p, std::string(s.name), sweep_metrics(sweep), {}});
-        const std::string id =
-            std::string(to_string(c)) + "_" + pressure_tag(p) + "_" + std::string(s.name);
-        if (!write_file_atomically(dir.path() / "bode" / (id + ".json"), bode_json(c, plant.at_pressure_bar(p), design_at(p), s.stroke, sweep),
-                                   error))
-          return fail(sim_tool, error) - 1;
+    std::vector<Row> time_rows(time_jobs.size());
+    std::vector<std::string> errors(time_jobs.size());
+    std::vector<FrequencyPoint<double>> point_results(point_jobs.size());
+    parallel_for(order.size(), workers, [&](std::size_t n) {
+      const std::size_t i = order[n];
+      if (i >= time_jobs.size()) {
+        point_results[i - time_jobs.size()] = run_point(point_jobs[i - time_jobs.size()]);
+        return;
+      }
+      const TimeJob& j = time_jobs[i];
+      const ValveParams<double> valve = plant.at_pressure_bar(j.pressure_bar);
+      const ExperimentSetup<double> e{
+          valve,
+          Reference<double>::from_stroke(j.spec->waveform, j.spec->stroke, j.spec->frequency_hz,
+                                         valve.spool.max_position_m),
+          j.spec->duration_s, report_noise_seed(seed, j.pressure_bar, j.spec->name),
+          design_at(j.pressure_bar)};
+      const Trace<double> trace = run_experiment(j.controller, e);
+      const auto truth = analyse_run(trace, e.reference, valve.tick_s);
+      const auto seen = analyse_run(trace, e.reference, valve.tick_s, PositionSource::measured);
+      time_rows[i] = {j.controller, j.pressure_bar, std::string(j.spec->name), truth.metrics,
+                      seen.metrics};
+      const std::string id = std::string(to_string(j.controller)) + "_" +
+                             pressure_tag(j.pressure_bar) + "_" + std::string(j.spec->name);
+      bool ok = write_trace_csv_atomically(dir.path() / "traces" / (id + ".csv"), trace, errors[i]);
+      if (ok && j.spec->spectrum) {
+        const auto psd = [&](const std::vector<double>& eta) {
+          return welch_psd(std::span<const double>(eta), valve.tick_s, residual_psd_segment);
+        };
+        ok = write_file_atomically(dir.path() / "psd" / (id + ".csv"),
+                                   spectrum_csv(psd(truth.residual_m), psd(seen.residual_m)),
+                                   errors[i]);
+      }
+    });
+    for (const std::string& e : errors)
+      if (!e.empty()) return fail(sim_tool, e) - 1;
+
+    // Rows in a fixed order: controller, pressure, then the time experiments and the sweeps.
+    std::vector<Row> rows;
+    std::size_t next_time = 0, next_point = 0;
+    for (const ControllerKind c : all_controllers) {
+      for (const double p : pressures) {
+        for (std::size_t k = 0; k < report_experiments.size(); ++k)
+          rows.push_back(time_rows[next_time++]);
+        for (const SweepSpec& s : report_sweeps) {
+          Sweep<double> sweep;
+          sweep.points.assign(
+              point_results.begin() + static_cast<std::ptrdiff_t>(next_point),
+              point_results.begin() + static_cast<std::ptrdiff_t>(next_point + frequencies.size()));
+          next_point += frequencies.size();
+          const Row* delay_row = find_row(rows, c, p, s.delay_experiment);
+          if (const auto d = delay_row ? find_metric(delay_row->metrics, "delay_s") : std::nullopt)
+            sweep.delay_s = *d;
+          rows.push_back({c, p, std::string(s.name), sweep_metrics(sweep), {}});
+          const std::string id =
+              std::string(to_string(c)) + "_" + pressure_tag(p) + "_" + std::string(s.name);
+          if (!write_file_atomically(
+                  dir.path() / "bode" / (id + ".json"),
+                  bode_json(c, plant.at_pressure_bar(p), design_at(p), s.stroke, sweep), error))
+            return fail(sim_tool, error) - 1;
+        }
       }
     }
-  }
-  if (!write_file_atomically(dir.path() / "feedback.csv", feedback_csv(design_at(pressures.front())), error))
-    return fail(sim_tool, error) - 1;
-  const double simulated_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-  const std::string json =
-      report_json(rows, all_controllers, pressures, [&](JsonWriter& w) {
-        write_valves(w, plant, &design);
-        w.key("tool").value("ehvalve-sim report").key("seed").value(static_cast<double>(seed));
-        w.key("sweep_points")
-            .value(static_cast<double>(points))
-            .key("workers")
-            .value(static_cast<double>(workers));
-        w.key("simulation_wall_time_s").value(simulated_s);
-      });
-  if (!write_file_atomically(dir.path() / "report.json", json, error)) return fail(sim_tool, error) - 1;
+    if (!write_file_atomically(dir.path() / "feedback.csv",
+                               feedback_csv(design_at(pressures.front())), error))
+      return fail(sim_tool, error) - 1;
+    const double simulated_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    const std::string json = report_json(rows, all_controllers, pressures, [&](JsonWriter& w) {
+      write_valves(w, plant, &design);
+      w.key("tool").value("ehvalve-sim report").key("seed").value(static_cast<double>(seed));
+      w.key("sweep_points")
+          .value(static_cast<double>(points))
+          .key("workers")
+          .value(static_cast<double>(workers));
+      w.key("simulation_wall_time_s").value(simulated_s);
+    });
+    if (!write_file_atomically(dir.path() / "report.json", json, error))
+      return fail(sim_tool, error) - 1;
 
-  std::printf("inner loop: %s\n\n",
-              plant.inner_loop == InnerLoop::ideal
-                  ? "ideal (eq. 1's 0.2 ms delay; the paper's comparison)"
-                  : "regulated coil (the coil under the drive's current regulator, 1 kHz)");
-  std::printf("%s\n%s\n", requirements_table(rows, all_controllers, pressures).c_str(),
-              figures_table(rows, all_controllers, pressures).c_str());
-  std::printf("simulation: %zu runs on %u threads in %.2f s\n", order.size(), workers, simulated_s);
-  if (!dir.commit(error)) return fail(sim_tool, error) - 1;
-  if (no_plots) {
-    std::printf("plots: skipped (--no-plots); data in %s\n", dir.final_path().string().c_str());
-  } else {
-    const std::string script =
-        !plot_script.empty() ? plot_script : (fs::path(__FILE__).parent_path() / "plot_report.py").string();
-    const int status = run_plot_script("/usr/bin/python3", script, dir.final_path().string());
-    if (status == 0)
-      std::printf("plots: %s\n", (dir.final_path() / "plots").string().c_str());
-    else if (status == 3)
-      std::printf("plots: not drawn, numpy or matplotlib is missing (install python3-numpy python3-matplotlib); the data are in %s\n",
-                  dir.final_path().string().c_str());
-    else
-      std::printf("plots: not drawn (%s %s exited with %d); the data are in %s\n",
-                  "/usr/bin/python3", script.c_str(), status, dir.final_path().string().c_str());
+    std::printf("inner loop: %s\n\n",
+                plant.inner_loop == InnerLoop::ideal
+                    ? "ideal (eq. 1's 0.2 ms delay; the paper's comparison)"
+                    : "regulated coil (the coil under the drive's current regulator, 1 kHz)");
+    std::printf("%s\n%s\n", requirements_table(rows, all_controllers, pressures).c_str(),
+                figures_table(rows, all_controllers, pressures).c_str());
+    std::printf("simulation: %zu runs on %u threads in %.2f s\n", order.size(), workers,
+                simulated_s);
+    if (!dir.commit(error)) return fail(sim_tool, error) - 1;
+    if (no_plots) {
+      std::printf("plots: skipped (--no-plots); data in %s\n", dir.final_path().string().c_str());
+    } else {
+      const std::string script =
+          !plot_script.empty() ? plot_script
+                               : (fs::path(__FILE__).parent_path() / "plot_report.py").string();
+      const int status = run_plot_script("/usr/bin/python3", script, dir.final_path().string());
+      if (status == 0)
+        std::printf("plots: %s\n", (dir.final_path() / "plots").string().c_str());
+      else if (status == 3)
+        std::printf(
+            "plots: not drawn, numpy or matplotlib is missing (install python3-numpy "
+            "python3-matplotlib); the data are in %s\n",
+            dir.final_path().string().c_str());
+      else
+        std::printf("plots: not drawn (%s %s exited with %d); the data are in %s\n",
+                    "/usr/bin/python3", script.c_str(), status, dir.final_path().string().c_str());
+    }
+    std::printf("wall time: %.2f s\n",
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
+    return 0;
   }
-  std::printf("wall time: %.2f s\n",
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
-  return 0;
-}
 };
 
 }  // namespace ehvalve::cli

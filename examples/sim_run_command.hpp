@@ -53,7 +53,8 @@ struct RunCommand {
     CLI::App* c = app.add_subcommand("run", "one closed-loop run: trace.csv and metrics.json");
     c->footer(run_footer);
     add_controller(*c, kind);
-    c->add_option("--reference", reference, "square, triangle, sine (each from its upward start) or step")
+    c->add_option("--reference", reference,
+                  "square, triangle, sine (each from its upward start) or step")
         ->required()
         ->check(CLI::IsMember({"square", "triangle", "sine", "step"}));
     c->add_option("--stroke", stroke, "amplitude as a fraction P of X_max (2 P X_max peak to peak)")
@@ -78,7 +79,8 @@ struct RunCommand {
     const auto started = std::chrono::steady_clock::now();
     std::string error;
     Waveform waveform{};
-    if (parse_waveform(reference, waveform) != Status::ok) return fail(sim_tool, "--reference " + reference);
+    if (parse_waveform(reference, waveform) != Status::ok)
+      return fail(sim_tool, "--reference " + reference);
     const bool step = waveform == Waveform::step;
     if (step && frequency_option->count() > 0)
       return fail(sim_tool, typed(frequency_option) + " has no meaning with --reference step");
@@ -92,18 +94,21 @@ struct RunCommand {
     for (const std::string& f : faults)
       if (!parse_fault(f, specs.emplace_back(), error)) return fail(sim_tool, "--fault: " + error);
     if (!specs.empty() && kind != ControllerKind::digital)
-      return fail(sim_tool, "--fault: the supervisor wraps the digital controller; use --controller digital");
-    const double run_s = duration_option->count() > 0 ? duration : std::max(0.5, step ? 0.5 : 5 / frequency);
+      return fail(sim_tool,
+                  "--fault: the supervisor wraps the digital controller; use --controller digital");
+    const double run_s =
+        duration_option->count() > 0 ? duration : std::max(0.5, step ? 0.5 : 5 / frequency);
     if (!check_ticks(run_s, plant.tick_s,
-                     duration_option->count() > 0 ? typed(duration_option)
-                                                  : "5 periods of " + typed(frequency_option) +
-                                                        " (give --duration)",
+                     duration_option->count() > 0
+                         ? typed(duration_option)
+                         : "5 periods of " + typed(frequency_option) + " (give --duration)",
                      error))
       return fail(sim_tool, error);
     // The metrics of a periodic reference skip its first period and need a whole one after it.
     if (!step && !(run_s * frequency >= 2))
       return fail(sim_tool, typed(duration_option) + " holds no whole period after the first of " +
-                                typed(frequency_option) + " (at least " + format(2 / frequency) + " s)");
+                                typed(frequency_option) + " (at least " + format(2 / frequency) +
+                                " s)");
     StagedDirectory dir;
     if (!dir.open(out, error)) return fail(sim_tool, error);
 
@@ -113,23 +118,39 @@ struct RunCommand {
         specs.empty() ? std::nullopt
                       : std::optional(run_faulted_experiment(e, std::span<const FaultSpec>(specs)));
     const Trace<double> trace = faulted ? std::move(faulted->trace) : run_experiment(kind, e);
-    const double loop_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    const double loop_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
     // The CSV is written on a second thread while the two analyses run.
     std::string csv_error;
     bool csv_ok = false;
-    std::thread writer([&] { csv_ok = write_trace_csv_atomically(dir.path() / "trace.csv", trace, csv_error); });
+    std::thread writer(
+        [&] { csv_ok = write_trace_csv_atomically(dir.path() / "trace.csv", trace, csv_error); });
     RunAnalysis<double> seen;
-    std::thread measured([&] { seen = analyse_run(trace, e.reference, plant.tick_s, PositionSource::measured); });
+    std::thread measured(
+        [&] { seen = analyse_run(trace, e.reference, plant.tick_s, PositionSource::measured); });
     const auto truth = analyse_run(trace, e.reference, plant.tick_s);
     measured.join();
     writer.join();
     if (!csv_ok) return fail(sim_tool, csv_error) - 1;
     JsonWriter json;
-    json.begin_object().key("controller").value(to_string(kind)).key("reference").value(to_string(waveform));
-    json.key("stroke").value(stroke).key("frequency_hz").value(step ? std::optional<double>() : frequency);
-    json.key("duration_s").value(run_s).key("pressure_bar").value(plant.flow.pressure_drop_pa / 1e5);
+    json.begin_object()
+        .key("controller")
+        .value(to_string(kind))
+        .key("reference")
+        .value(to_string(waveform));
+    json.key("stroke")
+        .value(stroke)
+        .key("frequency_hz")
+        .value(step ? std::optional<double>() : frequency);
+    json.key("duration_s")
+        .value(run_s)
+        .key("pressure_bar")
+        .value(plant.flow.pressure_drop_pa / 1e5);
     json.key("design_pressure_bar").value(design.flow.pressure_drop_pa / 1e5);
-    json.key("substeps").value(static_cast<double>(plant.substeps)).key("seed").value(static_cast<double>(seed));
+    json.key("substeps")
+        .value(static_cast<double>(plant.substeps))
+        .key("seed")
+        .value(static_cast<double>(seed));
     write_valves(json, plant, &design);
     write_metrics(json, truth.metrics);
     if (faulted) {
@@ -142,9 +163,13 @@ struct RunCommand {
       for (const Transition& t : faulted->transitions)
         if (t.to == DeviceState::active && t.t_s >= onset) recovered = t.t_s;
       if (recovered && faulted->final_state != DeviceState::active) recovered.reset();
-      const auto tick_at = [&](double t) { return static_cast<std::size_t>(std::max(0.0, std::floor(t / plant.tick_s))); };
+      const auto tick_at = [&](double t) {
+        return static_cast<std::size_t>(std::max(0.0, std::floor(t / plant.tick_s)));
+      };
       json.key("before_fault").begin_object();
-      write_metrics(json, analyse_run(trace_slice(trace, 0, tick_at(onset)), e.reference, plant.tick_s).metrics);
+      write_metrics(
+          json,
+          analyse_run(trace_slice(trace, 0, tick_at(onset)), e.reference, plant.tick_s).metrics);
       json.end_object();
       json.key("recovered_s").value(recovered);
       json.key("after_recovery");
@@ -152,7 +177,9 @@ struct RunCommand {
         Reference<double> after = e.reference;
         after.start_s = 0;  // the window opens one period after the recovery
         json.begin_object();
-        write_metrics(json, analyse_run(trace_slice(trace, tick_at(*recovered), trace.size()), after, plant.tick_s).metrics);
+        write_metrics(json, analyse_run(trace_slice(trace, tick_at(*recovered), trace.size()),
+                                        after, plant.tick_s)
+                                .metrics);
         json.end_object();
       } else {
         json.null();
@@ -164,19 +191,25 @@ struct RunCommand {
     if (!write_file_atomically(dir.path() / "metrics.json", json.str() + "\n", error) ||
         !dir.commit(error))
       return fail(sim_tool, error) - 1;
-    const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-    std::printf("%s %s %g %% stroke: delay %s ms%s, max |eta| %s um, slew %s m/s -> %s\n", to_string(kind),
-                to_string(waveform), stroke * 100, shown(truth.metrics, "delay_s", 1e3).c_str(),
-                find_metric(truth.metrics, "delay_at_search_bound").value_or(0) > 0.5 ? " (at the search bound)" : "",
-                shown(truth.metrics, "residual_max_m", 1e6).c_str(),
-                shown(truth.metrics, "slew_rate_m_per_s", 1).c_str(), dir.final_path().string().c_str());
+    const double total_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    std::printf(
+        "%s %s %g %% stroke: delay %s ms%s, max |eta| %s um, slew %s m/s -> %s\n", to_string(kind),
+        to_string(waveform), stroke * 100, shown(truth.metrics, "delay_s", 1e3).c_str(),
+        find_metric(truth.metrics, "delay_at_search_bound").value_or(0) > 0.5
+            ? " (at the search bound)"
+            : "",
+        shown(truth.metrics, "residual_max_m", 1e6).c_str(),
+        shown(truth.metrics, "slew_rate_m_per_s", 1).c_str(), dir.final_path().string().c_str());
     if (faulted) {
       std::printf("faults: detected at %s s, %zu transitions, final state %s (fault %s)\n",
                   faulted->detected_s ? format(*faulted->detected_s, 6).c_str() : "n/a",
-                  faulted->transitions.size(), to_string(faulted->final_state), to_string(faulted->fault));
+                  faulted->transitions.size(), to_string(faulted->final_state),
+                  to_string(faulted->fault));
     }
     if (timing)
-      std::fprintf(stderr, "%s run: %.3g s simulated in %.3f s (loop %.3f s, analysis and files %.3f s)\n",
+      std::fprintf(stderr,
+                   "%s run: %.3g s simulated in %.3f s (loop %.3f s, analysis and files %.3f s)\n",
                    sim_tool.data(), run_s, total_s, loop_s, total_s - loop_s);
     return 0;
   }

@@ -6,11 +6,12 @@
 #include <cstdio>
 #include <fstream>
 #include <limits>
-#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include <ehvalve/plant/valve_params.hpp>
 #include <ehvalve/sim/valve_fields.hpp>
@@ -90,7 +91,8 @@ namespace valve_file_detail {
 }  // namespace valve_file_detail
 
 // The value of field `path` as JSON text (for messages), "?" for an unknown path.
-[[nodiscard]] inline std::string field_text(const ValveParams<double>& valve, std::string_view path) {
+[[nodiscard]] inline std::string field_text(const ValveParams<double>& valve,
+                                            std::string_view path) {
   ValveParams<double> v = valve;
   const ValveField<double>* f = find_valve_field<double>(path);
   if (f == nullptr) return "?";

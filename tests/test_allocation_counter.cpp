@@ -1,13 +1,13 @@
 // Self-test of the allocation counter (issue 11 item 6): every form of operator new is counted,
 // and so is every C allocation function where malloc is counted (not under AddressSanitizer).
-#include <catch2/catch.hpp>
-
 #include <cerrno>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
 #include <malloc.h>
 #include <new>
+
+#include <catch2/catch.hpp>
 
 #include "support/allocation_counter.hpp"
 

@@ -1,19 +1,19 @@
-#include <catch2/catch.hpp>
-
 #include <cmath>
 #include <complex>
 #include <numbers>
-
-#include <Eigen/Dense>
-
-#include <ehvalve/control/analog_pidd2.hpp>
-#include <ehvalve/design/analog_design.hpp>
 #include <support/allocation_counter.hpp>
 #include <support/tolerance.hpp>
 
+#include <Eigen/Dense>
+#include <catch2/catch.hpp>
+
+#include <ehvalve/control/analog_pidd2.hpp>
+#include <ehvalve/design/analog_design.hpp>
+
 using namespace ehvalve;
 
-TEMPLATE_TEST_CASE("the analogue controller's sinusoidal response is its K(s)", "[analog_pidd2]", float, double) {
+TEMPLATE_TEST_CASE("the analogue controller's sinusoidal response is its K(s)", "[analog_pidd2]",
+                   float, double) {
   using S = TestType;
   const AnalogPidd2Params<S> p{};
   REQUIRE(p.validate().ok());
@@ -26,7 +26,8 @@ TEMPLATE_TEST_CASE("the analogue controller's sinusoidal response is its K(s)", 
     Eigen::Matrix3d N = Eigen::Matrix3d::Zero();
     Eigen::Vector3d b = Eigen::Vector3d::Zero();
     for (int k = 0; k < steps; ++k) {
-      const double i = static_cast<double>(c.substep(S(0), p.sensor_bias_v + static_cast<S>(a * std::sin(w * k))));
+      const double i = static_cast<double>(
+          c.substep(S(0), p.sensor_bias_v + static_cast<S>(a * std::sin(w * k))));
       if (k < steps - fit) continue;
       const Eigen::Vector3d row(std::sin(w * k), std::cos(w * k), 1.0);
       N += row * row.transpose();
@@ -34,13 +35,16 @@ TEMPLATE_TEST_CASE("the analogue controller's sinusoidal response is its K(s)", 
     }
     const Eigen::Vector3d x = N.ldlt().solve(b);
     const std::complex<double> got = -std::complex<double>(x(0), x(1)) / a;
-    const std::complex<double> expected(analog_feedback_response(p, static_cast<S>(f), p.proportional.inner_slope));
+    const std::complex<double> expected(
+        analog_feedback_response(p, static_cast<S>(f), p.proportional.inner_slope));
     // The input held over each 5 µs step delays the dynamic paths by about h/2: |Δ| ≲ ω·h/2·|K|.
-    CHECK(std::abs(got - expected) <= 2 * std::numbers::pi * f * h * std::abs(expected) + 1e-4 * std::abs(expected));
+    CHECK(std::abs(got - expected) <=
+          2 * std::numbers::pi * f * h * std::abs(expected) + 1e-4 * std::abs(expected));
   }
 }
 
-TEMPLATE_TEST_CASE("the analogue controller's current never leaves [0, I_max]", "[analog_pidd2]", float, double) {
+TEMPLATE_TEST_CASE("the analogue controller's current never leaves [0, I_max]", "[analog_pidd2]",
+                   float, double) {
   using S = TestType;
   AnalogPidd2<S> c{};
   const auto& p = c.params();
@@ -55,7 +59,8 @@ TEMPLATE_TEST_CASE("the analogue controller's current never leaves [0, I_max]", 
   }
 }
 
-TEMPLATE_TEST_CASE("the analogue integrator stops at the op-amp rail while clamped", "[analog_pidd2]", float, double) {
+TEMPLATE_TEST_CASE("the analogue integrator stops at the op-amp rail while clamped",
+                   "[analog_pidd2]", float, double) {
   using S = TestType;
   AnalogPidd2<S> c{};
   const auto& p = c.params();
@@ -64,7 +69,8 @@ TEMPLATE_TEST_CASE("the analogue integrator stops at the op-amp rail while clamp
   CHECK(std::abs(p.integral_gain * c.state()(0)) <= p.output_limit_v * (S(1) + S(1e-6)));
 }
 
-TEMPLATE_TEST_CASE("analogue reset_bumpless and zero heap per substep", "[analog_pidd2]", float, double) {
+TEMPLATE_TEST_CASE("analogue reset_bumpless and zero heap per substep", "[analog_pidd2]", float,
+                   double) {
   using S = TestType;
   AnalogPidd2<S> c{};
   c.reset_bumpless(S(0.2e-3), S(0.9), S(1.1));

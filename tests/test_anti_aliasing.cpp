@@ -1,10 +1,11 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/plant/anti_aliasing.hpp>
+#include <cmath>
+#include <cstring>
+#include <numbers>
 #include <support/tolerance.hpp>
 
-#include <cmath>
-#include <numbers>
-#include <cstring>
+#include <catch2/catch.hpp>
+
+#include <ehvalve/plant/anti_aliasing.hpp>
 
 // Bit-identical: what "reproducible" and "exactly" mean here (and no -Wfloat-equal).
 template <class S>
@@ -14,7 +15,8 @@ bool identical(S a, S b) {
 
 using ehvalve::IntegrateAndDump;
 
-TEMPLATE_TEST_CASE("integrate-and-dump gives the tick mean of V_m", "[anti_aliasing]", float, double) {
+TEMPLATE_TEST_CASE("integrate-and-dump gives the tick mean of V_m", "[anti_aliasing]", float,
+                   double) {
   using S = TestType;
   const S tol = ehvalve::test::relative_tolerance<S>() * S(10);
   IntegrateAndDump<S> mean(S(1.5));

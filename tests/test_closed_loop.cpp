@@ -1,10 +1,10 @@
 // The multi-rate loop's timing (SPEC.md §1), checked against a first-order-lag plant whose tick
 // responses have a closed form, and, with the valve plant, the plant-step halving of SPEC §2.
-#include <catch2/catch.hpp>
-
 #include <cmath>
 #include <cstddef>
 #include <vector>
+
+#include <catch2/catch.hpp>
 
 #include <ehvalve/plant/valve_params.hpp>
 #include <ehvalve/sim/closed_loop.hpp>
@@ -44,7 +44,9 @@ struct LagPlant {
   [[nodiscard]] S velocity_m_per_s() const { return (target(current) - x) / tau_s; }
   [[nodiscard]] S coil_current_a() const { return current; }
   [[nodiscard]] S sensor_voltage_v() const { return voltage(x); }
-  [[nodiscard]] S equilibrium_current_a() const { return p.spool.bias_current_a + x / gain_m_per_a; }
+  [[nodiscard]] S equilibrium_current_a() const {
+    return p.spool.bias_current_a + x / gain_m_per_a;
+  }
   [[nodiscard]] const ValveParams<S>& params() const { return p; }
 };
 
@@ -109,7 +111,8 @@ TEMPLATE_TEST_CASE("measurement is the tick mean; the current is held from the n
   const unsigned n = plant.p.substeps;
   const S a = plant.decay();
   // the trapezoidal tick mean of d a^j over the plant steps j = 1..N, relative to d
-  const S mean_factor = (S(1) + a) * (S(1) - std::pow(a, static_cast<S>(n))) / (S(2) * (S(1) - a) * static_cast<S>(n));
+  const S mean_factor = (S(1) + a) * (S(1) - std::pow(a, static_cast<S>(n))) /
+                        (S(2) * (S(1) - a) * static_cast<S>(n));
   S x = S(0.3e-3);
   S expected_v = plant.voltage(x);  // k = 0: the present sensor voltage
   S expected_i = plant.p.spool.bias_current_a;
@@ -120,7 +123,8 @@ TEMPLATE_TEST_CASE("measurement is the tick mean; the current is held from the n
     CHECK(near(ctrl.references[k], ref(t), S(1e-3)));
     CHECK(near(ctrl.measurements[k], expected_v, S(10)));
     // nominal K_s and b_0: the sensor's +0.5 % gain error shows in y_m
-    CHECK(near(trace.y_m[k], (expected_v - plant.p.sensor.bias_v) / plant.p.sensor.gain_v_per_m, S(3e-3)));
+    CHECK(near(trace.y_m[k], (expected_v - plant.p.sensor.bias_v) / plant.p.sensor.gain_v_per_m,
+               S(3e-3)));
     CHECK(near(trace.x_m[k], x, S(1e-3)));
     CHECK(near(trace.i_a[k], expected_i, S(3)));  // the current of the previous tick
     const S i_ref = ctrl.currents[k % ctrl.currents.size()];
@@ -133,13 +137,15 @@ TEMPLATE_TEST_CASE("measurement is the tick mean; the current is held from the n
     expected_i = i_ref;
     if (k + 1 < ticks) {
       // the fastest plant step of the tick is its first: |x(t_k + h) - target|/tau
-      CHECK(near(trace.peak_speed_m_per_s[k + 1], std::abs(target - trace.x_m[k]) * a / plant.tau_s, S(1)));
+      CHECK(near(trace.peak_speed_m_per_s[k + 1], std::abs(target - trace.x_m[k]) * a / plant.tau_s,
+                 S(1)));
     }
   }
 }
 
-TEMPLATE_TEST_CASE("a bumpless controller is reset once with r(0), V(0) and the equilibrium current",
-                   "[closed_loop]", float, double) {
+TEMPLATE_TEST_CASE(
+    "a bumpless controller is reset once with r(0), V(0) and the equilibrium current",
+    "[closed_loop]", float, double) {
   using S = TestType;
   LagPlant<S> plant;
   plant.x = S(-0.2e-3);
@@ -178,8 +184,9 @@ TEMPLATE_TEST_CASE("a substep controller sees r(t) and the latest voltage at eve
   }
 }
 
-TEMPLATE_TEST_CASE("a run continued equals one run; recording into a reserved trace allocates nothing",
-                   "[closed_loop]", float, double) {
+TEMPLATE_TEST_CASE(
+    "a run continued equals one run; recording into a reserved trace allocates nothing",
+    "[closed_loop]", float, double) {
   using S = TestType;
   const ehvalve::Reference<S> ref{ehvalve::Waveform::square, S(0.5e-3), S(100), S(0)};
   LagPlant<S> plant_a, plant_b;
@@ -246,7 +253,8 @@ std::vector<double> square_wave_metrics(unsigned substeps) {
   ehvalve::ValvePlant<S> plant(p, ehvalve::PlantOptions::noiseless());
   plant.reset_at(S(0));
   auto controller = ehvalve::make_digital_controller(ValveParams<S>{});
-  const auto ref = ehvalve::Reference<S>::from_stroke(ehvalve::Waveform::square, S(0.5), S(10), p.spool.max_position_m);
+  const auto ref = ehvalve::Reference<S>::from_stroke(ehvalve::Waveform::square, S(0.5), S(10),
+                                                      p.spool.max_position_m);
   const Trace<S> tr = ehvalve::simulate<S>(plant, controller, ref, 5000);
   const auto x = ehvalve::tracking<S>(tr.r_m, tr.x_m, p.tick_s, ref.period_s());
   const auto y = ehvalve::tracking<S>(tr.r_m, tr.y_m, p.tick_s, ref.period_s());
@@ -257,11 +265,14 @@ std::vector<double> square_wave_metrics(unsigned substeps) {
   // settled: the last 10 ms of a half period within 6 % of the stroke amplitude (about 30 µm
   // remain: friction after the step, which the integral works off slowly)
   S worst = S(0);
-  for (std::size_t k = 4400; k < 4500; ++k) worst = std::max(worst, std::abs(tr.x_m[k] - tr.r_m[k]));
+  for (std::size_t k = 4400; k < 4500; ++k)
+    worst = std::max(worst, std::abs(tr.x_m[k] - tr.r_m[k]));
   CAPTURE(worst);
   CHECK(worst < S(0.06) * ref.amplitude_m);
-  return {x.delay.delay_s, x.residual.rms, x.residual.max_abs, x.eq9.max_abs, y.delay.delay_s, y.residual.rms,
-          y.residual.max_abs, s.slew_rate_m_per_s, s.transit_10_90_s, s.t10_s, s.t90_s, s.peak_speed_m_per_s};
+  return {
+      x.delay.delay_s, x.residual.rms,      x.residual.max_abs,  x.eq9.max_abs,     y.delay.delay_s,
+      y.residual.rms,  y.residual.max_abs,  s.slew_rate_m_per_s, s.transit_10_90_s, s.t10_s,
+      s.t90_s,         s.peak_speed_m_per_s};
 }
 
 }  // namespace
@@ -278,15 +289,16 @@ TEMPLATE_TEST_CASE("halving the plant step changes the square-wave metrics by le
   }
 }
 
-TEMPLATE_TEST_CASE("the closed loop with the valve allocates nothing per tick", "[closed_loop][valve]", float,
-                   double) {
+TEMPLATE_TEST_CASE("the closed loop with the valve allocates nothing per tick",
+                   "[closed_loop][valve]", float, double) {
   using S = TestType;
   const ValveParams<S> p{};
   ehvalve::ValvePlant<S> plant(p);
   plant.reset_at(S(0));
-  SettlingPid<S> pid{p.spool.current_per_position_a_per_m(), p.sensor.gain_v_per_m, p.sensor.bias_v, p.tick_s,
-                     p.hysteresis.dead_band_width_a};
-  const auto ref = ehvalve::Reference<S>::from_stroke(ehvalve::Waveform::sine, S(0.05), S(20), p.spool.max_position_m);
+  SettlingPid<S> pid{p.spool.current_per_position_a_per_m(), p.sensor.gain_v_per_m, p.sensor.bias_v,
+                     p.tick_s, p.hysteresis.dead_band_width_a};
+  const auto ref = ehvalve::Reference<S>::from_stroke(ehvalve::Waveform::sine, S(0.05), S(20),
+                                                      p.spool.max_position_m);
   ehvalve::ClosedLoop<S, ehvalve::ValvePlant<S>, SettlingPid<S>> loop(plant, pid, ref);
   Trace<S> trace;
   trace.reserve(1000);

@@ -1,11 +1,12 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/plant/coil.hpp>
-#include <support/allocation_counter.hpp>
-
 #include <cmath>
 #include <cstring>
 #include <limits>
 #include <string>
+#include <support/allocation_counter.hpp>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/plant/coil.hpp>
 
 using ehvalve::Coil;
 using ehvalve::CoilParams;
@@ -25,8 +26,8 @@ constexpr double accumulated_tolerance() {
 constexpr double phi = 35.0, h = 5e-6;
 }  // namespace
 
-TEMPLATE_TEST_CASE("the coil's voltage step is the exponential with tau = L/R and ends at u/R", "[coil]", float,
-                   double) {
+TEMPLATE_TEST_CASE("the coil's voltage step is the exponential with tau = L/R and ends at u/R",
+                   "[coil]", float, double) {
   using S = TestType;
   CoilParams<S> p{};
   p.sense_noise_a = S(0);
@@ -40,7 +41,8 @@ TEMPLATE_TEST_CASE("the coil's voltage step is the exponential with tau = L/R an
     worst = std::max(worst, std::abs(i - exact));
   }
   REQUIRE(worst < accumulated_tolerance<S>() * u / r);
-  REQUIRE(static_cast<double>(coil.current_a()) == Approx(u / r).epsilon(1e-7 + accumulated_tolerance<S>()));  // e^{-17.5} left
+  REQUIRE(static_cast<double>(coil.current_a()) ==
+          Approx(u / r).epsilon(1e-7 + accumulated_tolerance<S>()));  // e^{-17.5} left
   // At one tau: 1 - 1/e of the final value.
   coil.reset(S(0));
   const int steps_per_tau = static_cast<int>(std::lround(tau / h));
@@ -49,20 +51,24 @@ TEMPLATE_TEST_CASE("the coil's voltage step is the exponential with tau = L/R an
           Approx(u / r * -std::expm1(-steps_per_tau * h / tau)).epsilon(1e-5));
 }
 
-TEMPLATE_TEST_CASE("the coil's resistance follows its temperature and the back-EMF opposes the voltage", "[coil]",
-                   float, double) {
+TEMPLATE_TEST_CASE(
+    "the coil's resistance follows its temperature and the back-EMF opposes the voltage", "[coil]",
+    float, double) {
   using S = TestType;
   CoilParams<S> p{};
   p.temperature_c = S(80);
   REQUIRE(p.validate().ok());
-  REQUIRE(static_cast<double>(p.resistance_at_temperature_ohm()) == Approx(3.5 * (1 + 0.0039 * 60)).epsilon(1e-6));
+  REQUIRE(static_cast<double>(p.resistance_at_temperature_ohm()) ==
+          Approx(3.5 * (1 + 0.0039 * 60)).epsilon(1e-6));
   Coil<S> hot(p, S(phi), S(h), 1);
   REQUIRE(static_cast<double>(hot.resistance_ohm()) == Approx(4.319).epsilon(1e-4));
   // Moving at 0.1 m/s: 3.5 V of back-EMF; 24 V holds (24 - 3.5)/R.
   hot.reset(S(1));
   for (int n = 0; n < 40000; ++n) hot.step(S(24), S(0.1));
-  REQUIRE(static_cast<double>(hot.current_a()) == Approx((24 - 3.5) / 4.319).epsilon(accumulated_tolerance<S>()));
-  REQUIRE(static_cast<double>(hot.holding_voltage_v(hot.current_a(), S(0.1))) == Approx(24).epsilon(accumulated_tolerance<S>()));
+  REQUIRE(static_cast<double>(hot.current_a()) ==
+          Approx((24 - 3.5) / 4.319).epsilon(accumulated_tolerance<S>()));
+  REQUIRE(static_cast<double>(hot.holding_voltage_v(hot.current_a(), S(0.1))) ==
+          Approx(24).epsilon(accumulated_tolerance<S>()));
   // From rest, the same exponential towards (u - φ·v)/R with tau = L/R(ϑ).
   Coil<S> moving(p, S(phi), S(h), 1);
   const double r = 4.319, tau = 20e-3 / r, v = -0.05;
@@ -74,7 +80,8 @@ TEMPLATE_TEST_CASE("the coil's resistance follows its temperature and the back-E
   REQUIRE(worst < 1e-4 * (5 - phi * v) / r);  // R(ϑ) rounded to 4.319 in the expectation
 }
 
-TEMPLATE_TEST_CASE("the coil's current cannot reverse: fast decay stops at zero", "[coil]", float, double) {
+TEMPLATE_TEST_CASE("the coil's current cannot reverse: fast decay stops at zero", "[coil]", float,
+                   double) {
   using S = TestType;
   CoilParams<S> p{};
   Coil<S> coil(p, S(phi), S(h), 1);
@@ -87,7 +94,8 @@ TEMPLATE_TEST_CASE("the coil's current cannot reverse: fast decay stops at zero"
   for (int n = 1; n <= 1000; ++n) {
     const double i = static_cast<double>(coil.step(S(-u), S(0)));
     never_negative = never_negative && i >= 0;
-    if (n * h < t0 - h) worst = std::max(worst, std::abs(i - ((2 + u / r) * std::exp(-n * h / tau) - u / r)));
+    if (n * h < t0 - h)
+      worst = std::max(worst, std::abs(i - ((2 + u / r) * std::exp(-n * h / tau) - u / r)));
     if (zero_at < 0 && !(i > 0)) zero_at = n;
   }
   REQUIRE(never_negative);
@@ -97,7 +105,8 @@ TEMPLATE_TEST_CASE("the coil's current cannot reverse: fast decay stops at zero"
   coil.reset(S(1.5));
   const S before = coil.current_a();
   coil.step(S(24), S(0));
-  REQUIRE(static_cast<double>((coil.current_a() - before) / S(h)) == Approx((24 - 3.5 * 1.5) / 0.02).epsilon(1e-3));
+  REQUIRE(static_cast<double>((coil.current_a() - before) / S(h)) ==
+          Approx((24 - 3.5 * 1.5) / 0.02).epsilon(1e-3));
   // Beyond the supply the bridge saturates; NaN is the fast decay, and a NaN velocity stops at 0.
   Coil<S> a(p, S(phi), S(h), 1), b(p, S(phi), S(h), 1);
   a.reset(S(1));
@@ -107,8 +116,8 @@ TEMPLATE_TEST_CASE("the coil's current cannot reverse: fast decay stops at zero"
   REQUIRE(identical(a.step(S(24), std::numeric_limits<S>::quiet_NaN()), S(0)));
 }
 
-TEMPLATE_TEST_CASE("the current sense adds its offset and seeded white noise of the stated RMS", "[coil]", float,
-                   double) {
+TEMPLATE_TEST_CASE("the current sense adds its offset and seeded white noise of the stated RMS",
+                   "[coil]", float, double) {
   using S = TestType;
   CoilParams<S> p{};
   p.sense_offset_a = S(4e-3);

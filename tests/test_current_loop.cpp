@@ -1,11 +1,12 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/plant/current_loop.hpp>
-#include <support/allocation_counter.hpp>
-
 #include <algorithm>
 #include <cmath>
-#include <string>
 #include <cstring>
+#include <string>
+#include <support/allocation_counter.hpp>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/plant/current_loop.hpp>
 
 // Bit-identical: what "reproducible" and "exactly" mean here (and no -Wfloat-equal).
 template <class S>
@@ -34,8 +35,8 @@ TEMPLATE_TEST_CASE("current loop delays by tau in exact samples", "[current]", f
   REQUIRE(fine.delay_samples() == 80);
 }
 
-TEMPLATE_TEST_CASE("current loop clamps to [0, I_max] and reports a delay that does not fit", "[current]",
-                   float, double) {
+TEMPLATE_TEST_CASE("current loop clamps to [0, I_max] and reports a delay that does not fit",
+                   "[current]", float, double) {
   using S = TestType;
   CurrentLoopParams<S> p{};
   p.jitter_a = S(0);
@@ -51,8 +52,8 @@ TEMPLATE_TEST_CASE("current loop clamps to [0, I_max] and reports a delay that d
   REQUIRE(small.delay_samples() == 39);
 }
 
-TEMPLATE_TEST_CASE("current jitter is bounded, spans its range and is held over a tick", "[current]", float,
-                   double) {
+TEMPLATE_TEST_CASE("current jitter is bounded, spans its range and is held over a tick",
+                   "[current]", float, double) {
   using S = TestType;
   const CurrentLoopParams<S> p{};
   CurrentLoop<S, 64> loop(p, S(5e-6), 7);

@@ -1,10 +1,11 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/sim/current_metrics.hpp>
-
 #include <cmath>
 #include <numbers>
 #include <span>
 #include <vector>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/sim/current_metrics.hpp>
 
 using ehvalve::current_chatter_rms_a;
 
@@ -15,8 +16,8 @@ TEMPLATE_TEST_CASE("a ramp and a constant have no chatter", "[current_metrics]",
   REQUIRE(current_chatter_rms_a<S>(i, {}) == Approx(0).margin(sizeof(S) == 4 ? 2e-6 : 1e-12));
 }
 
-TEMPLATE_TEST_CASE("a sine's chatter is its amplitude times |1 - M(f)| over sqrt 2", "[current_metrics]", float,
-                   double) {
+TEMPLATE_TEST_CASE("a sine's chatter is its amplitude times |1 - M(f)| over sqrt 2",
+                   "[current_metrics]", float, double) {
   using S = TestType;
   // M(f) of the trapezoidal 10-tick mean: (1 + 2·Σ_{j=1}^{4} cos(jθ) + cos(5θ))/10, θ = 2πfT.
   for (const double f : {50.0, 500.0, 2000.0, 4500.0}) {
@@ -32,12 +33,13 @@ TEMPLATE_TEST_CASE("a sine's chatter is its amplitude times |1 - M(f)| over sqrt
   }
 }
 
-TEMPLATE_TEST_CASE("a deliberate dither given beside the current is left out", "[current_metrics]", float,
-                   double) {
+TEMPLATE_TEST_CASE("a deliberate dither given beside the current is left out", "[current_metrics]",
+                   float, double) {
   using S = TestType;
   std::vector<S> i(4000), d(4000);
   for (std::size_t k = 0; k < i.size(); ++k) {
-    d[k] = static_cast<S>(0.26 * std::sin(2 * std::numbers::pi * 500 * 1e-4 * static_cast<double>(k)));
+    d[k] =
+        static_cast<S>(0.26 * std::sin(2 * std::numbers::pi * 500 * 1e-4 * static_cast<double>(k)));
     i[k] = S(1.5) + d[k];
   }
   REQUIRE(current_chatter_rms_a<S>(i, {}) > S(0.06));  // 0.26·|1 - M(500 Hz)|/√2 = 0.068 A

@@ -1,14 +1,15 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/control/current_regulator.hpp>
-#include <ehvalve/plant/coil.hpp>
-#include <support/allocation_counter.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <complex>
 #include <limits>
 #include <numbers>
 #include <string>
+#include <support/allocation_counter.hpp>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/control/current_regulator.hpp>
+#include <ehvalve/plant/coil.hpp>
 
 using ehvalve::CoilParams;
 using ehvalve::CurrentRegulator;
@@ -53,7 +54,8 @@ std::complex<double> response(const CoilParams<S>& c, const CurrentRegulatorPara
   std::complex<double> in{}, out{};
   S reference = S(bias_a);
   for (int n = 0; n < settle + span; ++n) {
-    if (n % static_cast<int>(per_tick) == 0) reference = static_cast<S>(bias_a + amplitude_a * std::sin(w * n * h));
+    if (n % static_cast<int>(per_tick) == 0)
+      reference = static_cast<S>(bias_a + amplitude_a * std::sin(w * n * h));
     const double i = static_cast<double>(loop.plant.substep(reference, S(0)));
     if (n >= settle) {
       // The reference is held over step n, the current is its value at the step's end.
@@ -76,16 +78,16 @@ double bandwidth_hz(const CoilParams<S>& c, const CurrentRegulatorParams<S>& r) 
 }
 
 struct StepFigures {
-  double rise_s;         // 10-90 %
-  double overshoot;      // peak beyond the final value over the step size
+  double rise_s;     // 10-90 %
+  double overshoot;  // peak beyond the final value over the step size
   double peak_slope_a_per_s;
-  double settle_error;   // |I - final| at the end over the step size
+  double settle_error;  // |I - final| at the end over the step size
 };
 
 // A reference step from `from_a` to `to_a` at a tick boundary; 30 ms.
 template <class S>
-StepFigures step_response(const CoilParams<S>& c, const CurrentRegulatorParams<S>& r, double from_a, double to_a,
-                          double duration_s = 0.03) {
+StepFigures step_response(const CoilParams<S>& c, const CurrentRegulatorParams<S>& r, double from_a,
+                          double to_a, double duration_s = 0.03) {
   Loop<S> loop(c, r, from_a);
   const double size = to_a - from_a;
   double t10 = -1, t90 = -1, peak = 0, slope = 0, last = from_a;
@@ -104,34 +106,41 @@ StepFigures step_response(const CoilParams<S>& c, const CurrentRegulatorParams<S
 
 }  // namespace
 
-TEMPLATE_TEST_CASE("the regulator's design cancels the electrical pole and puts -3 dB at the bandwidth", "[current_regulator]",
-                   float, double) {
+TEMPLATE_TEST_CASE(
+    "the regulator's design cancels the electrical pole and puts -3 dB at the bandwidth",
+    "[current_regulator]", float, double) {
   using S = TestType;
   constexpr CurrentRegulatorParams<S> p{};
   constexpr auto d = ehvalve::design_current_regulator(p);
   STATIC_REQUIRE(p.validate().ok());
   STATIC_REQUIRE(d.loop_gain > S(0.15));
-  STATIC_REQUIRE(d.loop_gain < S(0.25));  // real closed-loop poles: no overshoot on the nominal coil
+  STATIC_REQUIRE(d.loop_gain <
+                 S(0.25));  // real closed-loop poles: no overshoot on the nominal coil
   const double a = std::exp(-50e-6 * 3.5 / 20e-3);
   REQUIRE(static_cast<double>(d.pole) == Approx(a).epsilon(1e-6));
-  REQUIRE(static_cast<double>(d.proportional_v_per_a) == Approx(static_cast<double>(d.loop_gain) * 3.5 / (1 - a)).epsilon(1e-5));
+  REQUIRE(static_cast<double>(d.proportional_v_per_a) ==
+          Approx(static_cast<double>(d.loop_gain) * 3.5 / (1 - a)).epsilon(1e-5));
   // K_p ≈ L̂·ω_c with ω_c = g/T (the continuous PI this discretises).
-  REQUIRE(static_cast<double>(d.proportional_v_per_a) == Approx(20e-3 * static_cast<double>(d.loop_gain) / 50e-6).epsilon(0.01));
+  REQUIRE(static_cast<double>(d.proportional_v_per_a) ==
+          Approx(20e-3 * static_cast<double>(d.loop_gain) / 50e-6).epsilon(0.01));
   // The discrete closed loop k/(z² - α z + g) has |.| = 1/√2 at 1 kHz.
   const std::complex<double> z = std::polar(1.0, 2 * std::numbers::pi * 1000 * 50e-6);
-  const double g = static_cast<double>(d.loop_gain), alpha = static_cast<double>(d.denominator_linear);
-  REQUIRE(std::abs((1 - alpha + g) / (z * z - alpha * z + g)) == Approx(std::sqrt(0.5)).epsilon(1e-5));
+  const double g = static_cast<double>(d.loop_gain),
+               alpha = static_cast<double>(d.denominator_linear);
+  REQUIRE(std::abs((1 - alpha + g) / (z * z - alpha * z + g)) ==
+          Approx(std::sqrt(0.5)).epsilon(1e-5));
   // The PI: the integral gain is g·R̂, so the PI zero sits on the pole a.
   CurrentRegulatorParams<S> pi = p;
   pi.law = ehvalve::CurrentRegulatorLaw::pi;
   const auto dp = ehvalve::design_current_regulator(pi);
-  REQUIRE(static_cast<double>(1 - dp.integral_v_per_a / dp.proportional_v_per_a) == Approx(a).epsilon(1e-6));
+  REQUIRE(static_cast<double>(1 - dp.integral_v_per_a / dp.proportional_v_per_a) ==
+          Approx(a).epsilon(1e-6));
   const double gp = static_cast<double>(dp.loop_gain);
   REQUIRE(std::abs(gp / (z * z - z + gp)) == Approx(std::sqrt(0.5)).epsilon(1e-5));
 }
 
-TEMPLATE_TEST_CASE("the closed current loop on the nominal coil: -3 dB near 1 kHz, a clean step", "[current_regulator]",
-                   float, double) {
+TEMPLATE_TEST_CASE("the closed current loop on the nominal coil: -3 dB near 1 kHz, a clean step",
+                   "[current_regulator]", float, double) {
   using S = TestType;
   const CurrentRegulatorParams<S> r{};
   const double bw = bandwidth_hz(quiet_coil<S>(), r);
@@ -139,7 +148,8 @@ TEMPLATE_TEST_CASE("the closed current loop on the nominal coil: -3 dB near 1 kH
   REQUIRE(bw > 960);
   REQUIRE(bw < 1030);
   const StepFigures s = step_response(quiet_coil<S>(), r, 1.5, 1.6);
-  WARN("nominal 0.1 A step: rise " << s.rise_s * 1e6 << " us, overshoot " << s.overshoot * 100 << " %");
+  WARN("nominal 0.1 A step: rise " << s.rise_s * 1e6 << " us, overshoot " << s.overshoot * 100
+                                   << " %");
   REQUIRE(s.rise_s > 330e-6);  // 355 us measured (a first order at 1 kHz: 350 us)
   REQUIRE(s.rise_s < 380e-6);
   REQUIRE(s.overshoot < 1e-3);  // real closed-loop poles
@@ -149,14 +159,16 @@ TEMPLATE_TEST_CASE("the closed current loop on the nominal coil: -3 dB near 1 kH
   pi.law = ehvalve::CurrentRegulatorLaw::pi;
   const double pi_bw = bandwidth_hz(quiet_coil<S>(), pi);
   const StepFigures ps = step_response(quiet_coil<S>(), pi, 1.5, 1.6);
-  WARN("PI: -3 dB " << pi_bw << " Hz, rise " << ps.rise_s * 1e6 << " us, overshoot " << ps.overshoot * 100 << " %");
+  WARN("PI: -3 dB " << pi_bw << " Hz, rise " << ps.rise_s * 1e6 << " us, overshoot "
+                    << ps.overshoot * 100 << " %");
   REQUIRE(pi_bw > 960);
   REQUIRE(pi_bw < 1030);
   REQUIRE(ps.overshoot < 1e-3);
 }
 
-TEMPLATE_TEST_CASE("the current loop stays within bounds for R ±25 % and L ±20 % of the design values", "[current_regulator]",
-                   double) {
+TEMPLATE_TEST_CASE(
+    "the current loop stays within bounds for R ±25 % and L ±20 % of the design values",
+    "[current_regulator]", double) {
   using S = TestType;
   const CurrentRegulatorParams<S> r{};  // the drive keeps the nominal R̂, L̂
   double lowest = 1e9, highest = 0, worst_overshoot = 0, slowest = 0, fastest = 1;
@@ -165,8 +177,9 @@ TEMPLATE_TEST_CASE("the current loop stays within bounds for R ±25 % and L ±20
       const auto c = quiet_coil<S>(rs, ls);
       const double bw = bandwidth_hz(c, r);
       const StepFigures s = step_response(c, r, 1.5, 1.6);
-      WARN("R x" << rs << ", L x" << ls << ": -3 dB " << bw << " Hz, rise " << s.rise_s * 1e6 << " us, overshoot "
-                 << s.overshoot * 100 << " %, error at 30 ms " << s.settle_error * 100 << " %");
+      WARN("R x" << rs << ", L x" << ls << ": -3 dB " << bw << " Hz, rise " << s.rise_s * 1e6
+                 << " us, overshoot " << s.overshoot * 100 << " %, error at 30 ms "
+                 << s.settle_error * 100 << " %");
       lowest = std::min(lowest, bw);
       highest = std::max(highest, bw);
       worst_overshoot = std::max(worst_overshoot, s.overshoot);
@@ -174,40 +187,47 @@ TEMPLATE_TEST_CASE("the current loop stays within bounds for R ±25 % and L ±20
       fastest = std::min(fastest, s.rise_s);
       REQUIRE(s.settle_error < 1e-3);
     }
-  REQUIRE(lowest > 760);  // L +20 %: the loop gain K_p/L falls by 1/1.2
-  REQUIRE(highest < 1500);  // L -20 %
+  REQUIRE(lowest > 760);             // L +20 %: the loop gain K_p/L falls by 1/1.2
+  REQUIRE(highest < 1500);           // L -20 %
   REQUIRE(worst_overshoot < 0.035);  // 2.9 % measured at R -25 %, L +20 %
   REQUIRE(slowest < 470e-6);
   REQUIRE(fastest > 240e-6);
 }
 
-TEMPLATE_TEST_CASE("the integrator does not wind up while the voltage is clamped", "[current_regulator]", float, double) {
+TEMPLATE_TEST_CASE("the integrator does not wind up while the voltage is clamped",
+                   "[current_regulator]", float, double) {
   using S = TestType;
   // 10 V supply on the nominal coil: 3 A needs 10.5 V, so the loop is clamped for 20 ms.
   auto c = quiet_coil<S>();
   c.supply_v = S(10);
-  for (const auto law : {ehvalve::CurrentRegulatorLaw::embedded_model, ehvalve::CurrentRegulatorLaw::pi}) {
+  for (const auto law :
+       {ehvalve::CurrentRegulatorLaw::embedded_model, ehvalve::CurrentRegulatorLaw::pi}) {
     CurrentRegulatorParams<S> r{};
     r.supply_v = S(10);
     r.law = law;
     Loop<S> loop(c, r, 1.0);
     bool held_while_clamped = true;
-    const auto state = [](const CurrentRegulator<S>& g) { return g.integrator_v() + g.disturbance_v(); };
+    const auto state = [](const CurrentRegulator<S>& g) {
+      return g.integrator_v() + g.disturbance_v();
+    };
     S integral = state(loop.plant.regulator());
     int clamped = 0;
     for (int n = 0; n < static_cast<int>(0.02 / h); ++n) {
       loop.plant.substep(S(3), S(0));
       const auto& reg = loop.plant.regulator();
       // Once the bridge has applied the clamp for a period (the model then sees it), nothing winds.
-      if (reg.saturated() && n > 40) held_while_clamped = held_while_clamped && std::abs(state(reg) - integral) <= S(1e-4);
+      if (reg.saturated() && n > 40)
+        held_while_clamped = held_while_clamped && std::abs(state(reg) - integral) <= S(1e-4);
       integral = state(reg);
       clamped += reg.saturated() ? 1 : 0;
     }
     REQUIRE(clamped > 0.9 * 0.02 / h);
     REQUIRE(held_while_clamped);
     // The state stays what holding the coil needs: 0 V of model error, or R·I for the PI.
-    if (law == ehvalve::CurrentRegulatorLaw::embedded_model) REQUIRE(std::abs(integral) < S(0.05));
-    else REQUIRE(std::abs(integral - S(3.5)) < S(0.1));
+    if (law == ehvalve::CurrentRegulatorLaw::embedded_model)
+      REQUIRE(std::abs(integral) < S(0.05));
+    else
+      REQUIRE(std::abs(integral - S(3.5)) < S(0.1));
     // Back to a reachable 2 A from (10 V)/R ≈ 2.86 A: no overshoot blow-up after the long clamp.
     double undershoot = 0, final_error = 0;
     for (int n = 0; n < static_cast<int>(0.02 / h); ++n) {
@@ -215,16 +235,18 @@ TEMPLATE_TEST_CASE("the integrator does not wind up while the voltage is clamped
       undershoot = std::max(undershoot, 2 - i);
       final_error = std::abs(i - 2);
     }
-    WARN((law == ehvalve::CurrentRegulatorLaw::pi ? "pi" : "embedded model") << ": after 20 ms clamped, undershoot of 2 A "
-                                                                             << undershoot * 1e3 << " mA");
+    WARN((law == ehvalve::CurrentRegulatorLaw::pi ? "pi" : "embedded model")
+         << ": after 20 ms clamped, undershoot of 2 A " << undershoot * 1e3 << " mA");
     REQUIRE(final_error < 2e-3);
-    // The PI's held integrator carries R·1 A, not R·2 A: it re-learns at the electrical pole's pace.
+    // The PI's held integrator carries R·1 A, not R·2 A: it re-learns at the electrical pole's
+    // pace.
     REQUIRE(undershoot < (law == ehvalve::CurrentRegulatorLaw::pi ? 0.05 : 1e-3));
   }
 }
 
-TEMPLATE_TEST_CASE("the embedded model recovers from a clamp and from model error better than the PI", "[current_regulator]",
-                   double) {
+TEMPLATE_TEST_CASE(
+    "the embedded model recovers from a clamp and from model error better than the PI",
+    "[current_regulator]", double) {
   using S = TestType;
   // A 0.6 A step at 24 V saturates for ~0.8 ms; the PI's integrator must then re-learn R·ΔI at
   // the electrical pole's pace (L/R = 5.7 ms); the embedded model's d̂ never moved.
@@ -234,9 +256,10 @@ TEMPLATE_TEST_CASE("the embedded model recovers from a clamp and from model erro
     const auto c = quiet_coil<S>(rs);
     const StepFigures model = step_response(c, em, 1.5, 2.1, 0.004);
     const StepFigures plain = step_response(c, pi, 1.5, 2.1, 0.004);
-    WARN("R x" << rs << " 0.6 A step, error at 4 ms: embedded model " << model.settle_error * 100 << " %, PI "
-               << plain.settle_error * 100 << " %; overshoot " << model.overshoot * 100 << " % / "
-               << plain.overshoot * 100 << " %; peak dI/dt " << model.peak_slope_a_per_s << " A/s");
+    WARN("R x" << rs << " 0.6 A step, error at 4 ms: embedded model " << model.settle_error * 100
+               << " %, PI " << plain.settle_error * 100 << " %; overshoot " << model.overshoot * 100
+               << " % / " << plain.overshoot * 100 << " %; peak dI/dt " << model.peak_slope_a_per_s
+               << " A/s");
     REQUIRE(model.settle_error < 0.5 * plain.settle_error);
     REQUIRE(model.overshoot < 0.03);
     // The bridge's limit: (24 V - R·I)/L.
@@ -245,12 +268,15 @@ TEMPLATE_TEST_CASE("the embedded model recovers from a clamp and from model erro
   }
 }
 
-TEMPLATE_TEST_CASE("the sense noise reaches the coil current by less than its own RMS", "[current_regulator]", double) {
+TEMPLATE_TEST_CASE("the sense noise reaches the coil current by less than its own RMS",
+                   "[current_regulator]", double) {
   using S = TestType;
-  for (const auto law : {ehvalve::CurrentRegulatorLaw::embedded_model, ehvalve::CurrentRegulatorLaw::pi}) {
+  for (const auto law :
+       {ehvalve::CurrentRegulatorLaw::embedded_model, ehvalve::CurrentRegulatorLaw::pi}) {
     CurrentRegulatorParams<S> r{};
     r.law = law;
-    RegulatedCoil<S> plant(CoilParams<S>{}, r, S(35), S(h), per_period, 17);  // 1 mA RMS sense noise
+    RegulatedCoil<S> plant(CoilParams<S>{}, r, S(35), S(h), per_period,
+                           17);  // 1 mA RMS sense noise
     plant.reset(S(1.5));
     double sum = 0, sum2 = 0, volts2 = 0;
     int count = 0;
@@ -263,16 +289,17 @@ TEMPLATE_TEST_CASE("the sense noise reaches the coil current by less than its ow
       ++count;
     }
     const double mean = sum / count, rms = std::sqrt(sum2 / count - mean * mean);
-    WARN((law == ehvalve::CurrentRegulatorLaw::pi ? "pi" : "embedded model") << ": coil current noise " << rms * 1e3
-                                                                             << " mA RMS, voltage noise "
-                                                                             << std::sqrt(volts2 / count) << " V RMS");
+    WARN((law == ehvalve::CurrentRegulatorLaw::pi ? "pi" : "embedded model")
+         << ": coil current noise " << rms * 1e3 << " mA RMS, voltage noise "
+         << std::sqrt(volts2 / count) << " V RMS");
     REQUIRE(std::abs(mean - 1.5) < 2e-4);
     REQUIRE(rms < 1e-3);
   }
 }
 
-TEMPLATE_TEST_CASE("back-EMF feedforward with a velocity estimate cancels the spool's motion voltage", "[current_regulator]",
-                   double) {
+TEMPLATE_TEST_CASE(
+    "back-EMF feedforward with a velocity estimate cancels the spool's motion voltage",
+    "[current_regulator]", double) {
   using S = TestType;
   // The coil moving at 0.1 m/s peak, 50 Hz (±3.5 V of back-EMF); the velocity estimate is exact.
   const auto rms_error = [](ehvalve::CurrentRegulatorLaw law, double phi_hat) {
@@ -303,16 +330,18 @@ TEMPLATE_TEST_CASE("back-EMF feedforward with a velocity estimate cancels the sp
   using Law = ehvalve::CurrentRegulatorLaw;
   const double em = rms_error(Law::embedded_model, 0), em_ff = rms_error(Law::embedded_model, 35);
   const double pi = rms_error(Law::pi, 0), pi_ff = rms_error(Law::pi, 35);
-  WARN("current error RMS under ±3.5 V of 50 Hz back-EMF: embedded model " << em * 1e3 << " mA, with feedforward "
-       << em_ff * 1e3 << " mA; PI " << pi * 1e3 << " mA, with feedforward " << pi_ff * 1e3 << " mA");
-  REQUIRE(em < 0.4 * pi);       // d̂ at 200 Hz rejects most of it without any velocity
-  REQUIRE(em_ff < 0.25 * em);   // an exact velocity estimate removes most of the rest
+  WARN("current error RMS under ±3.5 V of 50 Hz back-EMF: embedded model "
+       << em * 1e3 << " mA, with feedforward " << em_ff * 1e3 << " mA; PI " << pi * 1e3
+       << " mA, with feedforward " << pi_ff * 1e3 << " mA");
+  REQUIRE(em < 0.4 * pi);      // d̂ at 200 Hz rejects most of it without any velocity
+  REQUIRE(em_ff < 0.25 * em);  // an exact velocity estimate removes most of the rest
   REQUIRE(pi_ff < 0.25 * pi);
   // A wrong φ̂ (+20 %) is still better than none.
   REQUIRE(rms_error(Law::embedded_model, 42) < em);
 }
 
-TEMPLATE_TEST_CASE("the regulator resets to a steady state and holds it", "[current_regulator]", float, double) {
+TEMPLATE_TEST_CASE("the regulator resets to a steady state and holds it", "[current_regulator]",
+                   float, double) {
   using S = TestType;
   CurrentRegulator<S> reg{};
   REQUIRE(reg.validation().ok());
@@ -328,11 +357,12 @@ TEMPLATE_TEST_CASE("the regulator resets to a steady state and holds it", "[curr
   // Settled at 0.9 A on the nominal coil, a 1 A reference: the first output is R̂·I_ref + K_p·e.
   const auto& d = reg.design();
   reg.reset(S(0.9));
-  REQUIRE(reg.step(S(1), S(0.9)) == Approx(d.feedforward_ohm + d.proportional_v_per_a * S(0.1)).epsilon(1e-5));
+  REQUIRE(reg.step(S(1), S(0.9)) ==
+          Approx(d.feedforward_ohm + d.proportional_v_per_a * S(0.1)).epsilon(1e-5));
 }
 
-TEMPLATE_TEST_CASE("the regulator's output is bounded and bad input never enters its state", "[current_regulator]", float,
-                   double) {
+TEMPLATE_TEST_CASE("the regulator's output is bounded and bad input never enters its state",
+                   "[current_regulator]", float, double) {
   using S = TestType;
   const S nan = std::numeric_limits<S>::quiet_NaN(), inf = std::numeric_limits<S>::infinity();
   CurrentRegulator<S> reg{};
@@ -357,9 +387,12 @@ TEMPLATE_TEST_CASE("the regulator's output is bounded and bad input never enters
   REQUIRE(freewheel.saturated());
 }
 
-TEMPLATE_TEST_CASE("regulator parameters name the first bad field", "[current_regulator]", float, double) {
+TEMPLATE_TEST_CASE("regulator parameters name the first bad field", "[current_regulator]", float,
+                   double) {
   using S = TestType;
-  const auto field = [](const CurrentRegulatorParams<S>& p) { return std::string(p.validate().field); };
+  const auto field = [](const CurrentRegulatorParams<S>& p) {
+    return std::string(p.validate().field);
+  };
   CurrentRegulatorParams<S> p{};
   p.bandwidth_hz = S(3000);  // above f_PWM/10
   REQUIRE(field(p) == "bandwidth_hz");
@@ -382,8 +415,9 @@ TEMPLATE_TEST_CASE("regulator parameters name the first bad field", "[current_re
   REQUIRE(reg.params().supply_v == Approx(S(24)));
 }
 
-TEMPLATE_TEST_CASE("the inner loop's small-signal model is a lag and a delay near 1/omega_c and 1.4 T", "[current_regulator]",
-                   float, double) {
+TEMPLATE_TEST_CASE(
+    "the inner loop's small-signal model is a lag and a delay near 1/omega_c and 1.4 T",
+    "[current_regulator]", float, double) {
   using S = TestType;
   constexpr auto m = ehvalve::inner_loop_model(CurrentRegulatorParams<S>{});
   STATIC_REQUIRE(m.time_constant_s > S(130e-6));
@@ -395,12 +429,16 @@ TEMPLATE_TEST_CASE("the inner loop's small-signal model is a lag and a delay nea
   for (const double f : {10.0, 30.0, 100.0, 300.0, 600.0, 1000.0}) {
     const std::complex<double> measured = response(quiet_coil<S>(), CurrentRegulatorParams<S>{}, f);
     const double w = 2 * std::numbers::pi * f;
-    const std::complex<double> model = std::polar(1.0, -w * static_cast<double>(m.delay_s)) /
-                                       std::complex<double>(1.0, w * static_cast<double>(m.time_constant_s));
-    worst_gain = std::max(worst_gain, std::abs(20 * std::log10(std::abs(measured) / std::abs(model))));
-    worst_phase = std::max(worst_phase, std::abs(std::arg(measured / model)) * 180 / std::numbers::pi);
+    const std::complex<double> model =
+        std::polar(1.0, -w * static_cast<double>(m.delay_s)) /
+        std::complex<double>(1.0, w * static_cast<double>(m.time_constant_s));
+    worst_gain =
+        std::max(worst_gain, std::abs(20 * std::log10(std::abs(measured) / std::abs(model))));
+    worst_phase =
+        std::max(worst_phase, std::abs(std::arg(measured / model)) * 180 / std::numbers::pi);
   }
-  WARN("model tau_c " << static_cast<double>(m.time_constant_s) * 1e6 << " us, delay " << static_cast<double>(m.delay_s) * 1e6 << " us; worst gain error "
+  WARN("model tau_c " << static_cast<double>(m.time_constant_s) * 1e6 << " us, delay "
+                      << static_cast<double>(m.delay_s) * 1e6 << " us; worst gain error "
                       << worst_gain << " dB, phase " << worst_phase << " deg");
   REQUIRE(worst_gain < 0.2);
   REQUIRE(worst_phase < 1.0);

@@ -1,10 +1,11 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/control/dead_band_compensation.hpp>
-#include <ehvalve/plant/play_operator.hpp>
-
 #include <cmath>
 #include <numbers>
 #include <string>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/control/dead_band_compensation.hpp>
+#include <ehvalve/plant/play_operator.hpp>
 
 #include "support/allocation_counter.hpp"
 
@@ -12,8 +13,9 @@ using ehvalve::DeadBandCompensation;
 using ehvalve::DeadBandCompensationParams;
 using ehvalve::DeadBandPolicy;
 
-TEMPLATE_TEST_CASE("the play inverse makes the dead band transparent after each turn of the current",
-                   "[dead_band_compensation]", float, double) {
+TEMPLATE_TEST_CASE(
+    "the play inverse makes the dead band transparent after each turn of the current",
+    "[dead_band_compensation]", float, double) {
   using S = TestType;
   DeadBandCompensationParams<S> p;  // w = 0.3 A, transition 0.01 A
   DeadBandCompensation<S> comp(p, S(1e-4));
@@ -23,9 +25,11 @@ TEMPLATE_TEST_CASE("the play inverse makes the dead band transparent after each 
   S worst = S(0);
   REQUIRE(ehvalve::test::allocations_during([&] {
             for (int k = 0; k < 4000; ++k) {
-              const S u = S(1.5) + amplitude * static_cast<S>(std::sin(2 * std::numbers::pi * 10 * k * 1e-4));
+              const S u = S(1.5) + amplitude * static_cast<S>(
+                                                   std::sin(2 * std::numbers::pi * 10 * k * 1e-4));
               const S out = dead_band.step(u + comp.step(u));
-              // Once the current has moved by more than the 10 mA transition after a turn, the output is u.
+              // Once the current has moved by more than the 10 mA transition after a turn, the
+              // output is u.
               const double phase = std::fmod(10 * k * 1e-4, 1.0);
               const bool near_turn = std::abs(phase - 0.25) < 0.12 || std::abs(phase - 0.75) < 0.12;
               if (!near_turn) worst = std::max(worst, std::abs(out - u));
@@ -35,8 +39,8 @@ TEMPLATE_TEST_CASE("the play inverse makes the dead band transparent after each 
   // Without compensation the same signal never leaves the band: the output would not move.
 }
 
-TEMPLATE_TEST_CASE("the compensation is odd in the direction, bounded by w/2, and continuous", "[dead_band_compensation]",
-                   float, double) {
+TEMPLATE_TEST_CASE("the compensation is odd in the direction, bounded by w/2, and continuous",
+                   "[dead_band_compensation]", float, double) {
   using S = TestType;
   DeadBandCompensationParams<S> p;
   DeadBandCompensation<S> comp(p, S(1e-4));
@@ -82,10 +86,11 @@ TEMPLATE_TEST_CASE("under dither the dead band's output follows the law's curren
             }
           }) == 0);
   REQUIRE(worst <= S(0.05) + S(4 * 0.2 / 20));  // a - w/2, plus one tick's step of the triangle
-  REQUIRE(worst_without > S(0.04));              // undithered, the play never moves for this signal
+  REQUIRE(worst_without > S(0.04));             // undithered, the play never moves for this signal
 }
 
-TEMPLATE_TEST_CASE("paper_literal reshapes K_dp so that its step supplies w/2", "[dead_band_compensation]", float, double) {
+TEMPLATE_TEST_CASE("paper_literal reshapes K_dp so that its step supplies w/2",
+                   "[dead_band_compensation]", float, double) {
   using S = TestType;
   DeadBandCompensationParams<S> p;
   p.policy = DeadBandPolicy::paper_literal;
@@ -99,8 +104,8 @@ TEMPLATE_TEST_CASE("paper_literal reshapes K_dp so that its step supplies w/2", 
   REQUIRE(ehvalve::proportional_gain_under(p, base, b, ks).inner_slope == Approx(4).margin(0));
 }
 
-TEMPLATE_TEST_CASE("friction and flow-force feedforward: odd, bounded, continuous; validation", "[dead_band_compensation]",
-                   float, double) {
+TEMPLATE_TEST_CASE("friction and flow-force feedforward: odd, bounded, continuous; validation",
+                   "[dead_band_compensation]", float, double) {
   using S = TestType;
   ehvalve::FrictionCompensationParams<S> f;
   f.current_a = S(0.5) / S(35);
@@ -115,11 +120,13 @@ TEMPLATE_TEST_CASE("friction and flow-force feedforward: odd, bounded, continuou
   f.breakaway_current_a = S(0.8) / S(35);
   REQUIRE(f.validate().ok());
   const double ic = 0.5 / 35, hump = 0.3 / 35, v_st = 5e-3;
-  REQUIRE(f.current_for(S(0.1) * S(v_st), S(0)) == Approx(ic + hump * std::exp(-0.01)).epsilon(1e-4));
+  REQUIRE(f.current_for(S(0.1) * S(v_st), S(0)) ==
+          Approx(ic + hump * std::exp(-0.01)).epsilon(1e-4));
   REQUIRE(f.current_for(S(-40) * S(v_st), S(0)) == Approx(-ic).epsilon(1e-4));
   for (const double u : {0.5, 1.0, 1.3, 1.62, 2.0, 2.8, 3.0}) {
     const double gaussian = ic + hump * std::exp(-u * u);
-    REQUIRE(static_cast<double>(f.current_for(S(u * v_st), S(0))) == Approx(gaussian).margin(0.036 * hump));
+    REQUIRE(static_cast<double>(f.current_for(S(u * v_st), S(0))) ==
+            Approx(gaussian).margin(0.036 * hump));
   }
   f.breakaway_current_a = S(0.4) / S(35);  // below Coulomb: no hump, not an error
   REQUIRE(f.validate().ok());

@@ -1,14 +1,15 @@
+#include <algorithm>
+#include <cmath>
+#include <span>
+
 #include <catch2/catch.hpp>
+
 #include <ehvalve/design/gain_design.hpp>
 #include <ehvalve/plant/valve.hpp>
 #include <ehvalve/sim/closed_loop.hpp>
 #include <ehvalve/sim/current_metrics.hpp>
 #include <ehvalve/sim/metrics.hpp>
 #include <ehvalve/sim/reference.hpp>
-
-#include <algorithm>
-#include <cmath>
-#include <span>
 
 using ehvalve::DeadBandPolicy;
 using ehvalve::ValveParams;
@@ -24,34 +25,44 @@ ehvalve::Trace<S> run(DeadBandPolicy policy, Waveform w, S stroke, S f, S second
   plant.reset_at(S(0));
   auto r = ehvalve::Reference<S>::from_stroke(w, stroke, f, valve.spool.max_position_m);
   r.start_s = start_s;
-  return ehvalve::simulate<S>(plant, controller, r, static_cast<std::size_t>(seconds / valve.tick_s));
+  return ehvalve::simulate<S>(plant, controller, r,
+                              static_cast<std::size_t>(seconds / valve.tick_s));
 }
 template <class S>
-std::span<const S> view(const std::vector<S>& v) { return std::span<const S>(v); }
+std::span<const S> view(const std::vector<S>& v) {
+  return std::span<const S>(v);
+}
 }  // namespace
 
-TEMPLATE_TEST_CASE("a step with the real plant settles (noise, friction, flow force, dead band, coil)",
-                   "[closed_loop]", float, double) {
+TEMPLATE_TEST_CASE(
+    "a step with the real plant settles (noise, friction, flow force, dead band, coil)",
+    "[closed_loop]", float, double) {
   using S = TestType;
   // Enabled at rest, the step 10 ms later (a step at enable is absorbed by the bumpless preset).
-  const auto t = run<S>(DeadBandPolicy::dither, Waveform::step, S(0.4), S(1), S(0.11), S(20), S(0.01));
+  const auto t =
+      run<S>(DeadBandPolicy::dither, Waveform::step, S(0.4), S(1), S(0.11), S(20), S(0.01));
   S worst = S(0), mean = S(0), mean_measured = S(0), low = S(1), high = S(-1);
   S overshoot = S(0);
   for (std::size_t k = 100; k < t.size(); ++k) overshoot = std::max(overshoot, t.x_m[k] - t.r_m[k]);
-  for (std::size_t k = 500; k < t.size(); ++k) worst = std::max(worst, std::abs(t.x_m[k] - t.r_m[k]));  // 40 ms on
-  for (std::size_t k = 600; k < t.size(); ++k) {  // the last 50 ms
+  for (std::size_t k = 500; k < t.size(); ++k)
+    worst = std::max(worst, std::abs(t.x_m[k] - t.r_m[k]));  // 40 ms on
+  for (std::size_t k = 600; k < t.size(); ++k) {             // the last 50 ms
     mean += (t.x_m[k] - t.r_m[k]) / S(t.size() - 600);
     mean_measured += (t.y_m[k] - t.r_m[k]) / S(t.size() - 600);
   }
-  INFO("worst " << worst << " m, overshoot " << overshoot << " m, mean error " << mean << " m, measured "
-                << mean_measured << " m");
-  for (const S i : t.i_ref_a) { low = std::min(low, i); high = std::max(high, i); }
+  INFO("worst " << worst << " m, overshoot " << overshoot << " m, mean error " << mean
+                << " m, measured " << mean_measured << " m");
+  for (const S i : t.i_ref_a) {
+    low = std::min(low, i);
+    high = std::max(high, i);
+  }
   // A 0.5 mm step: the feedforward asks more than the 3 A clamp and the coil's voltage give in the
   // first milliseconds, so the spool overshoots (a known limit: no reference governor yet).
   REQUIRE(worst < S(50e-6));
   REQUIRE(overshoot < S(130e-6));
   REQUIRE(std::abs(mean_measured) < S(12e-6));
-  REQUIRE(std::abs(mean) < S(14e-6));  // also off by the LVDT's +0.5 % gain, unknown to the controller
+  REQUIRE(std::abs(mean) <
+          S(14e-6));  // also off by the LVDT's +0.5 % gain, unknown to the controller
   REQUIRE(low >= S(0));
   REQUIRE(high <= S(3));
 }
@@ -71,19 +82,23 @@ double saturated_share(const ehvalve::Trace<double>& t) {
 
 TEST_CASE("at rest the dither holds still and calm; the play inverse holds but chatters",
           "[closed_loop]") {
-  struct Rest { double swing_m, chatter_a, worst_m; };
+  struct Rest {
+    double swing_m, chatter_a, worst_m;
+  };
   auto rest = [](DeadBandPolicy policy) {
     const auto t = run<double>(policy, Waveform::sine, 1e-6, 10, 0.3);
     const auto [lo, hi] = std::minmax_element(t.x_m.begin() + 1000, t.x_m.end());
     double worst = 0;
-    for (std::size_t k = 1000; k < t.size(); ++k) worst = std::max(worst, std::abs(t.x_m[k] - t.r_m[k]));
+    for (std::size_t k = 1000; k < t.size(); ++k)
+      worst = std::max(worst, std::abs(t.x_m[k] - t.r_m[k]));
     return Rest{*hi - *lo, chatter_a(t), worst};
   };
   const Rest dither = rest(DeadBandPolicy::dither), inverse = rest(DeadBandPolicy::play_inverse),
              literal = rest(DeadBandPolicy::paper_literal);
-  INFO("at rest, peak to peak and chatter: dither " << dither.swing_m << " m, " << dither.chatter_a
-       << " A; play inverse " << inverse.swing_m << " m, " << inverse.chatter_a << " A; paper "
-       << literal.swing_m << " m, off by up to " << literal.worst_m << " m");
+  INFO("at rest, peak to peak and chatter: dither "
+       << dither.swing_m << " m, " << dither.chatter_a << " A; play inverse " << inverse.swing_m
+       << " m, " << inverse.chatter_a << " A; paper " << literal.swing_m << " m, off by up to "
+       << literal.worst_m << " m");
   REQUIRE(dither.swing_m < 7e-6);
   REQUIRE(dither.chatter_a < 5.5e-3);
   REQUIRE(inverse.chatter_a > 0.08);  // its noise-driven toggling: no current a coil follows
@@ -91,13 +106,14 @@ TEST_CASE("at rest the dither holds still and calm; the play inverse holds but c
   // printed above, not asserted.)
 }
 
-
-TEST_CASE("70 % triangle at 10 Hz, 20 bar, regulated coil: the figures the README reports", "[closed_loop]") {
+TEST_CASE("70 % triangle at 10 Hz, 20 bar, regulated coil: the figures the README reports",
+          "[closed_loop]") {
   const double T = 1e-4;
   const auto t = run<double>(DeadBandPolicy::dither, Waveform::triangle, 0.7, 10, 0.6);
   const auto tr = ehvalve::tracking(view(t.r_m), view(t.x_m), T, 0.1);
-  INFO("delay " << tr.delay.delay_s << " s, max " << tr.residual.max_abs << " m, RMS " << tr.residual.rms
-                << " m, chatter " << chatter_a(t) << " A, saturated " << saturated_share(t));
+  INFO("delay " << tr.delay.delay_s << " s, max " << tr.residual.max_abs << " m, RMS "
+                << tr.residual.rms << " m, chatter " << chatter_a(t) << " A, saturated "
+                << saturated_share(t));
   REQUIRE(tr.delay.delay_s <= 1.8e-3);
   REQUIRE(tr.residual.max_abs <= 50e-6);
   REQUIRE(tr.residual.rms <= 20e-6);
@@ -107,7 +123,8 @@ TEST_CASE("70 % triangle at 10 Hz, 20 bar, regulated coil: the figures the READM
   // delay, which the 0.5 m/s slew limit of the reference and the coil's voltage set, is 5.35 ms
   // (not a Table 3 figure).
   const auto triangle = run<double>(DeadBandPolicy::dither, Waveform::triangle, 1.0, 10, 0.5);
-  REQUIRE(ehvalve::tracking(view(triangle.r_m), view(triangle.x_m), T, 0.1).delay.delay_s <= 1.9e-3);
+  REQUIRE(ehvalve::tracking(view(triangle.r_m), view(triangle.x_m), T, 0.1).delay.delay_s <=
+          1.9e-3);
   const auto full = run<double>(DeadBandPolicy::dither, Waveform::square, 1.0, 10, 0.5);
   REQUIRE(ehvalve::tracking(view(full.r_m), view(full.x_m), T, 0.1).delay.delay_s <= 5.6e-3);
 }
@@ -128,9 +145,11 @@ TEST_CASE("5 % sine, 1-100 Hz, closed loop on the regulated coil: the magnitude 
     auto controller = ehvalve::make_digital_controller(valve);
     ehvalve::ValvePlant<double> plant(valve, 3);
     plant.reset_at(0);
-    const auto r = ehvalve::Reference<double>::from_stroke(Waveform::sine, 0.05, f, valve.spool.max_position_m);
+    const auto r = ehvalve::Reference<double>::from_stroke(Waveform::sine, 0.05, f,
+                                                           valve.spool.max_position_m);
     const double settle = std::max(0.1, 3 / f), seconds = settle + std::max(0.1, 2 / f);
-    const auto t = ehvalve::simulate<double>(plant, controller, r, static_cast<std::size_t>(seconds / 1e-4));
+    const auto t =
+        ehvalve::simulate<double>(plant, controller, r, static_cast<std::size_t>(seconds / 1e-4));
     const auto fp = ehvalve::frequency_point(view(t.r_m), view(t.x_m), 1e-4, f);
     REQUIRE(fp.status == ehvalve::Status::ok);
     INFO(f << " Hz: " << 20 * std::log10(fp.magnitude) << " dB");

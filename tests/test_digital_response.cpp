@@ -1,11 +1,12 @@
+#include <vector>
+
 #include <catch2/catch.hpp>
+
 #include <ehvalve/design/digital_response.hpp>
 #include <ehvalve/design/gain_design.hpp>
 #include <ehvalve/plant/anti_aliasing.hpp>
 #include <ehvalve/plant/lvdt.hpp>
 #include <ehvalve/sim/current_metrics.hpp>
-
-#include <vector>
 
 // noise_to_current (frequency domain: K(z), the LVDT lag, the tick mean and its aliases) against
 // the controller itself fed, in the time domain, by the LVDT plant model's noise at rest.
@@ -15,8 +16,8 @@ TEST_CASE("the design's noise-to-current figure matches the controller driven by
   ehvalve::ValveParams<S> valve{};
   auto p = ehvalve::make_digital_controller_params(valve);
   p.law.dead_band.policy = ehvalve::DeadBandPolicy::none;  // the linear feedback alone
-  const auto predicted =
-      ehvalve::noise_to_current(p, valve.sensor.noise_density_m_per_sqrt_hz, valve.sensor.bandwidth_hz);
+  const auto predicted = ehvalve::noise_to_current(p, valve.sensor.noise_density_m_per_sqrt_hz,
+                                                   valve.sensor.bandwidth_hz);
   auto sensor = valve.sensor;
   sensor.gain_error = S(0);
   sensor.ripple_amplitude_v.fill(S(0));
@@ -38,8 +39,8 @@ TEST_CASE("the design's noise-to-current figure matches the controller driven by
   // The default's low-noise predictor against the paper's Table 2 one: several times less.
   auto paper = p;
   paper.predictor = ehvalve::paper_predictor_gains<S>();
-  const auto louder =
-      ehvalve::noise_to_current(paper, valve.sensor.noise_density_m_per_sqrt_hz, valve.sensor.bandwidth_hz);
+  const auto louder = ehvalve::noise_to_current(paper, valve.sensor.noise_density_m_per_sqrt_hz,
+                                                valve.sensor.bandwidth_hz);
   REQUIRE(louder.chatter_rms_a > S(4) * predicted.chatter_rms_a);
   REQUIRE(predicted.rms_a >= predicted.chatter_rms_a);
 }

@@ -1,14 +1,15 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/control/emc_predictor.hpp>
-#include <ehvalve/design/predictor_design.hpp>
-#include <ehvalve/plant/valve_params.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <complex>
 #include <numbers>
 #include <random>
 #include <vector>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/control/emc_predictor.hpp>
+#include <ehvalve/design/predictor_design.hpp>
+#include <ehvalve/plant/valve_params.hpp>
 
 #include "predictor_examples.hpp"
 #include "support/allocation_counter.hpp"
@@ -58,8 +59,8 @@ std::array<std::vector<double>, 3> impulse_from_transfer_function(
 
 }  // namespace
 
-TEMPLATE_TEST_CASE("the first update starts from its measurement; reset(x) is at rest", "[predictor]",
-                   float, double) {
+TEMPLATE_TEST_CASE("the first update starts from its measurement; reset(x) is at rest",
+                   "[predictor]", float, double) {
   using S = TestType;
   ehvalve::EmcPredictor<S> p(ehvalve::paper_predictor_gains<S>());
   const S y = S(0.7e-3);
@@ -85,12 +86,14 @@ TEMPLATE_TEST_CASE("the first update starts from its measurement; reset(x) is at
   REQUIRE(p.gains().l_a == exactly(ehvalve::paper_predictor_gains<S>().l_a));
 }
 
-TEST_CASE("impulse and step responses equal the transfer functions of eq. 23", "[predictor][theorem]") {
+TEST_CASE("impulse and step responses equal the transfer functions of eq. 23",
+          "[predictor][theorem]") {
   constexpr std::size_t length = 400;
   for_each_predictor_order([&]<std::size_t N>() {
     INFO("order " << N);
     const auto gains = example_gains<double, N>();
-    const auto h = impulse_from_transfer_function<N>(ehvalve::predictor_coefficients(gains), length);
+    const auto h =
+        impulse_from_transfer_function<N>(ehvalve::predictor_coefficients(gains), length);
     ehvalve::EmcPredictor<double, N> impulse(gains), step(gains);
     impulse.reset(0.0);
     step.reset(0.0);
@@ -99,7 +102,8 @@ TEST_CASE("impulse and step responses equal the transfer functions of eq. 23", "
       const auto a = impulse.update(k == 0 ? 1.0 : 0.0);
       const auto b = step.update(1.0);
       const std::array<double, 3> got{a.position_m, a.rate_m_per_tick, a.acceleration_m_per_tick2};
-      const std::array<double, 3> stepped{b.position_m, b.rate_m_per_tick, b.acceleration_m_per_tick2};
+      const std::array<double, 3> stepped{b.position_m, b.rate_m_per_tick,
+                                          b.acceleration_m_per_tick2};
       for (std::size_t j = 0; j < 3; ++j) {
         sum[j] += h[j][k];
         REQUIRE(got[j] == Approx(h[j][k]).margin(1e-12));
@@ -145,7 +149,10 @@ TEST_CASE("order N follows a polynomial of degree N - 2 with no steady error (dr
         const double yi = y(double(i));
         const double ef = std::abs(full.update(yi).position_m - yi);
         const double es = std::abs(short_chain.update(yi).position_m - yi);
-        if (i >= 1000) { error_full = std::max(error_full, ef); error_short = std::max(error_short, es); }
+        if (i >= 1000) {
+          error_full = std::max(error_full, ef);
+          error_short = std::max(error_short, es);
+        }
       }
       REQUIRE(error_full < 1e-15);
       REQUIRE(error_short > 1e-9);
@@ -168,7 +175,8 @@ TEST_CASE("float follows double within 1e-5 over 1e5 ticks of a noisy sine", "[p
     const double amplitude = valve.spool.max_position_m;
     std::array<double, 3> worst{}, largest{};
     for (int i = 0; i < 100000; ++i) {
-      const double y = amplitude * std::sin(2.0 * std::numbers::pi * 37.0 * valve.tick_s * i) + noise(rng);
+      const double y =
+          amplitude * std::sin(2.0 * std::numbers::pi * 37.0 * valve.tick_s * i) + noise(rng);
       const auto d = pd.update(y);
       const auto f = pf.update(float(y));
       const std::array<double, 3> dv{d.position_m, d.rate_m_per_tick, d.acceleration_m_per_tick2};
@@ -185,7 +193,8 @@ TEST_CASE("float follows double within 1e-5 over 1e5 ticks of a noisy sine", "[p
   });
 }
 
-TEMPLATE_TEST_CASE("construction, ticks and reset allocate nothing", "[predictor][heap]", float, double) {
+TEMPLATE_TEST_CASE("construction, ticks and reset allocate nothing", "[predictor][heap]", float,
+                   double) {
   using S = TestType;
   const auto gains = ehvalve::paper_predictor_gains<S>();
   S sink = S(0);

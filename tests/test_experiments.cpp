@@ -1,19 +1,20 @@
 // The experiment layer of ehvalve-sim (sim/experiments.hpp, sim/json.hpp): metrics per reference
 // shape on records with a known answer, traces and CSV from short closed-loop runs of every
 // controller, the Table 3 verdicts on synthetic figures, determinism of the pool, atomic files.
-#include <unistd.h>
-
-#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstddef>
-#include <ehvalve/sim/experiments.hpp>
-#include <ehvalve/sim/json.hpp>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
 #include <sstream>
 #include <string>
+#include <unistd.h>
 #include <vector>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/sim/experiments.hpp>
+#include <ehvalve/sim/json.hpp>
 
 namespace {
 
@@ -101,7 +102,8 @@ TEMPLATE_TEST_CASE("a short closed-loop run of each controller has the trace's c
     std::istringstream csv(trace_csv(trace));
     std::string line;
     std::getline(csv, line);
-    CHECK(line == "t_s,r_m,x_m,y_m,i_ref_a,i_a,v_m_per_s,peak_speed_m_per_s,dither_a,coil_voltage_v");
+    CHECK(line ==
+          "t_s,r_m,x_m,y_m,i_ref_a,i_a,v_m_per_s,peak_speed_m_per_s,dither_a,coil_voltage_v");
     std::size_t rows = 0;
     while (std::getline(csv, line)) {
       ++rows;
@@ -293,7 +295,8 @@ TEST_CASE("the controller is designed from the design valve, the nominal one by 
   ValveParams<double> plant;
   plant.friction.coulomb_n *= 2;
   plant.friction.stiction_n *= 2;
-  ExperimentSetup<double> e{plant, Reference<double>::from_stroke(Waveform::triangle, 0.7, 10, 1.25e-3), 0.05, 3};
+  ExperimentSetup<double> e{
+      plant, Reference<double>::from_stroke(Waveform::triangle, 0.7, 10, 1.25e-3), 0.05, 3};
   const Trace<double> nominal_design = run_experiment(ControllerKind::digital, e);
   PositionController<double, 4> by_hand = make_digital_controller(ValveParams<double>{});
   CHECK(run_closed_loop(by_hand, e).i_ref_a == nominal_design.i_ref_a);
@@ -312,14 +315,24 @@ TEST_CASE("the controller is designed from the design valve, the nominal one by 
 TEST_CASE("a delay at the edge of the search interval is not met; a band without a point is n/a",
           "[experiments]") {
   const Requirement& delay = requirements[0];
-  const Row inside{ControllerKind::digital, 20, "triangle_100", {{"delay_s", 1e-3}, {"delay_at_search_bound", 0.0, true}}, {}};
-  const Row edge{ControllerKind::digital, 20, "triangle_100", {{"delay_s", 0.0}, {"delay_at_search_bound", 1.0, true}}, {}};
+  const Row inside{ControllerKind::digital,
+                   20,
+                   "triangle_100",
+                   {{"delay_s", 1e-3}, {"delay_at_search_bound", 0.0, true}},
+                   {}};
+  const Row edge{ControllerKind::digital,
+                 20,
+                 "triangle_100",
+                 {{"delay_s", 0.0}, {"delay_at_search_bound", 1.0, true}},
+                 {}};
   CHECK(evaluate(delay, &inside).met);
   const Verdict v = evaluate(delay, &edge);
   CHECK_FALSE(v.met);
   CHECK(v.at_bound);
   const std::vector<Row> rows = {edge};
-  CHECK(requirements_table(rows, all_controllers, report_pressures_bar).find("not met (at bound)") != std::string::npos);
+  CHECK(
+      requirements_table(rows, all_controllers, report_pressures_bar).find("not met (at bound)") !=
+      std::string::npos);
   // A record that lags by more than the search interval: the fit sits on its edge.
   const auto ref = Reference<double>::from_stroke(Waveform::triangle, 0.7, 10, 1.25e-3);
   const Metrics late = analyse_run(delayed_copy(ref, 5000, 150, 1e-4), ref, 1e-4).metrics;
@@ -335,17 +348,21 @@ TEST_CASE("a delay at the edge of the search interval is not met; a band without
   CHECK_FALSE(find_metric(m, "delay_like").has_value());
 }
 
-TEST_CASE("the nominal digital loop keeps the report's figures (bounds near them, not at the limits)",
-          "[experiments]") {
+TEST_CASE(
+    "the nominal digital loop keeps the report's figures (bounds near them, not at the limits)",
+    "[experiments]") {
   // The report's 70 % triangle and 50 % square at 20 bar, seeded as the report seeds them
   // (README, the regulated coil: delay 1.68 ms, max |eta| 47.7 um, RMS 18.0 um, slew 0.343 m/s,
   // chatter below the 10 mA bound).
   const ValveParams<double> valve;
   const auto run = [&](const ExperimentSpec& spec) {
     const ExperimentSetup<double> e{
-        valve, Reference<double>::from_stroke(spec.waveform, spec.stroke, spec.frequency_hz, valve.spool.max_position_m),
+        valve,
+        Reference<double>::from_stroke(spec.waveform, spec.stroke, spec.frequency_hz,
+                                       valve.spool.max_position_m),
         spec.duration_s, report_noise_seed(1, 20, spec.name)};
-    return analyse_run(run_experiment(ControllerKind::digital, e), e.reference, valve.tick_s).metrics;
+    return analyse_run(run_experiment(ControllerKind::digital, e), e.reference, valve.tick_s)
+        .metrics;
   };
   const Metrics triangle = run(report_experiments[1]);
   const Metrics square = run(report_experiments[0]);

@@ -1,12 +1,6 @@
 // Each fault of sim/faults.hpp in closed loop with the real plant under the supervisor: the current
 // within [0, I_max], the spool inside its stops, the fault seen within a stated time, and recovery
 // where the fault clears.
-#include <catch2/catch.hpp>
-#include <ehvalve/design/gain_design.hpp>
-#include <ehvalve/sim/faults.hpp>
-#include <ehvalve/sim/montecarlo.hpp>
-#include <ehvalve/sim/reference.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -14,6 +8,13 @@
 #include <string>
 #include <utility>
 #include <vector>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/design/gain_design.hpp>
+#include <ehvalve/sim/faults.hpp>
+#include <ehvalve/sim/montecarlo.hpp>
+#include <ehvalve/sim/reference.hpp>
 
 using namespace ehvalve;
 
@@ -31,16 +32,22 @@ struct Outcome {
   FaultTiming timing;
 };
 
-Reference<S> sine30() { return Reference<S>::from_stroke(Waveform::sine, 0.3, 10, ValveParams<S>{}.spool.max_position_m); }
-Reference<S> triangle70() {
-  return Reference<S>::from_stroke(Waveform::triangle, 0.7, 10, ValveParams<S>{}.spool.max_position_m);
+Reference<S> sine30() {
+  return Reference<S>::from_stroke(Waveform::sine, 0.3, 10, ValveParams<S>{}.spool.max_position_m);
 }
-Reference<S> sine5() { return Reference<S>::from_stroke(Waveform::sine, 0.05, 10, ValveParams<S>{}.spool.max_position_m); }
+Reference<S> triangle70() {
+  return Reference<S>::from_stroke(Waveform::triangle, 0.7, 10,
+                                   ValveParams<S>{}.spool.max_position_m);
+}
+Reference<S> sine5() {
+  return Reference<S>::from_stroke(Waveform::sine, 0.05, 10, ValveParams<S>{}.spool.max_position_m);
+}
 
 // From rest at the hydraulic zero (30 % sine at 10 Hz unless told), the supervisor active from
 // t = 0; `faults` (none: the undisturbed run) from their onsets; after `clear_at_s` (if given)
 // clear_fault(), one tick, enable().
-Outcome run(std::span<const FaultSpec> faults, double duration_s, std::optional<double> clear_at_s = std::nullopt,
+Outcome run(std::span<const FaultSpec> faults, double duration_s,
+            std::optional<double> clear_at_s = std::nullopt,
             const Reference<S>& reference = sine30()) {
   const ValveParams<S> valve;
   FaultyValve<S> plant(valve, 11, faults);
@@ -70,7 +77,8 @@ Outcome run(std::span<const FaultSpec> faults, double duration_s, std::optional<
   out.timing = recorder.timings.front();
   return out;
 }
-Outcome run(const FaultSpec& fault, double duration_s, std::optional<double> clear_at_s = std::nullopt,
+Outcome run(const FaultSpec& fault, double duration_s,
+            std::optional<double> clear_at_s = std::nullopt,
             const Reference<S>& reference = sine30()) {
   return run(std::span<const FaultSpec>(&fault, 1), duration_s, clear_at_s, reference);
 }
@@ -116,7 +124,8 @@ void require_latched_and_at_rest(const Outcome& o, Fault expected, double latch_
 }
 }  // namespace
 
-TEST_CASE("sensor-nan: seen at the next tick, coasted over for 5 ms, then the fail-safe current", "[fault_injection]") {
+TEST_CASE("sensor-nan: seen at the next tick, coasted over for 5 ms, then the fail-safe current",
+          "[fault_injection]") {
   const Outcome o = run({FaultKind::sensor_nan, 0, onset_s}, 0.4);
   require_safe(o);
   REQUIRE(o.detected_s);
@@ -131,7 +140,9 @@ TEST_CASE("sensor-open: the reading at the rail, latched after the coast", "[fau
   require_latched_and_at_rest(o, Fault::sensor_at_rail, 5e-3 + 2 * tick_s);
 }
 
-TEST_CASE("sensor-stuck for good: seen in 0.6 ms, coasted over for distrust_ticks, then sensor_frozen", "[fault_injection]") {
+TEST_CASE(
+    "sensor-stuck for good: seen in 0.6 ms, coasted over for distrust_ticks, then sensor_frozen",
+    "[fault_injection]") {
   const Outcome o = run({FaultKind::sensor_stuck, 0, onset_s}, 0.4);
   require_safe(o);
   REQUIRE(o.timing.first_sign_s);
@@ -141,13 +152,15 @@ TEST_CASE("sensor-stuck for good: seen in 0.6 ms, coasted over for distrust_tick
   REQUIRE(*o.timing.latch_s >= onset_s + 20e-3);
 }
 
-TEST_CASE("current-limit:1 A: the spool cannot follow; spool_not_following within 40 ms", "[fault_injection]") {
+TEST_CASE("current-limit:1 A: the spool cannot follow; spool_not_following within 40 ms",
+          "[fault_injection]") {
   const Outcome o = run({FaultKind::current_limit, 1.0, onset_s}, 0.4);
   require_safe(o);
   require_latched_and_at_rest(o, Fault::spool_not_following, 40e-3);
 }
 
-TEST_CASE("pressure-step to 50 bar is absorbed: no fault, the loop stays active", "[fault_injection]") {
+TEST_CASE("pressure-step to 50 bar is absorbed: no fault, the loop stays active",
+          "[fault_injection]") {
   const Outcome o = run({FaultKind::pressure_step, 50, onset_s}, 0.4);
   require_safe(o);
   REQUIRE(o.fault == Fault::none);
@@ -157,14 +170,17 @@ TEST_CASE("pressure-step to 50 bar is absorbed: no fault, the loop stays active"
 
 // The gains are designed at 20 bar: at 100 bar the 30 % sine is followed within ~60 µm, outside
 // ±37.5 µm for long enough to trip the count, inside the 100 µm RMS following window.
-TEST_CASE("pressure-step to 100 bar: control_deviation within 100 ms, not spool_not_following", "[fault_injection]") {
+TEST_CASE("pressure-step to 100 bar: control_deviation within 100 ms, not spool_not_following",
+          "[fault_injection]") {
   const Outcome o = run({FaultKind::pressure_step, 100, onset_s}, 0.4);
   require_safe(o);
   require_latched_and_at_rest(o, Fault::control_deviation, 100e-3);
 }
 
-TEST_CASE("a NaN burst shorter than the coast is ridden through; a longer one latches and recovers after clear_fault()",
-          "[fault_injection]") {
+TEST_CASE(
+    "a NaN burst shorter than the coast is ridden through; a longer one latches and recovers after "
+    "clear_fault()",
+    "[fault_injection]") {
   SECTION("2 ms of NaN: no fault") {
     const Outcome o = run({FaultKind::sensor_nan, 0, onset_s, 2e-3}, 0.4);
     require_safe(o);
@@ -179,11 +195,13 @@ TEST_CASE("a NaN burst shorter than the coast is ridden through; a longer one la
     REQUIRE(o.states.back() == DeviceState::active);
     std::vector<DeviceState> path;
     for (const Transition& t : o.transitions) path.push_back(t.to);
-    REQUIRE(path == std::vector<DeviceState>{DeviceState::active, DeviceState::fault, DeviceState::init,
-                                             DeviceState::disabled, DeviceState::active});
+    REQUIRE(path == std::vector<DeviceState>{DeviceState::active, DeviceState::fault,
+                                             DeviceState::init, DeviceState::disabled,
+                                             DeviceState::active});
     // Tracking again over the last 0.1 s: within 3 % of X_max of the reference 1.5 ms late.
     const std::size_t n = o.trace.size(), d = 15;
-    for (std::size_t k = n - 1000; k < n; ++k) REQUIRE(std::abs(o.trace.x_m[k] - o.trace.r_m[k - d]) < 37.5e-6);
+    for (std::size_t k = n - 1000; k < n; ++k)
+      REQUIRE(std::abs(o.trace.x_m[k] - o.trace.r_m[k - d]) < 37.5e-6);
   }
 }
 
@@ -191,8 +209,10 @@ TEST_CASE("a NaN burst shorter than the coast is ridden through; a longer one la
 // 5 % sine at 10 Hz. Each is seen within 1 ms (the goal is 5 ms), the loop coasts on the delayed
 // reference and resumes, no fault latches, the spool stays within 70 µm of the undisturbed run
 // (the goal is 100 µm; measured worst 54 µm) and off the stops, I_ref in [0, I_max].
-TEST_CASE("freezes of 2, 5, 10 ms during motion: seen within 1 ms, ridden through, the spool near the undisturbed run",
-          "[fault_injection]") {
+TEST_CASE(
+    "freezes of 2, 5, 10 ms during motion: seen within 1 ms, ridden through, the spool near the "
+    "undisturbed run",
+    "[fault_injection]") {
   for (const Reference<S>& reference : {triangle70(), sine5()}) {
     const Outcome undisturbed = run(std::span<const FaultSpec>(), 0.35, std::nullopt, reference);
     REQUIRE(undisturbed.fault == Fault::none);
@@ -215,14 +235,16 @@ TEST_CASE("freezes of 2, 5, 10 ms during motion: seen within 1 ms, ridden throug
   }
 }
 
-TEST_CASE("sensor-stuck@T+D down to one tick: the injection freezes exactly D of readings", "[fault_injection]") {
+TEST_CASE("sensor-stuck@T+D down to one tick: the injection freezes exactly D of readings",
+          "[fault_injection]") {
   const ValveParams<S> valve;
   for (const unsigned ticks : {1U, 3U}) {
     const FaultSpec f{FaultKind::sensor_stuck, 0, 10 * tick_s, ticks * tick_s};
     FaultyValve<S> plant(valve, 11, std::span<const FaultSpec>(&f, 1));
     plant.reset_at(0);
     std::vector<S> v;
-    for (unsigned n = 0; n < (10 + ticks + 2) * valve.substeps; ++n) v.push_back(plant.substep(S(2)));  // moving
+    for (unsigned n = 0; n < (10 + ticks + 2) * valve.substeps; ++n)
+      v.push_back(plant.substep(S(2)));  // moving
     const std::size_t first = 10 * valve.substeps, last = (10 + ticks) * valve.substeps;
     for (std::size_t n = first; n < last; ++n) REQUIRE((!(v[n] < v[first]) && !(v[n] > v[first])));
     REQUIRE(std::abs(v[last] - v[first]) > 0);
@@ -230,15 +252,20 @@ TEST_CASE("sensor-stuck@T+D down to one tick: the injection freezes exactly D of
   }
   // In closed loop a one-tick freeze is below the frozen test's 4 ticks: not seen, no effect.
   const Outcome undisturbed = run(std::span<const FaultSpec>(), 0.3, std::nullopt, triangle70());
-  const Outcome o = run({FaultKind::sensor_stuck, 0, onset_s, tick_s}, 0.3, std::nullopt, triangle70());
+  const Outcome o =
+      run({FaultKind::sensor_stuck, 0, onset_s, tick_s}, 0.3, std::nullopt, triangle70());
   require_safe(o);
   REQUIRE(o.fault == Fault::none);
   REQUIRE(excursion_m(o, undisturbed) <= 2e-6);
 }
 
-TEST_CASE("sensor-jump: a step of the reading is inconsistent at the next tick; coasted over, latched if it stays",
-          "[fault_injection]") {
-  SECTION("0.5 V for good: sensor_inconsistent after distrust_ticks, the spool near the undisturbed run meanwhile") {
+TEST_CASE(
+    "sensor-jump: a step of the reading is inconsistent at the next tick; coasted over, latched if "
+    "it stays",
+    "[fault_injection]") {
+  SECTION(
+      "0.5 V for good: sensor_inconsistent after distrust_ticks, the spool near the undisturbed "
+      "run meanwhile") {
     const Outcome undisturbed = run(std::span<const FaultSpec>(), 0.3);
     const Outcome o = run({FaultKind::sensor_jump, -0.5, onset_s}, 0.4);
     require_safe(o);
@@ -262,22 +289,28 @@ TEST_CASE("sensor-jump: a step of the reading is inconsistent at the next tick; 
 
 // The predictor is kinematic (no current enters eqs. 13-17), so a creep is motion to it: a slow
 // one is followed by the loop, the spool moving the other way, and only a fast one is seen.
-TEST_CASE("sensor-drift: 100 V/s is seen within 8 ms and latched within 20 ms; 1 V/s is not seen in 0.2 s",
-          "[fault_injection]") {
+TEST_CASE(
+    "sensor-drift: 100 V/s is seen within 8 ms and latched within 20 ms; 1 V/s is not seen in 0.2 "
+    "s",
+    "[fault_injection]") {
   const Outcome fast = run({FaultKind::sensor_drift, 100, onset_s}, 0.4);
   require_safe(fast);
   REQUIRE(*fast.timing.first_sign_s <= onset_s + 8e-3);
   require_latched_and_at_rest(fast, fast.fault, 20e-3);
-  REQUIRE(fast.fault == Fault::spool_not_following);  // attributed to the spool: see docs/SUPERVISION.md
+  REQUIRE(fast.fault ==
+          Fault::spool_not_following);  // attributed to the spool: see docs/SUPERVISION.md
   const Outcome slow = run({FaultKind::sensor_drift, 1, onset_s}, 0.4);
   require_safe(slow);
   REQUIRE(!slow.timing.first_sign_s);
   REQUIRE(slow.fault == Fault::none);
 }
 
-TEST_CASE("spool-jam and friction x10: spool_not_following, never a sensor fault, within 25 and 50 ms on the 30 % sine",
-          "[fault_injection]") {
-  for (const FaultSpec& f : {FaultSpec{FaultKind::spool_jam, 0, onset_s}, FaultSpec{FaultKind::spool_jam, 0, onset_s + 0.025},
+TEST_CASE(
+    "spool-jam and friction x10: spool_not_following, never a sensor fault, within 25 and 50 ms on "
+    "the 30 % sine",
+    "[fault_injection]") {
+  for (const FaultSpec& f : {FaultSpec{FaultKind::spool_jam, 0, onset_s},
+                             FaultSpec{FaultKind::spool_jam, 0, onset_s + 0.025},
                              FaultSpec{FaultKind::friction_x10, 0, onset_s}}) {
     const Outcome o = run(f, 0.4);
     INFO(to_string(f.kind) << " at " << f.time_s);
@@ -294,8 +327,10 @@ TEST_CASE("spool-jam and friction x10: spool_not_following, never a sensor fault
   require_latched_and_at_rest(o, Fault::spool_not_following, 20e-3);
 }
 
-TEST_CASE("parse_fault reads the new kinds with signed values; FaultedRun reports first sign and latch per fault",
-          "[fault_injection]") {
+TEST_CASE(
+    "parse_fault reads the new kinds with signed values; FaultedRun reports first sign and latch "
+    "per fault",
+    "[fault_injection]") {
   FaultSpec f;
   std::string error;
   REQUIRE(parse_fault("sensor-drift:-2.5@0.1", f, error));
@@ -316,7 +351,8 @@ TEST_CASE("parse_fault reads the new kinds with signed values; FaultedRun report
   REQUIRE(r.timings.size() == 2);
   REQUIRE(r.timings[0].first_sign_s);
   REQUIRE(*r.timings[0].first_sign_s <= 0.1 + 1e-3);
-  REQUIRE((!r.timings[0].latch_s || *r.timings[0].latch_s >= 0.2));  // the freeze itself latched nothing
+  REQUIRE((!r.timings[0].latch_s ||
+           *r.timings[0].latch_s >= 0.2));  // the freeze itself latched nothing
   REQUIRE(r.timings[1].latch_s);
   REQUIRE(*r.timings[1].latch_s <= 0.2 + 20e-3);
   REQUIRE(r.fault == Fault::spool_not_following);
@@ -332,11 +368,16 @@ struct MixedMotion {
     const double segment = std::floor(t_s / 10);
     const S t = t_s - 10 * segment;
     switch (static_cast<int>(segment) % 5) {
-      case 0: return Reference<S>::from_stroke(Waveform::triangle, 0.7, 10, max_position_m)(t);
-      case 1: return Reference<S>::from_stroke(Waveform::sine, 0.05, 10, max_position_m)(t);
-      case 2: return Reference<S>::from_stroke(Waveform::square, 0.5, 10, max_position_m)(t);
-      case 3: return Reference<S>::from_stroke(Waveform::sine, 0.3, 40, max_position_m)(t);
-      default: return Reference<S>::from_stroke(Waveform::triangle, 0.2, 2, max_position_m)(t);
+      case 0:
+        return Reference<S>::from_stroke(Waveform::triangle, 0.7, 10, max_position_m)(t);
+      case 1:
+        return Reference<S>::from_stroke(Waveform::sine, 0.05, 10, max_position_m)(t);
+      case 2:
+        return Reference<S>::from_stroke(Waveform::square, 0.5, 10, max_position_m)(t);
+      case 3:
+        return Reference<S>::from_stroke(Waveform::sine, 0.3, 40, max_position_m)(t);
+      default:
+        return Reference<S>::from_stroke(Waveform::triangle, 0.2, 2, max_position_m)(t);
     }
   }
 };
@@ -363,7 +404,8 @@ struct InnovationCounter {
 // test never fires; the change test never on the nominal valve, while on corner valves the
 // reference's jumps between segments (up to ~1.9 mm) can exceed its fixed allowance a (counted,
 // docs/SUPERVISION.md). The deviation monitors are off here. Hidden: run with [long] (~10 min).
-TEST_CASE("no false alarm of the innovation monitor in 10 minutes, nominal valve and every corner", "[.][long]") {
+TEST_CASE("no false alarm of the innovation monitor in 10 minutes, nominal valve and every corner",
+          "[.][long]") {
   const ValveParams<S> nominal;
   MonteCarloSpread<S> spread;
   spread.ranges.resize(6);  // the six values of the first Monte Carlo spread: 64 corners
@@ -372,8 +414,10 @@ TEST_CASE("no false alarm of the innovation monitor in 10 minutes, nominal valve
     const bool corner = c >= 0;
     const ValveSample<S> sample = corner ? corners[static_cast<std::size_t>(c)] : ValveSample<S>{};
     const ValveParams<S> valve = corner ? sampled_valve(nominal, spread, sample) : nominal;
-    const S bar = corner ? sample_pressure_bar(spread, sample, nominal) : nominal.flow.pressure_drop_pa / S(1e5);
-    FaultyValve<S> plant(valve, 100 + static_cast<std::uint64_t>(c + 1), std::span<const FaultSpec>());
+    const S bar = corner ? sample_pressure_bar(spread, sample, nominal)
+                         : nominal.flow.pressure_drop_pa / S(1e5);
+    FaultyValve<S> plant(valve, 100 + static_cast<std::uint64_t>(c + 1),
+                         std::span<const FaultSpec>());
     plant.reset_at(0);
     SupervisorParams<S> sp;
     sp.monitor_deviation = false;
@@ -387,7 +431,8 @@ TEST_CASE("no false alarm of the innovation monitor in 10 minutes, nominal valve
     REQUIRE(counter.frozen == 0);
     if (c < 0) REQUIRE(counter.inconsistent + counter.distrusted == 0);
     if (counter.inconsistent > 0)
-      WARN("corner " << c << ": " << counter.inconsistent << " inconsistent, " << counter.distrusted << " distrusted ticks");
+      WARN("corner " << c << ": " << counter.inconsistent << " inconsistent, " << counter.distrusted
+                     << " distrusted ticks");
     REQUIRE(supervisor.state() == DeviceState::active);
   }
 }
@@ -396,32 +441,39 @@ TEST_CASE("no false alarm of the innovation monitor in 10 minutes, nominal valve
 // spool's excursion from the undisturbed run; per spool or sensor fault its first sign and latch.
 // Hidden: run with [figures].
 TEST_CASE("supervision figures", "[.][figures]") {
-  const auto ms = [](const std::optional<double>& t, double onset) { return t ? (*t - onset) * 1e3 : -1.0; };
+  const auto ms = [](const std::optional<double>& t, double onset) {
+    return t ? (*t - onset) * 1e3 : -1.0;
+  };
   const std::pair<const char*, Reference<S>> motions[] = {{"triangle 70 % 10 Hz", triangle70()},
                                                           {"sine 5 % 10 Hz", sine5()},
                                                           {"sine 30 % 10 Hz", sine30()}};
   for (const auto& [name, reference] : motions) {
     const Outcome undisturbed = run(std::span<const FaultSpec>(), 0.35, std::nullopt, reference);
-    std::printf("%s: freeze (ms), phase (s), first sign (ms), latch, excursion (µm), I_ref range (A)\n", name);
+    std::printf(
+        "%s: freeze (ms), phase (s), first sign (ms), latch, excursion (µm), I_ref range (A)\n",
+        name);
     for (const double duration_s : {1e-4, 2e-3, 5e-3, 10e-3})
       for (int phase = 0; phase < 8; ++phase) {
         const FaultSpec f{FaultKind::sensor_stuck, 0, onset_s + 0.0125 * phase, duration_s};
         const Outcome o = run(f, 0.35, std::nullopt, reference);
         const auto [lo, hi] = std::minmax_element(o.trace.i_ref_a.begin(), o.trace.i_ref_a.end());
-        std::printf("  %5.1f %.4f %+5.1f %-20s %6.1f [%.2f, %.2f]\n", duration_s * 1e3, 0.0125 * phase,
-                    ms(o.timing.first_sign_s, f.time_s), o.timing.latch_s ? to_string(o.fault) : "-",
-                    excursion_m(o, undisturbed) * 1e6, *lo, *hi);
+        std::printf("  %5.1f %.4f %+5.1f %-20s %6.1f [%.2f, %.2f]\n", duration_s * 1e3,
+                    0.0125 * phase, ms(o.timing.first_sign_s, f.time_s),
+                    o.timing.latch_s ? to_string(o.fault) : "-", excursion_m(o, undisturbed) * 1e6,
+                    *lo, *hi);
       }
     std::printf("%s: fault, first sign (ms), latch (ms), fault latched\n", name);
-    for (const char* spec : {"friction-x10@0.2", "spool-jam@0.2", "spool-jam@0.225", "sensor-jump:0.1@0.2",
-                             "sensor-jump:-0.5@0.2", "sensor-jump:0.2@0.2+0.002", "sensor-drift:1@0.2",
-                             "sensor-drift:10@0.2", "sensor-drift:100@0.2", "sensor-stuck@0.2", "current-limit:1@0.2"}) {
+    for (const char* spec :
+         {"friction-x10@0.2", "spool-jam@0.2", "spool-jam@0.225", "sensor-jump:0.1@0.2",
+          "sensor-jump:-0.5@0.2", "sensor-jump:0.2@0.2+0.002", "sensor-drift:1@0.2",
+          "sensor-drift:10@0.2", "sensor-drift:100@0.2", "sensor-stuck@0.2",
+          "current-limit:1@0.2"}) {
       FaultSpec f;
       std::string error;
       REQUIRE(parse_fault(spec, f, error));
       const Outcome o = run(f, 0.4, std::nullopt, reference);
-      std::printf("  %-26s %+6.1f %+6.1f %s\n", spec, ms(o.timing.first_sign_s, f.time_s), ms(o.timing.latch_s, f.time_s),
-                  to_string(o.fault));
+      std::printf("  %-26s %+6.1f %+6.1f %s\n", spec, ms(o.timing.first_sign_s, f.time_s),
+                  ms(o.timing.latch_s, f.time_s), to_string(o.fault));
     }
   }
 }

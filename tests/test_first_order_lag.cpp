@@ -1,8 +1,9 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/plant/first_order_lag.hpp>
+#include <cmath>
 #include <support/tolerance.hpp>
 
-#include <cmath>
+#include <catch2/catch.hpp>
+
+#include <ehvalve/plant/first_order_lag.hpp>
 
 using ehvalve::FirstOrderLag;
 
@@ -19,7 +20,8 @@ TEMPLATE_TEST_CASE("lag step response is 1 - exp(-t/tau) at every sample", "[lag
   }
 }
 
-TEMPLATE_TEST_CASE("lag: halving the step gives the same response; reset is steady", "[lag]", float, double) {
+TEMPLATE_TEST_CASE("lag: halving the step gives the same response; reset is steady", "[lag]", float,
+                   double) {
   using S = TestType;
   FirstOrderLag<S> coarse(S(1.5e-3), S(5e-6)), fine(S(1.5e-3), S(2.5e-6));
   for (int n = 0; n < 1000; ++n) {
@@ -27,8 +29,10 @@ TEMPLATE_TEST_CASE("lag: halving the step gives the same response; reset is stea
     fine.step(S(2));
     fine.step(S(2));
   }
-  REQUIRE(fine.output() == Approx(coarse.output()).epsilon(ehvalve::test::relative_tolerance<S>() * S(100)));
+  REQUIRE(fine.output() ==
+          Approx(coarse.output()).epsilon(ehvalve::test::relative_tolerance<S>() * S(100)));
   coarse.reset(S(0.7));
-  for (int n = 0; n < 100; ++n) REQUIRE(coarse.step(S(0.7)) == Approx(S(0.7)).epsilon(ehvalve::test::relative_tolerance<S>()));
+  for (int n = 0; n < 100; ++n)
+    REQUIRE(coarse.step(S(0.7)) == Approx(S(0.7)).epsilon(ehvalve::test::relative_tolerance<S>()));
   REQUIRE(1 - static_cast<double>(coarse.gain()) == Approx(std::exp(-5e-6 / 1.5e-3)).epsilon(1e-7));
 }

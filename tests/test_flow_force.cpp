@@ -1,12 +1,14 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/plant/flow_force.hpp>
-
 #include <cmath>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/plant/flow_force.hpp>
 
 using ehvalve::FlowForce;
 using ehvalve::FlowForceParams;
 
-TEMPLATE_TEST_CASE("flow force vanishes at x = 0, inside the lap and at dp = 0", "[flow]", float, double) {
+TEMPLATE_TEST_CASE("flow force vanishes at x = 0, inside the lap and at dp = 0", "[flow]", float,
+                   double) {
   using S = TestType;
   const FlowForceParams<S> p{};
   const FlowForce<S> flow(p, S(1.25e-3));
@@ -22,17 +24,22 @@ TEMPLATE_TEST_CASE("flow force vanishes at x = 0, inside the lap and at dp = 0",
     for (const S v : {S(0), S(0.2), S(-0.2)}) REQUIRE(idle.force_n(x, v) == Approx(S(0)));
 }
 
-TEMPLATE_TEST_CASE("flow force closes the valve beyond the lap, capped at full opening", "[flow]", float, double) {
+TEMPLATE_TEST_CASE("flow force closes the valve beyond the lap, capped at full opening", "[flow]",
+                   float, double) {
   using S = TestType;
   const FlowForceParams<S> p{};
   const FlowForce<S> flow(p, S(1.25e-3));
   const double k_f = 0.43 * 2.5e-3 * 20e5;  // 2150 N/m (Merritt)
   REQUIRE(static_cast<double>(flow.steady_stiffness_n_per_m()) == Approx(k_f).epsilon(1e-6));
-  REQUIRE(static_cast<double>(flow.force_n(S(0.55e-3), S(0))) == Approx(k_f * 0.5e-3).epsilon(1e-5));
-  REQUIRE(static_cast<double>(flow.force_n(S(-0.55e-3), S(0))) == Approx(-k_f * 0.5e-3).epsilon(1e-5));
+  REQUIRE(static_cast<double>(flow.force_n(S(0.55e-3), S(0))) ==
+          Approx(k_f * 0.5e-3).epsilon(1e-5));
+  REQUIRE(static_cast<double>(flow.force_n(S(-0.55e-3), S(0))) ==
+          Approx(-k_f * 0.5e-3).epsilon(1e-5));
   // Full port opening: k_f*(X_max - lap) = 2.58 N at 20 bar, the same beyond it (towards X_min).
-  REQUIRE(static_cast<double>(flow.force_n(S(1.25e-3), S(0))) == Approx(k_f * 1.2e-3).epsilon(1e-5));
-  REQUIRE(static_cast<double>(flow.force_n(S(-2.5e-3), S(0))) == Approx(-k_f * 1.2e-3).epsilon(1e-5));
+  REQUIRE(static_cast<double>(flow.force_n(S(1.25e-3), S(0))) ==
+          Approx(k_f * 1.2e-3).epsilon(1e-5));
+  REQUIRE(static_cast<double>(flow.force_n(S(-2.5e-3), S(0))) ==
+          Approx(-k_f * 1.2e-3).epsilon(1e-5));
   // The damping term adds b_f*v beyond the lap.
   const double b_f = 2 * 5e-3 * 0.61 * 2.5e-3 * std::sqrt(870 * 20e5);
   REQUIRE(static_cast<double>(flow.force_n(S(0.55e-3), S(0.1)) - flow.force_n(S(0.55e-3), S(0))) ==

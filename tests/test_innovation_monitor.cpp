@@ -1,10 +1,11 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/control/innovation_monitor.hpp>
-
 #include <cmath>
 #include <limits>
 #include <random>
 #include <string>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/control/innovation_monitor.hpp>
 
 #include "support/allocation_counter.hpp"
 
@@ -43,7 +44,7 @@ TEMPLATE_TEST_CASE("the noise estimate is the variance of white tick noise (seco
   InnovationMonitor<S> m(InnovationMonitorParams<S>{});
   REQUIRE(InnovationMonitorParams<S>{}.validate().ok());
   REQUIRE(m.noise_variance_m2() <= S(0));  // nothing learnt yet
-  Ramp<S> y(0.5e-6, 3e-6);  // a 70 % triangle's speed
+  Ramp<S> y(0.5e-6, 3e-6);                 // a 70 % triangle's speed
   for (int k = 0; k < 20000; ++k) {
     const S v = y.next();
     REQUIRE(m.update(v, static_cast<S>(y.truth())) == InnovationStatus::ok);
@@ -52,11 +53,12 @@ TEMPLATE_TEST_CASE("the noise estimate is the variance of white tick noise (seco
   REQUIRE(m.noise_variance_m2() == Approx(0.25e-12).epsilon(0.12));
 }
 
-TEMPLATE_TEST_CASE("a reading that freezes while the spool moves is frozen at exactly freeze_ticks", "[innovation_monitor]",
-                   float, double) {
+TEMPLATE_TEST_CASE("a reading that freezes while the spool moves is frozen at exactly freeze_ticks",
+                   "[innovation_monitor]", float, double) {
   using S = TestType;
   const InnovationMonitorParams<S> p;
-  for (const double rate : {0.0, 0.4e-6, 3.5e-6}) {  // standing still, the 5 % sine's and the triangle's speeds
+  for (const double rate :
+       {0.0, 0.4e-6, 3.5e-6}) {  // standing still, the 5 % sine's and the triangle's speeds
     InnovationMonitor<S> m(p);
     Ramp<S> y(0.5e-6, rate);
     for (int k = 0; k < 3000; ++k) (void)feed(m, y);
@@ -73,8 +75,9 @@ TEMPLATE_TEST_CASE("a reading that freezes while the spool moves is frozen at ex
 }
 
 // P(|Δy| < ε·n) per tick for white noise: Δy ~ N(0, 2σ²) and n = √6·σ, so p = erf(ε·√6/2) ≈ 1.38ε.
-TEMPLATE_TEST_CASE("live white noise is never frozen nor inconsistent; still ticks occur at the rate ε predicts",
-                   "[innovation_monitor]", float, double) {
+TEMPLATE_TEST_CASE(
+    "live white noise is never frozen nor inconsistent; still ticks occur at the rate ε predicts",
+    "[innovation_monitor]", float, double) {
   using S = TestType;
   InnovationMonitorParams<S> p;
   p.freeze_ratio = S(0.05);  // large enough to count the single still ticks (p ≈ 0.07)
@@ -95,8 +98,9 @@ TEMPLATE_TEST_CASE("live white noise is never frozen nor inconsistent; still tic
   REQUIRE(static_cast<double>(still) == Approx(expected).epsilon(0.15));
 }
 
-TEMPLATE_TEST_CASE("a one-tick step of the model error beyond k·√(n²/3) + a is inconsistent; one below is not",
-                   "[innovation_monitor]", float, double) {
+TEMPLATE_TEST_CASE(
+    "a one-tick step of the model error beyond k·√(n²/3) + a is inconsistent; one below is not",
+    "[innovation_monitor]", float, double) {
   using S = TestType;
   const InnovationMonitorParams<S> p;
   for (const double factor : {0.7, 1.3}) {
@@ -113,8 +117,9 @@ TEMPLATE_TEST_CASE("a one-tick step of the model error beyond k·√(n²/3) + a 
   }
 }
 
-TEMPLATE_TEST_CASE("a reading without noise is never called frozen; reset() keeps the noise estimate",
-                   "[innovation_monitor]", float, double) {
+TEMPLATE_TEST_CASE(
+    "a reading without noise is never called frozen; reset() keeps the noise estimate",
+    "[innovation_monitor]", float, double) {
   using S = TestType;
   InnovationMonitor<S> m(InnovationMonitorParams<S>{});
   for (int k = 0; k < 1000; ++k) REQUIRE(m.update(S(1e-4), S(1e-4)) == InnovationStatus::ok);
@@ -123,15 +128,18 @@ TEMPLATE_TEST_CASE("a reading without noise is never called frozen; reset() keep
   const S learnt = m.noise_variance_m2();
   m.reset();
   REQUIRE(m.noise_variance_m2() == Approx(learnt));
-  for (int k = 0; k < 3; ++k) REQUIRE(m.update(S(1e-4), S(1e-4)) == InnovationStatus::ok);  // history refilled
-  REQUIRE(m.update(S(1e-4), S(1e-4)) == InnovationStatus::ok);  // 2nd still tick
+  for (int k = 0; k < 3; ++k)
+    REQUIRE(m.update(S(1e-4), S(1e-4)) == InnovationStatus::ok);  // history refilled
+  REQUIRE(m.update(S(1e-4), S(1e-4)) == InnovationStatus::ok);    // 2nd still tick
   REQUIRE(m.update(S(1e-4), S(1e-4)) == InnovationStatus::ok);
-  REQUIRE(m.update(S(1e-4), S(1e-4)) == InnovationStatus::frozen);  // the 4th: the noise is known now
+  REQUIRE(m.update(S(1e-4), S(1e-4)) ==
+          InnovationStatus::frozen);  // the 4th: the noise is known now
   m.reset_noise();
   REQUIRE(m.noise_variance_m2() <= S(0));
 }
 
-TEMPLATE_TEST_CASE("validate() names the bad field; the tick allocates nothing", "[innovation_monitor]", float, double) {
+TEMPLATE_TEST_CASE("validate() names the bad field; the tick allocates nothing",
+                   "[innovation_monitor]", float, double) {
   using S = TestType;
   using P = InnovationMonitorParams<S>;
   auto field = [](auto edit) {
@@ -145,7 +153,8 @@ TEMPLATE_TEST_CASE("validate() names the bad field; the tick allocates nothing",
   REQUIRE(field([](P& q) { q.freeze_ratio = S(1); }) == "freeze_ratio");
   REQUIRE(field([](P& q) { q.window_ticks = P::max_window + 1; }) == "window_ticks");
   REQUIRE(field([](P& q) { q.sigmas = S(-1); }) == "sigmas");
-  REQUIRE(field([](P& q) { q.model_change_m = std::numeric_limits<S>::infinity(); }) == "model_change_m");
+  REQUIRE(field([](P& q) { q.model_change_m = std::numeric_limits<S>::infinity(); }) ==
+          "model_change_m");
   REQUIRE(field([](P& q) { q.persist_ticks = 0; }) == "persist_ticks");
   REQUIRE(ehvalve::test::allocations_during([] {
             InnovationMonitor<S> m(P{});
@@ -153,7 +162,8 @@ TEMPLATE_TEST_CASE("validate() names the bad field; the tick allocates nothing",
           }) == 0);
 }
 
-TEMPLATE_TEST_CASE("a window of W ticks sees a stopped reading's ramp |v|·W", "[innovation_monitor]", float, double) {
+TEMPLATE_TEST_CASE("a window of W ticks sees a stopped reading's ramp |v|·W",
+                   "[innovation_monitor]", float, double) {
   using S = TestType;
   InnovationMonitorParams<S> p;
   p.window_ticks = 8;
@@ -167,7 +177,8 @@ TEMPLATE_TEST_CASE("a window of W ticks sees a stopped reading's ramp |v|·W", "
   int first = 0;
   for (int k = 1; k <= 8 && first == 0; ++k) {
     ++y.k;  // the model keeps predicting motion, the reading holds
-    if (m.update(static_cast<S>(held), static_cast<S>(y.truth())) == InnovationStatus::inconsistent) first = k;
+    if (m.update(static_cast<S>(held), static_cast<S>(y.truth())) == InnovationStatus::inconsistent)
+      first = k;
   }
   // threshold ≈ √(49·0.24e-12/3·... + 1e-10) ≈ 10.1 µm: the ramp passes it at 3 ticks (10.5 µm).
   REQUIRE(first >= 3);

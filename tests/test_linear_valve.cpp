@@ -1,10 +1,11 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/design/linear_valve.hpp>
-
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <complex>
 #include <vector>
+
+#include <Eigen/Eigenvalues>
+#include <catch2/catch.hpp>
+
+#include <ehvalve/design/linear_valve.hpp>
 
 namespace {
 // The sampled response by an independent route: the alias sum of the continuous response
@@ -44,7 +45,8 @@ TEMPLATE_TEST_CASE("the linear valve's static gain is phi*K_s/K", "[linear_valve
   const auto inside = ehvalve::linearise(p, ehvalve::FlowRegion::inside_lap);
   const S expected = p.spool.force_per_current_n_per_a * p.sensor.gain_v_per_m *
                      (S(1) + p.sensor.gain_error) / p.spool.spring_stiffness_n_per_m();
-  REQUIRE(std::abs(ehvalve::current_to_sensor_voltage(inside, S(0))) == Approx(expected).epsilon(1e-5));
+  REQUIRE(std::abs(ehvalve::current_to_sensor_voltage(inside, S(0))) ==
+          Approx(expected).epsilon(1e-5));
   // Near z = 1 the solve (zI - A) is ill-conditioned: float keeps about four digits there.
   const auto sampled = ehvalve::sampled_current_to_measurement(inside, S(1e-3));
   REQUIRE(std::abs(sampled) == Approx(expected).epsilon(sizeof(S) == 4 ? 1e-3 : 1e-8));
@@ -56,7 +58,8 @@ TEMPLATE_TEST_CASE("the linear valve's static gain is phi*K_s/K", "[linear_valve
               .epsilon(1e-5));
 }
 
-TEST_CASE("the sampled valve's poles are exp(s_k T) of the continuous poles, plus the delay", "[linear_valve]") {
+TEST_CASE("the sampled valve's poles are exp(s_k T) of the continuous poles, plus the delay",
+          "[linear_valve]") {
   const ehvalve::ValveParams<double> p{};
   const auto v = ehvalve::linearise(p);
   const auto m = ehvalve::sample(v);
@@ -76,7 +79,8 @@ TEST_CASE("the sampled valve's poles are exp(s_k T) of the continuous poles, plu
     });
     REQUIRE(std::abs(nearest - z) < 1e-9);
   }
-  const auto zeros = std::count_if(poles.begin(), poles.end(), [](auto z) { return std::abs(z) < 1e-6; });
+  const auto zeros =
+      std::count_if(poles.begin(), poles.end(), [](auto z) { return std::abs(z) < 1e-6; });
   REQUIRE(zeros == 4);  // the tick mean and the three held inputs
 }
 

@@ -1,16 +1,17 @@
 // Ten minutes of simulated time in float (6·10⁶ ticks) with the plant's noise, the digital
 // controller under the supervisor (issue 7 item 5): no NaN, the states bounded, and the residual
 // statistics of the first and the last minute equal within their sampling spread. Tagged [long].
-#include <catch2/catch.hpp>
-#include <ehvalve/control/supervisor.hpp>
-#include <ehvalve/design/gain_design.hpp>
-#include <ehvalve/plant/valve.hpp>
-#include <ehvalve/sim/closed_loop.hpp>
-
 #include <array>
 #include <cmath>
 #include <cstddef>
 #include <numbers>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/control/supervisor.hpp>
+#include <ehvalve/design/gain_design.hpp>
+#include <ehvalve/plant/valve.hpp>
+#include <ehvalve/sim/closed_loop.hpp>
 
 using namespace ehvalve;
 
@@ -27,7 +28,8 @@ struct TickSine {
   double amplitude_m;
   S operator()(S t_s) const {
     const auto k = static_cast<std::size_t>(std::lround(static_cast<double>(t_s) / 1e-4));
-    const double phase = 2 * std::numbers::pi * static_cast<double>(k % period_ticks) / double(period_ticks);
+    const double phase =
+        2 * std::numbers::pi * static_cast<double>(k % period_ticks) / double(period_ticks);
     return static_cast<S>(amplitude_m * std::sin(phase));
   }
 };
@@ -42,7 +44,8 @@ struct Statistics {
   S x_min = S(1), x_max = S(-1), i_min = S(10), i_max = S(-10);
 
   void record(const TickSample<S>& s) {
-    finite = finite && is_finite(s.x_m) && is_finite(s.y_m) && is_finite(s.i_ref_a) && is_finite(s.v_m_per_s);
+    finite = finite && is_finite(s.x_m) && is_finite(s.y_m) && is_finite(s.i_ref_a) &&
+             is_finite(s.v_m_per_s);
     x_min = std::min(x_min, s.x_m);
     x_max = std::max(x_max, s.x_m);
     i_min = std::min(i_min, s.i_ref_a);
@@ -50,7 +53,8 @@ struct Statistics {
     const S delayed = past[(k + 1) % past.size()];  // r(k - 15): the ring holds the last 16
     past[k % past.size()] = s.r_m;
     const std::size_t minute = k / ticks_per_minute;
-    if (k % ticks_per_minute >= 1000 && k > delay_ticks) {  // skip the first 0.1 s of each minute's start
+    if (k % ticks_per_minute >= 1000 &&
+        k > delay_ticks) {  // skip the first 0.1 s of each minute's start
       const double e = double(s.x_m) - double(delayed);
       sum[minute] += e;
       sum2[minute] += e * e;
@@ -63,8 +67,10 @@ struct Statistics {
 };
 }  // namespace
 
-TEST_CASE("ten minutes in float with noise: finite, bounded, the residual unchanged from the first to the last minute",
-          "[long]") {
+TEST_CASE(
+    "ten minutes in float with noise: finite, bounded, the residual unchanged from the first to "
+    "the last minute",
+    "[long]") {
   const ValveParams<S> valve;
   ValvePlant<S> plant(valve, 2024);
   plant.reset_at(S(0));
@@ -86,9 +92,12 @@ TEST_CASE("ten minutes in float with noise: finite, bounded, the residual unchan
   // noise and 600 periods is well below 1 %) and the mean within 0.2 µm (the integral's bias).
   const double rms_first = stats.rms(0), rms_last = stats.rms(minutes - 1);
   INFO("RMS first " << rms_first * 1e6 << " um, last " << rms_last * 1e6 << " um; mean first "
-                    << stats.mean(0) * 1e6 << " um, last " << stats.mean(minutes - 1) * 1e6 << " um");
-  WARN("residual x(k) - r(k - 15): RMS first " << rms_first * 1e6 << " um, last " << rms_last * 1e6 << " um");
+                    << stats.mean(0) * 1e6 << " um, last " << stats.mean(minutes - 1) * 1e6
+                    << " um");
+  WARN("residual x(k) - r(k - 15): RMS first " << rms_first * 1e6 << " um, last " << rms_last * 1e6
+                                               << " um");
   REQUIRE(std::abs(rms_last - rms_first) <= 0.02 * rms_first);
   REQUIRE(std::abs(stats.mean(minutes - 1) - stats.mean(0)) <= 0.2e-6);
-  for (std::size_t m = 0; m < minutes; ++m) REQUIRE(std::abs(stats.rms(m) - rms_first) <= 0.02 * rms_first);
+  for (std::size_t m = 0; m < minutes; ++m)
+    REQUIRE(std::abs(stats.rms(m) - rms_first) <= 0.02 * rms_first);
 }

@@ -1,10 +1,11 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/plant/lugre_friction.hpp>
-#include <ehvalve/plant/noise.hpp>
-#include <support/allocation_counter.hpp>
-
 #include <algorithm>
 #include <cmath>
+#include <support/allocation_counter.hpp>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/plant/lugre_friction.hpp>
+#include <ehvalve/plant/noise.hpp>
 
 using ehvalve::FrictionParams;
 using ehvalve::LugreFriction;
@@ -36,7 +37,8 @@ TEMPLATE_TEST_CASE("LuGre presliding stiffness is sigma0", "[lugre]", float, dou
   REQUIRE(slope == Approx(5e5).epsilon(2e-3));
 }
 
-TEMPLATE_TEST_CASE("LuGre steady-state friction lies on the Stribeck curve", "[lugre]", float, double) {
+TEMPLATE_TEST_CASE("LuGre steady-state friction lies on the Stribeck curve", "[lugre]", float,
+                   double) {
   using S = TestType;
   const FrictionParams<S> p{};
   for (const double v : {1e-4, -1e-4, 1e-3, 4e-3, -4e-3, 1e-2, 5e-2, -0.2, 1.0}) {
@@ -45,13 +47,15 @@ TEMPLATE_TEST_CASE("LuGre steady-state friction lies on the Stribeck curve", "[l
     for (int n = 0; n < 200000; ++n) force = friction.step(S(v));  // 1 s: >60 time constants
     // In float the relaxation stalls once its increment is below half an ulp of z: a relative
     // (2^-24)/(sigma0*|v|*h/g) = 2e-4 at 0.1 mm/s.
-    REQUIRE(static_cast<double>(force) == Approx(stribeck_n(v)).epsilon(sizeof(S) >= 8 ? 1e-9 : 3e-4));
+    REQUIRE(static_cast<double>(force) ==
+            Approx(stribeck_n(v)).epsilon(sizeof(S) >= 8 ? 1e-9 : 3e-4));
     REQUIRE(static_cast<double>(friction.steady_state_force_n(S(v))) ==
             Approx(stribeck_n(v)).epsilon(sizeof(S) >= 8 ? 1e-12 : 1e-6));
   }
 }
 
-TEMPLATE_TEST_CASE("LuGre bristle update is stable and monotone at 5 us however fast", "[lugre]", float, double) {
+TEMPLATE_TEST_CASE("LuGre bristle update is stable and monotone at 5 us however fast", "[lugre]",
+                   float, double) {
   using S = TestType;
   const FrictionParams<S> p{};
   LugreFriction<S> friction(p, S(step_s));
@@ -74,14 +78,16 @@ TEMPLATE_TEST_CASE("LuGre bristle update is stable and monotone at 5 us however 
   const std::size_t allocations = ehvalve::test::allocations_during([&] {
     for (int n = 0; n < 100000; ++n) {
       const S f = friction.step(noise.uniform(S(-1), S(1)) * (n % 7 == 0 ? S(1) : S(0.01)));
-      bounded = bounded && std::abs(friction.bristle_deflection_m()) <= bound && std::abs(f) < S(10);
+      bounded =
+          bounded && std::abs(friction.bristle_deflection_m()) <= bound && std::abs(f) < S(10);
     }
   });
   REQUIRE(bounded);
   REQUIRE(allocations == 0);
 }
 
-TEMPLATE_TEST_CASE("LuGre sticks below the breakaway force and slides above it", "[lugre]", float, double) {
+TEMPLATE_TEST_CASE("LuGre sticks below the breakaway force and slides above it", "[lugre]", float,
+                   double) {
   using S = TestType;
   const FrictionParams<S> p{};
   // A 0.1 kg body under a constant force, integrated like the spool (semi-implicit Euler).
@@ -110,7 +116,8 @@ TEMPLATE_TEST_CASE("LuGre without dry friction is purely viscous", "[lugre]", fl
   p.stiction_n = S(0);
   LugreFriction<S> friction(p, S(step_s));
   for (const S v : {S(1e-6), S(-3e-3), S(0.2), S(0)})
-    REQUIRE(static_cast<double>(friction.step(v)) == Approx(5.0 * static_cast<double>(v)).margin(1e-12));
+    REQUIRE(static_cast<double>(friction.step(v)) ==
+            Approx(5.0 * static_cast<double>(v)).margin(1e-12));
   REQUIRE(static_cast<double>(friction.bristle_deflection_m()) == Approx(0).margin(0));
   // Stiction without Coulomb friction: far up the curve g(v) underflows to 0 and stays finite.
   p.stiction_n = S(0.8);

@@ -1,13 +1,14 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/plant/lvdt.hpp>
-#include <support/allocation_counter.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <complex>
-#include <numbers>
-#include <vector>
 #include <cstring>
+#include <numbers>
+#include <support/allocation_counter.hpp>
+#include <vector>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/plant/lvdt.hpp>
 
 // Bit-identical: what "reproducible" and "exactly" mean here (and no -Wfloat-equal).
 template <class S>
@@ -73,14 +74,16 @@ std::vector<double> welch_psd(const std::vector<double>& y, int bits) {
       }
     }
     for (std::size_t k = 0; k < psd.size(); ++k)
-      psd[k] += (k == 0 || k == length / 2 ? 1.0 : 2.0) * std::norm(buffer[k]) * step_s / window_power;
+      psd[k] +=
+          (k == 0 || k == length / 2 ? 1.0 : 2.0) * std::norm(buffer[k]) * step_s / window_power;
   }
   for (double& v : psd) v /= segments;
   return psd;
 }
 }  // namespace
 
-TEMPLATE_TEST_CASE("LVDT DC gain is K_s(1 + dK_s) plus the bias, saturating at V_max", "[lvdt]", float, double) {
+TEMPLATE_TEST_CASE("LVDT DC gain is K_s(1 + dK_s) plus the bias, saturating at V_max", "[lvdt]",
+                   float, double) {
   using S = TestType;
   const SensorParams<S> p = quiet<S>();
   Lvdt<S> sensor(p, S(step_s), 1);
@@ -103,7 +106,7 @@ TEMPLATE_TEST_CASE("LVDT is -3 dB and -45 degrees at 500 Hz", "[lvdt]", float, d
   Lvdt<S> sensor(quiet<S>(), S(step_s), 1);
   const double amplitude_m = 0.5e-3, f = 500;
   std::vector<double> y;
-  for (int n = 0; n < 60000; ++n) {  // 0.3 s; keep the last 0.2 s = 100 periods of 400 steps
+  for (int n = 0; n < 60000; ++n) {       // 0.3 s; keep the last 0.2 s = 100 periods of 400 steps
     const double t = (n + 0.5) * step_s;  // the input held over a step is its midpoint value
     const S v = sensor.step(S(amplitude_m * std::sin(2 * pi * f * t)));
     if (n >= 20000) y.push_back(static_cast<double>(v) - 5e-3);
@@ -111,13 +114,14 @@ TEMPLATE_TEST_CASE("LVDT is -3 dB and -45 degrees at 500 Hz", "[lvdt]", float, d
   const std::complex<double> c = fundamental(y, f);
   // The response to sin(wt) is |H|*sin(wt + arg H): the DFT term is -j*|H|*e^{j(arg H + w t0)}.
   const double t0 = 20001 * step_s;  // the first kept sample is the output at the end of step 20000
-  const std::complex<double> h = c * std::complex<double>(0, 1) * std::polar(1.0, -2 * pi * f * t0) /
-                                 (3300 * 1.005 * amplitude_m);
+  const std::complex<double> h = c * std::complex<double>(0, 1) *
+                                 std::polar(1.0, -2 * pi * f * t0) / (3300 * 1.005 * amplitude_m);
   REQUIRE(std::abs(h) == Approx(1 / std::sqrt(2.0)).epsilon(1e-3));
   REQUIRE(std::arg(h) * 180 / pi == Approx(-45).margin(0.2));
 }
 
-TEMPLATE_TEST_CASE("LVDT white noise has the one-sided density set (Welch)", "[lvdt]", float, double) {
+TEMPLATE_TEST_CASE("LVDT white noise has the one-sided density set (Welch)", "[lvdt]", float,
+                   double) {
   using S = TestType;
   SensorParams<S> p{};
   p.ripple_amplitude_v = {};
@@ -133,14 +137,16 @@ TEMPLATE_TEST_CASE("LVDT white noise has the one-sided density set (Welch)", "[l
   double sum = 0;
   int bins = 0;
   for (std::size_t k = 2; static_cast<double>(k) * bin_hz <= 2000; ++k, ++bins) {
-    const double magnitude = filter_magnitude(static_cast<double>(sensor.filter_gain()), static_cast<double>(k) * bin_hz);
+    const double magnitude = filter_magnitude(static_cast<double>(sensor.filter_gain()),
+                                              static_cast<double>(k) * bin_hz);
     sum += psd[k] / (magnitude * magnitude);
   }
   REQUIRE(std::sqrt(sum / bins) == Approx(expected).epsilon(0.1));
   REQUIRE(std::sqrt(sum / bins) == Approx(expected).epsilon(0.02));
 }
 
-TEMPLATE_TEST_CASE("LVDT ripple sits at k*f_s with E_k through the filter", "[lvdt]", float, double) {
+TEMPLATE_TEST_CASE("LVDT ripple sits at k*f_s with E_k through the filter", "[lvdt]", float,
+                   double) {
   using S = TestType;
   SensorParams<S> p = quiet<S>();
   p.ripple_amplitude_v = {S(10e-3), S(3e-3), S(1e-3)};
@@ -153,8 +159,9 @@ TEMPLATE_TEST_CASE("LVDT ripple sits at k*f_s with E_k through the filter", "[lv
   const double g = static_cast<double>(sensor.filter_gain());
   for (int k = 1; k <= 3; ++k) {
     const double f = 4800.0 * k;
-    const double expected = static_cast<double>(p.ripple_amplitude_v[static_cast<std::size_t>(k - 1)]) *
-                            filter_magnitude(g, f);
+    const double expected =
+        static_cast<double>(p.ripple_amplitude_v[static_cast<std::size_t>(k - 1)]) *
+        filter_magnitude(g, f);
     REQUIRE(std::abs(fundamental(y, f)) == Approx(expected).epsilon(1e-3));
   }
   // Nothing between the harmonics or at DC.
@@ -163,7 +170,8 @@ TEMPLATE_TEST_CASE("LVDT ripple sits at k*f_s with E_k through the filter", "[lv
   REQUIRE(std::abs(fundamental(y, 0.0)) < 1e-6);
 }
 
-TEMPLATE_TEST_CASE("LVDT noise and ripple phases are reproducible from the seed", "[lvdt]", float, double) {
+TEMPLATE_TEST_CASE("LVDT noise and ripple phases are reproducible from the seed", "[lvdt]", float,
+                   double) {
   using S = TestType;
   const SensorParams<S> p{};
   Lvdt<S> a(p, S(step_s), 21), b(p, S(step_s), 21), c(p, S(step_s), 22);
@@ -180,6 +188,7 @@ TEMPLATE_TEST_CASE("LVDT noise and ripple phases are reproducible from the seed"
   ripple_only.noise_density_m_per_sqrt_hz = S(0);
   Lvdt<S> d(ripple_only, S(step_s), 21), e(ripple_only, S(step_s), 22);
   double largest = 0;
-  for (int n = 0; n < 2000; ++n) largest = std::max(largest, std::abs(static_cast<double>(d.step(S(0)) - e.step(S(0)))));
+  for (int n = 0; n < 2000; ++n)
+    largest = std::max(largest, std::abs(static_cast<double>(d.step(S(0)) - e.step(S(0)))));
   REQUIRE(largest > 1e-4);
 }

@@ -1,7 +1,8 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/control/measurement_monitor.hpp>
-
 #include <limits>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/control/measurement_monitor.hpp>
 
 #include "support/allocation_counter.hpp"
 
@@ -22,8 +23,8 @@ TEMPLATE_TEST_CASE("the default range covers the stroke seen through K_s and sto
   REQUIRE(p.rail_voltage_v < v.sensor.saturation_v);
 }
 
-TEMPLATE_TEST_CASE("readings are classified: not finite, at a rail, out of range, ok", "[measurement_monitor]",
-                   float, double) {
+TEMPLATE_TEST_CASE("readings are classified: not finite, at a rail, out of range, ok",
+                   "[measurement_monitor]", float, double) {
   using S = TestType;
   MeasurementMonitor<S> m(MeasurementMonitorParams<S>{});
   const S inf = std::numeric_limits<S>::infinity();
@@ -44,7 +45,8 @@ TEMPLATE_TEST_CASE("stuck only when the reading stays put for stuck_ticks while 
   MeasurementMonitorParams<S> p;
   MeasurementMonitor<S> m(p);
   SECTION("a constant reading with a constant current is a valve at rest, not a fault") {
-    for (unsigned k = 0; k < 3 * p.stuck_ticks; ++k) REQUIRE(m.update(S(0.1), S(1.5)) == MeasurementStatus::ok);
+    for (unsigned k = 0; k < 3 * p.stuck_ticks; ++k)
+      REQUIRE(m.update(S(0.1), S(1.5)) == MeasurementStatus::ok);
   }
   SECTION("a frozen reading under a ramping current is stuck exactly at stuck_ticks") {
     unsigned first = 0;
@@ -69,7 +71,8 @@ TEMPLATE_TEST_CASE("stuck only when the reading stays put for stuck_ticks while 
   SECTION("stuck_ticks = 0 turns the check off") {
     p.stuck_ticks = 0;
     MeasurementMonitor<S> off(p);
-    for (unsigned k = 0; k < 500; ++k) REQUIRE(off.update(S(0.1), S(0.01) * static_cast<S>(k)) == MeasurementStatus::ok);
+    for (unsigned k = 0; k < 500; ++k)
+      REQUIRE(off.update(S(0.1), S(0.01) * static_cast<S>(k)) == MeasurementStatus::ok);
   }
 }
 
@@ -81,9 +84,13 @@ TEMPLATE_TEST_CASE("validate() names the first bad field", "[measurement_monitor
     return p.validate();
   };
   using P = MeasurementMonitorParams<S>;
-  REQUIRE(std::string(bad([](P& p) { p.min_voltage_v = std::numeric_limits<S>::quiet_NaN(); }).field) == "min_voltage_v");
-  REQUIRE(bad([](P& p) { p.min_voltage_v = std::numeric_limits<S>::quiet_NaN(); }).status == ehvalve::Status::not_finite);
-  REQUIRE(std::string(bad([](P& p) { p.max_voltage_v = p.min_voltage_v; }).field) == "min_voltage_v");
+  REQUIRE(std::string(bad([](P& p) {
+                        p.min_voltage_v = std::numeric_limits<S>::quiet_NaN();
+                      }).field) == "min_voltage_v");
+  REQUIRE(bad([](P& p) { p.min_voltage_v = std::numeric_limits<S>::quiet_NaN(); }).status ==
+          ehvalve::Status::not_finite);
+  REQUIRE(std::string(bad([](P& p) { p.max_voltage_v = p.min_voltage_v; }).field) ==
+          "min_voltage_v");
   REQUIRE(std::string(bad([](P& p) { p.rail_voltage_v = S(0); }).field) == "rail_voltage_v");
   REQUIRE(std::string(bad([](P& p) { p.stuck_band_v = S(-1); }).field) == "stuck_band_v");
   REQUIRE(std::string(bad([](P& p) { p.stuck_current_a = S(0); }).field) == "stuck_current_a");

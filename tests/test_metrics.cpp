@@ -1,7 +1,5 @@
 // SPEC.md §5's metrics on signals whose answer is known in closed form: delayed copies, pure
 // sines, first-order and rate-limited square responses, white noise of known density.
-#include <catch2/catch.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <complex>
@@ -10,6 +8,8 @@
 #include <random>
 #include <span>
 #include <vector>
+
+#include <catch2/catch.hpp>
 
 #include <ehvalve/sim/metrics.hpp>
 #include <ehvalve/sim/reference.hpp>
@@ -81,7 +81,8 @@ TEMPLATE_TEST_CASE("the residual counts the offset; eq. 9 spikes by 2 r_dot tau 
   CHECK(double(t.eq9.max_abs) >= 2 * slope * (3e-3 - 100e-6) - 4e-6);
 }
 
-TEMPLATE_TEST_CASE("delay of a delayed sine; an empty window is reported", "[metrics][delay]", float, double) {
+TEMPLATE_TEST_CASE("delay of a delayed sine; an empty window is reported", "[metrics][delay]",
+                   float, double) {
   using S = TestType;
   const Reference<S> ref{Waveform::sine, S(0.0625e-3), S(37), S(0)};
   std::vector<S> r, x;
@@ -118,17 +119,18 @@ TEMPLATE_TEST_CASE("fundamental of a pure sine: gain and phase exact, harmonics 
   CHECK(ehvalve::frequency_point(view(r), view(x), dt<S>, S(2)).status == Status::out_of_range);
 }
 
-TEMPLATE_TEST_CASE("sweep of a delayed first-order lag: -3 dB, -90°, delay-like phase", "[metrics][frequency]",
-                   float, double) {
+TEMPLATE_TEST_CASE("sweep of a delayed first-order lag: -3 dB, -90°, delay-like phase",
+                   "[metrics][frequency]", float, double) {
   using S = TestType;
   const double pi = std::numbers::pi;
   const auto sweep_of = [&](double delay_s, double corner_hz) {
     std::vector<FrequencyPoint<S>> sweep;
     for (int i = 0; i <= 60; ++i) {
       const double f = std::pow(10.0, 2.5 * i / 60.0);  // 1 Hz to 316 Hz
-      const std::complex<double> h =
-          std::exp(std::complex<double>(0, -2 * pi * f * delay_s)) / std::complex<double>(1, f / corner_hz);
-      sweep.push_back({Status::ok, S(f), static_cast<S>(std::abs(h)), static_cast<S>(std::arg(h) * 180 / pi)});
+      const std::complex<double> h = std::exp(std::complex<double>(0, -2 * pi * f * delay_s)) /
+                                     std::complex<double>(1, f / corner_hz);
+      sweep.push_back(
+          {Status::ok, S(f), static_cast<S>(std::abs(h)), static_cast<S>(std::arg(h) * 180 / pi)});
     }
     return sweep;
   };
@@ -163,7 +165,8 @@ TEMPLATE_TEST_CASE("sweep of a delayed first-order lag: -3 dB, -90°, delay-like
         Approx(10 * std::log10(1 + (100.0 / 150) * (100.0 / 150))).epsilon(1e-4));
 }
 
-TEMPLATE_TEST_CASE("slew of a first-order square response: t10-90 = tau ln 9", "[metrics][slew]", float, double) {
+TEMPLATE_TEST_CASE("slew of a first-order square response: t10-90 = tau ln 9", "[metrics][slew]",
+                   float, double) {
   using S = TestType;
   // From rest: zero for 5 ms, then a 25 Hz square; the half-size first jump is not counted.
   const Reference<S> ref{Waveform::square, S(0.625e-3), S(25), S(5e-3)};
@@ -181,7 +184,8 @@ TEMPLATE_TEST_CASE("slew of a first-order square response: t10-90 = tau ln 9", "
   REQUIRE(s.status == Status::ok);
   CHECK(s.transitions == 19);
   CHECK(double(s.transit_10_90_s) == Approx(tau * std::log(9.0)).epsilon(0.005));
-  CHECK(double(s.slew_rate_m_per_s) == Approx(0.8 * 1.25e-3 / (tau * std::log(9.0))).epsilon(0.005));
+  CHECK(double(s.slew_rate_m_per_s) ==
+        Approx(0.8 * 1.25e-3 / (tau * std::log(9.0))).epsilon(0.005));
   CHECK(double(s.t10_s) == Approx(tau * std::log(10.0 / 9)).epsilon(0.02));
   CHECK(double(s.t90_s) == Approx(tau * std::log(10.0)).epsilon(0.005));
   CHECK(double(s.peak_speed_m_per_s) == Approx(1.25e-3 / tau).epsilon(1e-5));
@@ -222,7 +226,8 @@ TEST_CASE("radix-2 FFT equals the direct DFT; other lengths are refused", "[metr
     for (std::size_t k = 0; k < n; ++k) {
       std::complex<double> direct = 0;
       for (std::size_t i = 0; i < n; ++i) {
-        direct += x[i] * std::polar(1.0, -2 * std::numbers::pi * static_cast<double>(k * i % n) / static_cast<double>(n));
+        direct += x[i] * std::polar(1.0, -2 * std::numbers::pi * static_cast<double>(k * i % n) /
+                                             static_cast<double>(n));
       }
       CHECK(std::abs(y[k] - direct) <= 1e-12 * static_cast<double>(n));
     }
@@ -232,7 +237,8 @@ TEST_CASE("radix-2 FFT equals the direct DFT; other lengths are refused", "[metr
   CHECK(odd[3] == std::complex<double>(1.0, 0.0));
 }
 
-TEMPLATE_TEST_CASE("Welch PSD of white noise of known density; a tone's power", "[metrics][psd]", float, double) {
+TEMPLATE_TEST_CASE("Welch PSD of white noise of known density; a tone's power", "[metrics][psd]",
+                   float, double) {
   using S = TestType;
   // sigma per sample at step h is A_n sqrt(1/(2h)) (SPEC §2.4): one-sided density A_n^2.
   const double density = 0.04e-6 * 0.04e-6, sigma = std::sqrt(density / (2 * 100e-6));
@@ -257,7 +263,8 @@ TEMPLATE_TEST_CASE("Welch PSD of white noise of known density; a tone's power", 
   // A tone off the bin grid: its power A^2/2 is the PSD's integral (Parseval, Hann scaled).
   std::vector<S> tone(std::size_t{1} << 14);
   for (std::size_t k = 0; k < tone.size(); ++k) {
-    tone[k] = static_cast<S>(2e-6 * std::sin(2 * std::numbers::pi * 1234.5 * static_cast<double>(k) * 100e-6));
+    tone[k] = static_cast<S>(
+        2e-6 * std::sin(2 * std::numbers::pi * 1234.5 * static_cast<double>(k) * 100e-6));
   }
   const auto pt = ehvalve::welch_psd(view(tone), dt<S>, 1024);
   double power = 0;

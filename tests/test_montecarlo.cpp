@@ -2,12 +2,14 @@
 // and drawn by index; corners; the sampled valve; the plan; aggregation on hand-made runs; runs
 // independent of the worker count with the nominal design; and a zero-width spread reproducing
 // the nominal experiments computed independently through experiments.hpp.
-#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstddef>
-#include <ehvalve/sim/montecarlo.hpp>
 #include <string>
 #include <vector>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/sim/montecarlo.hpp>
 
 #include "support/tolerance.hpp"
 
@@ -131,8 +133,9 @@ TEMPLATE_TEST_CASE("a sample changes its fields of the valve only; mass moves f_
   MonteCarloSpread<S> spread;
   spread.ranges.resize(6);
   // The zero-width spread at the nominal values changes nothing.
-  const ValveSample<S> at_nominal{{nominal.hysteresis.lag_time_constant_s, nominal.hysteresis.dead_band_width_a,
-                                   nominal.sensor.gain_error, S(1), S(1), S(20)}};
+  const ValveSample<S> at_nominal{{nominal.hysteresis.lag_time_constant_s,
+                                   nominal.hysteresis.dead_band_width_a, nominal.sensor.gain_error,
+                                   S(1), S(1), S(20)}};
   const ValveParams<S> same = sampled_valve(nominal, spread, at_nominal);
   CHECK(!(same.spool.natural_frequency_hz < nominal.spool.natural_frequency_hz));
   CHECK(!(same.spool.natural_frequency_hz > nominal.spool.natural_frequency_hz));
@@ -144,7 +147,8 @@ TEMPLATE_TEST_CASE("a sample changes its fields of the valve only; mass moves f_
   REQUIRE(spread.set("spool.force_per_current_n_per_a", S(30), S(40)));
   REQUIRE(spread.set("sensor.ripple_amplitude_v[1]", S(0), S(1e-2)));
   REQUIRE(spread.set("spring_scale", S(0.8), S(1.2)));
-  const ValveSample<S> s{{S(1.9e-3), S(0.37), S(-0.04), S(1.8), S(0.85), S(70), S(33), S(4e-3), S(1.1)}};
+  const ValveSample<S> s{
+      {S(1.9e-3), S(0.37), S(-0.04), S(1.8), S(0.85), S(70), S(33), S(4e-3), S(1.1)}};
   const ValveParams<S> v = sampled_valve(nominal, spread, s);
   const S tol = test::relative_tolerance<S>();
   CHECK(v.hysteresis.lag_time_constant_s == Approx(S(1.9e-3)).epsilon(tol));
@@ -153,14 +157,16 @@ TEMPLATE_TEST_CASE("a sample changes its fields of the valve only; mass moves f_
   CHECK(v.flow.pressure_drop_pa == Approx(S(70e5)).epsilon(tol));
   CHECK(v.friction.coulomb_n == Approx(S(1.8) * nominal.friction.coulomb_n).epsilon(tol));
   CHECK(v.friction.stiction_n == Approx(S(1.8) * nominal.friction.stiction_n).epsilon(tol));
-  CHECK(v.friction.viscous_n_s_per_m == Approx(S(1.8) * nominal.friction.viscous_n_s_per_m).epsilon(tol));
+  CHECK(v.friction.viscous_n_s_per_m ==
+        Approx(S(1.8) * nominal.friction.viscous_n_s_per_m).epsilon(tol));
   CHECK(v.spool.mass_kg == Approx(S(0.85) * nominal.spool.mass_kg).epsilon(tol));
   // mass x0.85 at K kept, then K x1.1 at that mass.
   CHECK(v.spool.spring_stiffness_n_per_m() ==
         Approx(S(1.1) * nominal.spool.spring_stiffness_n_per_m()).epsilon(S(4) * tol));
   CHECK(v.spool.force_per_current_n_per_a == Approx(S(33)).epsilon(tol));
   CHECK(v.sensor.ripple_amplitude_v[1] == Approx(S(4e-3)).epsilon(tol));
-  CHECK(v.sensor.ripple_amplitude_v[0] == Approx(nominal.sensor.ripple_amplitude_v[0]).epsilon(tol));
+  CHECK(v.sensor.ripple_amplitude_v[0] ==
+        Approx(nominal.sensor.ripple_amplitude_v[0]).epsilon(tol));
   CHECK(v.sensor.gain_v_per_m == Approx(nominal.sensor.gain_v_per_m).epsilon(tol));
   CHECK(v.validate().ok());
   CHECK(sample_pressure_bar(spread, s, nominal) == Approx(S(70)).epsilon(tol));
@@ -268,10 +274,9 @@ TEST_CASE("the summary counts passes and finds the worst figure on hand-made run
   CHECK(occurrences(table, "1/3") >= 2);
   CHECK(occurrences(table, "all requirements") == 1);
   const std::vector<ValveSample<double>> samples = draw_samples(MonteCarloSpread<double>{}, 1, 3);
-  const std::string json =
-      monte_carlo_json(MonteCarloSpread<double>{}, requirement_plan(),
-                       std::span<const ValveSample<double>>(samples),
-                       std::span<const MonteCarloRun>(runs), s, [](JsonWriter&) {});
+  const std::string json = monte_carlo_json(
+      MonteCarloSpread<double>{}, requirement_plan(), std::span<const ValveSample<double>>(samples),
+      std::span<const MonteCarloRun>(runs), s, [](JsonWriter&) {});
   CHECK(occurrences(json, "\"index\":") == 3);
   CHECK(occurrences(json, "\"pass_rate\":") == requirements.size());
   CHECK(occurrences(json, "\"sample\":{\"lag_time_constant_s\":") == 3);
@@ -287,15 +292,13 @@ TEST_CASE("runs do not depend on the worker count; the controller is the nominal
   const std::vector<ValveSample<double>> samples = draw_samples(MonteCarloSpread<double>{}, 3, 3);
   std::vector<std::size_t> progress;
   const MonteCarloStudy<double> study;  // the nominal valve, the nominal design
-  const auto one = run_monte_carlo(plan, study,
-                                   std::span<const ValveSample<double>>(samples), 1, 1,
+  const auto one = run_monte_carlo(plan, study, std::span<const ValveSample<double>>(samples), 1, 1,
                                    [&](std::size_t done, std::size_t total) {
                                      CHECK(total == 3);
                                      progress.push_back(done);
                                    });
-  const auto three = run_monte_carlo(plan, study,
-                                     std::span<const ValveSample<double>>(samples), 1, 3,
-                                     [](std::size_t, std::size_t) {});
+  const auto three = run_monte_carlo(plan, study, std::span<const ValveSample<double>>(samples), 1,
+                                     3, [](std::size_t, std::size_t) {});
   CHECK(progress == std::vector<std::size_t>{1, 2, 3});
   REQUIRE(one.size() == 3);
   REQUIRE(three.size() == 3);
@@ -316,10 +319,12 @@ TEST_CASE("runs do not depend on the worker count; the controller is the nominal
   // --design-per-sample: the sample's own valve designs the controller.
   MonteCarloStudy<double> own = study;
   own.design.reset();
-  const auto per_sample = run_monte_carlo(plan, own, std::span<const ValveSample<double>>(samples).first(1), 1, 1,
-                                          [](std::size_t, std::size_t) {});
+  const auto per_sample =
+      run_monte_carlo(plan, own, std::span<const ValveSample<double>>(samples).first(1), 1, 1,
+                      [](std::size_t, std::size_t) {});
   PositionController<double, 4> exact = make_digital_controller(valve);
-  const Metrics redesigned = analyse_run(run_closed_loop(exact, e), e.reference, valve.tick_s).metrics;
+  const Metrics redesigned =
+      analyse_run(run_closed_loop(exact, e), e.reference, valve.tick_s).metrics;
   CHECK(same_metrics(per_sample[0].rows.front().metrics, redesigned));
   CHECK_FALSE(same_metrics(redesigned, by_hand));
 }
@@ -330,12 +335,12 @@ TEST_CASE("a zero-width spread at the nominal valve reproduces the nominal exper
   const MonteCarloPlan plan = requirement_plan();
   MonteCarloStudy<double> study;
   study.spread.ranges.resize(6);
-  study.spread = study.spread.at({{nominal.hysteresis.lag_time_constant_s, nominal.hysteresis.dead_band_width_a,
-                                   nominal.sensor.gain_error, 1, 1, 20}});
+  study.spread = study.spread.at(
+      {{nominal.hysteresis.lag_time_constant_s, nominal.hysteresis.dead_band_width_a,
+        nominal.sensor.gain_error, 1, 1, 20}});
   const std::vector<ValveSample<double>> samples = draw_samples(study.spread, 5, 2);
   const std::vector<MonteCarloRun> runs =
-      run_monte_carlo(plan, study,
-                      std::span<const ValveSample<double>>(samples), 1, 2,
+      run_monte_carlo(plan, study, std::span<const ValveSample<double>>(samples), 1, 2,
                       [](std::size_t, std::size_t) {});
   REQUIRE(runs.size() == 2);
 
@@ -347,11 +352,13 @@ TEST_CASE("a zero-width spread at the nominal valve reproduces the nominal exper
         Reference<double>::from_stroke(spec.waveform, spec.stroke, spec.frequency_hz,
                                        nominal.spool.max_position_m),
         spec.duration_s, report_noise_seed(1, 20, spec.name)};
-    expected.push_back({ControllerKind::digital, 20, std::string(spec.name),
-                        analyse_run(run_experiment(ControllerKind::digital, e), e.reference,
-                                    nominal.tick_s)
-                            .metrics,
-                        {}});
+    expected.push_back(
+        {ControllerKind::digital,
+         20,
+         std::string(spec.name),
+         analyse_run(run_experiment(ControllerKind::digital, e), e.reference, nominal.tick_s)
+             .metrics,
+         {}});
   }
   for (const SweepSpec& sweep_spec : plan.sweeps) {
     Sweep<double> sweep;
@@ -359,7 +366,8 @@ TEST_CASE("a zero-width spread at the nominal valve reproduces the nominal exper
       const auto e = frequency_point_setup(
           nominal, sweep_spec.stroke, plan.sweep_frequencies_hz[k],
           report_noise_seed(1, 20, std::string(sweep_spec.name) + " " + std::to_string(k)));
-      sweep.points.push_back(measure_frequency_point(run_experiment(ControllerKind::digital, e), e));
+      sweep.points.push_back(
+          measure_frequency_point(run_experiment(ControllerKind::digital, e), e));
     }
     sweep.delay_s = find_metric(
         find_row(expected, ControllerKind::digital, 20, sweep_spec.delay_experiment)->metrics,
@@ -375,8 +383,8 @@ TEST_CASE("a zero-width spread at the nominal valve reproduces the nominal exper
       CHECK(same_metrics(run.rows[r].metrics, expected[r].metrics));
     }
     for (std::size_t k = 0; k < requirements.size(); ++k) {
-      const Verdict v = evaluate(
-          requirements[k], find_row(expected, ControllerKind::digital, 20, requirements[k].experiment));
+      const Verdict v = evaluate(requirements[k], find_row(expected, ControllerKind::digital, 20,
+                                                           requirements[k].experiment));
       CHECK(run.verdicts[k].met == v.met);
       CHECK(same_value(run.verdicts[k].value, v.value));
     }

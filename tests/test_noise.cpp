@@ -1,12 +1,13 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/plant/noise.hpp>
-#include <support/allocation_counter.hpp>
-
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <support/allocation_counter.hpp>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/plant/noise.hpp>
 
 // Bit-identical: what "reproducible" and "exactly" mean here (and no -Wfloat-equal).
 template <class S>
@@ -25,11 +26,15 @@ TEST_CASE("xoshiro256** seeded by splitmix64 matches the reference algorithm", "
   Xoshiro256StarStar rng(1);
   for (const std::uint64_t expected : golden) REQUIRE(rng.next() == expected);
   // constexpr: the same stream at compile time.
-  constexpr std::uint64_t first = [] { Xoshiro256StarStar r(1); return r.next(); }();
+  constexpr std::uint64_t first = [] {
+    Xoshiro256StarStar r(1);
+    return r.next();
+  }();
   STATIC_REQUIRE(first == golden[0]);
 }
 
-TEMPLATE_TEST_CASE("same seed, same sequence; another seed, another one", "[noise]", float, double) {
+TEMPLATE_TEST_CASE("same seed, same sequence; another seed, another one", "[noise]", float,
+                   double) {
   using S = TestType;
   Noise<S> a(42), b(42), c(43);
   bool differs = false;
@@ -48,7 +53,8 @@ TEMPLATE_TEST_CASE("same seed, same sequence; another seed, another one", "[nois
   REQUIRE(ehvalve::stream_seed(7, 1) != ehvalve::stream_seed(7, 2));
 }
 
-TEMPLATE_TEST_CASE("uniform draws fill [low, high) with the uniform moments", "[noise]", float, double) {
+TEMPLATE_TEST_CASE("uniform draws fill [low, high) with the uniform moments", "[noise]", float,
+                   double) {
   using S = TestType;
   Noise<S> noise(3);
   constexpr int n = 200000;
@@ -75,7 +81,8 @@ TEMPLATE_TEST_CASE("uniform draws fill [low, high) with the uniform moments", "[
   }
 }
 
-TEMPLATE_TEST_CASE("gaussian draws have mean 0, variance 1 and kurtosis 3", "[noise]", float, double) {
+TEMPLATE_TEST_CASE("gaussian draws have mean 0, variance 1 and kurtosis 3", "[noise]", float,
+                   double) {
   using S = TestType;
   Noise<S> noise(11);
   constexpr int n = 400000;
@@ -98,7 +105,8 @@ TEMPLATE_TEST_CASE("gaussian draws have mean 0, variance 1 and kurtosis 3", "[no
   REQUIRE(m4 == Approx(3).margin(5 * 1.6e-2));
 }
 
-TEMPLATE_TEST_CASE("gaussian draws follow the normal CDF, tails included", "[noise]", float, double) {
+TEMPLATE_TEST_CASE("gaussian draws follow the normal CDF, tails included", "[noise]", float,
+                   double) {
   using S = TestType;
   Noise<S> noise(17);
   constexpr int n = 1000000;
@@ -118,5 +126,6 @@ TEMPLATE_TEST_CASE("gaussian draws follow the normal CDF, tails included", "[noi
   // The same seed gives the same normals in float and in double (computed in double, rounded).
   Noise<float> single(99);
   Noise<double> twice(99);
-  for (int i = 0; i < 1000; ++i) REQUIRE(identical(single.gaussian(), static_cast<float>(twice.gaussian())));
+  for (int i = 0; i < 1000; ++i)
+    REQUIRE(identical(single.gaussian(), static_cast<float>(twice.gaussian())));
 }

@@ -1,9 +1,11 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/numeric.hpp>
-
 #include <limits>
 
-TEMPLATE_TEST_CASE("is_finite rejects NaN and infinities and nothing else", "[numeric]", float, double) {
+#include <catch2/catch.hpp>
+
+#include <ehvalve/numeric.hpp>
+
+TEMPLATE_TEST_CASE("is_finite rejects NaN and infinities and nothing else", "[numeric]", float,
+                   double) {
   using S = TestType;
   using L = std::numeric_limits<S>;
   STATIC_REQUIRE(ehvalve::is_finite(S(0)));
@@ -21,8 +23,8 @@ TEMPLATE_TEST_CASE("is_finite rejects NaN and infinities and nothing else", "[nu
   for (const S v : bad) REQUIRE_FALSE(ehvalve::is_finite(v));
 }
 
-TEMPLATE_TEST_CASE("clamp_or_low keeps a value within its limits and maps NaN to the low one", "[numeric]",
-                   float, double) {
+TEMPLATE_TEST_CASE("clamp_or_low keeps a value within its limits and maps NaN to the low one",
+                   "[numeric]", float, double) {
   using S = TestType;
   using L = std::numeric_limits<S>;
   REQUIRE(ehvalve::clamp_or_low(S(1.5), S(0), S(3)) == Approx(1.5));

@@ -1,9 +1,10 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/control/pidd2_law.hpp>
-
 #include <cmath>
 #include <limits>
 #include <string>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/control/pidd2_law.hpp>
 
 #include "support/allocation_counter.hpp"
 
@@ -29,7 +30,8 @@ Pidd2Params<S> linear_params() {
 }
 }  // namespace
 
-TEMPLATE_TEST_CASE("eq. 31 with the signs of SPEC §4.3, tick by tick", "[pidd2_law]", float, double) {
+TEMPLATE_TEST_CASE("eq. 31 with the signs of SPEC §4.3, tick by tick", "[pidd2_law]", float,
+                   double) {
   using S = TestType;
   const auto p = linear_params<S>();
   REQUIRE(p.validate().ok());
@@ -39,34 +41,39 @@ TEMPLATE_TEST_CASE("eq. 31 with the signs of SPEC §4.3, tick by tick", "[pidd2_
   for (int k = 0; k < 5; ++k) {
     // x_i holds the errors of the previous ticks (it is updated after the output).
     const S xi = S(k) * e;
-    const S expected = S(1.5) + S(282) * (S(0.8) * in.reference_m + S(20) * in.reference_rate_m_per_tick +
-                                          S(300) * in.reference_acceleration_m_per_tick2 +
-                                          S(1000) * in.reference_jerk_m_per_tick3 + S(0.02) * xi + S(3) * e -
-                                          S(40) * in.rate_m_per_tick - S(500) * in.acceleration_m_per_tick2);
+    const S expected =
+        S(1.5) + S(282) * (S(0.8) * in.reference_m + S(20) * in.reference_rate_m_per_tick +
+                           S(300) * in.reference_acceleration_m_per_tick2 +
+                           S(1000) * in.reference_jerk_m_per_tick3 + S(0.02) * xi + S(3) * e -
+                           S(40) * in.rate_m_per_tick - S(500) * in.acceleration_m_per_tick2);
     REQUIRE(law.step(in) == Approx(expected).epsilon(sizeof(S) == 4 ? 1e-5 : 1e-12));
     REQUIRE(law.integral_m() == Approx(S(k + 1) * e).epsilon(sizeof(S) == 4 ? 1e-5 : 1e-12));
   }
 }
 
-TEMPLATE_TEST_CASE("the integral does not wind up while the current is clamped", "[pidd2_law]", float, double) {
+TEMPLATE_TEST_CASE("the integral does not wind up while the current is clamped", "[pidd2_law]",
+                   float, double) {
   using S = TestType;
   const auto p = linear_params<S>();
   Pidd2Law<S> law(p);
   law.reset_bumpless({S(0), S(0), S(0), S(0), S(0), S(0), S(0)}, S(1.5));
   // A long demand far beyond I_max: 5 mm of error (5.4 A asked) for 1 s.
-  for (int k = 0; k < 10000; ++k) REQUIRE(law.step({S(5e-3), S(0), S(0), S(0), S(0), S(0), S(0)}) == Approx(3));
+  for (int k = 0; k < 10000; ++k)
+    REQUIRE(law.step({S(5e-3), S(0), S(0), S(0), S(0), S(0), S(0)}) == Approx(3));
   // Frozen from the first tick on: the integral is still zero.
   REQUIRE(std::abs(law.integral_m()) <= S(0));
   // Back on target, the current returns at once to its unclamped value (no overshoot from a
   // wound-up integral: a naive one would hold 50 m·tick and stay clamped for seconds).
   REQUIRE(law.step({S(0), S(0), S(0), S(0), S(0), S(0), S(0)}) == Approx(1.5));
   // The same on the low side.
-  for (int k = 0; k < 10000; ++k) REQUIRE(law.step({S(-5e-3), S(0), S(0), S(0), S(0), S(0), S(0)}) == Approx(0).margin(0));
+  for (int k = 0; k < 10000; ++k)
+    REQUIRE(law.step({S(-5e-3), S(0), S(0), S(0), S(0), S(0), S(0)}) == Approx(0).margin(0));
   REQUIRE(std::abs(law.integral_m()) <= S(0));
   REQUIRE(law.step({S(0), S(0), S(0), S(0), S(0), S(0), S(0)}) == Approx(1.5));
 }
 
-TEMPLATE_TEST_CASE("the clamp is never exceeded, also with NaN and infinite inputs", "[pidd2_law]", float, double) {
+TEMPLATE_TEST_CASE("the clamp is never exceeded, also with NaN and infinite inputs", "[pidd2_law]",
+                   float, double) {
   using S = TestType;
   auto p = linear_params<S>();
   p.dead_band.policy = ehvalve::DeadBandPolicy::play_inverse;
@@ -88,7 +95,8 @@ TEMPLATE_TEST_CASE("the clamp is never exceeded, also with NaN and infinite inpu
   REQUIRE(ehvalve::is_finite(law.integral_m()));
 }
 
-TEMPLATE_TEST_CASE("bumpless preset: the first output equals the current at enable", "[pidd2_law]", float, double) {
+TEMPLATE_TEST_CASE("bumpless preset: the first output equals the current at enable", "[pidd2_law]",
+                   float, double) {
   using S = TestType;
   for (const auto policy : {ehvalve::DeadBandPolicy::none, ehvalve::DeadBandPolicy::paper_literal,
                             ehvalve::DeadBandPolicy::play_inverse}) {
@@ -110,7 +118,8 @@ TEMPLATE_TEST_CASE("bumpless preset: the first output equals the current at enab
   law.reset_bumpless(in, S(1.83));
   REQUIRE(law.step(in) == Approx(1.83 - 0.15).epsilon(1e-5));
   REQUIRE(law.dither_a() == Approx(0).margin(0));
-  REQUIRE(law.step(in) - law.dither_a() == Approx(1.83 - 0.15).epsilon(5e-4));  // + one tick of integral
+  REQUIRE(law.step(in) - law.dither_a() ==
+          Approx(1.83 - 0.15).epsilon(5e-4));  // + one tick of integral
   REQUIRE(law.dither_a() == Approx(4 * 0.2625 / 20));
   p.dead_band.dither.amplitude_a = S(0.14);  // below w/2: the play would stick
   REQUIRE(std::string(p.validate().field) == "dither.amplitude_a");

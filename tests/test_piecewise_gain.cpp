@@ -1,14 +1,15 @@
-#include <catch2/catch.hpp>
-
 #include <string>
+#include <support/tolerance.hpp>
+
+#include <catch2/catch.hpp>
 
 #include <ehvalve/control/piecewise_gain.hpp>
 #include <ehvalve/plant/valve_params.hpp>
-#include <support/tolerance.hpp>
 
 using namespace ehvalve;
 
-TEMPLATE_TEST_CASE("K_p is odd and monotone with the set slopes", "[piecewise_gain]", float, double) {
+TEMPLATE_TEST_CASE("K_p is odd and monotone with the set slopes", "[piecewise_gain]", float,
+                   double) {
   using S = TestType;
   const PiecewiseGain<S> kp{};
   const auto& p = kp.params();
@@ -31,13 +32,14 @@ TEMPLATE_TEST_CASE("K_p is odd and monotone with the set slopes", "[piecewise_ga
   CHECK(kp(S(1)) == Approx(p.outer_slope + p.step_v()).epsilon(tol));
 }
 
-TEMPLATE_TEST_CASE("the knee supplies the dead band's half width", "[piecewise_gain]", float, double) {
+TEMPLATE_TEST_CASE("the knee supplies the dead band's half width", "[piecewise_gain]", float,
+                   double) {
   using S = TestType;
   const ValveParams<S> valve{};
   const S resistance = S(4);
   const S knee = dead_band_knee_v(S(40), S(4), resistance, valve.hysteresis.dead_band_width_a);
   CHECK(knee == Approx(S(1.2) / S(72)).epsilon(test::relative_tolerance<S>()));  // 16.7 mV
-  CHECK(knee == Approx(TwoSlopeGainParams<S>{}.knee_v).epsilon(2e-3));          // the rounded default
+  CHECK(knee == Approx(TwoSlopeGainParams<S>{}.knee_v).epsilon(2e-3));  // the rounded default
   const TwoSlopeGainParams<S> p{S(40), S(4), knee};
   CHECK(p.step_v() / resistance == Approx(valve.hysteresis.dead_band_width_a / S(2)).epsilon(1e-5));
 }

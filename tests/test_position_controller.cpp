@@ -1,14 +1,15 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/control/position_controller.hpp>
-#include <ehvalve/design/digital_response.hpp>
-#include <ehvalve/design/gain_design.hpp>
-#include <ehvalve/design/predictor_design.hpp>
-
 #include <cmath>
 #include <complex>
 #include <limits>
 #include <numbers>
 #include <random>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/control/position_controller.hpp>
+#include <ehvalve/design/digital_response.hpp>
+#include <ehvalve/design/gain_design.hpp>
+#include <ehvalve/design/predictor_design.hpp>
 
 #include "support/allocation_counter.hpp"
 
@@ -31,8 +32,9 @@ static_assert(frozen_design<float>().validate().ok());
 static_assert(frozen_design<double>().predictor_is_stable());
 }  // namespace
 
-TEMPLATE_TEST_CASE("validate() rejects an unstable predictor (Jury test agrees with the eigenvalues)",
-                   "[position_controller]", float, double) {
+TEMPLATE_TEST_CASE(
+    "validate() rejects an unstable predictor (Jury test agrees with the eigenvalues)",
+    "[position_controller]", float, double) {
   using S = TestType;
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> u(0.2, 2.5);  // factors on the paper's gains
@@ -45,9 +47,12 @@ TEMPLATE_TEST_CASE("validate() rejects an unstable predictor (Jury test agrees w
     p.predictor.l_d[0] = S(0.01 * (u(rng) - 1.35));
     p.predictor.m_d[0] *= S(u(rng));
     double radius = 0;
-    for (const auto& l : ehvalve::predictor_eigenvalues(ehvalve::PredictorGains<double, 4>{
-             double(p.predictor.beta), double(p.predictor.l_a), {double(p.predictor.l_d[0])},
-             double(p.predictor.m_a), {double(p.predictor.m_d[0])}}))
+    for (const auto& l : ehvalve::predictor_eigenvalues(
+             ehvalve::PredictorGains<double, 4>{double(p.predictor.beta),
+                                                double(p.predictor.l_a),
+                                                {double(p.predictor.l_d[0])},
+                                                double(p.predictor.m_a),
+                                                {double(p.predictor.m_d[0])}}))
       radius = std::max(radius, std::abs(l));
     if (std::abs(radius - 1) < 1e-3) continue;  // too close to call in float
     REQUIRE(p.predictor_is_stable() == (radius < 1));
@@ -57,7 +62,8 @@ TEMPLATE_TEST_CASE("validate() rejects an unstable predictor (Jury test agrees w
   REQUIRE(unstable > 20);
 }
 
-TEMPLATE_TEST_CASE("the controller's response to a measured sine matches its K(z)", "[position_controller]", float, double) {
+TEMPLATE_TEST_CASE("the controller's response to a measured sine matches its K(z)",
+                   "[position_controller]", float, double) {
   using S = TestType;
   auto p = frozen_design<S>();
   p.law.dead_band.policy = ehvalve::DeadBandPolicy::none;
@@ -73,14 +79,16 @@ TEMPLATE_TEST_CASE("the controller's response to a measured sine matches its K(z
       if (k >= settle) acc += (double(i) - 1.5) * std::polar(1.0, -phase);
     }
     const std::complex<double> measured = acc * 2.0 / double(n) * std::complex<double>(0, 1) / a_v;
-    const std::complex<double> expected = -ehvalve::digital_feedback_response(frozen_design<double>(), f);
+    const std::complex<double> expected =
+        -ehvalve::digital_feedback_response(frozen_design<double>(), f);
     // The integral's slow transient leaks into the fit: a relative tolerance, tight above 20 Hz.
     REQUIRE(std::abs(measured - expected) <= (sizeof(S) == 4 ? 2e-3 : 1e-3) * std::abs(expected));
   }
 }
 
-TEMPLATE_TEST_CASE("NaN and infinite measurements: I_ref stays in [0, I_max], the states stay finite",
-                   "[position_controller]", float, double) {
+TEMPLATE_TEST_CASE(
+    "NaN and infinite measurements: I_ref stays in [0, I_max], the states stay finite",
+    "[position_controller]", float, double) {
   using S = TestType;
   PositionController<S, 4> c(frozen_design<S>());
   c.reset_bumpless(S(0), S(5e-3), S(1.5));
@@ -99,7 +107,8 @@ TEMPLATE_TEST_CASE("NaN and infinite measurements: I_ref stays in [0, I_max], th
   REQUIRE(ehvalve::is_finite(c.law().integral_m()));
 }
 
-TEMPLATE_TEST_CASE("bumpless enable and zero heap around construction and ticks", "[position_controller]", float, double) {
+TEMPLATE_TEST_CASE("bumpless enable and zero heap around construction and ticks",
+                   "[position_controller]", float, double) {
   using S = TestType;
   const auto params = ehvalve::make_digital_controller_params(ehvalve::ValveParams<S>{});
   REQUIRE(params.validate().ok());

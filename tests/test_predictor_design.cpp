@@ -1,6 +1,3 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/design/predictor_design.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <complex>
@@ -9,6 +6,10 @@
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/design/predictor_design.hpp>
 
 #include "predictor_examples.hpp"
 #include "support/allocation_counter.hpp"
@@ -24,8 +25,7 @@ constexpr double tick_s = 100e-6;
 template <class S>
 std::vector<S> log_spaced(S low, S high, std::size_t n) {
   std::vector<S> out(n);
-  for (std::size_t i = 0; i < n; ++i)
-    out[i] = low * std::pow(high / low, S(i) / S(n - 1));
+  for (std::size_t i = 0; i < n; ++i) out[i] = low * std::pow(high / low, S(i) / S(n - 1));
   return out;
 }
 
@@ -57,15 +57,25 @@ std::vector<Golden> read_golden() {
       while (row >> token) v.push_back(std::stod(token));  // stod reads "nan"
       return v;
     };
-    if (key == "design") { out.emplace_back(); row >> out.back().name >> out.back().order; }
-    else if (key == "gamma") out.back().gamma = numbers();
-    else if (key == "free") out.back().free = numbers();
-    else if (key == "c") out.back().c = numbers();
-    else if (key == "gains") out.back().gains = numbers();
-    else if (key == "peak") out.back().peak = numbers();
-    else if (key == "bandwidth_3db") out.back().bandwidth = numbers();
-    else if (key == "attenuation_0.1") out.back().attenuation = numbers();
-    else if (key == "response") out.back().responses.push_back(numbers());
+    if (key == "design") {
+      out.emplace_back();
+      row >> out.back().name >> out.back().order;
+    } else if (key == "gamma")
+      out.back().gamma = numbers();
+    else if (key == "free")
+      out.back().free = numbers();
+    else if (key == "c")
+      out.back().c = numbers();
+    else if (key == "gains")
+      out.back().gains = numbers();
+    else if (key == "peak")
+      out.back().peak = numbers();
+    else if (key == "bandwidth_3db")
+      out.back().bandwidth = numbers();
+    else if (key == "attenuation_0.1")
+      out.back().attenuation = numbers();
+    else if (key == "response")
+      out.back().responses.push_back(numbers());
   }
   return out;
 }
@@ -91,11 +101,13 @@ template <class S, std::size_t N>
 void check_against_golden(const Golden& g) {
   INFO("design " << g.name);
   constexpr std::size_t n = N - 3;
-  const auto design = ehvalve::design_predictor<S, N>(to_array<S, N>(g.gamma), to_array<S, N, n>(g.free));
+  const auto design =
+      ehvalve::design_predictor<S, N>(to_array<S, N>(g.gamma), to_array<S, N, n>(g.free));
   REQUIRE(design.ok());
   const S tol = ehvalve::test::relative_tolerance<S>() * S(10);
   const S scale = S(g.c[N - 1]);  // gains of order β, so small ones are compared absolutely
-  for (std::size_t k = 0; k < N; ++k) REQUIRE(design.c[k] == Approx(g.c[k]).epsilon(tol).margin(tol * scale));
+  for (std::size_t k = 0; k < N; ++k)
+    REQUIRE(design.c[k] == Approx(g.c[k]).epsilon(tol).margin(tol * scale));
   const auto& p = design.gains;
   REQUIRE(p.beta == Approx(g.gains[0]).epsilon(tol));
   REQUIRE(p.l_a == Approx(g.gains[1]).epsilon(tol));
@@ -118,7 +130,8 @@ void check_against_golden(const Golden& g) {
     const auto peak = ehvalve::predictor_gain_peak(design.c, tick_s);
     REQUIRE(peak.gain == Approx(g.peak[0]).epsilon(1e-10));
     REQUIRE(peak.frequency_hz == Approx(g.peak[1]).epsilon(1e-5));  // a flat maximum
-    require_optional_near(ehvalve::predictor_bandwidth_3db_hz(design.c, tick_s), g.bandwidth[0], 1e-9);
+    require_optional_near(ehvalve::predictor_bandwidth_3db_hz(design.c, tick_s), g.bandwidth[0],
+                          1e-9);
     require_optional_near(ehvalve::predictor_attenuation_frequency_hz(design.c, tick_s, 0.1),
                           g.attenuation[0], 1e-9);
   }
@@ -130,13 +143,26 @@ void check_all_golden() {
   REQUIRE(golden.size() >= 10);
   for (const auto& g : golden) {
     switch (g.order) {
-      case 3: check_against_golden<S, 3>(g); break;
-      case 4: check_against_golden<S, 4>(g); break;
-      case 5: check_against_golden<S, 5>(g); break;
-      case 6: check_against_golden<S, 6>(g); break;
-      case 7: check_against_golden<S, 7>(g); break;
-      case 8: check_against_golden<S, 8>(g); break;
-      default: FAIL("unsupported order in the golden data");
+      case 3:
+        check_against_golden<S, 3>(g);
+        break;
+      case 4:
+        check_against_golden<S, 4>(g);
+        break;
+      case 5:
+        check_against_golden<S, 5>(g);
+        break;
+      case 6:
+        check_against_golden<S, 6>(g);
+        break;
+      case 7:
+        check_against_golden<S, 7>(g);
+        break;
+      case 8:
+        check_against_golden<S, 8>(g);
+        break;
+      default:
+        FAIL("unsupported order in the golden data");
     }
   }
 }
@@ -208,7 +234,8 @@ TEST_CASE("state-space response equals the coefficient form to 1e-12 at many fre
   const auto frequencies = log_spaced(0.1, 4999.9, 200);
   for_each_predictor_order([&]<std::size_t N>() {
     INFO("order " << N);
-    const auto d = ehvalve::design_predictor<double, N>(example_complementary_eigenvalues<double, N>());
+    const auto d =
+        ehvalve::design_predictor<double, N>(example_complementary_eigenvalues<double, N>());
     REQUIRE(d.ok());
     for (double f : frequencies) {
       const auto a = ehvalve::predictor_response(d.c, f, tick_s);
@@ -241,7 +268,8 @@ TEST_CASE("Theorem 1: the responses do not depend on the free gains in their int
         const auto d = ehvalve::design_predictor<double, N>(gamma, free);
         REQUIRE(d.ok());
         const auto c = ehvalve::predictor_coefficients(d.gains);
-        for (std::size_t k = 0; k < N; ++k) REQUIRE(c[k] == Approx(base.c[k]).epsilon(1e-12).margin(1e-15));
+        for (std::size_t k = 0; k < N; ++k)
+          REQUIRE(c[k] == Approx(base.c[k]).epsilon(1e-12).margin(1e-15));
         REQUIRE(d.gains.m_a <= 1e-14);  // the sign convention that defines the interval
         for (std::size_t k = 0; k < n; ++k) REQUIRE(d.gains.m_d[k] >= -1e-14);
         for (double f : frequencies) {
@@ -298,10 +326,12 @@ TEMPLATE_TEST_CASE("complementary eigenvalues outside (0, 1] are rejected and na
   REQUIRE(d.validation.status == ehvalve::Status::not_finite);
   REQUIRE(ehvalve::design_predictor(A{S(1), S(1), S(1), S(1)}).ok());  // dead beat is allowed
   // A compile-time design: the same numbers at compile time (an invalid γ would not compile).
-  constexpr auto frozen = ehvalve::compile_time_predictor_gains<S, 4>({S(0.5), S(0.3), S(0.1), S(0.05)});
+  constexpr auto frozen =
+      ehvalve::compile_time_predictor_gains<S, 4>({S(0.5), S(0.3), S(0.1), S(0.05)});
   STATIC_REQUIRE(frozen.beta > S(0.9499) && frozen.beta < S(0.9501));
-  STATIC_REQUIRE(ehvalve::design_predictor(A{S(0.4), S(-0.1), S(0.04), S(0.04)}).validation.status ==
-                 ehvalve::Status::unstable);
+  STATIC_REQUIRE(
+      ehvalve::design_predictor(A{S(0.4), S(-0.1), S(0.04), S(0.04)}).validation.status ==
+      ehvalve::Status::unstable);
 }
 
 TEST_CASE("the eigenvalues of the state matrix are 1 - gamma_k", "[design][eigen]") {
@@ -350,7 +380,8 @@ TEST_CASE("the discrete Bode integral equals ln K_inf for stable minimum-phase d
   check(std::array<double, 4>{1.0, 1.0, 1.0, 1.0});
   check(std::array<double, 4>{0.9, 0.5, 0.2, 0.01});
   check(std::array<double, 3>{0.7, 0.7, 0.02});
-  for_each_predictor_order([&]<std::size_t N>() { check(example_complementary_eigenvalues<double, N>()); });
+  for_each_predictor_order(
+      [&]<std::size_t N>() { check(example_complementary_eigenvalues<double, N>()); });
   // Dead beat at order 8 puts numerator zeros outside the circle: the integral exceeds ln K_inf.
   std::array<double, 8> dead_beat{};
   dead_beat.fill(1.0);
@@ -361,9 +392,12 @@ TEST_CASE("the discrete Bode integral equals ln K_inf for stable minimum-phase d
 
 TEST_CASE("requirements validate their fields", "[design][validation]") {
   REQUIRE(ehvalve::PredictorRequirements<double>{}.validate().ok());
-  REQUIRE(std::string(ehvalve::PredictorRequirements<double>{1.25, 1.5, 1.0}.validate().field) == "attenuation");
-  REQUIRE(std::string(ehvalve::PredictorRequirements<double>{0.9, 0.1, 1.0}.validate().field) == "peak_gain_max");
-  REQUIRE(std::string(ehvalve::PredictorRequirements<double>{1.25, 0.1, 0.0}.validate().field) == "bandwidth_ratio_max");
+  REQUIRE(std::string(ehvalve::PredictorRequirements<double>{1.25, 1.5, 1.0}.validate().field) ==
+          "attenuation");
+  REQUIRE(std::string(ehvalve::PredictorRequirements<double>{0.9, 0.1, 1.0}.validate().field) ==
+          "peak_gain_max");
+  REQUIRE(std::string(ehvalve::PredictorRequirements<double>{1.25, 0.1, 0.0}.validate().field) ==
+          "bandwidth_ratio_max");
 }
 
 TEST_CASE("design and responses allocate nothing", "[design][heap]") {

@@ -1,10 +1,10 @@
 // Reference signals (SPEC.md §1, §6): shapes, amplitude from the stroke, parsing, validation.
-#include <catch2/catch.hpp>
-
 #include <cmath>
 #include <limits>
 #include <numbers>
 #include <string_view>
+
+#include <catch2/catch.hpp>
 
 #include <ehvalve/plant/valve_params.hpp>
 #include <ehvalve/sim/reference.hpp>
@@ -23,7 +23,8 @@ TEMPLATE_TEST_CASE("p % stroke is an amplitude of p X_max around the hydraulic z
   CHECK(r.amplitude_m == Approx(0.625e-3).epsilon(ehvalve::test::relative_tolerance<S>()));
   // 100 % stroke spans 2 X_max peak to peak.
   const auto full = Reference<S>::from_stroke(Waveform::square, S(1), S(10), spool.max_position_m);
-  CHECK(full(S(0.01)) - full(S(0.06)) == Approx(2 * 1.25e-3).epsilon(ehvalve::test::relative_tolerance<S>()));
+  CHECK(full(S(0.01)) - full(S(0.06)) ==
+        Approx(2 * 1.25e-3).epsilon(ehvalve::test::relative_tolerance<S>()));
   CHECK(r.validate().ok());
 }
 
@@ -83,11 +84,15 @@ TEST_CASE("waveform names parse and round-trip; unknown names are rejected", "[r
 TEMPLATE_TEST_CASE("validate names the first bad field", "[reference]", float, double) {
   using S = TestType;
   const S inf = std::numeric_limits<S>::infinity();
-  CHECK(std::string_view(Reference<S>{Waveform::sine, S(-1e-3), S(10), S(0)}.validate().field) == "amplitude_m");
+  CHECK(std::string_view(Reference<S>{Waveform::sine, S(-1e-3), S(10), S(0)}.validate().field) ==
+        "amplitude_m");
   CHECK(Reference<S>{Waveform::sine, inf, S(10), S(0)}.validate().status == Status::not_finite);
-  CHECK(std::string_view(Reference<S>{Waveform::sine, S(1e-3), S(0), S(0)}.validate().field) == "frequency_hz");
-  CHECK(std::string_view(Reference<S>{Waveform::square, S(1e-3), S(-5), S(0)}.validate().field) == "frequency_hz");
+  CHECK(std::string_view(Reference<S>{Waveform::sine, S(1e-3), S(0), S(0)}.validate().field) ==
+        "frequency_hz");
+  CHECK(std::string_view(Reference<S>{Waveform::square, S(1e-3), S(-5), S(0)}.validate().field) ==
+        "frequency_hz");
   CHECK(Reference<S>{Waveform::step, S(1e-3), S(0), S(0)}.validate().ok());
-  CHECK(std::string_view(Reference<S>{Waveform::step, S(1e-3), S(0), S(-1)}.validate().field) == "start_s");
+  CHECK(std::string_view(Reference<S>{Waveform::step, S(1e-3), S(0), S(-1)}.validate().field) ==
+        "start_s");
   CHECK(Reference<S>{Waveform::triangle, S(1e-3), S(10), S(0.5)}.validate().ok());
 }

@@ -1,12 +1,13 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/control/reference_filter.hpp>
-#include <ehvalve/design/gain_design.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <complex>
 #include <numbers>
 #include <string>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/control/reference_filter.hpp>
+#include <ehvalve/design/gain_design.hpp>
 
 #include "support/allocation_counter.hpp"
 #include "support/tolerance.hpp"
@@ -14,8 +15,8 @@
 using ehvalve::ReferenceFilter;
 using ehvalve::ReferenceFilterParams;
 
-TEMPLATE_TEST_CASE("a sine through the reference filter matches its trapezoidal transfer function", "[reference_filter]",
-                   float, double) {
+TEMPLATE_TEST_CASE("a sine through the reference filter matches its trapezoidal transfer function",
+                   "[reference_filter]", float, double) {
   using S = TestType;
   ReferenceFilterParams<S> p;
   p.max_rate_m_per_s = S(0);  // linear
@@ -33,12 +34,14 @@ TEMPLATE_TEST_CASE("a sine through the reference filter matches its trapezoidal 
       if (k >= settle) acc += double(y) * std::polar(1.0, -2 * std::numbers::pi * f * t);
     }
     const std::complex<double> measured = acc * 2.0 / double(n) * std::complex<double>(0, 1);
-    const std::complex<double> expected = ehvalve::reference_filter_response(ReferenceFilterParams<double>{}, f);
+    const std::complex<double> expected =
+        ehvalve::reference_filter_response(ReferenceFilterParams<double>{}, f);
     REQUIRE(std::abs(measured - expected) < (sizeof(S) == 4 ? 2e-4 : 1e-6));
   }
 }
 
-TEMPLATE_TEST_CASE("reset(value) starts in steady state; DC gain is exactly one", "[reference_filter]", float, double) {
+TEMPLATE_TEST_CASE("reset(value) starts in steady state; DC gain is exactly one",
+                   "[reference_filter]", float, double) {
   using S = TestType;
   ReferenceFilter<S> filter(ReferenceFilterParams<S>{});
   filter.reset(S(0.3e-3));
@@ -53,8 +56,8 @@ TEMPLATE_TEST_CASE("reset(value) starts in steady state; DC gain is exactly one"
   REQUIRE(out.position_m == Approx(S(1e-3)).epsilon(1e-5));
 }
 
-TEMPLATE_TEST_CASE("the rate and acceleration outputs are the derivatives of the position output", "[reference_filter]",
-                   float, double) {
+TEMPLATE_TEST_CASE("the rate and acceleration outputs are the derivatives of the position output",
+                   "[reference_filter]", float, double) {
   using S = TestType;
   ReferenceFilterParams<S> p;
   ReferenceFilter<S> filter(p);
@@ -65,7 +68,8 @@ TEMPLATE_TEST_CASE("the rate and acceleration outputs are the derivatives of the
     const auto out = filter.step(static_cast<S>(a * std::sin(2 * std::numbers::pi * f * k * T)));
     if (k > 1000) {  // trapezoid: the mean of two rates is the position's difference quotient
       REQUIRE((double(out.position_m) - previous_position) / T ==
-              Approx(0.5 * (double(out.rate_m_per_s) + previous_rate)).margin(sizeof(S) == 4 ? 2e-4 : 1e-9));
+              Approx(0.5 * (double(out.rate_m_per_s) + previous_rate))
+                  .margin(sizeof(S) == 4 ? 2e-4 : 1e-9));
     }
     previous_position = double(out.position_m);
     previous_rate = double(out.rate_m_per_s);
@@ -74,7 +78,8 @@ TEMPLATE_TEST_CASE("the rate and acceleration outputs are the derivatives of the
   REQUIRE(p.delay_s() == Approx(2 * 0.8 / (2 * std::numbers::pi * 250) + 0.2e-3).epsilon(1e-5));
 }
 
-TEMPLATE_TEST_CASE("the slew limit turns a jump into a ramp of the set rate", "[reference_filter]", float, double) {
+TEMPLATE_TEST_CASE("the slew limit turns a jump into a ramp of the set rate", "[reference_filter]",
+                   float, double) {
   using S = TestType;
   ReferenceFilterParams<S> p;
   p.max_rate_m_per_s = S(0.5);
@@ -82,7 +87,8 @@ TEMPLATE_TEST_CASE("the slew limit turns a jump into a ramp of the set rate", "[
   filter.reset(S(0));
   S peak_rate = S(0);
   REQUIRE(ehvalve::test::allocations_during([&] {
-            for (int k = 0; k < 400; ++k) peak_rate = std::max(peak_rate, filter.step(S(2e-3)).rate_m_per_s);
+            for (int k = 0; k < 400; ++k)
+              peak_rate = std::max(peak_rate, filter.step(S(2e-3)).rate_m_per_s);
           }) == 0);
   // The filter's own ramp response overshoots the input's rate by 1.6 % at ζ = 0.8.
   REQUIRE(peak_rate <= S(0.5) * S(1.02));
@@ -91,7 +97,8 @@ TEMPLATE_TEST_CASE("the slew limit turns a jump into a ramp of the set rate", "[
   REQUIRE(p.validate().status == ehvalve::Status::out_of_range);
 }
 
-TEMPLATE_TEST_CASE("the input stage spreads a jump's jerk over ticks", "[reference_filter]", float, double) {
+TEMPLATE_TEST_CASE("the input stage spreads a jump's jerk over ticks", "[reference_filter]", float,
+                   double) {
   using S = TestType;
   // Without it r̈_x jumps by ω²·Δ in the tick a (slew-limited) jump arrives; with it by ω²·g·Δ,
   // g = T/(τ_in + T), at most: the jerk feedforward then asks g times the current.
@@ -101,7 +108,8 @@ TEMPLATE_TEST_CASE("the input stage spreads a jump's jerk over ticks", "[referen
     ReferenceFilter<S> filter(p);
     filter.reset(S(0));
     S peak = S(0);
-    for (int k = 0; k < 100; ++k) peak = std::max(peak, std::abs(filter.step(S(62.5e-6)).jerk_m_per_s3));
+    for (int k = 0; k < 100; ++k)
+      peak = std::max(peak, std::abs(filter.step(S(62.5e-6)).jerk_m_per_s3));
     return double(peak);
   };
   const ReferenceFilterParams<S> p;

@@ -1,10 +1,11 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/plant/spool.hpp>
-#include <support/allocation_counter.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <support/allocation_counter.hpp>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/plant/spool.hpp>
 
 // Bit-identical: what "reproducible" and "exactly" mean here (and no -Wfloat-equal).
 template <class S>
@@ -28,7 +29,8 @@ ValveParams<S> without_flow() {
 }
 }  // namespace
 
-TEMPLATE_TEST_CASE("spool oscillates at 50 Hz without friction and flow force", "[spool]", float, double) {
+TEMPLATE_TEST_CASE("spool oscillates at 50 Hz without friction and flow force", "[spool]", float,
+                   double) {
   using S = TestType;
   const auto p = without_flow<S>();
   auto spool = make_spool(p, false);
@@ -75,7 +77,8 @@ TEMPLATE_TEST_CASE("spool static gain is x/c = phi/K", "[spool]", float, double)
   }
 }
 
-TEMPLATE_TEST_CASE("spool stops are never crossed and the force balance releases them", "[spool]", float, double) {
+TEMPLATE_TEST_CASE("spool stops are never crossed and the force balance releases them", "[spool]",
+                   float, double) {
   using S = TestType;
   for (const S bar : {S(20), S(100)}) {
     const ValveParams<S> p = ValveParams<S>{}.at_pressure_bar(bar);
@@ -108,7 +111,8 @@ TEMPLATE_TEST_CASE("spool stops are never crossed and the force balance releases
   }
 }
 
-TEMPLATE_TEST_CASE("spool at rest stays put when the holding current is applied", "[spool]", float, double) {
+TEMPLATE_TEST_CASE("spool at rest stays put when the holding current is applied", "[spool]", float,
+                   double) {
   using S = TestType;
   const ValveParams<S> p{};
   auto spool = make_spool(p, true);

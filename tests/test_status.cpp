@@ -1,4 +1,5 @@
 #include <catch2/catch.hpp>
+
 #include <ehvalve/status.hpp>
 
 #include "support/allocation_counter.hpp"

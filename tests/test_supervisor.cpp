@@ -1,11 +1,12 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/control/controller_concepts.hpp>
-#include <ehvalve/control/supervisor.hpp>
-#include <ehvalve/design/gain_design.hpp>
-
 #include <limits>
 #include <random>
 #include <string>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/control/controller_concepts.hpp>
+#include <ehvalve/control/supervisor.hpp>
+#include <ehvalve/design/gain_design.hpp>
 
 #include "support/allocation_counter.hpp"
 
@@ -50,8 +51,9 @@ TEMPLATE_TEST_CASE("init -> disabled on the first valid reading; init -> fault o
   REQUIRE(b.fault() == Fault::sensor_at_rail);
 }
 
-TEMPLATE_TEST_CASE("disabled -> active is bumpless; active -> hold freezes the reference; hold -> active; disable",
-                   "[supervisor]", float, double) {
+TEMPLATE_TEST_CASE(
+    "disabled -> active is bumpless; active -> hold freezes the reference; hold -> active; disable",
+    "[supervisor]", float, double) {
   using S = TestType;
   SupervisorParams<S> sp;
   sp.fail_safe_current_a = S(0.4);
@@ -83,7 +85,8 @@ TEMPLATE_TEST_CASE("disabled -> active is bumpless; active -> hold freezes the r
   REQUIRE(s.step(S(0), volts(S(-2.5e-3))) == Approx(0.4));
 }
 
-TEMPLATE_TEST_CASE("disabled -> hold closes the loop on the measured position", "[supervisor]", float, double) {
+TEMPLATE_TEST_CASE("disabled -> hold closes the loop on the measured position", "[supervisor]",
+                   float, double) {
   using S = TestType;
   Supervisor<S> s(SupervisorParams<S>{}, design<S>());
   (void)s.step(S(0), volts(S(1e-4)));
@@ -91,11 +94,14 @@ TEMPLATE_TEST_CASE("disabled -> hold closes the loop on the measured position", 
   REQUIRE(s.state() == DeviceState::hold);
   Supervisor<S> twin = s;
   // Held at the measured 0.1 mm: the commanded reference does not matter.
-  for (int k = 0; k < 100; ++k) REQUIRE(identical(s.step(S(1e-3), volts(S(1e-4))), twin.step(S(-1e-3), volts(S(1e-4)))));
+  for (int k = 0; k < 100; ++k)
+    REQUIRE(identical(s.step(S(1e-3), volts(S(1e-4))), twin.step(S(-1e-3), volts(S(1e-4)))));
 }
 
-TEMPLATE_TEST_CASE("an invalid reading is coasted over for coast_ticks, then the fault latches at the fail-safe current",
-                   "[supervisor]", float, double) {
+TEMPLATE_TEST_CASE(
+    "an invalid reading is coasted over for coast_ticks, then the fault latches at the fail-safe "
+    "current",
+    "[supervisor]", float, double) {
   using S = TestType;
   const SupervisorParams<S> sp;
   Supervisor<S> s(sp, design<S>());
@@ -114,7 +120,8 @@ TEMPLATE_TEST_CASE("an invalid reading is coasted over for coast_ticks, then the
     REQUIRE(s.fault() == Fault::none);
   }
   SECTION("one tick more: fault, fail-safe current, latched until clear_fault()") {
-    for (unsigned k = 0; k < sp.coast_ticks; ++k) (void)s.step(S(0), std::numeric_limits<S>::infinity());
+    for (unsigned k = 0; k < sp.coast_ticks; ++k)
+      (void)s.step(S(0), std::numeric_limits<S>::infinity());
     REQUIRE(s.state() == DeviceState::active);
     REQUIRE(identical(s.step(S(0), not_a_number<S>), sp.fail_safe_current_a));
     REQUIRE(s.state() == DeviceState::fault);
@@ -131,7 +138,8 @@ TEMPLATE_TEST_CASE("an invalid reading is coasted over for coast_ticks, then the
   }
 }
 
-TEMPLATE_TEST_CASE("a stuck sensor and a lasting deviation latch their faults", "[supervisor]", float, double) {
+TEMPLATE_TEST_CASE("a stuck sensor and a lasting deviation latch their faults", "[supervisor]",
+                   float, double) {
   using S = TestType;
   SupervisorParams<S> sp;
   sp.monitor_innovation = false;  // the measurement and deviation monitors alone
@@ -140,7 +148,8 @@ TEMPLATE_TEST_CASE("a stuck sensor and a lasting deviation latch their faults", 
   SECTION("stuck: the reading frozen while the reference (and so the current) moves") {
     int ticks = 0;
     while (s.state() == DeviceState::active && ticks < 1000) {
-      (void)s.step(S(5e-4) * static_cast<S>(ticks % 2 == 0), volts(S(0)));  // a 0.5 mm square at 5 kHz
+      (void)s.step(S(5e-4) * static_cast<S>(ticks % 2 == 0),
+                   volts(S(0)));  // a 0.5 mm square at 5 kHz
       ++ticks;
     }
     REQUIRE(s.fault() == Fault::sensor_stuck);
@@ -153,7 +162,8 @@ TEMPLATE_TEST_CASE("a stuck sensor and a lasting deviation latch their faults", 
       ++ticks;
     }
     // 150-152 µm against a 100 µm following window: the mean square (m_k = d²(1 - 0.995^k))
-    // trips first, at k = ceil(ln(1 - (100/d)²)/ln(0.995)) = 114..118 ticks, before the 300-tick count.
+    // trips first, at k = ceil(ln(1 - (100/d)²)/ln(0.995)) = 114..118 ticks, before the 300-tick
+    // count.
     REQUIRE(s.fault() == Fault::spool_not_following);
     REQUIRE(ticks >= 5 + 114);
     REQUIRE(ticks <= 5 + 118);
@@ -206,7 +216,9 @@ struct CountingController {
     filtered_ = r;
     predicted_ = measured_position_m(v);
   }
-  [[nodiscard]] constexpr S measured_position_m(S v) const noexcept { return v; }  // K_s = 1, b_0 = 0
+  [[nodiscard]] constexpr S measured_position_m(S v) const noexcept {
+    return v;
+  }  // K_s = 1, b_0 = 0
   [[nodiscard]] constexpr S predicted_position_m() const noexcept { return predicted_; }
   [[nodiscard]] constexpr S filtered_reference_m() const noexcept { return filtered_; }
   [[nodiscard]] constexpr S max_current_a() const noexcept { return max_; }
@@ -221,10 +233,13 @@ struct CountingController {
 static_assert(ehvalve::PredictiveControl<ehvalve::PositionController<float, 4>, float>);
 static_assert(ehvalve::PredictiveControl<ehvalve::PositionController<double, 6>, double>);
 static_assert(ehvalve::PredictiveControl<CountingController<float>, float>);
-static_assert(!ehvalve::PredictiveControl<ehvalve::Pidd2Law<float>, float>);  // no input stage, no model
+static_assert(
+    !ehvalve::PredictiveControl<ehvalve::Pidd2Law<float>, float>);  // no input stage, no model
 
-TEMPLATE_TEST_CASE("over any controller of the concept: an invalid reading is coasted over by coast(), never a NaN",
-                   "[supervisor]", float, double) {
+TEMPLATE_TEST_CASE(
+    "over any controller of the concept: an invalid reading is coasted over by coast(), never a "
+    "NaN",
+    "[supervisor]", float, double) {
   using S = TestType;
   using C = CountingController<S>;
   SupervisorParams<S> sp;
@@ -233,7 +248,8 @@ TEMPLATE_TEST_CASE("over any controller of the concept: an invalid reading is co
   REQUIRE(s.validation().ok());
   s.reset_bumpless(S(0), S(0), S(1));
   REQUIRE(identical(s.step(S(0), S(1e-4)), S(1)));
-  for (unsigned k = 0; k < sp.coast_ticks; ++k) REQUIRE(identical(s.step(S(0), not_a_number<S>), S(1.25)));
+  for (unsigned k = 0; k < sp.coast_ticks; ++k)
+    REQUIRE(identical(s.step(S(0), not_a_number<S>), S(1.25)));
   REQUIRE(s.controller().coasts == static_cast<int>(sp.coast_ticks));
   REQUIRE(s.controller().steps == 1);
   REQUIRE(!s.controller().saw_nan);
@@ -241,8 +257,10 @@ TEMPLATE_TEST_CASE("over any controller of the concept: an invalid reading is co
   REQUIRE(s.fault() == Fault::sensor_not_finite);
 }
 
-TEMPLATE_TEST_CASE("a reading that freezes is distrusted within freeze_ticks, coasted over, and trusted again after it moves",
-                   "[supervisor]", float, double) {
+TEMPLATE_TEST_CASE(
+    "a reading that freezes is distrusted within freeze_ticks, coasted over, and trusted again "
+    "after it moves",
+    "[supervisor]", float, double) {
   using S = TestType;
   SupervisorParams<S> sp;
   Supervisor<S> s(sp, design<S>());
@@ -264,7 +282,8 @@ TEMPLATE_TEST_CASE("a reading that freezes is distrusted within freeze_ticks, co
     }
     REQUIRE(s.fault() == Fault::none);
   }
-  SECTION("a lasting freeze: sensor_frozen after distrust_ticks coasted ticks, the fail-safe current") {
+  SECTION(
+      "a lasting freeze: sensor_frozen after distrust_ticks coasted ticks, the fail-safe current") {
     int ticks = 0;
     while (s.state() == DeviceState::active && ticks < 1000) {
       (void)s.step(S(0), frozen);
@@ -293,8 +312,9 @@ TEMPLATE_TEST_CASE("a reading that freezes is distrusted within freeze_ticks, co
   }
 }
 
-TEMPLATE_TEST_CASE("a reference outside the stroke is clamped and reported; a NaN one holds the last", "[supervisor]",
-                   float, double) {
+TEMPLATE_TEST_CASE(
+    "a reference outside the stroke is clamped and reported; a NaN one holds the last",
+    "[supervisor]", float, double) {
   using S = TestType;
   const SupervisorParams<S> sp;
   Supervisor<S> s(sp, design<S>());
@@ -304,14 +324,15 @@ TEMPLATE_TEST_CASE("a reference outside the stroke is clamped and reported; a Na
   REQUIRE(identical(s.step(S(5e-3), volts(S(0))), at_stop.step(sp.max_position_m, volts(S(0)))));
   REQUIRE(s.reference_status() == ehvalve::ReferenceStatus::clamped);
   REQUIRE(at_stop.reference_status() == ehvalve::ReferenceStatus::ok);
-  REQUIRE(identical(s.step(not_a_number<S>, volts(S(0))), at_stop.step(sp.max_position_m, volts(S(0)))));
+  REQUIRE(identical(s.step(not_a_number<S>, volts(S(0))),
+                    at_stop.step(sp.max_position_m, volts(S(0)))));
   REQUIRE(s.reference_status() == ehvalve::ReferenceStatus::not_finite);
   (void)s.step(S(-1), volts(S(0)));
   REQUIRE(s.reference_status() == ehvalve::ReferenceStatus::clamped);
 }
 
-TEMPLATE_TEST_CASE("invalid parameters: validate() names the field and the device stays in fault", "[supervisor]",
-                   float, double) {
+TEMPLATE_TEST_CASE("invalid parameters: validate() names the field and the device stays in fault",
+                   "[supervisor]", float, double) {
   using S = TestType;
   using P = SupervisorParams<S>;
   auto field = [](auto edit) {
@@ -319,11 +340,13 @@ TEMPLATE_TEST_CASE("invalid parameters: validate() names the field and the devic
     edit(p);
     return std::string(Supervisor<S>::validate(p, design<S>()).field);
   };
-  REQUIRE(field([](P& p) { p.fail_safe_current_a = S(4); }) == "fail_safe_current_a");  // above I_max
+  REQUIRE(field([](P& p) { p.fail_safe_current_a = S(4); }) ==
+          "fail_safe_current_a");  // above I_max
   REQUIRE(field([](P& p) { p.fail_safe_current_a = S(-1); }) == "fail_safe_current_a");
   REQUIRE(field([](P& p) { p.max_position_m = p.min_position_m; }) == "min_position_m");
   REQUIRE(field([](P& p) { p.deviation.tick_s = S(1e-3); }) == "deviation.tick_s");
-  REQUIRE(field([](P& p) { p.measurement.stuck_current_a = not_a_number<S>; }) == "stuck_current_a");
+  REQUIRE(field([](P& p) { p.measurement.stuck_current_a = not_a_number<S>; }) ==
+          "stuck_current_a");
   REQUIRE(field([](P& p) { p.coast_ticks = 1000000; }) == "coast_ticks");
   REQUIRE(field([](P& p) { p.resume_ticks = 0; }) == "resume_ticks");
   REQUIRE(field([](P& p) { p.innovation.window_ticks = 0; }) == "window_ticks");
@@ -344,15 +367,21 @@ TEMPLATE_TEST_CASE("invalid parameters: validate() names the field and the devic
   REQUIRE(identical(s.output_a(), S(0)));
 }
 
-TEMPLATE_TEST_CASE("random inputs with NaN and inf, random commands: I_ref in [0, I_max], zero heap",
-                   "[supervisor]", float, double) {
+TEMPLATE_TEST_CASE(
+    "random inputs with NaN and inf, random commands: I_ref in [0, I_max], zero heap",
+    "[supervisor]", float, double) {
   using S = TestType;
   const auto& params = design<S>();
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(-1, 1);
   std::uniform_int_distribution<int> pick(0, 99);
-  const S specials[] = {not_a_number<S>, std::numeric_limits<S>::infinity(), -std::numeric_limits<S>::infinity(),
-                        std::numeric_limits<S>::max(), -std::numeric_limits<S>::max(), S(10), S(-10)};
+  const S specials[] = {not_a_number<S>,
+                        std::numeric_limits<S>::infinity(),
+                        -std::numeric_limits<S>::infinity(),
+                        std::numeric_limits<S>::max(),
+                        -std::numeric_limits<S>::max(),
+                        S(10),
+                        S(-10)};
   int states[5] = {};
   const std::size_t allocations = ehvalve::test::allocations_during([&] {
     Supervisor<S> s(SupervisorParams<S>{}, params);
@@ -364,7 +393,8 @@ TEMPLATE_TEST_CASE("random inputs with NaN and inf, random commands: I_ref in [0
       if (c == 3) (void)s.clear_fault();
       states[static_cast<int>(s.state())] += 1;  // init only lasts from clear_fault() to the tick
       const S r = pick(rng) < 3 ? specials[pick(rng) % 7] : static_cast<S>(3e-3 * u(rng));
-      const S v = pick(rng) < 3 ? specials[pick(rng) % 7] : static_cast<S>(2 + 6 * u(rng));  // inside the range
+      const S v = pick(rng) < 3 ? specials[pick(rng) % 7]
+                                : static_cast<S>(2 + 6 * u(rng));  // inside the range
       const S i = s.step(r, v);
       REQUIRE(i >= S(0));
       REQUIRE(i <= params.law.max_current_a);

@@ -1,18 +1,20 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/control/triangle_dither.hpp>
-#include <ehvalve/plant/play_operator.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <string>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/control/triangle_dither.hpp>
+#include <ehvalve/plant/play_operator.hpp>
 
 #include "support/allocation_counter.hpp"
 
 using ehvalve::TriangleDither;
 using ehvalve::TriangleDitherParams;
 
-TEMPLATE_TEST_CASE("the dither is an exact triangle: 0, +a, 0, -a at the quarters, zero mean, periodic",
-                   "[triangle_dither]", float, double) {
+TEMPLATE_TEST_CASE(
+    "the dither is an exact triangle: 0, +a, 0, -a at the quarters, zero mean, periodic",
+    "[triangle_dither]", float, double) {
   using S = TestType;
   const TriangleDitherParams<S> p{20, S(0.26)};
   REQUIRE(p.validate().ok());
@@ -35,7 +37,8 @@ TEMPLATE_TEST_CASE("the dither is an exact triangle: 0, +a, 0, -a at the quarter
   REQUIRE(sum == Approx(0).margin(1e-6));
   REQUIRE(steepest == Approx(4 * 0.26 / 20));  // |dI/dt| = 4·a·f_d, never more
   for (int period = 1; period < 50; ++period)
-    for (int k = 0; k < 20; ++k) REQUIRE(d.step() == Approx(first[k]).epsilon(0).margin(0));  // bit for bit
+    for (int k = 0; k < 20; ++k)
+      REQUIRE(d.step() == Approx(first[k]).epsilon(0).margin(0));  // bit for bit
   d.step();
   d.reset();
   REQUIRE(d.phase() == 0U);
@@ -44,15 +47,20 @@ TEMPLATE_TEST_CASE("the dither is an exact triangle: 0, +a, 0, -a at the quarter
 
 TEMPLATE_TEST_CASE("bad dither settings are named", "[triangle_dither]", float, double) {
   using S = TestType;
-  REQUIRE(std::string(TriangleDitherParams<S>{18, S(0.2)}.validate().field) == "dither.period_ticks");
-  REQUIRE(std::string(TriangleDitherParams<S>{0, S(0.2)}.validate().field) == "dither.period_ticks");
-  REQUIRE(std::string(TriangleDitherParams<S>{20, S(-0.1)}.validate().field) == "dither.amplitude_a");
-  REQUIRE(std::string(TriangleDitherParams<S>{20, S(NAN)}.validate().field) == "dither.amplitude_a");
+  REQUIRE(std::string(TriangleDitherParams<S>{18, S(0.2)}.validate().field) ==
+          "dither.period_ticks");
+  REQUIRE(std::string(TriangleDitherParams<S>{0, S(0.2)}.validate().field) ==
+          "dither.period_ticks");
+  REQUIRE(std::string(TriangleDitherParams<S>{20, S(-0.1)}.validate().field) ==
+          "dither.amplitude_a");
+  REQUIRE(std::string(TriangleDitherParams<S>{20, S(NAN)}.validate().field) ==
+          "dither.amplitude_a");
   REQUIRE(TriangleDitherParams<S>{4000, S(0)}.validate().ok());
 }
 
-TEMPLATE_TEST_CASE("a dither above w/2 keeps the play's output at the centre, below it the play sticks",
-                   "[triangle_dither]", float, double) {
+TEMPLATE_TEST_CASE(
+    "a dither above w/2 keeps the play's output at the centre, below it the play sticks",
+    "[triangle_dither]", float, double) {
   using S = TestType;
   const S w = S(0.3);
   for (const S a : {S(0.2625), S(0.1)}) {

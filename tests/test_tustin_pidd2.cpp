@@ -1,16 +1,15 @@
-#include <catch2/catch.hpp>
-
 #include <cmath>
 #include <complex>
 #include <numbers>
 #include <string>
+#include <support/allocation_counter.hpp>
+#include <support/tolerance.hpp>
 
 #include <Eigen/Dense>
+#include <catch2/catch.hpp>
 
 #include <ehvalve/control/tustin_pidd2.hpp>
 #include <ehvalve/design/analog_design.hpp>
-#include <support/allocation_counter.hpp>
-#include <support/tolerance.hpp>
 
 using namespace ehvalve;
 
@@ -37,20 +36,23 @@ std::complex<double> measured_feedback(const TustinPidd2Params<S>& p, double f, 
 }
 }  // namespace
 
-TEMPLATE_TEST_CASE("the Tustin controller's sinusoidal response is its K(z)", "[tustin_pidd2]", float, double) {
+TEMPLATE_TEST_CASE("the Tustin controller's sinusoidal response is its K(z)", "[tustin_pidd2]",
+                   float, double) {
   using S = TestType;
   TustinPidd2Params<S> p{};
   REQUIRE(p.validate().ok());
   const double a = 1e-3;  // inside the knee: K_p at its inner slope
   const double tol = sizeof(S) == 8 ? 1e-8 : 2e-3;
   for (double f : {10.0, 145.0, 1000.0}) {
-    const std::complex<double> expected(tustin_feedback_response(p, static_cast<S>(f), p.analog.proportional.inner_slope));
+    const std::complex<double> expected(
+        tustin_feedback_response(p, static_cast<S>(f), p.analog.proportional.inner_slope));
     const std::complex<double> got = measured_feedback(p, f, a);
     CHECK(std::abs(got - expected) <= tol * std::abs(expected));
   }
 }
 
-TEMPLATE_TEST_CASE("reset_bumpless makes the first output the given current", "[tustin_pidd2]", float, double) {
+TEMPLATE_TEST_CASE("reset_bumpless makes the first output the given current", "[tustin_pidd2]",
+                   float, double) {
   using S = TestType;
   TustinPidd2<S> c{};
   const S r = S(0.3e-3), v = S(1.2);
@@ -58,7 +60,8 @@ TEMPLATE_TEST_CASE("reset_bumpless makes the first output the given current", "[
   CHECK(c.step(r, v) == Approx(S(1.7)).epsilon(test::relative_tolerance<S>() * S(10)));
 }
 
-TEMPLATE_TEST_CASE("the integral does not wind up while the current is clamped", "[tustin_pidd2]", float, double) {
+TEMPLATE_TEST_CASE("the integral does not wind up while the current is clamped", "[tustin_pidd2]",
+                   float, double) {
   using S = TestType;
   TustinPidd2<S> c{};
   const auto& p = c.params();
@@ -84,7 +87,8 @@ TEMPLATE_TEST_CASE("the integral does not wind up while the current is clamped",
   CHECK(std::abs(i - p.bias_current_a) < S(1));
 }
 
-TEMPLATE_TEST_CASE("the Tustin controller's current never leaves [0, I_max]", "[tustin_pidd2]", float, double) {
+TEMPLATE_TEST_CASE("the Tustin controller's current never leaves [0, I_max]", "[tustin_pidd2]",
+                   float, double) {
   using S = TestType;
   TustinPidd2<S> c{};
   const auto& p = c.params();

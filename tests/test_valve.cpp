@@ -1,14 +1,15 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/plant/valve.hpp>
-#include <support/allocation_counter.hpp>
-
 #include <algorithm>
+#include <cmath>
 #include <complex>
+#include <cstring>
 #include <limits>
 #include <numbers>
-#include <cmath>
 #include <string>
-#include <cstring>
+#include <support/allocation_counter.hpp>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/plant/valve.hpp>
 
 // Bit-identical: what "reproducible" and "exactly" mean here (and no -Wfloat-equal).
 template <class S>
@@ -20,18 +21,20 @@ using ehvalve::PlantOptions;
 using ehvalve::ValveParams;
 using ehvalve::ValvePlant;
 
-TEMPLATE_TEST_CASE("the default plant models everything and starts powered off on the rest stop", "[valve]",
-                   float, double) {
+TEMPLATE_TEST_CASE("the default plant models everything and starts powered off on the rest stop",
+                   "[valve]", float, double) {
   using S = TestType;
   constexpr PlantOptions all{};
-  STATIC_REQUIRE(all.friction && all.flow_force && all.current_jitter && all.sensor_noise && all.sensor_ripple);
+  STATIC_REQUIRE(all.friction && all.flow_force && all.current_jitter && all.sensor_noise &&
+                 all.sensor_ripple);
   const ValveParams<S> p{};
   ValvePlant<S> plant(p);
   REQUIRE(plant.validation().ok());
   REQUIRE(identical(plant.position_m(), p.spool.min_position_m));
   REQUIRE(plant.coil_current_a() == Approx(S(0)));
   REQUIRE(plant.lagged_current_a() == Approx(S(0)));
-  REQUIRE(static_cast<double>(plant.sensor_voltage_v()) == Approx(3300 * 1.005 * -2.5e-3 + 5e-3).epsilon(1e-6));
+  REQUIRE(static_cast<double>(plant.sensor_voltage_v()) ==
+          Approx(3300 * 1.005 * -2.5e-3 + 5e-3).epsilon(1e-6));
   REQUIRE(plant.params().substeps == 20);
   // Zero reference for 10 ms: the spring keeps it on the stop; the sensor shows noise only.
   for (int n = 0; n < 2000; ++n) plant.substep(S(0));
@@ -39,7 +42,8 @@ TEMPLATE_TEST_CASE("the default plant models everything and starts powered off o
   REQUIRE(plant.coil_current_a() <= p.current.jitter_a);
 }
 
-TEMPLATE_TEST_CASE("reset_at then the equilibrium current holds the position", "[valve]", float, double) {
+TEMPLATE_TEST_CASE("reset_at then the equilibrium current holds the position", "[valve]", float,
+                   double) {
   using S = TestType;
   for (const S bar : {S(20), S(100)}) {
     const ValveParams<S> p = ValveParams<S>{}.at_pressure_bar(bar);
@@ -66,7 +70,8 @@ TEMPLATE_TEST_CASE("reset_at then the equilibrium current holds the position", "
   }
 }
 
-TEMPLATE_TEST_CASE("the plant's jitter is drawn once per tick and bounded", "[valve]", float, double) {
+TEMPLATE_TEST_CASE("the plant's jitter is drawn once per tick and bounded", "[valve]", float,
+                   double) {
   using S = TestType;
   ValveParams<S> p{};
   p.inner_loop = ehvalve::InnerLoop::ideal;  // eq. 1's jitter belongs to the ideal loop
@@ -111,7 +116,8 @@ TEMPLATE_TEST_CASE("the plant is reproducible from its seed", "[valve]", float, 
   REQUIRE(differs);
 }
 
-TEMPLATE_TEST_CASE("the plant never crosses its stops and allocates nothing", "[valve]", float, double) {
+TEMPLATE_TEST_CASE("the plant never crosses its stops and allocates nothing", "[valve]", float,
+                   double) {
   using S = TestType;
   const ValveParams<S> p{};
   S lowest = S(1), highest = S(-1);
@@ -129,8 +135,8 @@ TEMPLATE_TEST_CASE("the plant never crosses its stops and allocates nothing", "[
   REQUIRE(identical(lowest, p.spool.min_position_m));   // ... and goes no further
 }
 
-TEMPLATE_TEST_CASE("the plant reports a current delay that does not fit its delay line", "[valve]", float,
-                   double) {
+TEMPLATE_TEST_CASE("the plant reports a current delay that does not fit its delay line", "[valve]",
+                   float, double) {
   using S = TestType;
   ValveParams<S> p{};
   p.inner_loop = ehvalve::InnerLoop::ideal;  // the delay line is the ideal loop's
@@ -142,7 +148,8 @@ TEMPLATE_TEST_CASE("the plant reports a current delay that does not fit its dela
   REQUIRE(std::string(ValvePlant<S>(p).validation().field) == "spool.mass_kg");
 }
 
-TEMPLATE_TEST_CASE("halving the plant step barely changes an open-loop response", "[valve]", double) {
+TEMPLATE_TEST_CASE("halving the plant step barely changes an open-loop response", "[valve]",
+                   double) {
   using S = TestType;
   // Friction, flow force and the current jitter on (the jitter is per tick: the same draws at
   // either step); the sensor noise and ripple off, since their realisation depends on the step.
@@ -169,8 +176,10 @@ TEMPLATE_TEST_CASE("halving the plant step barely changes an open-loop response"
   REQUIRE(worst_v < S(1e-3) * S(3300) * peak_m);
 }
 
-TEMPLATE_TEST_CASE("a pressure step at run time moves the spool to the new force balance; friction changes keep the state",
-                   "[valve]", float, double) {
+TEMPLATE_TEST_CASE(
+    "a pressure step at run time moves the spool to the new force balance; friction changes keep "
+    "the state",
+    "[valve]", float, double) {
   using S = TestType;
   PlantOptions o = PlantOptions::noiseless();
   o.friction = false;  // the exact balance, not a friction band around it
@@ -235,8 +244,9 @@ ValveParams<S> regulated_params() {
 }
 }  // namespace
 
-TEMPLATE_TEST_CASE("the inner loop defaults to the regulated coil; the regulated coil's fields are validated", "[valve]",
-                   float, double) {
+TEMPLATE_TEST_CASE(
+    "the inner loop defaults to the regulated coil; the regulated coil's fields are validated",
+    "[valve]", float, double) {
   using S = TestType;
   STATIC_REQUIRE(ValveParams<S>{}.inner_loop == ehvalve::InnerLoop::regulated_coil);
   REQUIRE(ValveParams<S>{}.validate().ok());
@@ -266,7 +276,8 @@ TEMPLATE_TEST_CASE("the inner loop defaults to the regulated coil; the regulated
   REQUIRE(field(p) == "coil.pwm_frequency_hz");
 }
 
-TEMPLATE_TEST_CASE("reset_at with the regulated coil is a true static equilibrium", "[valve]", float, double) {
+TEMPLATE_TEST_CASE("reset_at with the regulated coil is a true static equilibrium", "[valve]",
+                   float, double) {
   using S = TestType;
   for (const S temperature : {S(20), S(80)})
     for (const S offset : {S(0), S(5e-3)}) {
@@ -279,10 +290,13 @@ TEMPLATE_TEST_CASE("reset_at with the regulated coil is a true static equilibriu
         plant.reset_at(x);
         const S coil_a = plant.coil_current_a();
         const S reference = plant.equilibrium_current_a();
-        REQUIRE(static_cast<double>(reference - coil_a) == Approx(static_cast<double>(offset)).margin(1e-6));
-        REQUIRE(static_cast<double>(coil_a - plant.lagged_current_a()) == Approx(0.15).epsilon(1e-5));
+        REQUIRE(static_cast<double>(reference - coil_a) ==
+                Approx(static_cast<double>(offset)).margin(1e-6));
+        REQUIRE(static_cast<double>(coil_a - plant.lagged_current_a()) ==
+                Approx(0.15).epsilon(1e-5));
         const double r = 3.5 * (1 + 0.0039 * (static_cast<double>(temperature) - 20));
-        REQUIRE(static_cast<double>(plant.coil_voltage_v()) == Approx(r * static_cast<double>(coil_a)).epsilon(1e-5));
+        REQUIRE(static_cast<double>(plant.coil_voltage_v()) ==
+                Approx(r * static_cast<double>(coil_a)).epsilon(1e-5));
         S worst_m = S(0), worst_a = S(0);
         bool saturated = false;
         for (int n = 0; n < 20 * 2000; ++n) {  // 0.2 s
@@ -298,15 +312,18 @@ TEMPLATE_TEST_CASE("reset_at with the regulated coil is a true static equilibriu
     }
 }
 
-TEMPLATE_TEST_CASE("with the regulated coil the dead band and lag still sit between the coil current and the force", "[valve]",
-                   float, double) {
+TEMPLATE_TEST_CASE(
+    "with the regulated coil the dead band and lag still sit between the coil current and the "
+    "force",
+    "[valve]", float, double) {
   using S = TestType;
   const ValveParams<S> p = regulated_params<S>();
   ValvePlant<S> plant(p, PlantOptions::noiseless());
   plant.reset_at(S(0));
   // The same eq. 6 chain fed with the plant's own coil current reproduces its lagged current.
   ehvalve::PlayOperator<S> play(p.hysteresis.dead_band_width_a, plant.lagged_current_a());
-  ehvalve::FirstOrderLag<S> lag(p.hysteresis.lag_time_constant_s, p.step_s(), plant.lagged_current_a());
+  ehvalve::FirstOrderLag<S> lag(p.hysteresis.lag_time_constant_s, p.step_s(),
+                                plant.lagged_current_a());
   bool same = true;
   S lowest = S(10), highest = S(0);
   for (int n = 0; n < 20 * 400; ++n) {  // a 25 Hz square of ±0.4 A about the hold
@@ -322,15 +339,16 @@ TEMPLATE_TEST_CASE("with the regulated coil the dead band and lag still sit betw
   REQUIRE(lowest < S(1.3));
 }
 
-TEMPLATE_TEST_CASE("the regulated coil's voltage is bounded by the supply and flags its saturation", "[valve]", float,
-                   double) {
+TEMPLATE_TEST_CASE("the regulated coil's voltage is bounded by the supply and flags its saturation",
+                   "[valve]", float, double) {
   using S = TestType;
   const ValveParams<S> p = regulated_params<S>();
   ValvePlant<S> plant(p, PlantOptions{}, 4);  // every noise on, the sense noise too
   plant.reset_at(S(0));
   const S hold = plant.equilibrium_current_a();
   int saturated = 0;
-  S highest_v = S(-100), lowest_v = S(100), rising = S(0), falling = S(0), previous = plant.coil_current_a();
+  S highest_v = S(-100), lowest_v = S(100), rising = S(0), falling = S(0),
+    previous = plant.coil_current_a();
   bool never_negative = true, within_bridge = true;
   const std::size_t allocations = ehvalve::test::allocations_during([&] {
     for (int n = 0; n < 20 * 1000; ++n) {  // 1.5 A jumps every 25 ms: the bridge must saturate
@@ -343,7 +361,9 @@ TEMPLATE_TEST_CASE("the regulated coil's voltage is bounded by the supply and fl
       rising = std::max(rising, slope);
       falling = std::max(falling, -slope);
       // |dI/dt| <= (U_s + R·I + φ·|ẋ|)/L: what the bridge can do against the coil.
-      const S bound = (S(24) + S(3.5) * previous + S(35) * (std::abs(v) + std::abs(plant.velocity_m_per_s()))) / S(20e-3);
+      const S bound =
+          (S(24) + S(3.5) * previous + S(35) * (std::abs(v) + std::abs(plant.velocity_m_per_s()))) /
+          S(20e-3);
       within_bridge = within_bridge && std::abs(slope) <= bound * S(1.01);
       previous = plant.coil_current_a();
       never_negative = never_negative && plant.coil_current_a() >= S(0);
@@ -353,15 +373,23 @@ TEMPLATE_TEST_CASE("the regulated coil's voltage is bounded by the supply and fl
   REQUIRE(never_negative);
   REQUIRE(identical(highest_v, S(24)));
   REQUIRE(identical(lowest_v, S(-24)));
-  REQUIRE(saturated > 20 * 3 * 10);  // at least 1 ms at each of the 4 edges ...
+  REQUIRE(saturated > 20 * 3 * 10);    // at least 1 ms at each of the 4 edges ...
   REQUIRE(saturated < 20 * 1000 / 4);  // ... but not most of the time
-  WARN("max dI/dt at 24 V: rising " << rising << " A/s, falling " << falling << " A/s (ideal loop: unbounded)");
+  WARN("max dI/dt at 24 V: rising " << rising << " A/s, falling " << falling
+                                    << " A/s (ideal loop: unbounded)");
   // (±U_s - R·I - φ·ẋ)/L: the rise is slowed by R·I, the fast decay sped up by it, and the spool's
   // motion adds its back-EMF either way.
   REQUIRE(within_bridge);
   REQUIRE(rising > S(0.8) * (S(24) - S(3.5) * S(2.65)) / S(20e-3));
   // The same plant with the sense noise off differs; with it on it reproduces from its seed.
-  ValvePlant<S> twin(p, PlantOptions{}, 4), quiet(p, [] { PlantOptions o{}; o.current_sense_noise = false; return o; }(), 4);
+  ValvePlant<S> twin(p, PlantOptions{}, 4), quiet(
+                                                p,
+                                                [] {
+                                                  PlantOptions o{};
+                                                  o.current_sense_noise = false;
+                                                  return o;
+                                                }(),
+                                                4);
   twin.reset_at(S(0));
   quiet.reset_at(S(0));
   bool same = true, differs = false;
@@ -383,7 +411,8 @@ TEMPLATE_TEST_CASE("the regulated coil's voltage is bounded by the supply and fl
   REQUIRE(std::abs(quiet.coil_current_a() - hold) < S(1e-5));
 }
 
-TEMPLATE_TEST_CASE("the regulated plant's small-signal I/I_ref matches the inner-loop model", "[valve]", float, double) {
+TEMPLATE_TEST_CASE("the regulated plant's small-signal I/I_ref matches the inner-loop model",
+                   "[valve]", float, double) {
   using S = TestType;
   const ValveParams<S> p = regulated_params<S>();
   const auto model = ehvalve::inner_loop_model(p.regulator);
@@ -393,24 +422,28 @@ TEMPLATE_TEST_CASE("the regulated plant's small-signal I/I_ref matches the inner
     plant.reset_at(S(0));
     const double bias = static_cast<double>(plant.equilibrium_current_a()), amplitude = 0.02;
     const double w = 2 * std::numbers::pi * f, h = static_cast<double>(p.step_s());
-    const int settle = static_cast<int>(0.02 / h), span = static_cast<int>(std::lround(std::ceil(0.02 * f) / f / h));
+    const int settle = static_cast<int>(0.02 / h),
+              span = static_cast<int>(std::lround(std::ceil(0.02 * f) / f / h));
     std::complex<double> in{}, out{};
     S reference = S(bias);
     for (int n = 0; n < settle + span; ++n) {
-      if (n % 20 == 0) reference = static_cast<S>(bias + amplitude * std::sin(w * n * h));  // held per tick
+      if (n % 20 == 0)
+        reference = static_cast<S>(bias + amplitude * std::sin(w * n * h));  // held per tick
       plant.substep(reference);
       if (n < settle) continue;
       in += (static_cast<double>(reference) - bias) * std::polar(1.0, -w * (n + 0.5) * h);
-      out += (static_cast<double>(plant.coil_current_a()) - bias) * std::polar(1.0, -w * (n + 1) * h);
+      out +=
+          (static_cast<double>(plant.coil_current_a()) - bias) * std::polar(1.0, -w * (n + 1) * h);
     }
     const std::complex<double> measured = out / in;
-    const std::complex<double> predicted = std::polar(1.0, -w * static_cast<double>(model.delay_s)) /
-                                           std::complex<double>(1.0, w * static_cast<double>(model.time_constant_s));
+    const std::complex<double> predicted =
+        std::polar(1.0, -w * static_cast<double>(model.delay_s)) /
+        std::complex<double>(1.0, w * static_cast<double>(model.time_constant_s));
     const double gain_db = std::abs(20 * std::log10(std::abs(measured / predicted)));
     const double phase_deg = std::abs(std::arg(measured / predicted)) * 180 / std::numbers::pi;
     WARN(f << " Hz: |I/I_ref| " << 20 * std::log10(std::abs(measured)) << " dB, phase "
-           << std::arg(measured) * 180 / std::numbers::pi << " deg; off the model by " << gain_db << " dB, " << phase_deg
-           << " deg");
+           << std::arg(measured) * 180 / std::numbers::pi << " deg; off the model by " << gain_db
+           << " dB, " << phase_deg << " deg");
     worst_gain_db = std::max(worst_gain_db, gain_db);
     worst_phase_deg = std::max(worst_phase_deg, phase_deg);
   }
@@ -418,12 +451,14 @@ TEMPLATE_TEST_CASE("the regulated plant's small-signal I/I_ref matches the inner
   REQUIRE(worst_phase_deg < 1.5);
 }
 
-TEMPLATE_TEST_CASE("halving the plant step barely changes the regulated plant's response", "[valve]", double) {
+TEMPLATE_TEST_CASE("halving the plant step barely changes the regulated plant's response",
+                   "[valve]", double) {
   using S = TestType;
   ValveParams<S> coarse_params = regulated_params<S>(), fine_params = regulated_params<S>();
   fine_params.substeps = 40;
   REQUIRE(fine_params.validate().ok());
-  ValvePlant<S> coarse(coarse_params, PlantOptions::noiseless()), fine(fine_params, PlantOptions::noiseless());
+  ValvePlant<S> coarse(coarse_params, PlantOptions::noiseless()),
+      fine(fine_params, PlantOptions::noiseless());
   coarse.reset_at(S(0));
   fine.reset_at(S(0));
   const S hold = coarse.equilibrium_current_a();
@@ -438,7 +473,8 @@ TEMPLATE_TEST_CASE("halving the plant step barely changes the regulated plant's 
     worst_a = std::max(worst_a, std::abs(coarse.coil_current_a() - fine.coil_current_a()));
     peak_m = std::max(peak_m, std::abs(coarse.position_m()));
   }
-  WARN("halving the step: position " << worst_m / peak_m << " of its peak, current " << worst_a * 1e3 << " mA");
+  WARN("halving the step: position " << worst_m / peak_m << " of its peak, current "
+                                     << worst_a * 1e3 << " mA");
   REQUIRE(peak_m > S(0.1e-3));
   REQUIRE(peak_m < S(1.2e-3));
   REQUIRE(worst_m < S(1e-3) * peak_m);
@@ -453,7 +489,8 @@ TEMPLATE_TEST_CASE("a hot coil at run time keeps the regulated current", "[valve
   plant.set_coil_temperature_c(S(80));  // R +23 %: the embedded model's d̂ takes up R error·I
   REQUIRE(identical(plant.coil_current_a(), before));
   for (int n = 0; n < 20 * 500; ++n) plant.substep(hold);
-  REQUIRE(static_cast<double>(plant.coil_current_a()) == Approx(static_cast<double>(hold)).margin(1e-5));
+  REQUIRE(static_cast<double>(plant.coil_current_a()) ==
+          Approx(static_cast<double>(hold)).margin(1e-5));
   REQUIRE(static_cast<double>(plant.coil_voltage_v()) ==
           Approx(3.5 * (1 + 0.0039 * 60) * static_cast<double>(hold)).epsilon(1e-4));
 }

@@ -1,11 +1,13 @@
 // The valve's field table (sim/valve_fields.hpp) and the tools' valve files built on it
 // (examples/valve_file.hpp): every field once, reached by its key path, named as validate() names
 // it; files round-trip, fill from the nominal valve and reject bad keys, types and values.
-#include <catch2/catch.hpp>
 #include <cmath>
-#include <ehvalve/sim/valve_fields.hpp>
 #include <set>
 #include <string>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/sim/valve_fields.hpp>
 
 #include "../examples/valve_file.hpp"
 
@@ -68,7 +70,8 @@ TEST_CASE("a valve file round-trips, fills from the nominal valve and names what
 
   ValveParams<double> partial;
   std::vector<std::string> given;
-  REQUIRE(cli::parse_valve_json(R"({"friction": {"coulomb_n": 0.7}})", "t", partial, error, &given));
+  REQUIRE(
+      cli::parse_valve_json(R"({"friction": {"coulomb_n": 0.7}})", "t", partial, error, &given));
   CHECK(partial.friction.coulomb_n == Approx(0.7));
   CHECK(partial.friction.stiction_n == Approx(ValveParams<double>{}.friction.stiction_n));
   CHECK(given == std::vector<std::string>{"friction.coulomb_n"});

@@ -1,8 +1,9 @@
-#include <catch2/catch.hpp>
-#include <ehvalve/plant/valve_params.hpp>
-
 #include <limits>
 #include <string>
+
+#include <catch2/catch.hpp>
+
+#include <ehvalve/plant/valve_params.hpp>
 
 TEMPLATE_TEST_CASE("the nominal valve is valid and has the derived values of SPEC §8", "[params]",
                    float, double) {

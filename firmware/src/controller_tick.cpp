@@ -8,7 +8,9 @@ namespace {
 constinit Controller controller{Controller::Params{}};
 }  // namespace
 
-void controller_configure(const Controller::Params& params) noexcept { controller = Controller(params); }
+void controller_configure(const Controller::Params& params) noexcept {
+  controller = Controller(params);
+}
 
 void controller_reset(float reference_m, float measurement_v, float current_a) noexcept {
   controller.reset_bumpless(reference_m, measurement_v, current_a);
@@ -28,7 +30,8 @@ namespace {
 constinit ehvalve::InnovationMonitor<float> innovation{ehvalve::InnovationMonitorParams<float>{}};
 }  // namespace
 
-[[gnu::noinline, gnu::used]] ehvalve::InnovationStatus innovation_tick(float measured_m, float predicted_m) noexcept;
+[[gnu::noinline, gnu::used]] ehvalve::InnovationStatus innovation_tick(float measured_m,
+                                                                       float predicted_m) noexcept;
 ehvalve::InnovationStatus innovation_tick(float measured_m, float predicted_m) noexcept {
   return innovation.update(measured_m, predicted_m);
 }

@@ -10,7 +10,9 @@ void regulator_configure(const ehvalve::CurrentRegulatorParams<float>& params) n
   regulator = Regulator(params);
 }
 
-void regulator_reset(float current_a, float voltage_v) noexcept { regulator.reset(current_a, voltage_v); }
+void regulator_reset(float current_a, float voltage_v) noexcept {
+  regulator.reset(current_a, voltage_v);
+}
 
 float regulator_tick(float reference_a, float measured_a, float velocity_m_per_s) noexcept {
   return regulator.step(reference_a, measured_a, velocity_m_per_s);

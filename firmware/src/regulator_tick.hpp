@@ -18,7 +18,8 @@ void regulator_reset(float current_a, float voltage_v) noexcept;
 
 // One PWM period: reference and sensed current (A), velocity estimate (m/s) to the bridge voltage
 // of the next period (V). Never inlined, so the tick has two markers for the instruction count.
-[[gnu::noinline]] float regulator_tick(float reference_a, float measured_a, float velocity_m_per_s) noexcept;
+[[gnu::noinline]] float regulator_tick(float reference_a, float measured_a,
+                                       float velocity_m_per_s) noexcept;
 
 // Whether the last tick's output was clamped to the supply.
 bool regulator_saturated() noexcept;

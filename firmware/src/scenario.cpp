@@ -57,11 +57,14 @@ class Report {
     window_coil_a_ += s.i_a;
     if (++count_ % print_every == 0) {
       const float n = static_cast<float>(print_every);
-      write_(line_.text("tick=").integer(static_cast<std::int32_t>(count_ - 1))
-                 .field("reference_nm", s.r_m, nm).field("position_nm", s.x_m, nm)
+      write_(line_.text("tick=")
+                 .integer(static_cast<std::int32_t>(count_ - 1))
+                 .field("reference_nm", s.r_m, nm)
+                 .field("position_nm", s.x_m, nm)
                  .field("measured_nm", s.y_m, nm)
                  .field("window_mean_current_reference_ua", window_reference_a_ / n, ua)
-                 .field("window_mean_coil_current_ua", window_coil_a_ / n, ua).finish());
+                 .field("window_mean_coil_current_ua", window_coil_a_ / n, ua)
+                 .finish());
       window_reference_a_ = 0.0f;
       window_coil_a_ = 0.0f;
     }
@@ -69,10 +72,12 @@ class Report {
 
   void summary() noexcept {
     const auto n = static_cast<float>(count_);
-    write_(line_.text("summary ticks=").integer(static_cast<std::int32_t>(count_))
+    write_(line_.text("summary ticks=")
+               .integer(static_cast<std::int32_t>(count_))
                .field("rms_error_nm", std::sqrt(sum_square_error_ / n), nm)
                .field("mean_position_nm", sum_position_ / n, nm)
-               .field("mean_current_reference_ua", sum_current_ / n, ua).finish());
+               .field("mean_current_reference_ua", sum_current_ / n, ua)
+               .finish());
   }
 
  private:
@@ -112,9 +117,12 @@ int run_scenario(Write write) noexcept {
   const auto reference = ehvalve::Reference<float>::from_stroke(
       ehvalve::Waveform::square, stroke, frequency_hz, valve.spool.max_position_m);
 
-  write(line.text("scenario: EMC position controller, valve plant at 20 bar, 50 % square at 30 Hz, inner loop ")
-            .text(regulated ? "regulated coil" : "ideal").text(", seed=")
-            .integer(static_cast<std::int32_t>(seed)).finish());
+  write(line.text("scenario: EMC position controller, valve plant at 20 bar, 50 % square at 30 Hz, "
+                  "inner loop ")
+            .text(regulated ? "regulated coil" : "ideal")
+            .text(", seed=")
+            .integer(static_cast<std::int32_t>(seed))
+            .finish());
   MeasuredController controller;
   ehvalve::ClosedLoop<float, Plant, MeasuredController> loop(plant, controller, reference);
   Report report(write);

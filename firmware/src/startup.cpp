@@ -54,8 +54,9 @@ struct VectorTable {
 };
 
 [[gnu::section(".vectors"), gnu::used]] const VectorTable vector_table{
-    __stack_top,   Reset_Handler, Fault_Handler, Fault_Handler, Fault_Handler, Fault_Handler,
-    Fault_Handler, {},            Fault_Handler, Fault_Handler, nullptr,       Fault_Handler,
+    __stack_top,   Reset_Handler, Fault_Handler, Fault_Handler,
+    Fault_Handler, Fault_Handler, Fault_Handler, {},
+    Fault_Handler, Fault_Handler, nullptr,       Fault_Handler,
     Fault_Handler,
 };
 }  // namespace

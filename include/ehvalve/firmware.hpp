@@ -2,9 +2,6 @@
 // no virtual dispatch; see README "Firmware").
 #pragma once
 
-#include <ehvalve/numeric.hpp>
-#include <ehvalve/status.hpp>
-
 #include <ehvalve/control/controller_concepts.hpp>
 #include <ehvalve/control/current_regulator.hpp>
 #include <ehvalve/control/dead_band_compensation.hpp>
@@ -21,3 +18,5 @@
 #include <ehvalve/control/triangle_dither.hpp>
 #include <ehvalve/control/tustin_pidd2.hpp>
 #include <ehvalve/control/two_slope_gain.hpp>
+#include <ehvalve/numeric.hpp>
+#include <ehvalve/status.hpp>

@@ -31,11 +31,16 @@ struct Validation {
 
 [[nodiscard]] constexpr const char* to_string(Status status) noexcept {
   switch (status) {
-    case Status::ok: return "ok";
-    case Status::out_of_range: return "out of range";
-    case Status::not_finite: return "not finite";
-    case Status::unstable: return "unstable";
-    case Status::not_supported: return "not supported";
+    case Status::ok:
+      return "ok";
+    case Status::out_of_range:
+      return "out of range";
+    case Status::not_finite:
+      return "not finite";
+    case Status::unstable:
+      return "unstable";
+    case Status::not_supported:
+      return "not supported";
   }
   return "unknown";
 }

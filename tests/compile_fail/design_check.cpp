@@ -4,11 +4,11 @@
 // passes the gains' own check 0 < β < 2, but the eigenvalue λ = 1 - γ = 1.2 lies outside the unit
 // circle, so only the stability test of validate() rejects it). compile_fail.cmake matches each
 // failure's diagnostic, so a case that fails for another reason does not pass.
-#include <ehvalve/control/position_controller.hpp>
-#include <ehvalve/design/predictor_design.hpp>
-
 #include <array>
 #include <string_view>
+
+#include <ehvalve/control/position_controller.hpp>
+#include <ehvalve/design/predictor_design.hpp>
 
 #ifndef EHVALVE_DESIGN
 #error "define EHVALVE_DESIGN to 0, 1 or 2"
@@ -24,7 +24,8 @@ constexpr ehvalve::PositionControllerParams<double, 4> design() {
 #if EHVALVE_DESIGN == 0
   p.predictor = ehvalve::compile_time_predictor_gains(gamma_valid);
 #elif EHVALVE_DESIGN == 1
-  p.predictor = ehvalve::compile_time_predictor_gains(gamma_out_of_range);  // not a constant expression
+  p.predictor =
+      ehvalve::compile_time_predictor_gains(gamma_out_of_range);  // not a constant expression
 #else
   p.predictor = ehvalve::predictor_gains(ehvalve::predictor_coefficients(gamma_unstable), {0.0});
 #endif

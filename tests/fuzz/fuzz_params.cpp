@@ -67,14 +67,16 @@ DigitalGainTarget<S> gain_target(FuzzedDataProvider& in) {
   t.real_pole_ratio = around(in, t.real_pole_ratio);
   t.integral_pole_ratio = around(in, t.integral_pole_ratio);
   t.fold_delays = in.ConsumeBool();
-  t.feedforward = in.ConsumeBool() ? ReferenceFeedforward::integral_zero : ReferenceFeedforward::model_inverse;
+  t.feedforward =
+      in.ConsumeBool() ? ReferenceFeedforward::integral_zero : ReferenceFeedforward::model_inverse;
   return t;
 }
 
 template <class S>
 bool gains_finite(const DigitalGains<S>& g) {
-  for (S v : {g.length_to_current_a_per_m, g.feedforward, g.reference_rate, g.reference_acceleration,
-              g.reference_jerk, g.error_delay_s, g.proportional_slope, g.integral, g.rate, g.acceleration})
+  for (S v : {g.length_to_current_a_per_m, g.feedforward, g.reference_rate,
+              g.reference_acceleration, g.reference_jerk, g.error_delay_s, g.proportional_slope,
+              g.integral, g.rate, g.acceleration})
     if (!finite(v)) return false;
   return true;
 }
@@ -103,7 +105,8 @@ void fuzz_valve_design(FuzzedDataProvider& in) {
   // The exact sampled valve of any accepted valve: a verdict, or finite matrices.
   const auto sampled = sample(linearise(valve, FlowRegion::inside_lap));
   fuzz::check_verdict(sampled.status);
-  if (sampled.status) check(sampled.A.allFinite() && sampled.B.allFinite() && sampled.C.allFinite());
+  if (sampled.status)
+    check(sampled.A.allFinite() && sampled.B.allFinite() && sampled.C.allFinite());
   const auto target = gain_target<S>(in);
   fuzz::check_verdict(target.validate());
   const auto inside = linearise(valve, FlowRegion::inside_lap);
@@ -111,8 +114,9 @@ void fuzz_valve_design(FuzzedDataProvider& in) {
   fuzz::check_verdict(g.validation);
   check(!g.validation.ok() || gains_finite(g));  // no silent NaN or infinite gain
   if (!g.validation) return;
-  const auto p = digital_controller_params(valve, g, static_cast<DeadBandPolicy>(in.ConsumeIntegralInRange<int>(0, 2)),
-                                           in.ConsumeBool());
+  const auto p = digital_controller_params(
+      valve, g, static_cast<DeadBandPolicy>(in.ConsumeIntegralInRange<int>(0, 2)),
+      in.ConsumeBool());
   const Validation controller = p.validate();
   fuzz::check_verdict(controller);
   if (!controller) return;
@@ -128,7 +132,8 @@ void fuzz_valve_design(FuzzedDataProvider& in) {
       for (const auto& z : poles.values) check(finite(z.real()) && finite(z.imag()));
     if (in.ConsumeIntegral<std::uint8_t>() == 0xA5) {
       const auto c = check_digital_loop(v, p);
-      check(!std::isnan(c.spectral_radius) && !std::isnan(c.gain_margin_db) && !std::isnan(c.phase_margin_deg));
+      check(!std::isnan(c.spectral_radius) && !std::isnan(c.gain_margin_db) &&
+            !std::isnan(c.phase_margin_deg));
     }
   }
 }
@@ -197,7 +202,8 @@ void fuzz_controller_params(FuzzedDataProvider& in) {
   law.friction.current_a = around(in, law.friction.current_a);
   law.friction.velocity_scale_m_per_s = around(in, law.friction.velocity_scale_m_per_s);
   law.friction.lead_s = around(in, law.friction.lead_s);
-  law.flow_force.current_per_position_a_per_m = around(in, law.flow_force.current_per_position_a_per_m);
+  law.flow_force.current_per_position_a_per_m =
+      around(in, law.flow_force.current_per_position_a_per_m);
   law.flow_force.lap_m = around(in, law.flow_force.lap_m);
   law.flow_force.max_opening_m = around(in, law.flow_force.max_opening_m);
   const Validation verdict = p.validate();
@@ -269,7 +275,8 @@ void fuzz_tustin_params(FuzzedDataProvider& in) {
   if (!verdict) return;
   TustinPidd2<S> c(p);
   for (int k = 0; k < ticks && in.remaining_bytes() > 0; ++k) {
-    const S out = c.step(fuzz::in_range(in, S(-2.5e-3), S(1.25e-3)), fuzz::in_range(in, S(-10), S(10)));
+    const S out =
+        c.step(fuzz::in_range(in, S(-2.5e-3), S(1.25e-3)), fuzz::in_range(in, S(-10), S(10)));
     check(finite(out) && out >= S(0) && out <= a.max_current_a);
   }
 }
@@ -277,13 +284,27 @@ void fuzz_tustin_params(FuzzedDataProvider& in) {
 template <class S>
 void fuzz_one(FuzzedDataProvider& in) {
   switch (in.ConsumeIntegralInRange<int>(0, 6)) {
-    case 0: fuzz_valve_design<S>(in); break;
-    case 1: fuzz_predictor<S, 3>(in); break;
-    case 2: fuzz_predictor<S, 4>(in); break;
-    case 3: fuzz_predictor<S, 8>(in); break;
-    case 4: fuzz_controller_params<S>(in); break;
-    case 5: fuzz_monitor_params<S>(in); break;
-    default: fuzz_tustin_params<S>(in); break;
+    case 0:
+      fuzz_valve_design<S>(in);
+      break;
+    case 1:
+      fuzz_predictor<S, 3>(in);
+      break;
+    case 2:
+      fuzz_predictor<S, 4>(in);
+      break;
+    case 3:
+      fuzz_predictor<S, 8>(in);
+      break;
+    case 4:
+      fuzz_controller_params<S>(in);
+      break;
+    case 5:
+      fuzz_monitor_params<S>(in);
+      break;
+    default:
+      fuzz_tustin_params<S>(in);
+      break;
   }
 }
 
@@ -291,7 +312,9 @@ void fuzz_one(FuzzedDataProvider& in) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   FuzzedDataProvider in(data, size);
-  if (in.ConsumeBool()) fuzz_one<float>(in);
-  else fuzz_one<double>(in);
+  if (in.ConsumeBool())
+    fuzz_one<float>(in);
+  else
+    fuzz_one<double>(in);
   return 0;
 }

@@ -32,9 +32,12 @@ S measurement(FuzzedDataProvider& in, S previous) {
   const SpoolParams<S> spool;
   const auto& input = nominal<S>().input;
   switch (in.ConsumeIntegralInRange<int>(0, 7)) {
-    case 0: return fuzz::any_bits<S>(in);
-    case 1: return fuzz::special<S>(in);
-    case 2: return previous;
+    case 0:
+      return fuzz::any_bits<S>(in);
+    case 1:
+      return fuzz::special<S>(in);
+    case 2:
+      return previous;
     default: {
       const S margin = S(0.2) * (spool.max_position_m - spool.min_position_m);
       const S x = fuzz::in_range(in, spool.min_position_m - margin, spool.max_position_m + margin);
@@ -47,9 +50,12 @@ template <class S>
 S reference(FuzzedDataProvider& in) {
   const SpoolParams<S> spool;
   switch (in.ConsumeIntegralInRange<int>(0, 3)) {
-    case 0: return fuzz::any_bits<S>(in);
-    case 1: return fuzz::special<S>(in);
-    default: return fuzz::in_range(in, S(2) * spool.min_position_m, S(2) * spool.max_position_m);
+    case 0:
+      return fuzz::any_bits<S>(in);
+    case 1:
+      return fuzz::special<S>(in);
+    default:
+      return fuzz::in_range(in, S(2) * spool.min_position_m, S(2) * spool.max_position_m);
   }
 }
 
@@ -127,7 +133,8 @@ PositionControllerParams<S, 4> controller_params(FuzzedDataProvider& in) {
   law.dead_band.smoothing_time_constant_s = fuzz::around(in, S(1e-4));
   law.friction.current_a = fuzz::around(in, law.friction.current_a);
   law.friction.lead_s = fuzz::around(in, law.friction.lead_s);
-  law.flow_force.current_per_position_a_per_m = fuzz::around(in, law.flow_force.current_per_position_a_per_m);
+  law.flow_force.current_per_position_a_per_m =
+      fuzz::around(in, law.flow_force.current_per_position_a_per_m);
   law.flow_force.lap_m = fuzz::around(in, law.flow_force.lap_m);
   return p;
 }
@@ -136,11 +143,15 @@ template <class S>
 void check_supervisor(const Supervisor<S>& s, S out, S max_current_a, bool valid) {
   check(static_cast<unsigned>(s.state()) <= static_cast<unsigned>(DeviceState::fault));
   check(static_cast<unsigned>(s.fault()) <= static_cast<unsigned>(Fault::spool_not_following));
-  check(static_cast<unsigned>(s.innovation_status()) <= static_cast<unsigned>(InnovationStatus::inconsistent));
+  check(static_cast<unsigned>(s.innovation_status()) <=
+        static_cast<unsigned>(InnovationStatus::inconsistent));
   check(!s.distrusted() || s.state() == DeviceState::active || s.state() == DeviceState::hold);
-  check(!(s.innovation().noise_variance_m2() < S(0)) && !std::isnan(s.innovation().noise_variance_m2()));
-  check(static_cast<unsigned>(s.measurement_status()) <= static_cast<unsigned>(MeasurementStatus::stuck));
-  check(static_cast<unsigned>(s.reference_status()) <= static_cast<unsigned>(ReferenceStatus::not_finite));
+  check(!(s.innovation().noise_variance_m2() < S(0)) &&
+        !std::isnan(s.innovation().noise_variance_m2()));
+  check(static_cast<unsigned>(s.measurement_status()) <=
+        static_cast<unsigned>(MeasurementStatus::stuck));
+  check(static_cast<unsigned>(s.reference_status()) <=
+        static_cast<unsigned>(ReferenceStatus::not_finite));
   check((s.state() == DeviceState::fault) == (s.fault() != Fault::none));
   check(!(out < s.output_a() || out > s.output_a()));  // what step() returned is what it holds
   if (valid) {
@@ -169,11 +180,18 @@ void fuzz_supervisor(FuzzedDataProvider& in) {
   check_supervisor(s, out, i_max, valid);
   for (int ticks = 0; ticks < max_ticks && in.remaining_bytes() > 0;) {
     switch (in.ConsumeIntegralInRange<int>(0, 9)) {
-      case 0: if (s.enable()) check(s.state() == DeviceState::active); break;
-      case 1: if (s.hold()) check(s.state() == DeviceState::hold); break;
-      case 2: if (s.disable()) check(s.state() == DeviceState::disabled); break;
+      case 0:
+        if (s.enable()) check(s.state() == DeviceState::active);
+        break;
+      case 1:
+        if (s.hold()) check(s.state() == DeviceState::hold);
+        break;
+      case 2:
+        if (s.disable()) check(s.state() == DeviceState::disabled);
+        break;
       case 3:
-        if (s.clear_fault()) check(valid && s.state() == DeviceState::init && s.fault() == Fault::none);
+        if (s.clear_fault())
+          check(valid && s.state() == DeviceState::init && s.fault() == Fault::none);
         break;
       case 4:
         r = reference<S>(in);
@@ -208,11 +226,13 @@ void fuzz_controller(FuzzedDataProvider& in) {
   fuzz::check_verdict(verdict);
   if (!verdict) return;
   PositionController<S, 4> c(p);
-  if (in.ConsumeBool()) c.reset_bumpless(reference<S>(in), measurement<S>(in, S(0)), fuzz::around(in, S(1.5)));
+  if (in.ConsumeBool())
+    c.reset_bumpless(reference<S>(in), measurement<S>(in, S(0)), fuzz::around(in, S(1.5)));
   S v = S(0);
   for (int ticks = 0; ticks < max_ticks && in.remaining_bytes() > 0; ++ticks) {
     v = measurement<S>(in, v);
-    const S out = in.ConsumeIntegralInRange<int>(0, 7) == 0 ? c.coast(reference<S>(in)) : c.step(reference<S>(in), v);
+    const S out = in.ConsumeIntegralInRange<int>(0, 7) == 0 ? c.coast(reference<S>(in))
+                                                            : c.step(reference<S>(in), v);
     check(finite(out) && out >= S(0) && out <= p.law.max_current_a);
     check(!std::isnan(c.law().integral_m()));
   }
@@ -223,10 +243,18 @@ void fuzz_controller(FuzzedDataProvider& in) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   FuzzedDataProvider in(data, size);
   switch (in.ConsumeIntegralInRange<int>(0, 3)) {
-    case 0: fuzz_supervisor<float>(in); break;
-    case 1: fuzz_supervisor<double>(in); break;
-    case 2: fuzz_controller<float>(in); break;
-    default: fuzz_controller<double>(in); break;
+    case 0:
+      fuzz_supervisor<float>(in);
+      break;
+    case 1:
+      fuzz_supervisor<double>(in);
+      break;
+    case 2:
+      fuzz_controller<float>(in);
+      break;
+    default:
+      fuzz_controller<double>(in);
+      break;
   }
   return 0;
 }

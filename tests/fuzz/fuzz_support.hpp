@@ -1,13 +1,12 @@
 // Shared by the libFuzzer harnesses: the invariant check and the ways fuzz bytes become numbers.
 #pragma once
-#include <fuzzer/FuzzedDataProvider.h>
-
 #include <bit>
 #include <cmath>
-#include <cstddef>
-#include <iterator>
 #include <concepts>
+#include <cstddef>
 #include <cstdint>
+#include <fuzzer/FuzzedDataProvider.h>
+#include <iterator>
 #include <limits>
 #include <type_traits>
 
@@ -37,9 +36,22 @@ template <std::floating_point S>
 template <std::floating_point S>
 [[nodiscard]] S special(FuzzedDataProvider& in) {
   using L = std::numeric_limits<S>;
-  constexpr S values[] = {S(0), -S(0), S(1), -S(1), L::quiet_NaN(), L::infinity(), -L::infinity(),
-                          L::denorm_min(), -L::denorm_min(), L::min(), L::max(), L::lowest(),
-                          L::epsilon(), S(1) + L::epsilon(), S(1) - L::epsilon() / S(2), S(0.5)};
+  constexpr S values[] = {S(0),
+                          -S(0),
+                          S(1),
+                          -S(1),
+                          L::quiet_NaN(),
+                          L::infinity(),
+                          -L::infinity(),
+                          L::denorm_min(),
+                          -L::denorm_min(),
+                          L::min(),
+                          L::max(),
+                          L::lowest(),
+                          L::epsilon(),
+                          S(1) + L::epsilon(),
+                          S(1) - L::epsilon() / S(2),
+                          S(0.5)};
   return values[in.ConsumeIntegralInRange<std::size_t>(0, std::size(values) - 1)];
 }
 
@@ -48,12 +60,20 @@ template <std::floating_point S>
 template <std::floating_point S>
 [[nodiscard]] S around(FuzzedDataProvider& in, S nominal) {
   switch (in.ConsumeIntegralInRange<int>(0, 7)) {
-    case 0: case 1: case 2: return nominal;
-    case 3: return std::ldexp(nominal, in.ConsumeIntegralInRange<int>(-64, 64));
-    case 4: return nominal * (S(0.5) + S(in.ConsumeIntegral<std::uint8_t>()) / S(128));
-    case 5: return -nominal;
-    case 6: return special<S>(in);
-    default: return any_bits<S>(in);
+    case 0:
+    case 1:
+    case 2:
+      return nominal;
+    case 3:
+      return std::ldexp(nominal, in.ConsumeIntegralInRange<int>(-64, 64));
+    case 4:
+      return nominal * (S(0.5) + S(in.ConsumeIntegral<std::uint8_t>()) / S(128));
+    case 5:
+      return -nominal;
+    case 6:
+      return special<S>(in);
+    default:
+      return any_bits<S>(in);
   }
 }
 

@@ -6,7 +6,9 @@
 namespace ehvalve::test {
 template <std::floating_point S>
 constexpr S relative_tolerance() {
-  if constexpr (sizeof(S) >= sizeof(double)) return S(1e-12);
-  else return S(1e-5);
+  if constexpr (sizeof(S) >= sizeof(double))
+    return S(1e-12);
+  else
+    return S(1e-5);
 }
 }  // namespace ehvalve::test

@@ -20,24 +20,24 @@ namespace ehvalve {
 // The valve-side values (I_0, I_max, the nominal K_s and b_0) come from ValveParams' defaults.
 template <std::floating_point S>
 struct AnalogPidd2Params {
-  S feedforward_gain = S(0.3);                 // K_r, V/V
-  TwoSlopeGainParams<S> proportional{};       // K_p(·): 40 to 16.7 mV, 4 beyond
-  S integral_gain = S(0.5);                    // K_i, V/V (Table 1: 0.4…0.6)
-  S derivative_gain = S(4);                    // K_d, V/V
-  S measurement_gain = S(1);                   // K_m (SPEC §7: 1, else the integral biases x)
-  S resistance_ohm = S(4);                     // R of eq. 11
-  S output_limit_v = S(13);                    // ΔV_c,max, the op-amp rails
-  S integral_time_s = S(20e-3);                // tau_i
-  S derivative_lag_s = S(50e-6);               // tau_d
-  S derivative_lag1_s = S(50e-6);              // tau_d1
-  S derivative_lag2_s = S(50e-6);              // tau_d2
-  S derivative_lead1_s = S(0.75e-3);           // tau_z1: the derivative time, K_d·tau_z1·s
-  S derivative_lead2_s = S(2.65e-3);           // tau_z2: the double-derivative zero
-  S measurement_lag_s = S(50e-6);              // tau_m
-  S bias_current_a = ValveParams<S>{}.spool.bias_current_a;        // I_0
-  S max_current_a = ValveParams<S>{}.current.max_current_a;        // I_max
-  S sensor_gain_v_per_m = ValveParams<S>{}.sensor.gain_v_per_m;    // nominal K_s: V_r = K_s·r
-  S sensor_bias_v = ValveParams<S>{}.sensor.bias_v;                // nominal b_0, removed from V_m
+  S feedforward_gain = S(0.3);           // K_r, V/V
+  TwoSlopeGainParams<S> proportional{};  // K_p(·): 40 to 16.7 mV, 4 beyond
+  S integral_gain = S(0.5);              // K_i, V/V (Table 1: 0.4…0.6)
+  S derivative_gain = S(4);              // K_d, V/V
+  S measurement_gain = S(1);             // K_m (SPEC §7: 1, else the integral biases x)
+  S resistance_ohm = S(4);               // R of eq. 11
+  S output_limit_v = S(13);              // ΔV_c,max, the op-amp rails
+  S integral_time_s = S(20e-3);          // tau_i
+  S derivative_lag_s = S(50e-6);         // tau_d
+  S derivative_lag1_s = S(50e-6);        // tau_d1
+  S derivative_lag2_s = S(50e-6);        // tau_d2
+  S derivative_lead1_s = S(0.75e-3);     // tau_z1: the derivative time, K_d·tau_z1·s
+  S derivative_lead2_s = S(2.65e-3);     // tau_z2: the double-derivative zero
+  S measurement_lag_s = S(50e-6);        // tau_m
+  S bias_current_a = ValveParams<S>{}.spool.bias_current_a;      // I_0
+  S max_current_a = ValveParams<S>{}.current.max_current_a;      // I_max
+  S sensor_gain_v_per_m = ValveParams<S>{}.sensor.gain_v_per_m;  // nominal K_s: V_r = K_s·r
+  S sensor_bias_v = ValveParams<S>{}.sensor.bias_v;              // nominal b_0, removed from V_m
 
   [[nodiscard]] constexpr Validation validate() const noexcept;
 };
@@ -45,7 +45,11 @@ struct AnalogPidd2Params {
 template <std::floating_point S>
 constexpr Validation AnalogPidd2Params<S>::validate() const noexcept {
   if (const Validation v = proportional.validate(); !v) return v;
-  struct Rule { S value; bool positive; const char* name; };  // positive, else non-negative
+  struct Rule {
+    S value;
+    bool positive;
+    const char* name;
+  };  // positive, else non-negative
   const Rule rules[] = {
       {feedforward_gain, false, "feedforward_gain"},
       {integral_gain, true, "integral_gain"},
@@ -66,7 +70,8 @@ constexpr Validation AnalogPidd2Params<S>::validate() const noexcept {
   };
   for (const Rule& r : rules) {
     if (!is_finite(r.value)) return reject(Status::not_finite, r.name);
-    if (r.positive ? !(r.value > S(0)) : !(r.value >= S(0))) return reject(Status::out_of_range, r.name);
+    if (r.positive ? !(r.value > S(0)) : !(r.value >= S(0)))
+      return reject(Status::out_of_range, r.name);
   }
   if (!is_finite(sensor_bias_v)) return reject(Status::not_finite, "sensor_bias_v");
   if (bias_current_a > max_current_a) return reject(Status::out_of_range, "bias_current_a");
@@ -181,8 +186,12 @@ class AnalogPidd2 {
   [[nodiscard]] const Params& params() const noexcept { return p_; }
 
  private:
-  [[nodiscard]] S reference_v(S reference_m) const noexcept { return p_.sensor_gain_v_per_m * reference_m; }
-  [[nodiscard]] S measurement_v(S sensor_voltage_v) const noexcept { return sensor_voltage_v - p_.sensor_bias_v; }
+  [[nodiscard]] S reference_v(S reference_m) const noexcept {
+    return p_.sensor_gain_v_per_m * reference_m;
+  }
+  [[nodiscard]] S measurement_v(S sensor_voltage_v) const noexcept {
+    return sensor_voltage_v - p_.sensor_bias_v;
+  }
 
   Params p_;
   PiecewiseGain<S> kp_;

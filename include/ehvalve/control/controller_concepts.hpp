@@ -29,7 +29,8 @@ concept ParameterisedControl = requires(const typename C::Params p) {
 // next reading, the reference as its design shapes it (what the spool should follow), and
 // coast(r), one tick with the reading distrusted (an explicit command).
 template <class C, class S>
-concept PredictiveControl = PositionControl<C, S> && ParameterisedControl<C> && requires(C c, const C cc, S r) {
+concept PredictiveControl = PositionControl<C, S> && ParameterisedControl<C> &&
+    requires(C c, const C cc, S r) {
   { cc.predicted_position_m() } -> std::same_as<S>;
   { cc.filtered_reference_m() } -> std::same_as<S>;
   { c.coast(r) } -> std::same_as<S>;

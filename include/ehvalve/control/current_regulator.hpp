@@ -29,10 +29,18 @@ constexpr void series_cos_sin(S x, S& c, S& s) noexcept {
   for (int n = 1; n < 24; ++n) {
     term *= x / static_cast<S>(n);
     switch (n % 4) {
-      case 1: s += term; break;
-      case 2: c -= term; break;
-      case 3: s -= term; break;
-      default: c += term; break;
+      case 1:
+        s += term;
+        break;
+      case 2:
+        c -= term;
+        break;
+      case 3:
+        s -= term;
+        break;
+      default:
+        c += term;
+        break;
     }
   }
 }
@@ -52,7 +60,7 @@ template <std::floating_point S>
 
 // The regulator's law; both are designed from R̂, L̂ for the same closed-loop bandwidth.
 enum class CurrentRegulatorLaw : unsigned char {
-  pi,              // PI whose zero cancels the electrical pole: K_p = L̂·ω_c, K_i = R̂·ω_c (discretised)
+  pi,  // PI whose zero cancels the electrical pole: K_p = L̂·ω_c, K_i = R̂·ω_c (discretised)
   embedded_model,  // u = R̂·i_ref + K_p·e + d̂, d̂ the voltage the nominal coil model misses
 };
 
@@ -60,12 +68,12 @@ enum class CurrentRegulatorLaw : unsigned char {
 // on a 20 kHz bridge, 1 kHz of closed-loop bandwidth (the paper's inner loop).
 template <std::floating_point S>
 struct CurrentRegulatorParams {
-  S resistance_ohm = S(3.5);        // R̂, the datasheet value at 20 °C (the hot coil is ~25 % more)
-  S inductance_h = S(20e-3);        // L̂
-  S supply_v = S(24);               // U_s as the drive measures it: the output is clamped to ±U_s
-  S pwm_frequency_hz = S(20e3);     // the regulator runs once per PWM period
-  S bandwidth_hz = S(1000);         // the closed loop's -3 dB frequency for the nominal coil
-  S max_current_a = S(3);           // the reference is clamped to [0, I_max]
+  S resistance_ohm = S(3.5);     // R̂, the datasheet value at 20 °C (the hot coil is ~25 % more)
+  S inductance_h = S(20e-3);     // L̂
+  S supply_v = S(24);            // U_s as the drive measures it: the output is clamped to ±U_s
+  S pwm_frequency_hz = S(20e3);  // the regulator runs once per PWM period
+  S bandwidth_hz = S(1000);      // the closed loop's -3 dB frequency for the nominal coil
+  S max_current_a = S(3);        // the reference is clamped to [0, I_max]
   // The control law (see CurrentRegulator): embedded_model (R̂·i_ref feedforward, proportional
   // feedback, a disturbance-voltage estimate from the nominal coil model) or the classic pi.
   CurrentRegulatorLaw law = CurrentRegulatorLaw::embedded_model;
@@ -84,23 +92,33 @@ struct CurrentRegulatorParams {
   // Names the first bad field: positive R̂, L̂, U_s, f_PWM, I_max; the bandwidth in (0, f_PWM/10];
   // T·R̂/L̂ <= 1 (the design's series); the disturbance bandwidth in [0, bandwidth].
   [[nodiscard]] constexpr Validation validate() const noexcept {
-    struct Rule { S value; const char* name; };
-    const Rule finite[] = {{resistance_ohm, "resistance_ohm"},       {inductance_h, "inductance_h"},
-                           {supply_v, "supply_v"},                   {pwm_frequency_hz, "pwm_frequency_hz"},
-                           {bandwidth_hz, "bandwidth_hz"},           {max_current_a, "max_current_a"},
+    struct Rule {
+      S value;
+      const char* name;
+    };
+    const Rule finite[] = {{resistance_ohm, "resistance_ohm"},
+                           {inductance_h, "inductance_h"},
+                           {supply_v, "supply_v"},
+                           {pwm_frequency_hz, "pwm_frequency_hz"},
+                           {bandwidth_hz, "bandwidth_hz"},
+                           {max_current_a, "max_current_a"},
                            {disturbance_bandwidth_hz, "disturbance_bandwidth_hz"},
                            {back_emf_v_per_m_per_s, "back_emf_v_per_m_per_s"}};
     for (const Rule& r : finite)
       if (!is_finite(r.value)) return reject(Status::not_finite, r.name);
-    if (!(resistance_ohm > S(0) && resistance_ohm < S(1e3))) return reject(Status::out_of_range, "resistance_ohm");
-    if (!(inductance_h > S(0) && inductance_h < S(10))) return reject(Status::out_of_range, "inductance_h");
+    if (!(resistance_ohm > S(0) && resistance_ohm < S(1e3)))
+      return reject(Status::out_of_range, "resistance_ohm");
+    if (!(inductance_h > S(0) && inductance_h < S(10)))
+      return reject(Status::out_of_range, "inductance_h");
     if (!(supply_v > S(0) && supply_v < S(1e4))) return reject(Status::out_of_range, "supply_v");
     if (!(pwm_frequency_hz >= S(100) && pwm_frequency_hz <= S(1e6)))
       return reject(Status::out_of_range, "pwm_frequency_hz");
     if (!(bandwidth_hz > S(0) && bandwidth_hz * S(10) <= pwm_frequency_hz))
       return reject(Status::out_of_range, "bandwidth_hz");
-    if (!(max_current_a > S(0) && max_current_a < S(1e3))) return reject(Status::out_of_range, "max_current_a");
-    if (!(resistance_ohm <= inductance_h * pwm_frequency_hz)) return reject(Status::out_of_range, "resistance_ohm");
+    if (!(max_current_a > S(0) && max_current_a < S(1e3)))
+      return reject(Status::out_of_range, "max_current_a");
+    if (!(resistance_ohm <= inductance_h * pwm_frequency_hz))
+      return reject(Status::out_of_range, "resistance_ohm");
     if (law != CurrentRegulatorLaw::pi && law != CurrentRegulatorLaw::embedded_model)
       return reject(Status::out_of_range, "law");
     if (!(disturbance_bandwidth_hz >= S(0) && disturbance_bandwidth_hz <= bandwidth_hz))
@@ -123,19 +141,20 @@ struct CurrentRegulatorParams {
 template <std::floating_point S>
 struct CurrentRegulatorDesign {
   S period_s{};
-  S pole{};                      // a
-  S input_gain_a_per_v{};        // b
-  S loop_gain{};                 // g: z² - α·z + g is the closed loop's denominator
-  S denominator_linear{};        // α: 1 without feedforward, a with it
-  S proportional_v_per_a{};      // K_p
-  S integral_v_per_a{};          // pi: K_I, added to the integrator per period per ampere of error
-  S feedforward_ohm{};           // embedded_model: R̂; pi: 0
-  S estimator_gain{};            // embedded_model: ℓ, the share of the inferred d error taken per period
-  S resistance_ohm{};            // R̂
+  S pole{};                  // a
+  S input_gain_a_per_v{};    // b
+  S loop_gain{};             // g: z² - α·z + g is the closed loop's denominator
+  S denominator_linear{};    // α: 1 without feedforward, a with it
+  S proportional_v_per_a{};  // K_p
+  S integral_v_per_a{};      // pi: K_I, added to the integrator per period per ampere of error
+  S feedforward_ohm{};       // embedded_model: R̂; pi: 0
+  S estimator_gain{};  // embedded_model: ℓ, the share of the inferred d error taken per period
+  S resistance_ohm{};  // R̂
 };
 
 template <std::floating_point S>
-[[nodiscard]] constexpr CurrentRegulatorDesign<S> design_current_regulator(const CurrentRegulatorParams<S>& p) noexcept {
+[[nodiscard]] constexpr CurrentRegulatorDesign<S> design_current_regulator(
+    const CurrentRegulatorParams<S>& p) noexcept {
   CurrentRegulatorDesign<S> d{};
   d.period_s = p.period_s();
   d.pole = detail::series_exp(-d.period_s * p.resistance_ohm / p.inductance_h);
@@ -151,11 +170,14 @@ template <std::floating_point S>
   const S alpha = d.denominator_linear;
   const S pr = c2 - alpha * c1, qi = s2 - alpha * s1, c = S(1) - alpha;
   const S half_linear = pr - S(2) * c;
-  d.loop_gain = half_linear + detail::newton_sqrt(half_linear * half_linear - S(2) * c * c + pr * pr + qi * qi);
+  d.loop_gain = half_linear +
+                detail::newton_sqrt(half_linear * half_linear - S(2) * c * c + pr * pr + qi * qi);
   d.proportional_v_per_a = d.loop_gain / d.input_gain_a_per_v;
   d.integral_v_per_a = model ? S(0) : d.loop_gain * p.resistance_ohm;
   d.feedforward_ohm = model ? p.resistance_ohm : S(0);
-  d.estimator_gain = model ? S(1) - detail::series_exp(-S(6.283185307179586) * p.disturbance_bandwidth_hz * d.period_s) : S(0);
+  d.estimator_gain = model ? S(1) - detail::series_exp(-S(6.283185307179586) *
+                                                       p.disturbance_bandwidth_hz * d.period_s)
+                           : S(0);
   return d;
 }
 
@@ -171,7 +193,8 @@ struct InnerLoopModel {
 };
 
 template <std::floating_point S>
-[[nodiscard]] constexpr InnerLoopModel<S> inner_loop_model(const CurrentRegulatorDesign<S>& d) noexcept {
+[[nodiscard]] constexpr InnerLoopModel<S> inner_loop_model(
+    const CurrentRegulatorDesign<S>& d) noexcept {
   const S T = d.period_s, alpha = d.denominator_linear;
   const S k = S(1) - alpha + d.loop_gain;
   const S m1 = T * ((S(2) - alpha) / k - S(0.5));
@@ -181,7 +204,8 @@ template <std::floating_point S>
 }
 
 template <std::floating_point S>
-[[nodiscard]] constexpr InnerLoopModel<S> inner_loop_model(const CurrentRegulatorParams<S>& p) noexcept {
+[[nodiscard]] constexpr InnerLoopModel<S> inner_loop_model(
+    const CurrentRegulatorParams<S>& p) noexcept {
   return inner_loop_model(design_current_regulator(p));
 }
 
@@ -211,8 +235,12 @@ class CurrentRegulator {
         estimator_scale_v_per_a_(design_.estimator_gain / design_.input_gain_a_per_v) {}
 
   [[nodiscard]] constexpr Validation validation() const noexcept { return validation_; }
-  [[nodiscard]] constexpr const CurrentRegulatorParams<S>& params() const noexcept { return params_; }
-  [[nodiscard]] constexpr const CurrentRegulatorDesign<S>& design() const noexcept { return design_; }
+  [[nodiscard]] constexpr const CurrentRegulatorParams<S>& params() const noexcept {
+    return params_;
+  }
+  [[nodiscard]] constexpr const CurrentRegulatorDesign<S>& design() const noexcept {
+    return design_;
+  }
 
   // One PWM period: reference and measured current in A, velocity estimate in m/s (used only
   // with back_emf_v_per_m_per_s > 0); returns the bridge voltage for the next period, V.
@@ -222,15 +250,16 @@ class CurrentRegulator {
     const S back_emf_v = params_.back_emf_v_per_m_per_s * velocity;
     // The model's back-EMF over the last period: the mean of the estimates at its two ends.
     const S predicted = design_.pole * previous_measured_a_ +
-                        design_.input_gain_a_per_v *
-                            (applied_v_ - disturbance_v_ - S(0.5) * (back_emf_v + previous_back_emf_v_));
+                        design_.input_gain_a_per_v * (applied_v_ - disturbance_v_ -
+                                                      S(0.5) * (back_emf_v + previous_back_emf_v_));
     const S measured = is_finite(measured_a) ? measured_a : predicted;
     if (params_.law == CurrentRegulatorLaw::embedded_model)
-      disturbance_v_ = clamp_or_low(disturbance_v_ - estimator_scale_v_per_a_ * (measured - predicted),
-                                    -params_.supply_v, params_.supply_v);
+      disturbance_v_ =
+          clamp_or_low(disturbance_v_ - estimator_scale_v_per_a_ * (measured - predicted),
+                       -params_.supply_v, params_.supply_v);
     const S error = reference - measured;
-    const S unclamped = design_.feedforward_ohm * reference + design_.proportional_v_per_a * error + integrator_v_ +
-                        disturbance_v_ + back_emf_v;
+    const S unclamped = design_.feedforward_ohm * reference + design_.proportional_v_per_a * error +
+                        integrator_v_ + disturbance_v_ + back_emf_v;
     S out = unclamped;
     const bool high = !(unclamped <= params_.supply_v), low = !(unclamped >= low_v_);
     if (high) out = params_.supply_v;
@@ -238,9 +267,10 @@ class CurrentRegulator {
     saturated_ = high || low;
     const bool winding = (high && error > S(0)) || (low && error < S(0));
     if (!winding && params_.law == CurrentRegulatorLaw::pi)
-      integrator_v_ = clamp_or_low(integrator_v_ + design_.integral_v_per_a * error, -params_.supply_v,
-                                   params_.supply_v);
-    previous_measured_a_ = clamp_or_low(measured, -params_.max_current_a, S(2) * params_.max_current_a);
+      integrator_v_ = clamp_or_low(integrator_v_ + design_.integral_v_per_a * error,
+                                   -params_.supply_v, params_.supply_v);
+    previous_measured_a_ =
+        clamp_or_low(measured, -params_.max_current_a, S(2) * params_.max_current_a);
     applied_v_ = voltage_v_;  // the last output is what the bridge applies from now on
     previous_back_emf_v_ = back_emf_v;
     voltage_v_ = out;
@@ -254,7 +284,8 @@ class CurrentRegulator {
   constexpr void reset(S current_a, S voltage_v) noexcept {
     const S reference = clamp_or_low(current_a, S(0), params_.max_current_a);
     const S voltage = clamp_or_low(voltage_v, low_v_, params_.supply_v);
-    const S held = clamp_or_low(voltage - design_.feedforward_ohm * reference, -params_.supply_v, params_.supply_v);
+    const S held = clamp_or_low(voltage - design_.feedforward_ohm * reference, -params_.supply_v,
+                                params_.supply_v);
     const bool model = params_.law == CurrentRegulatorLaw::embedded_model;
     integrator_v_ = model ? S(0) : held;
     disturbance_v_ = model ? held : S(0);
@@ -265,7 +296,9 @@ class CurrentRegulator {
     saturated_ = false;
   }
   // Steady state at `current_a` on the nominal coil (voltage R̂·I).
-  constexpr void reset(S current_a) noexcept { reset(current_a, params_.resistance_ohm * current_a); }
+  constexpr void reset(S current_a) noexcept {
+    reset(current_a, params_.resistance_ohm * current_a);
+  }
 
   [[nodiscard]] constexpr S voltage_v() const noexcept { return voltage_v_; }
   // pi: the integral x; embedded_model: 0.
@@ -280,12 +313,12 @@ class CurrentRegulator {
   CurrentRegulatorParams<S> params_;
   CurrentRegulatorDesign<S> design_;
   S low_v_;
-  S estimator_scale_v_per_a_;      // ℓ/b
+  S estimator_scale_v_per_a_;  // ℓ/b
   S integrator_v_ = S(0);
   S disturbance_v_ = S(0);
   S previous_measured_a_ = S(0);
-  S previous_back_emf_v_ = S(0);   // φ̂·v at the last step
-  S applied_v_ = S(0);             // the output of two steps ago: applied over the last period
+  S previous_back_emf_v_ = S(0);  // φ̂·v at the last step
+  S applied_v_ = S(0);            // the output of two steps ago: applied over the last period
   S voltage_v_ = S(0);
   bool saturated_ = false;
 };

@@ -22,10 +22,14 @@ enum class DeadBandPolicy : std::uint8_t {
 
 [[nodiscard]] constexpr const char* to_string(DeadBandPolicy p) noexcept {
   switch (p) {
-    case DeadBandPolicy::none: return "none";
-    case DeadBandPolicy::paper_literal: return "paper_literal";
-    case DeadBandPolicy::play_inverse: return "play_inverse";
-    case DeadBandPolicy::dither: return "dither";
+    case DeadBandPolicy::none:
+      return "none";
+    case DeadBandPolicy::paper_literal:
+      return "paper_literal";
+    case DeadBandPolicy::play_inverse:
+      return "play_inverse";
+    case DeadBandPolicy::dither:
+      return "dither";
   }
   return "unknown";
 }
@@ -33,14 +37,14 @@ enum class DeadBandPolicy : std::uint8_t {
 template <std::floating_point S>
 struct DeadBandCompensationParams {
   DeadBandPolicy policy = DeadBandPolicy::play_inverse;
-  S dead_band_width_a = S(0.3);        // w of the valve's play operator (total width)
+  S dead_band_width_a = S(0.3);  // w of the valve's play operator (total width)
   // play_inverse: the smoothed current must turn by this much for the compensation to swap sign
   // (a play of this width detects the direction; the swap follows a C¹ cubic over it).
   S transition_width_a = S(0.01);
   S smoothing_time_constant_s = S(0);  // first-order low-pass on the current before the play
   // paper_literal: the knee of the steep part of K_dp (the step is set to supply w/2).
-  S knee_v = S(16.7e-3) * S(2.93);     // the analogue knee times G = K_s/(R·b) of SPEC §4.3
-  TriangleDitherParams<S> dither{};     // dither: its period and amplitude
+  S knee_v = S(16.7e-3) * S(2.93);   // the analogue knee times G = K_s/(R·b) of SPEC §4.3
+  TriangleDitherParams<S> dither{};  // dither: its period and amplitude
 
   [[nodiscard]] constexpr Validation validate() const noexcept {
     if (!is_finite(dead_band_width_a)) return reject(Status::not_finite, "dead_band_width_a");
@@ -116,7 +120,9 @@ class DeadBandCompensation {
   // How far below the current at rest after a rise the law's output u must sit so that the play's
   // output does not move when the policy starts: w/2 under dither (the play then follows the
   // dither's centre), 0 otherwise (play_inverse supplies its +w/2 through step()).
-  [[nodiscard]] constexpr S centre_offset_a() const noexcept { return dithered_ ? half_width_a_ : S(0); }
+  [[nodiscard]] constexpr S centre_offset_a() const noexcept {
+    return dithered_ ? half_width_a_ : S(0);
+  }
 
   // The dither in the last step()'s output, A (0 under the other policies): deliberate, so the
   // chatter figure leaves it out.
@@ -153,29 +159,31 @@ class FrictionCompensation;
 //   i_f = sat(w/v_s)·(i_c + (i_st - i_c)·(1 - u²/8)⁸ for u² < 8, i_c beyond),
 // the smooth sign (sat of smooth_gain.hpp) times the steady friction of LuGre's curve
 // F_c + (F_st - F_c)·e^{-u²} over φ, its Gaussian replaced by (1 - u²/8)⁸ (within 0.036 of it,
-// C¹ where it reaches 0; three multiplications, no libm, no division). t_l = τ_a - τ - T/2 so that the force, which lags
-// the current by τ_a, turns when the spool (τ + T/2 behind r_x) does. Driven by the reference,
-// sensor noise cannot chatter it. i_c = i_st = 0 turns it off.
+// C¹ where it reaches 0; three multiplications, no libm, no division). t_l = τ_a - τ - T/2 so that
+// the force, which lags the current by τ_a, turns when the spool (τ + T/2 behind r_x) does. Driven
+// by the reference, sensor noise cannot chatter it. i_c = i_st = 0 turns it off.
 template <std::floating_point S>
 struct FrictionCompensationParams {
   S current_a = S(0);                     // i_c = F_c/φ, A (Coulomb level)
   S breakaway_current_a = S(0);           // i_st = F_st/φ ≥ i_c, A (at rest); ≤ i_c: no hump
   S stribeck_velocity_m_per_s = S(5e-3);  // v_st
-  S velocity_scale_m_per_s = S(1e-4);     // v_s: sat(1) ≈ 0.78 (a 5 % 1 Hz sine peaks at 0.4 mm/s)
-  S lead_s = S(0);                        // t_l
+  S velocity_scale_m_per_s = S(1e-4);  // v_s: sat(1) ≈ 0.78 (a 5 % 1 Hz sine peaks at 0.4 mm/s)
+  S lead_s = S(0);                     // t_l
 
   [[nodiscard]] constexpr Validation validate() const noexcept {
     if (!is_finite(current_a)) return reject(Status::not_finite, "current_a");
     if (!is_finite(breakaway_current_a)) return reject(Status::not_finite, "breakaway_current_a");
     if (!is_finite(stribeck_velocity_m_per_s))
       return reject(Status::not_finite, "stribeck_velocity_m_per_s");
-    if (!is_finite(velocity_scale_m_per_s)) return reject(Status::not_finite, "velocity_scale_m_per_s");
+    if (!is_finite(velocity_scale_m_per_s))
+      return reject(Status::not_finite, "velocity_scale_m_per_s");
     if (!is_finite(lead_s)) return reject(Status::not_finite, "lead_s");
     if (!(current_a >= S(0))) return reject(Status::out_of_range, "current_a");
     if (!(breakaway_current_a >= S(0))) return reject(Status::out_of_range, "breakaway_current_a");
     if (!(stribeck_velocity_m_per_s > S(0)))
       return reject(Status::out_of_range, "stribeck_velocity_m_per_s");
-    if (!(velocity_scale_m_per_s > S(0))) return reject(Status::out_of_range, "velocity_scale_m_per_s");
+    if (!(velocity_scale_m_per_s > S(0)))
+      return reject(Status::out_of_range, "velocity_scale_m_per_s");
     if (!(lead_s >= S(0))) return reject(Status::out_of_range, "lead_s");
     return {};
   }
@@ -183,7 +191,8 @@ struct FrictionCompensationParams {
   // i_f for a rate in m/s and an acceleration in m/s² (the tick's formula with a 1 s tick).
   [[nodiscard]] constexpr S current_for(S reference_rate_m_per_s,
                                         S reference_acceleration_m_per_s2) const noexcept {
-    return FrictionCompensation<S>(*this, S(1)).step(reference_rate_m_per_s, reference_acceleration_m_per_s2);
+    return FrictionCompensation<S>(*this, S(1))
+        .step(reference_rate_m_per_s, reference_acceleration_m_per_s2);
   }
 };
 
@@ -199,8 +208,10 @@ class FrictionCompensation {
         acceleration_gain_(p.lead_s / (tick_s * tick_s * p.velocity_scale_m_per_s)),
         stribeck_ratio_(p.velocity_scale_m_per_s / p.stribeck_velocity_m_per_s) {}
 
-  [[nodiscard]] constexpr S step(S reference_rate_m_per_tick, S reference_acceleration_m_per_tick2) const noexcept {
-    const S w = rate_gain_ * reference_rate_m_per_tick + acceleration_gain_ * reference_acceleration_m_per_tick2;
+  [[nodiscard]] constexpr S step(S reference_rate_m_per_tick,
+                                 S reference_acceleration_m_per_tick2) const noexcept {
+    const S w = rate_gain_ * reference_rate_m_per_tick +
+                acceleration_gain_ * reference_acceleration_m_per_tick2;
     const S u = stribeck_ratio_ * w;
     const S t = S(1) - S(0.125) * u * u;
     if (!(t > S(0))) return smooth_saturation(w) * current_a_;  // far up the curve (or NaN)
@@ -228,13 +239,15 @@ template <std::floating_point S>
 struct FlowForceCompensationParams {
   S current_per_position_a_per_m = S(0);  // k_f/φ, A/m
   S lap_m = S(0.05e-3);
-  S max_opening_m = S(1.25e-3);           // X_max, where the port is fully open
+  S max_opening_m = S(1.25e-3);  // X_max, where the port is fully open
 
   [[nodiscard]] constexpr Validation validate() const noexcept {
-    if (!is_finite(current_per_position_a_per_m)) return reject(Status::not_finite, "current_per_position_a_per_m");
+    if (!is_finite(current_per_position_a_per_m))
+      return reject(Status::not_finite, "current_per_position_a_per_m");
     if (!is_finite(lap_m)) return reject(Status::not_finite, "lap_m");
     if (!is_finite(max_opening_m)) return reject(Status::not_finite, "max_opening_m");
-    if (!(current_per_position_a_per_m >= S(0))) return reject(Status::out_of_range, "current_per_position_a_per_m");
+    if (!(current_per_position_a_per_m >= S(0)))
+      return reject(Status::out_of_range, "current_per_position_a_per_m");
     if (!(lap_m >= S(0) && max_opening_m > lap_m)) return reject(Status::out_of_range, "lap_m");
     return {};
   }
@@ -256,7 +269,8 @@ class FlowForceCompensation {
   // One comparison decides both the sign and the lap (the same values as with |r_x| and sgn).
   [[nodiscard]] constexpr S step(S reference_m) const noexcept {
     if (reference_m > lap_m_) return current_per_position_a_per_m_ * opening(reference_m - lap_m_);
-    if (reference_m < -lap_m_) return -current_per_position_a_per_m_ * opening(-reference_m - lap_m_);
+    if (reference_m < -lap_m_)
+      return -current_per_position_a_per_m_ * opening(-reference_m - lap_m_);
     return S(0);  // inside the lap, or NaN
   }
 

@@ -46,7 +46,8 @@ struct DeviationMonitorParams {
       return reject(Status::out_of_range, "trip_delay_s");
     if (!is_finite(settle_s)) return reject(Status::not_finite, "settle_s");
     if (!(reference_delay_s >= S(0))) return reject(Status::out_of_range, "reference_delay_s");
-    if (!(settle_s >= S(0) && settle_s <= S(1e6) * tick_s)) return reject(Status::out_of_range, "settle_s");
+    if (!(settle_s >= S(0) && settle_s <= S(1e6) * tick_s))
+      return reject(Status::out_of_range, "settle_s");
     if (!is_finite(mean_square_s)) return reject(Status::not_finite, "mean_square_s");
     if (!is_finite(following_window_m)) return reject(Status::not_finite, "following_window_m");
     if (!(following_window_m > S(0))) return reject(Status::out_of_range, "following_window_m");
@@ -57,7 +58,9 @@ struct DeviationMonitorParams {
   // The delays in ticks, rounded to the nearest.
   [[nodiscard]] constexpr unsigned trip_ticks() const noexcept { return ticks_of(trip_delay_s); }
   [[nodiscard]] constexpr unsigned settle_ticks() const noexcept { return ticks_of(settle_s); }
-  [[nodiscard]] constexpr unsigned mean_square_ticks() const noexcept { return ticks_of(mean_square_s); }
+  [[nodiscard]] constexpr unsigned mean_square_ticks() const noexcept {
+    return ticks_of(mean_square_s);
+  }
   [[nodiscard]] constexpr unsigned reference_delay_ticks() const noexcept {
     return ticks_of(reference_delay_s);
   }
@@ -79,8 +82,8 @@ enum class DeviationTrip : std::uint8_t { none = 0, persistent, mean_square };
 
 // update(r, y): d = y - r(i - D) with D = reference_delay_ticks; tripped() once |d| > window_m on
 // max(trip_ticks, 1) consecutive ticks, or once m² = mean of d² over mean_square_ticks exceeds
-// following_window_m² (latched until reset), counted once armed: from the first tick inside the window
-// after reset(r), or settle_ticks after it. The delay line holds Capacity ticks;
+// following_window_m² (latched until reset), counted once armed: from the first tick inside the
+// window after reset(r), or settle_ticks after it. The delay line holds Capacity ticks;
 // validate(params) rejects a longer reference delay. reset(r) fills it with r.
 template <std::floating_point S, std::size_t Capacity = 128>
 class DeviationMonitor {
@@ -93,11 +96,13 @@ class DeviationMonitor {
         settle_ticks_(p.settle_ticks()),
         delay_(p.reference_delay_ticks() < Capacity ? p.reference_delay_ticks() : Capacity - 1),
         window2_(p.following_window_m * p.following_window_m),
-        mean_gain_(p.mean_square_ticks() > 0 ? S(1) / static_cast<S>(p.mean_square_ticks()) : S(0)) {}
+        mean_gain_(p.mean_square_ticks() > 0 ? S(1) / static_cast<S>(p.mean_square_ticks())
+                                             : S(0)) {}
 
   [[nodiscard]] static constexpr Validation validate(const Params& p) noexcept {
     if (const auto v = p.validate(); !v) return v;
-    if (p.reference_delay_ticks() >= Capacity) return reject(Status::out_of_range, "reference_delay_s");
+    if (p.reference_delay_ticks() >= Capacity)
+      return reject(Status::out_of_range, "reference_delay_s");
     return {};
   }
 
@@ -121,8 +126,10 @@ class DeviationMonitor {
     const S d2 = is_finite(deviation_m_) ? deviation_m_ * deviation_m_ : window2_;
     mean_square_m2_ += mean_gain_ * (d2 - mean_square_m2_);
     if (trip_ == DeviationTrip::none) {
-      if (outside_ticks_ >= trip_ticks_) trip_ = DeviationTrip::persistent;
-      else if (mean_gain_ > S(0) && mean_square_m2_ > window2_) trip_ = DeviationTrip::mean_square;
+      if (outside_ticks_ >= trip_ticks_)
+        trip_ = DeviationTrip::persistent;
+      else if (mean_gain_ > S(0) && mean_square_m2_ > window2_)
+        trip_ = DeviationTrip::mean_square;
     }
     tripped_ = trip_ != DeviationTrip::none;
     return tripped_;
@@ -155,7 +162,9 @@ class DeviationMonitor {
   // The run-time estimate the spool verdict rests on: the mean square of d, m² (0 until armed).
   [[nodiscard]] constexpr S mean_square_m2() const noexcept { return mean_square_m2_; }
   // m² / following_window_m²: 1 trips the mean square.
-  [[nodiscard]] constexpr S mean_square_ratio() const noexcept { return mean_square_m2_ / window2_; }
+  [[nodiscard]] constexpr S mean_square_ratio() const noexcept {
+    return mean_square_m2_ / window2_;
+  }
 
  private:
   [[nodiscard]] static constexpr S abs_of(S v) noexcept { return v < S(0) ? -v : v; }

@@ -25,11 +25,11 @@ struct PredictorGains {
   static constexpr std::size_t order = Order;
   static constexpr std::size_t drift_states = Order - 3;
 
-  S beta = S(0);                        // β: pole of the feedback state q, per tick
-  S l_a = S(0);                         // model error to the acceleration noise w_a
-  std::array<S, drift_states> l_d{};    // model error to each drift state (the free gains)
-  S m_a = S(0);                         // feedback state q to w_a
-  std::array<S, drift_states> m_d{};    // feedback state q to each drift state
+  S beta = S(0);                      // β: pole of the feedback state q, per tick
+  S l_a = S(0);                       // model error to the acceleration noise w_a
+  std::array<S, drift_states> l_d{};  // model error to each drift state (the free gains)
+  S m_a = S(0);                       // feedback state q to w_a
+  std::array<S, drift_states> m_d{};  // feedback state q to each drift state
 
   // Every gain finite and below 1e3 in magnitude: eigenvalues in (0, 1] give gains of a few tens
   // at order 8, while a wild free gain l_d beyond that lets the states overflow within ticks

@@ -26,9 +26,12 @@ enum class InnovationStatus : std::uint8_t { ok = 0, frozen, inconsistent };
 
 [[nodiscard]] constexpr const char* to_string(InnovationStatus s) noexcept {
   switch (s) {
-    case InnovationStatus::ok: return "ok";
-    case InnovationStatus::frozen: return "frozen";
-    case InnovationStatus::inconsistent: return "inconsistent";
+    case InnovationStatus::ok:
+      return "ok";
+    case InnovationStatus::frozen:
+      return "frozen";
+    case InnovationStatus::inconsistent:
+      return "inconsistent";
   }
   return "unknown";
 }
@@ -36,9 +39,10 @@ enum class InnovationStatus : std::uint8_t { ok = 0, frozen, inconsistent };
 // Why these numbers (measured figures in docs/SUPERVISION.md): white tick noise σ gives a second
 // difference of variance 6σ² (the estimate n²) and a one-tick change of e_m of 2σ² = n²/3. A live
 // reading moves less than ε·n with probability erf(ε·√6/2) ≈ 1.4ε per tick: ε = 1e-3 on 4 ticks
-// is ~4e-12 per tick, 2e-5 in ten minutes. The change test adds to k = 7 noise sigmas what the design's model error
-// does in one tick on normal motion (the predictor lags a change of acceleration), a few µm on a
-// triangle and up to ~30 µm at a 50 % square's step: a one-tick step beyond a = 50 µm is a jump.
+// is ~4e-12 per tick, 2e-5 in ten minutes. The change test adds to k = 7 noise sigmas what the
+// design's model error does in one tick on normal motion (the predictor lags a change of
+// acceleration), a few µm on a triangle and up to ~30 µm at a 50 % square's step: a one-tick step
+// beyond a = 50 µm is a jump.
 template <std::floating_point S>
 struct InnovationMonitorParams {
   // The datasheet's tick-mean noise σ, m (A_n·√(1/(2T))); the frozen test is off while the
@@ -60,14 +64,19 @@ struct InnovationMonitorParams {
     if (!is_finite(freeze_ratio)) return reject(Status::not_finite, "freeze_ratio");
     if (!is_finite(sigmas)) return reject(Status::not_finite, "sigmas");
     if (!(noise_m > S(0) && noise_m < S(1))) return reject(Status::out_of_range, "noise_m");
-    if (noise_ticks < 1 || noise_ticks > 1000000U) return reject(Status::out_of_range, "noise_ticks");
-    if (!(freeze_ratio >= S(0) && freeze_ratio < S(1))) return reject(Status::out_of_range, "freeze_ratio");
+    if (noise_ticks < 1 || noise_ticks > 1000000U)
+      return reject(Status::out_of_range, "noise_ticks");
+    if (!(freeze_ratio >= S(0) && freeze_ratio < S(1)))
+      return reject(Status::out_of_range, "freeze_ratio");
     if (freeze_ticks > 1000000U) return reject(Status::out_of_range, "freeze_ticks");
-    if (window_ticks < 1 || window_ticks > max_window) return reject(Status::out_of_range, "window_ticks");
+    if (window_ticks < 1 || window_ticks > max_window)
+      return reject(Status::out_of_range, "window_ticks");
     if (!(sigmas > S(0) && sigmas < S(1e3))) return reject(Status::out_of_range, "sigmas");
     if (!is_finite(model_change_m)) return reject(Status::not_finite, "model_change_m");
-    if (!(model_change_m >= S(0) && model_change_m < S(1))) return reject(Status::out_of_range, "model_change_m");
-    if (persist_ticks < 1 || persist_ticks > 1000000U) return reject(Status::out_of_range, "persist_ticks");
+    if (!(model_change_m >= S(0) && model_change_m < S(1)))
+      return reject(Status::out_of_range, "model_change_m");
+    if (persist_ticks < 1 || persist_ticks > 1000000U)
+      return reject(Status::out_of_range, "persist_ticks");
     return {};
   }
 };
@@ -90,7 +99,9 @@ class InnovationMonitor {
         gain_(S(1) / static_cast<S>(p.noise_ticks)),
         noise_ticks_(p.noise_ticks),
         freeze_ticks_(p.freeze_ticks),
-        window_(p.window_ticks < 1 ? 1U : (p.window_ticks > Params::max_window ? Params::max_window : p.window_ticks)),
+        window_(p.window_ticks < 1
+                    ? 1U
+                    : (p.window_ticks > Params::max_window ? Params::max_window : p.window_ticks)),
         persist_ticks_(p.persist_ticks < 1 ? 1U : p.persist_ticks) {}
 
   constexpr InnovationStatus update(S measured_m, S predicted_m) noexcept {
@@ -110,9 +121,12 @@ class InnovationMonitor {
     const bool far = change_m_ * change_m_ > threshold2();
     far_ = far ? (far_ < persist_ticks_ ? far_ + 1 : far_) : 0U;
 
-    if (freeze_ticks_ > 0 && still_ >= freeze_ticks_) status_ = InnovationStatus::frozen;
-    else if (far_ >= persist_ticks_) status_ = InnovationStatus::inconsistent;
-    else status_ = InnovationStatus::ok;
+    if (freeze_ticks_ > 0 && still_ >= freeze_ticks_)
+      status_ = InnovationStatus::frozen;
+    else if (far_ >= persist_ticks_)
+      status_ = InnovationStatus::inconsistent;
+    else
+      status_ = InnovationStatus::ok;
     if (status_ == InnovationStatus::ok && !still && !far) learn(d2 * d2);
     return status_;
   }
@@ -137,12 +151,18 @@ class InnovationMonitor {
   // The run-time noise estimate: RMS tick noise σ̂ squared, m² (n²/6).
   [[nodiscard]] constexpr S noise_variance_m2() const noexcept { return noise2_ / S(6); }
   // The statistic of the inconsistent test against its threshold: > 1 is inconsistent.
-  [[nodiscard]] constexpr S normalised_change2() const noexcept { return change_m_ * change_m_ / threshold2(); }
+  [[nodiscard]] constexpr S normalised_change2() const noexcept {
+    return change_m_ * change_m_ / threshold2();
+  }
   [[nodiscard]] constexpr S model_error_change_m() const noexcept { return change_m_; }
   // Whether a model error e is within the inconsistent test's threshold (k·√(n²/3)).
-  [[nodiscard]] constexpr bool within_threshold(S e) const noexcept { return e * e <= threshold2(); }
+  [[nodiscard]] constexpr bool within_threshold(S e) const noexcept {
+    return e * e <= threshold2();
+  }
   // The change test's threshold squared: k²·n²/3 + a², m².
-  [[nodiscard]] constexpr S threshold2() const noexcept { return sigmas2_third_ * noise2_ + allowance2_; }
+  [[nodiscard]] constexpr S threshold2() const noexcept {
+    return sigmas2_third_ * noise2_ + allowance2_;
+  }
   [[nodiscard]] constexpr unsigned still_ticks() const noexcept { return still_; }
 
  private:

@@ -16,11 +16,16 @@ enum class MeasurementStatus : std::uint8_t { ok = 0, not_finite, at_rail, out_o
 
 [[nodiscard]] constexpr const char* to_string(MeasurementStatus s) noexcept {
   switch (s) {
-    case MeasurementStatus::ok: return "ok";
-    case MeasurementStatus::not_finite: return "not_finite";
-    case MeasurementStatus::at_rail: return "at_rail";
-    case MeasurementStatus::out_of_range: return "out_of_range";
-    case MeasurementStatus::stuck: return "stuck";
+    case MeasurementStatus::ok:
+      return "ok";
+    case MeasurementStatus::not_finite:
+      return "not_finite";
+    case MeasurementStatus::at_rail:
+      return "at_rail";
+    case MeasurementStatus::out_of_range:
+      return "out_of_range";
+    case MeasurementStatus::stuck:
+      return "stuck";
   }
   return "unknown";
 }
@@ -35,8 +40,8 @@ struct MeasurementMonitorParams {
   // Stuck: the reading stays within ±stuck_band_v of where it was for stuck_ticks ticks while the
   // commanded current moved by more than stuck_current_a (above the dead band's width w = 0.3 A,
   // inside which the current may move without moving the spool). stuck_ticks = 0 turns it off.
-  S stuck_band_v = S(0.5e-3);   // 0.15 µm; the healthy tick-mean noise is ~9 mV RMS
-  unsigned stuck_ticks = 100;   // 10 ms at T = 100 µs
+  S stuck_band_v = S(0.5e-3);  // 0.15 µm; the healthy tick-mean noise is ~9 mV RMS
+  unsigned stuck_ticks = 100;  // 10 ms at T = 100 µs
   S stuck_current_a = S(0.5);
 
   [[nodiscard]] constexpr Validation validate() const noexcept {
@@ -81,8 +86,9 @@ class MeasurementMonitor {
     }
     if (ticks_ < p_.stuck_ticks) ++ticks_;  // saturates: bounded state
     current_moved_ = current_moved_ || abs_of(current_a - anchor_a_) > p_.stuck_current_a;
-    return p_.stuck_ticks > 0 && ticks_ >= p_.stuck_ticks && current_moved_ ? MeasurementStatus::stuck
-                                                                            : MeasurementStatus::ok;
+    return p_.stuck_ticks > 0 && ticks_ >= p_.stuck_ticks && current_moved_
+               ? MeasurementStatus::stuck
+               : MeasurementStatus::ok;
   }
 
   // The range checks alone (no history): what a single reading says.

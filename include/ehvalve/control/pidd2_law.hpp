@@ -31,28 +31,38 @@ struct Pidd2Params {
   S integral = S(0.01);                  // K_di > 0, per tick
   S rate = S(10);                        // K_dv ≥ 0, on v̂ in m/tick
   S acceleration = S(100);               // K_da ≥ 0, on â in m/tick²
-  TwoSlopeGainParams<S> proportional{S(1), S(1), S(0.01)};  // K_dp(·), V/V (before the policy's reshaping)
+  TwoSlopeGainParams<S> proportional{S(1), S(1),
+                                     S(0.01)};  // K_dp(·), V/V (before the policy's reshaping)
   DeadBandCompensationParams<S> dead_band{};
   FrictionCompensationParams<S> friction{};
   FlowForceCompensationParams<S> flow_force{};
 
   // Every gain finite, the feedback gains positive (each term stabilising), 0 ≤ I_0 ≤ I_max.
   [[nodiscard]] constexpr Validation validate() const noexcept {
-    const struct { S value; const char* name; } finite[] = {
-        {tick_s, "tick_s"}, {bias_current_a, "bias_current_a"}, {max_current_a, "max_current_a"},
-        {length_to_current_a_per_m, "length_to_current_a_per_m"},
-        {sensor_gain_v_per_m, "sensor_gain_v_per_m"}, {feedforward, "feedforward"},
-        {reference_rate, "reference_rate"}, {reference_acceleration, "reference_acceleration"},
-        {reference_jerk, "reference_jerk"},
-        {error_delay_s, "error_delay_s"}, {integral, "integral"}, {rate, "rate"},
-        {acceleration, "acceleration"}};
+    const struct {
+      S value;
+      const char* name;
+    } finite[] = {{tick_s, "tick_s"},
+                  {bias_current_a, "bias_current_a"},
+                  {max_current_a, "max_current_a"},
+                  {length_to_current_a_per_m, "length_to_current_a_per_m"},
+                  {sensor_gain_v_per_m, "sensor_gain_v_per_m"},
+                  {feedforward, "feedforward"},
+                  {reference_rate, "reference_rate"},
+                  {reference_acceleration, "reference_acceleration"},
+                  {reference_jerk, "reference_jerk"},
+                  {error_delay_s, "error_delay_s"},
+                  {integral, "integral"},
+                  {rate, "rate"},
+                  {acceleration, "acceleration"}};
     for (const auto& f : finite)
       if (!is_finite(f.value)) return reject(Status::not_finite, f.name);
     if (!(tick_s > S(0))) return reject(Status::out_of_range, "tick_s");
     if (!(max_current_a > S(0))) return reject(Status::out_of_range, "max_current_a");
     if (!(bias_current_a >= S(0) && bias_current_a <= max_current_a))
       return reject(Status::out_of_range, "bias_current_a");
-    if (!(length_to_current_a_per_m > S(0))) return reject(Status::out_of_range, "length_to_current_a_per_m");
+    if (!(length_to_current_a_per_m > S(0)))
+      return reject(Status::out_of_range, "length_to_current_a_per_m");
     if (!(sensor_gain_v_per_m > S(0))) return reject(Status::out_of_range, "sensor_gain_v_per_m");
     if (!(error_delay_s >= S(0) && error_delay_s <= S(100) * tick_s))
       return reject(Status::out_of_range, "error_delay_s");
@@ -70,13 +80,13 @@ struct Pidd2Params {
 // and the predictor's estimates (emc_predictor.hpp), all per tick.
 template <std::floating_point S>
 struct Pidd2Inputs {
-  S reference_m;                          // r_x
-  S reference_rate_m_per_tick;            // ṙ_x·T
-  S reference_acceleration_m_per_tick2;   // r̈_x·T²
-  S reference_jerk_m_per_tick3;           // its jerk·T³
-  S position_m;                           // x̂
-  S rate_m_per_tick;                      // v̂
-  S acceleration_m_per_tick2;             // â
+  S reference_m;                         // r_x
+  S reference_rate_m_per_tick;           // ṙ_x·T
+  S reference_acceleration_m_per_tick2;  // r̈_x·T²
+  S reference_jerk_m_per_tick3;          // its jerk·T³
+  S position_m;                          // x̂
+  S rate_m_per_tick;                     // v̂
+  S acceleration_m_per_tick2;            // â
 };
 
 // Eq. 31 (SPEC §4.3), per tick, with the delayed reference r_d = r_x - D·ṙ_x + (D²/2)·r̈_x
@@ -127,7 +137,8 @@ class Pidd2Law {
       integral_ += error;
       return demand;
     }
-    if (!(demand < S(0) && error < S(0)) && is_finite(error)) integral_ += error;  // below 0, or NaN
+    if (!(demand < S(0) && error < S(0)) && is_finite(error))
+      integral_ += error;  // below 0, or NaN
     return S(0);
   }
 
@@ -160,7 +171,8 @@ class Pidd2Law {
   constexpr S control_current(const Pidd2Inputs<S>& in, S error) const noexcept {
     return bias_ + bkr_ * in.reference_m + bkrv_ * in.reference_rate_m_per_tick +
            bkra_ * in.reference_acceleration_m_per_tick2 + bkrj_ * in.reference_jerk_m_per_tick3 +
-           bki_ * integral_ + kp_(error) - bkv_ * in.rate_m_per_tick - bka_ * in.acceleration_m_per_tick2 +
+           bki_ * integral_ + kp_(error) - bkv_ * in.rate_m_per_tick -
+           bka_ * in.acceleration_m_per_tick2 +
            friction_.step(in.reference_rate_m_per_tick, in.reference_acceleration_m_per_tick2) +
            flow_force_.step(in.reference_m);
   }

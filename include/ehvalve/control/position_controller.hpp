@@ -80,7 +80,8 @@ struct PositionControllerParams {
       for (std::size_t i = 0; i < n; ++i)
         for (std::size_t j = 0; j < n; ++j) {
           S sum = S(0);
-          for (std::size_t l = 0; l < n; ++l) sum += a[i][l] * (m[l][j] + (l == j ? c[k - 1] : S(0)));
+          for (std::size_t l = 0; l < n; ++l)
+            sum += a[i][l] * (m[l][j] + (l == j ? c[k - 1] : S(0)));
           am[i][j] = sum;
         }
       S trace = S(0);
@@ -95,25 +96,27 @@ struct PositionControllerParams {
  private:
   // Schur-Cohn (Jury) recursion on p(z) = c0 z^n + … + cn: all roots inside |z| < 1 iff every
   // reflection coefficient has magnitude below one.
-  [[nodiscard]] static constexpr bool schur_cohn_stable(const S (&coefficients)[Order + 1]) noexcept {
+  [[nodiscard]] static constexpr bool schur_cohn_stable(
+      const S (&coefficients)[Order + 1]) noexcept {
     S p[Order + 1] = {};
     for (std::size_t i = 0; i <= Order; ++i) p[i] = coefficients[i];
     for (std::size_t len = Order + 1; len > 1; --len) {
       const S k = p[len - 1] / p[0];
       if (!(k > S(-1) && k < S(1))) return false;
       S next[Order + 1] = {};
-      for (std::size_t i = 0; i + 1 < len; ++i) next[i] = (p[i] - k * p[len - 1 - i]) / (S(1) - k * k);
+      for (std::size_t i = 0; i + 1 < len; ++i)
+        next[i] = (p[i] - k * p[len - 1 - i]) / (S(1) - k * k);
       for (std::size_t i = 0; i <= Order; ++i) p[i] = next[i];
     }
     return true;
   }
 };
 
-// step(r, V_m): y_x = (V_m - b_0)/K_s; (x̂, v̂, â) = predictor(y_x); (r_x, ṙ_x, r̈_x, r⃛_x) = filter(r);
-// I_ref = law(r_x, ṙ_x·T, r̈_x·T², r⃛_x·T³, x̂, v̂, â). A non-finite reference holds the last finite one; a
-// non-finite measurement is replaced by the predictor's own
-// prediction x̂(i+1) = x̂ + v̂ (the model error is then zero: it coasts), so NaN never enters a
-// state; I_ref stays in [0, I_max] whatever the inputs.
+// step(r, V_m): y_x = (V_m - b_0)/K_s; (x̂, v̂, â) = predictor(y_x); (r_x, ṙ_x, r̈_x, r⃛_x) =
+// filter(r); I_ref = law(r_x, ṙ_x·T, r̈_x·T², r⃛_x·T³, x̂, v̂, â). A non-finite reference holds the
+// last finite one; a non-finite measurement is replaced by the predictor's own prediction x̂(i+1) =
+// x̂ + v̂ (the model error is then zero: it coasts), so NaN never enters a state; I_ref stays in [0,
+// I_max] whatever the inputs.
 template <std::floating_point S, std::size_t Order = 4>
 class PositionController {
  public:
@@ -134,7 +137,8 @@ class PositionController {
 
   // One tick: the reference position (m) and the tick-mean sensor voltage (V); returns I_ref (A).
   constexpr S step(S reference_m, S measurement_v) noexcept {
-    if (!is_finite(reference_m)) [[unlikely]] reference_m = last_reference_m_;
+    if (!is_finite(reference_m)) [[unlikely]]
+      reference_m = last_reference_m_;
     last_reference_m_ = reference_m;
     const auto r = reference_.step(last_reference_m_);
     filtered_m_ = r.position_m;
@@ -152,7 +156,8 @@ class PositionController {
   // (r_d of eq. 31's error, a Taylor shift), so x̂, v̂, â follow the reference and the law acts on
   // its feedforward and held integral instead of on an extrapolation or a frozen error.
   constexpr S coast(S reference_m) noexcept {
-    if (!is_finite(reference_m)) [[unlikely]] reference_m = last_reference_m_;
+    if (!is_finite(reference_m)) [[unlikely]]
+      reference_m = last_reference_m_;
     last_reference_m_ = reference_m;
     const auto r = reference_.step(last_reference_m_);
     filtered_m_ = r.position_m;
@@ -182,13 +187,17 @@ class PositionController {
 
   // The model error e_m = y_x - x̂ of the last step (eqs. 14-17; 0 after coast or reset), m.
   [[nodiscard]] constexpr S model_error_m() const noexcept { return model_error_m_; }
-  [[nodiscard]] constexpr const EmcPredictor<S, Order>& predictor() const noexcept { return predictor_; }
+  [[nodiscard]] constexpr const EmcPredictor<S, Order>& predictor() const noexcept {
+    return predictor_;
+  }
   [[nodiscard]] constexpr S tick_s() const noexcept { return tick_s_; }
   [[nodiscard]] constexpr S max_current_a() const noexcept { return max_current_a_; }
   // r_x of the last step: the reference as the design shapes it, what the spool should follow.
   [[nodiscard]] constexpr S filtered_reference_m() const noexcept { return filtered_m_; }
   // x̂(i+1), the position the next reading is compared with.
-  [[nodiscard]] constexpr S predicted_position_m() const noexcept { return predictor_.predicted_position_m(); }
+  [[nodiscard]] constexpr S predicted_position_m() const noexcept {
+    return predictor_.predicted_position_m();
+  }
   // y_x = (V_m - b_0)/K_s, the input stage alone (what a supervisor compares with x̂).
   [[nodiscard]] constexpr S measured_position_m(S measurement_v) const noexcept {
     return (measurement_v - bias_v_) * inverse_gain_;
@@ -205,7 +214,7 @@ class PositionController {
   S inverse_gain_;
   S bias_v_;
   S max_current_a_;
-  S delay_ticks_;        // D = d/T of the law's delayed reference, for coast()
+  S delay_ticks_;  // D = d/T of the law's delayed reference, for coast()
   S half_delay_ticks2_;
   EmcPredictor<S, Order> predictor_;
   ReferenceFilter<S> reference_;

@@ -20,8 +20,8 @@ struct ReferenceFilterParams {
   // above 500 Hz, where the coil cannot follow and the chatter figure looks; 0.4 ms more delay
   // than 400 Hz. Tustin warps it by less than 2 % below 700 Hz at 10 kHz.
   S natural_frequency_hz = S(250);
-  S damping_ratio = S(0.8);         // ζ; 0.8 keeps the overshoot of a step under 1.6 %
-  S tick_s = S(100e-6);             // T
+  S damping_ratio = S(0.8);  // ζ; 0.8 keeps the overshoot of a step under 1.6 %
+  S tick_s = S(100e-6);      // T
   // A slew limit on the input before the filter, m/s (0: none): a jump becomes a ramp the filter
   // then rounds, so that the feedforward of a big step asks less beyond the 0-3 A range. 0.5 m/s
   // (twice SPEC §5's slew target) was the best measured compromise on the nominal valve: at
@@ -41,7 +41,9 @@ struct ReferenceFilterParams {
     return S(2) * damping_ratio / angular_frequency_rad_per_s() + input_time_constant_s;
   }
   // The input stage's gain g of r_s ← r_s + g·(r - r_s) (backward Euler: exact DC, no libm).
-  [[nodiscard]] constexpr S input_gain() const noexcept { return tick_s / (input_time_constant_s + tick_s); }
+  [[nodiscard]] constexpr S input_gain() const noexcept {
+    return tick_s / (input_time_constant_s + tick_s);
+  }
 
   // A positive frequency below Nyquist, a positive damping ratio and tick.
   [[nodiscard]] constexpr Validation validate() const noexcept {
@@ -54,13 +56,16 @@ struct ReferenceFilterParams {
     if (!(damping_ratio > S(0))) return reject(Status::out_of_range, "damping_ratio");
     if (!is_finite(max_rate_m_per_s)) return reject(Status::not_finite, "max_rate_m_per_s");
     if (!(max_rate_m_per_s >= S(0))) return reject(Status::out_of_range, "max_rate_m_per_s");
-    if (!is_finite(input_time_constant_s)) return reject(Status::not_finite, "input_time_constant_s");
-    if (!(input_time_constant_s >= S(0))) return reject(Status::out_of_range, "input_time_constant_s");
+    if (!is_finite(input_time_constant_s))
+      return reject(Status::not_finite, "input_time_constant_s");
+    if (!(input_time_constant_s >= S(0)))
+      return reject(Status::out_of_range, "input_time_constant_s");
     return {};
   }
 };
 
-// States (r_x, ṙ_x), which with the input also give r̈_x and its difference for feedforward; with h = T/2 the trapezoidal step is (I - hA)·s⁺ = (I + hA)·s + hB·(r + r⁺).
+// States (r_x, ṙ_x), which with the input also give r̈_x and its difference for feedforward; with h
+// = T/2 the trapezoidal step is (I - hA)·s⁺ = (I + hA)·s + hB·(r + r⁺).
 template <std::floating_point S>
 class ReferenceFilter {
  public:
@@ -95,8 +100,10 @@ class ReferenceFilter {
   // One tick: the filtered reference and its rate at this tick (the input enters at once).
   constexpr Output step(S reference_m) noexcept {
     const S change = reference_m - slewed_;
-    if (change > max_step_m_) [[unlikely]] reference_m = slewed_ + max_step_m_;  // layout:
-    else if (change < -max_step_m_) [[unlikely]] reference_m = slewed_ - max_step_m_;  // no jump
+    if (change > max_step_m_) [[unlikely]]
+      reference_m = slewed_ + max_step_m_;  // layout:
+    else if (change < -max_step_m_) [[unlikely]]
+      reference_m = slewed_ - max_step_m_;  // no jump
     slewed_ = reference_m;
     reference_m = previous_input_ + input_gain_ * (reference_m - previous_input_);
     const S drive = previous_input_ + reference_m;

@@ -14,7 +14,8 @@ namespace ehvalve {
 template <std::floating_point S>
 [[nodiscard]] constexpr S smooth_saturation(S u) noexcept {
   const S u2 = u * u;
-  if (u2 >= S(9)) return u > S(0) ? S(1) : S(-1);  // |u| ≥ 3 in one comparison (u² is needed anyway)
+  if (u2 >= S(9))
+    return u > S(0) ? S(1) : S(-1);  // |u| ≥ 3 in one comparison (u² is needed anyway)
   return u * (S(27) + u2) / (S(27) + S(9) * u2);
 }
 
@@ -44,11 +45,13 @@ class SmoothGain {
 
   // The same function in other units: K'(e) = gain·K(scale·e)/scale, e.g. volts to a current.
   constexpr SmoothGain(const TwoSlopeGainParams<S>& p, S gain, S scale) noexcept
-      : SmoothGain(TwoSlopeGainParams<S>{gain * p.inner_slope, gain * p.outer_slope, p.knee_v / scale}) {}
+      : SmoothGain(
+            TwoSlopeGainParams<S>{gain * p.inner_slope, gain * p.outer_slope, p.knee_v / scale}) {}
 
   [[nodiscard]] constexpr S operator()(S error_v) const noexcept {
     // inner == outer (the default design): the step term is exactly 0, skip sat().
-    if (linear_) [[likely]] return outer_ * error_v;
+    if (linear_) [[likely]]
+      return outer_ * error_v;
     return outer_ * error_v + step_ * smooth_saturation(error_v * inverse_knee_);
   }
 

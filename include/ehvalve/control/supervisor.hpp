@@ -25,8 +25,8 @@ enum class DeviceState : std::uint8_t { init, disabled, hold, active, fault };
 // Why the supervisor latched its fault (none while it has not).
 enum class Fault : std::uint8_t {
   none = 0,
-  invalid_parameters,   // validation() failed at construction: never leaves the fault state
-  sensor_not_finite,    // the measurement stayed invalid for longer than coast_ticks
+  invalid_parameters,  // validation() failed at construction: never leaves the fault state
+  sensor_not_finite,   // the measurement stayed invalid for longer than coast_ticks
   sensor_at_rail,
   sensor_out_of_range,
   sensor_stuck,         // MeasurementMonitor's stuck verdict
@@ -41,36 +41,54 @@ enum class ReferenceStatus : std::uint8_t { ok = 0, clamped, not_finite };
 
 [[nodiscard]] constexpr const char* to_string(DeviceState s) noexcept {
   switch (s) {
-    case DeviceState::init: return "init";
-    case DeviceState::disabled: return "disabled";
-    case DeviceState::hold: return "hold";
-    case DeviceState::active: return "active";
-    case DeviceState::fault: return "fault";
+    case DeviceState::init:
+      return "init";
+    case DeviceState::disabled:
+      return "disabled";
+    case DeviceState::hold:
+      return "hold";
+    case DeviceState::active:
+      return "active";
+    case DeviceState::fault:
+      return "fault";
   }
   return "unknown";
 }
 
 [[nodiscard]] constexpr const char* to_string(Fault f) noexcept {
   switch (f) {
-    case Fault::none: return "none";
-    case Fault::invalid_parameters: return "invalid_parameters";
-    case Fault::sensor_not_finite: return "sensor_not_finite";
-    case Fault::sensor_at_rail: return "sensor_at_rail";
-    case Fault::sensor_out_of_range: return "sensor_out_of_range";
-    case Fault::sensor_stuck: return "sensor_stuck";
-    case Fault::control_deviation: return "control_deviation";
-    case Fault::sensor_frozen: return "sensor_frozen";
-    case Fault::sensor_inconsistent: return "sensor_inconsistent";
-    case Fault::spool_not_following: return "spool_not_following";
+    case Fault::none:
+      return "none";
+    case Fault::invalid_parameters:
+      return "invalid_parameters";
+    case Fault::sensor_not_finite:
+      return "sensor_not_finite";
+    case Fault::sensor_at_rail:
+      return "sensor_at_rail";
+    case Fault::sensor_out_of_range:
+      return "sensor_out_of_range";
+    case Fault::sensor_stuck:
+      return "sensor_stuck";
+    case Fault::control_deviation:
+      return "control_deviation";
+    case Fault::sensor_frozen:
+      return "sensor_frozen";
+    case Fault::sensor_inconsistent:
+      return "sensor_inconsistent";
+    case Fault::spool_not_following:
+      return "spool_not_following";
   }
   return "unknown";
 }
 
 [[nodiscard]] constexpr const char* to_string(ReferenceStatus s) noexcept {
   switch (s) {
-    case ReferenceStatus::ok: return "ok";
-    case ReferenceStatus::clamped: return "clamped";
-    case ReferenceStatus::not_finite: return "not_finite";
+    case ReferenceStatus::ok:
+      return "ok";
+    case ReferenceStatus::clamped:
+      return "clamped";
+    case ReferenceStatus::not_finite:
+      return "not_finite";
   }
   return "unknown";
 }
@@ -86,10 +104,10 @@ struct SupervisorParams {
   DeviationMonitorParams<S> deviation{};
   S min_position_m = SpoolParams<S>{}.min_position_m;  // the reference is clamped to the stroke
   S max_position_m = SpoolParams<S>{}.max_position_m;
-  unsigned coast_ticks = 50;       // invalid readings tolerated in a row (0: none)
-  unsigned distrust_ticks = 200;   // ticks coasted on a distrusted reading before the fault
-  unsigned resume_ticks = 3;       // trusted readings in a row that end a distrust
-  S fail_safe_current_a = S(0);    // in [0, I_max]
+  unsigned coast_ticks = 50;      // invalid readings tolerated in a row (0: none)
+  unsigned distrust_ticks = 200;  // ticks coasted on a distrusted reading before the fault
+  unsigned resume_ticks = 3;      // trusted readings in a row that end a distrust
+  S fail_safe_current_a = S(0);   // in [0, I_max]
   bool monitor_deviation = true;
   bool monitor_innovation = true;
 
@@ -103,7 +121,8 @@ struct SupervisorParams {
     if (!(min_position_m < max_position_m)) return reject(Status::out_of_range, "min_position_m");
     if (coast_ticks > 100000U) return reject(Status::out_of_range, "coast_ticks");
     if (distrust_ticks > 100000U) return reject(Status::out_of_range, "distrust_ticks");
-    if (resume_ticks < 1 || resume_ticks > 100000U) return reject(Status::out_of_range, "resume_ticks");
+    if (resume_ticks < 1 || resume_ticks > 100000U)
+      return reject(Status::out_of_range, "resume_ticks");
     if (!(fail_safe_current_a >= S(0))) return reject(Status::out_of_range, "fail_safe_current_a");
     return {};
   }
@@ -138,13 +157,15 @@ class Supervisor {
   using Controller = C;
   using ControllerParams = typename C::Params;
 
-  constexpr Supervisor(const SupervisorParams<S>& params, const ControllerParams& controller) noexcept
+  constexpr Supervisor(const SupervisorParams<S>& params,
+                       const ControllerParams& controller) noexcept
       : p_(params),
         validation_(validate(params, controller)),
         controller_(controller),
         // Invalid parameters: 0 A from the first read on, whatever I_max says.
         max_current_a_(validation_ ? controller_.max_current_a() : S(0)),
-        fail_safe_a_(validation_ ? clamp_or_low(params.fail_safe_current_a, S(0), max_current_a_) : S(0)),
+        fail_safe_a_(validation_ ? clamp_or_low(params.fail_safe_current_a, S(0), max_current_a_)
+                                 : S(0)),
         measurement_(params.measurement),
         innovation_(params.innovation),
         deviation_(params.deviation),
@@ -158,7 +179,8 @@ class Supervisor {
     if (const auto v = params.validate(); !v) return v;
     if (const auto v = controller.validate(); !v) return v;
     const C c(controller);
-    if (params.fail_safe_current_a > c.max_current_a()) return reject(Status::out_of_range, "fail_safe_current_a");
+    if (params.fail_safe_current_a > c.max_current_a())
+      return reject(Status::out_of_range, "fail_safe_current_a");
     if (params.deviation.tick_s > c.tick_s() || params.deviation.tick_s < c.tick_s())
       return reject(Status::out_of_range, "deviation.tick_s");
     return {};
@@ -173,8 +195,10 @@ class Supervisor {
     S out = fail_safe_a_;
     switch (state_) {
       case DeviceState::init:
-        if (valid) state_ = DeviceState::disabled;
-        else latch(fault_of(status_));
+        if (valid)
+          state_ = DeviceState::disabled;
+        else
+          latch(fault_of(status_));
         break;
       case DeviceState::disabled:
         if (!readable) latch(fault_of(status_));
@@ -186,7 +210,8 @@ class Supervisor {
       case DeviceState::fault:
         break;
     }
-    output_a_ = clamp_or_low(state_ == DeviceState::fault ? fail_safe_a_ : out, S(0), max_current_a_);
+    output_a_ =
+        clamp_or_low(state_ == DeviceState::fault ? fail_safe_a_ : out, S(0), max_current_a_);
     return output_a_;
   }
 
@@ -201,8 +226,8 @@ class Supervisor {
     status_ = measurement_.classify(measurement_v);
     if (status_ != MeasurementStatus::ok) return latch(fault_of(status_));
     output_a_ = clamp_or_low(current_a, S(0), max_current_a_);
-    last_reference_m_ =
-        clamp_reference(is_finite(reference_m) ? reference_m : controller_.measured_position_m(measurement_v));
+    last_reference_m_ = clamp_reference(
+        is_finite(reference_m) ? reference_m : controller_.measured_position_m(measurement_v));
     start(last_reference_m_, measurement_v);
     state_ = DeviceState::active;
   }
@@ -253,27 +278,42 @@ class Supervisor {
   [[nodiscard]] constexpr Fault fault() const noexcept { return fault_; }
   [[nodiscard]] constexpr Validation validation() const noexcept { return validation_; }
   [[nodiscard]] constexpr MeasurementStatus measurement_status() const noexcept { return status_; }
-  [[nodiscard]] constexpr ReferenceStatus reference_status() const noexcept { return reference_status_; }
+  [[nodiscard]] constexpr ReferenceStatus reference_status() const noexcept {
+    return reference_status_;
+  }
   // The innovation monitor's verdict on the last reading (ok when it was not judged).
-  [[nodiscard]] constexpr InnovationStatus innovation_status() const noexcept { return innovation_status_; }
+  [[nodiscard]] constexpr InnovationStatus innovation_status() const noexcept {
+    return innovation_status_;
+  }
   // Whether the loop coasted on the model at the last tick because the reading was distrusted.
-  [[nodiscard]] constexpr bool distrusted() const noexcept { return distrust_ != InnovationStatus::ok; }
+  [[nodiscard]] constexpr bool distrusted() const noexcept {
+    return distrust_ != InnovationStatus::ok;
+  }
   [[nodiscard]] constexpr unsigned distrusted_ticks() const noexcept { return distrusted_; }
   // Invalid readings in a row the loop has coasted over (0 when the last one was valid).
   [[nodiscard]] constexpr unsigned coasted_ticks() const noexcept { return coasted_; }
   [[nodiscard]] constexpr S output_a() const noexcept { return output_a_; }
-  [[nodiscard]] constexpr const DeviationMonitor<S>& deviation() const noexcept { return deviation_; }
-  [[nodiscard]] constexpr const InnovationMonitor<S>& innovation() const noexcept { return innovation_; }
+  [[nodiscard]] constexpr const DeviationMonitor<S>& deviation() const noexcept {
+    return deviation_;
+  }
+  [[nodiscard]] constexpr const InnovationMonitor<S>& innovation() const noexcept {
+    return innovation_;
+  }
   [[nodiscard]] constexpr const C& controller() const noexcept { return controller_; }
 
  private:
   [[nodiscard]] static constexpr Fault fault_of(MeasurementStatus s) noexcept {
     switch (s) {
-      case MeasurementStatus::not_finite: return Fault::sensor_not_finite;
-      case MeasurementStatus::at_rail: return Fault::sensor_at_rail;
-      case MeasurementStatus::out_of_range: return Fault::sensor_out_of_range;
-      case MeasurementStatus::stuck: return Fault::sensor_stuck;
-      case MeasurementStatus::ok: break;
+      case MeasurementStatus::not_finite:
+        return Fault::sensor_not_finite;
+      case MeasurementStatus::at_rail:
+        return Fault::sensor_at_rail;
+      case MeasurementStatus::out_of_range:
+        return Fault::sensor_out_of_range;
+      case MeasurementStatus::stuck:
+        return Fault::sensor_stuck;
+      case MeasurementStatus::ok:
+        break;
     }
     return Fault::none;
   }
@@ -287,7 +327,8 @@ class Supervisor {
   }
 
   [[nodiscard]] constexpr S clamp_reference(S r) const noexcept {
-    return r < p_.min_position_m ? p_.min_position_m : (r > p_.max_position_m ? p_.max_position_m : r);
+    return r < p_.min_position_m ? p_.min_position_m
+                                 : (r > p_.max_position_m ? p_.max_position_m : r);
   }
 
   constexpr S take_reference(S reference_m) noexcept {
@@ -296,7 +337,8 @@ class Supervisor {
       return last_reference_m_;
     }
     const S r = clamp_reference(reference_m);
-    reference_status_ = r < reference_m || r > reference_m ? ReferenceStatus::clamped : ReferenceStatus::ok;
+    reference_status_ =
+        r < reference_m || r > reference_m ? ReferenceStatus::clamped : ReferenceStatus::ok;
     last_reference_m_ = r;
     return r;
   }
@@ -316,12 +358,14 @@ class Supervisor {
   // the loop must coast. A distrust that outlasts distrust_ticks latches its fault.
   constexpr bool trust(S y_m, bool stuck) noexcept {
     innovation_status_ = innovation_.update(y_m, controller_.predicted_position_m());
-    if (stuck && innovation_status_ == InnovationStatus::ok) innovation_status_ = InnovationStatus::frozen;
+    if (stuck && innovation_status_ == InnovationStatus::ok)
+      innovation_status_ = InnovationStatus::frozen;
     if (innovation_status_ != InnovationStatus::ok) {
       if (distrust_ == InnovationStatus::ok) distrust_ = innovation_status_;
       trusted_ = 0;
     } else if (distrust_ != InnovationStatus::ok) {
-      const bool back = distrust_ == InnovationStatus::frozen || innovation_.within_threshold(y_m - controller_.predicted_position_m());
+      const bool back = distrust_ == InnovationStatus::frozen ||
+                        innovation_.within_threshold(y_m - controller_.predicted_position_m());
       trusted_ = back ? trusted_ + 1 : 0U;
       if (trusted_ >= p_.resume_ticks) distrust_ = InnovationStatus::ok;
     }
@@ -330,7 +374,8 @@ class Supervisor {
       return true;
     }
     if (++distrusted_ > p_.distrust_ticks)
-      latch(distrust_ == InnovationStatus::frozen ? Fault::sensor_frozen : Fault::sensor_inconsistent);
+      latch(distrust_ == InnovationStatus::frozen ? Fault::sensor_frozen
+                                                  : Fault::sensor_inconsistent);
     return false;
   }
 
@@ -342,7 +387,8 @@ class Supervisor {
         latch(fault_of(status_));
         return fail_safe_a_;
       }
-      if (hold_at_measurement_) held_reference_m_ = clamp_reference(controller_.measured_position_m(measurement_v));
+      if (hold_at_measurement_)
+        held_reference_m_ = clamp_reference(controller_.measured_position_m(measurement_v));
       hold_at_measurement_ = false;
       start(state_ == DeviceState::hold ? held_reference_m_ : r, measurement_v);
     }
@@ -377,9 +423,10 @@ class Supervisor {
       return out;
     }
     const S out = controller_.step(target, measurement_v);
-    if (p_.monitor_deviation &&
-        deviation_.update(controller_.filtered_reference_m(), controller_.measured_position_m(measurement_v))) {
-      latch(deviation_.trip() == DeviationTrip::mean_square ? Fault::spool_not_following : Fault::control_deviation);
+    if (p_.monitor_deviation && deviation_.update(controller_.filtered_reference_m(),
+                                                  controller_.measured_position_m(measurement_v))) {
+      latch(deviation_.trip() == DeviationTrip::mean_square ? Fault::spool_not_following
+                                                            : Fault::control_deviation);
       return fail_safe_a_;
     }
     return out;

@@ -22,7 +22,8 @@ struct TriangleDitherParams {
 
   [[nodiscard]] constexpr Validation validate() const noexcept {
     if (!is_finite(amplitude_a)) return reject(Status::not_finite, "dither.amplitude_a");
-    if (!(amplitude_a >= S(0) && amplitude_a <= S(10))) return reject(Status::out_of_range, "dither.amplitude_a");
+    if (!(amplitude_a >= S(0) && amplitude_a <= S(10)))
+      return reject(Status::out_of_range, "dither.amplitude_a");
     if (period_ticks < 4 || period_ticks > 4000 || period_ticks % 4 != 0)
       return reject(Status::out_of_range, "dither.period_ticks");
     return {};
@@ -45,7 +46,8 @@ class TriangleDither {
 
   // This tick's dither current, A; then the phase advances.
   constexpr S step() noexcept {
-    const unsigned q = phase_ + quarter_ < period_ ? phase_ + quarter_ : phase_ + quarter_ - period_;
+    const unsigned q =
+        phase_ + quarter_ < period_ ? phase_ + quarter_ : phase_ + quarter_ - period_;
     const int level = q < 2 * quarter_ ? static_cast<int>(q) - static_cast<int>(quarter_)
                                        : 3 * static_cast<int>(quarter_) - static_cast<int>(q);
     phase_ = phase_ + 1 == period_ ? 0 : phase_ + 1;

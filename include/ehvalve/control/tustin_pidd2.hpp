@@ -40,7 +40,8 @@ struct TustinPidd2Params {
     if (!(tick_s > S(0))) return reject(Status::out_of_range, "tick_s");
     if (!is_finite(prewarp_hz)) return reject(Status::not_finite, "prewarp_hz");
     // Below Nyquist, where tan(π·f_p·T) is finite and positive.
-    if (!(prewarp_hz >= S(0)) || !(prewarp_hz * tick_s < S(0.5))) return reject(Status::out_of_range, "prewarp_hz");
+    if (!(prewarp_hz >= S(0)) || !(prewarp_hz * tick_s < S(0.5)))
+      return reject(Status::out_of_range, "prewarp_hz");
     return {};
   }
 };
@@ -57,7 +58,8 @@ class TustinPidd2 {
   using State = Eigen::Matrix<S, 5, 1>;
 
   // Call params.validate() first.
-  explicit TustinPidd2(const Params& params = {}) : p_(params.analog), kp_(params.analog.proportional) {
+  explicit TustinPidd2(const Params& params = {})
+      : p_(params.analog), kp_(params.analog.proportional) {
     const Pidd2StateSpace<S> m = pidd2_state_space(p_);
     const S alpha = params.tustin_step_s();
     const Eigen::Matrix<S, 5, 5> I = Eigen::Matrix<S, 5, 5>::Identity();
@@ -89,8 +91,9 @@ class TustinPidd2 {
     State x = P_ * x_ + Q_ * (u_ + u);
     S y = (C_ * x)(0, 0) + (D_ * u)(0, 0) + kp_(u(0) - u(1));
     const S increment = x(0) - x_(0);
-    const S unclamped_a = clamp_or_low(y, -p_.output_limit_v, p_.output_limit_v) / p_.resistance_ohm +
-                          p_.bias_current_a;
+    const S unclamped_a =
+        clamp_or_low(y, -p_.output_limit_v, p_.output_limit_v) / p_.resistance_ohm +
+        p_.bias_current_a;
     const bool high = y > p_.output_limit_v || unclamped_a > p_.max_current_a;
     const bool low = y < -p_.output_limit_v || unclamped_a < S(0);
     if ((high && increment > S(0)) || (low && increment < S(0))) {
@@ -109,8 +112,12 @@ class TustinPidd2 {
   [[nodiscard]] const AnalogPidd2Params<S>& params() const noexcept { return p_; }
 
  private:
-  [[nodiscard]] S reference_v(S reference_m) const noexcept { return p_.sensor_gain_v_per_m * reference_m; }
-  [[nodiscard]] S input_v(S measurement_v) const noexcept { return measurement_v - p_.sensor_bias_v; }
+  [[nodiscard]] S reference_v(S reference_m) const noexcept {
+    return p_.sensor_gain_v_per_m * reference_m;
+  }
+  [[nodiscard]] S input_v(S measurement_v) const noexcept {
+    return measurement_v - p_.sensor_bias_v;
+  }
 
   AnalogPidd2Params<S> p_;
   PiecewiseGain<S> kp_;

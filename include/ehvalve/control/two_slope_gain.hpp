@@ -13,9 +13,9 @@ namespace ehvalve {
 // supplies the dead band's half width for R = 4 Ω and w = 0.3 A, see dead_band_knee_v).
 template <std::floating_point S>
 struct TwoSlopeGainParams {
-  S inner_slope = S(40);   // the slope around zero, V/V
-  S outer_slope = S(4);    // the slope beyond the knee, V/V
-  S knee_v = S(16.7e-3);   // where the inner line meets the outer one, V
+  S inner_slope = S(40);  // the slope around zero, V/V
+  S outer_slope = S(4);   // the slope beyond the knee, V/V
+  S knee_v = S(16.7e-3);  // where the inner line meets the outer one, V
 
   // The offset the steep part adds beyond the knee: (inner - outer)·knee, V.
   [[nodiscard]] constexpr S step_v() const noexcept { return (inner_slope - outer_slope) * knee_v; }

@@ -1,7 +1,8 @@
 // Design maths of the analogue PIDD² and its Tustin conversion (SPEC §3, §4.4, Fig. 6): the
 // feedback transfer functions K(s), K(z) from the measured position (volts) to I_ref, the loop
 // margins with the linearised valve, the Tustin loop's closed-loop poles with the sampled valve,
-// and the current noise that the sensor noise causes. Host-side (std::complex, fixed-capacity Eigen).
+// and the current noise that the sensor noise causes. Host-side (std::complex, fixed-capacity
+// Eigen).
 //
 // The time constants the paper omits (AnalogPidd2Params defaults), chosen by a numerical search
 // that maximised the margins and then lowered the noise, then rounded: τ_i = 20 ms,
@@ -14,10 +15,10 @@
 // (nearly all above the crossover, where the loop cannot act; the derivative filters set it).
 // tests/test_analog_design.cpp holds these figures to their requirements.
 #pragma once
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <concepts>
-#include <algorithm>
 #include <cstddef>
 #include <numbers>
 
@@ -49,28 +50,31 @@ std::complex<S> pidd2_feedback(const AnalogPidd2Params<S>& p, std::complex<S> s,
 // The analogue feedback K(s) = -dI_ref/dV_m at s = j2πf, A/V, with K_p linearised at
 // proportional_slope (the minus sign makes I_ref = -K·V_m a negative feedback).
 template <std::floating_point S>
-[[nodiscard]] std::complex<S> analog_feedback_response(const AnalogPidd2Params<S>& p, S frequency_hz,
-                                                       S proportional_slope) {
-  return detail::pidd2_feedback(p, std::complex<S>(S(0), S(2) * std::numbers::pi_v<S> * frequency_hz),
-                                proportional_slope);
+[[nodiscard]] std::complex<S> analog_feedback_response(const AnalogPidd2Params<S>& p,
+                                                       S frequency_hz, S proportional_slope) {
+  return detail::pidd2_feedback(
+      p, std::complex<S>(S(0), S(2) * std::numbers::pi_v<S> * frequency_hz), proportional_slope);
 }
 // ... at the outer slope (SPEC §4.4's default).
 template <std::floating_point S>
-[[nodiscard]] std::complex<S> analog_feedback_response(const AnalogPidd2Params<S>& p, S frequency_hz) {
+[[nodiscard]] std::complex<S> analog_feedback_response(const AnalogPidd2Params<S>& p,
+                                                       S frequency_hz) {
   return analog_feedback_response(p, frequency_hz, p.proportional.outer_slope);
 }
 
 // The Tustin feedback K(z) = K(s) at s = (z - 1)/(α·(z + 1)), z = e^{j2πfT}, A/V: exactly the
 // linear response of TustinPidd2.
 template <std::floating_point S>
-[[nodiscard]] std::complex<S> tustin_feedback_response(const TustinPidd2Params<S>& p, S frequency_hz,
-                                                       S proportional_slope) {
-  const std::complex<S> z = std::polar(S(1), S(2) * std::numbers::pi_v<S> * frequency_hz * p.tick_s);
+[[nodiscard]] std::complex<S> tustin_feedback_response(const TustinPidd2Params<S>& p,
+                                                       S frequency_hz, S proportional_slope) {
+  const std::complex<S> z =
+      std::polar(S(1), S(2) * std::numbers::pi_v<S> * frequency_hz * p.tick_s);
   return detail::pidd2_feedback(p.analog, (z - S(1)) / (p.tustin_step_s() * (z + S(1))),
                                 proportional_slope);
 }
 template <std::floating_point S>
-[[nodiscard]] std::complex<S> tustin_feedback_response(const TustinPidd2Params<S>& p, S frequency_hz) {
+[[nodiscard]] std::complex<S> tustin_feedback_response(const TustinPidd2Params<S>& p,
+                                                       S frequency_hz) {
   return tustin_feedback_response(p, frequency_hz, p.analog.proportional.outer_slope);
 }
 
@@ -80,9 +84,9 @@ template <std::floating_point S>
 template <std::floating_point S>
 struct LoopMargins {
   S phase_margin_deg = S(0);
-  S crossover_hz = S(0);          // the crossover of the smallest phase margin
+  S crossover_hz = S(0);  // the crossover of the smallest phase margin
   S gain_margin_db = S(0);
-  S phase_crossover_hz = S(0);    // the -180° crossing of the smallest gain margin
+  S phase_crossover_hz = S(0);  // the -180° crossing of the smallest gain margin
   std::size_t gain_crossovers = 0;
   std::size_t phase_crossovers = 0;
 };
@@ -90,7 +94,8 @@ struct LoopMargins {
 // Margins of `loop` (f -> complex L) on a log grid of `points` from f_low to f_high, crossings
 // interpolated linearly in log f; the phase is unwrapped from f_low.
 template <std::floating_point S, class Loop>
-[[nodiscard]] LoopMargins<S> loop_margins(Loop&& loop, S f_low, S f_high, std::size_t points = 20000) {
+[[nodiscard]] LoopMargins<S> loop_margins(Loop&& loop, S f_low, S f_high,
+                                          std::size_t points = 20000) {
   LoopMargins<S> out;
   out.phase_margin_deg = S(360);
   out.gain_margin_db = S(1e9);
@@ -137,21 +142,29 @@ template <std::floating_point S, class Loop>
 
 // The analogue loop L = K(s)·P(s), P the linear valve from I_ref to the sensor voltage.
 template <std::floating_point S>
-[[nodiscard]] LoopMargins<S> analog_loop_margins(const AnalogPidd2Params<S>& p, const LinearValve<S>& valve,
+[[nodiscard]] LoopMargins<S> analog_loop_margins(const AnalogPidd2Params<S>& p,
+                                                 const LinearValve<S>& valve,
                                                  S proportional_slope) {
   return loop_margins<S>(
-      [&](S f) { return analog_feedback_response(p, f, proportional_slope) * current_to_sensor_voltage(valve, f); },
+      [&](S f) {
+        return analog_feedback_response(p, f, proportional_slope) *
+               current_to_sensor_voltage(valve, f);
+      },
       S(0.1), S(1e5));
 }
 
 // The Tustin loop L = K(z)·P(z), P the exactly sampled valve (ZOH current, tick-mean measurement),
 // up to the Nyquist frequency.
 template <std::floating_point S>
-[[nodiscard]] LoopMargins<S> tustin_loop_margins(const TustinPidd2Params<S>& p, const LinearValve<S>& valve,
+[[nodiscard]] LoopMargins<S> tustin_loop_margins(const TustinPidd2Params<S>& p,
+                                                 const LinearValve<S>& valve,
                                                  S proportional_slope) {
   const SampledValve<S> plant = sample(valve);
   return loop_margins<S>(
-      [&](S f) { return tustin_feedback_response(p, f, proportional_slope) * sampled_response(plant, f, valve.tick_s); },
+      [&](S f) {
+        return tustin_feedback_response(p, f, proportional_slope) *
+               sampled_response(plant, f, valve.tick_s);
+      },
       S(0.1), S(0.4999) / valve.tick_s);
 }
 

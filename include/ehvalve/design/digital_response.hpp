@@ -5,9 +5,9 @@
 #include <cmath>
 #include <complex>
 #include <concepts>
-#include <numbers>
 #include <cstddef>
 #include <cstdint>
+#include <numbers>
 
 #include <ehvalve/control/position_controller.hpp>
 #include <ehvalve/design/predictor_design.hpp>
@@ -19,8 +19,8 @@ enum class ProportionalSlope : std::uint8_t { outer, inner };
 
 // The slope of the law's K_dp (after the dead-band policy's reshaping), V/V.
 template <std::floating_point S>
-[[nodiscard]] constexpr S proportional_slope(const Pidd2Params<S>& law,
-                                             ProportionalSlope at = ProportionalSlope::outer) noexcept {
+[[nodiscard]] constexpr S proportional_slope(
+    const Pidd2Params<S>& law, ProportionalSlope at = ProportionalSlope::outer) noexcept {
   const auto kp = proportional_gain_under(law.dead_band, law.proportional,
                                           law.length_to_current_a_per_m, law.sensor_gain_v_per_m);
   return at == ProportionalSlope::outer ? kp.outer_slope : kp.inner_slope;
@@ -56,8 +56,7 @@ struct NoiseCurrent {
 
 template <std::floating_point S, std::size_t Order>
 [[nodiscard]] NoiseCurrent<S> noise_to_current(const PositionControllerParams<S, Order>& p,
-                                               S noise_density_m_per_sqrt_hz,
-                                               S sensor_bandwidth_hz,
+                                               S noise_density_m_per_sqrt_hz, S sensor_bandwidth_hz,
                                                unsigned window_ticks = 10) noexcept {
   const S t = p.law.tick_s;
   const S nyquist = S(0.5) / t;

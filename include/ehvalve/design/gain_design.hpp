@@ -83,7 +83,8 @@ struct DigitalGainTarget {
     if (!is_finite(real_pole_ratio)) return reject(Status::not_finite, "real_pole_ratio");
     if (!is_finite(integral_pole_ratio)) return reject(Status::not_finite, "integral_pole_ratio");
     if (!(natural_frequency_hz > S(0))) return reject(Status::out_of_range, "natural_frequency_hz");
-    if (!(damping_ratio > S(0) && damping_ratio <= S(1))) return reject(Status::out_of_range, "damping_ratio");
+    if (!(damping_ratio > S(0) && damping_ratio <= S(1)))
+      return reject(Status::out_of_range, "damping_ratio");
     if (!(real_pole_ratio > S(0))) return reject(Status::out_of_range, "real_pole_ratio");
     if (!(integral_pole_ratio > S(0))) return reject(Status::out_of_range, "integral_pole_ratio");
     return {};
@@ -151,20 +152,34 @@ template <std::floating_point S>
     const S d = g.error_delay_s / t;
     g.feedforward = S(1);
     g.reference_rate = g.rate + (v.damping_n_s_per_m / ke + ta) / t;
-    g.reference_acceleration = g.acceleration - g.rate * d +
-                               (v.mass_kg + ta * v.damping_n_s_per_m) / ke / (t * t);
-    g.reference_jerk = S(0.5) * d * d * g.rate - d * g.acceleration + ta * v.mass_kg / ke / (t * t * t);
+    g.reference_acceleration =
+        g.acceleration - g.rate * d + (v.mass_kg + ta * v.damping_n_s_per_m) / ke / (t * t);
+    g.reference_jerk =
+        S(0.5) * d * d * g.rate - d * g.acceleration + ta * v.mass_kg / ke / (t * t * t);
   }
   // The stored gains (per tick: K_da = k_a/T² can overflow where k_a does not).
-  const S all[] = {g.length_to_current_a_per_m, g.feedforward, g.reference_rate, g.reference_acceleration,
-                   g.reference_jerk, g.error_delay_s, g.proportional_slope, g.integral, g.rate, g.acceleration};
+  const S all[] = {g.length_to_current_a_per_m,
+                   g.feedforward,
+                   g.reference_rate,
+                   g.reference_acceleration,
+                   g.reference_jerk,
+                   g.error_delay_s,
+                   g.proportional_slope,
+                   g.integral,
+                   g.rate,
+                   g.acceleration};
   bool finite = true;
   for (const S x : all) finite = finite && is_finite(x);
-  if (!finite) g.validation = reject(Status::not_finite, "gains");  // e.g. ω_n far beyond Nyquist
-  else if (!(kp > S(0))) g.validation = reject(Status::out_of_range, "proportional_slope");
-  else if (!(ki > S(0))) g.validation = reject(Status::out_of_range, "integral");
-  else if (!(kv > S(0))) g.validation = reject(Status::out_of_range, "rate");
-  else if (!(ka > S(0))) g.validation = reject(Status::out_of_range, "acceleration");
+  if (!finite)
+    g.validation = reject(Status::not_finite, "gains");  // e.g. ω_n far beyond Nyquist
+  else if (!(kp > S(0)))
+    g.validation = reject(Status::out_of_range, "proportional_slope");
+  else if (!(ki > S(0)))
+    g.validation = reject(Status::out_of_range, "integral");
+  else if (!(kv > S(0)))
+    g.validation = reject(Status::out_of_range, "rate");
+  else if (!(ka > S(0)))
+    g.validation = reject(Status::out_of_range, "acceleration");
   return g;
 }
 
@@ -181,8 +196,8 @@ template <std::floating_point S>
 
 // Gains for a target (the recommended path: a user with another valve sets only the target).
 template <std::floating_point S>
-[[nodiscard]] DigitalGains<S> design_digital_gains(const LinearValve<S>& v,
-                                                   const DigitalGainTarget<S>& target = {}) noexcept {
+[[nodiscard]] DigitalGains<S> design_digital_gains(
+    const LinearValve<S>& v, const DigitalGainTarget<S>& target = {}) noexcept {
   if (const auto bad = target.validate(); !bad) {
     DigitalGains<S> g;
     g.validation = bad;
@@ -196,20 +211,20 @@ template <std::floating_point S>
 // K_da = K_d·G·τ_z1·τ_z2/T². Time constants in s, R in Ω, b in A/m.
 template <std::floating_point S>
 struct AnalogEmulationInputs {
-  S reference_gain;         // K_r
-  S proportional_slope;     // k_p (the outer slope of K_p, V/V)
-  S integral_gain;          // K_i
-  S derivative_gain;        // K_d
-  S resistance_ohm;         // R
-  S integral_time_s;        // τ_i
-  S first_zero_s;           // τ_z1
-  S second_zero_s;          // τ_z2
+  S reference_gain;      // K_r
+  S proportional_slope;  // k_p (the outer slope of K_p, V/V)
+  S integral_gain;       // K_i
+  S derivative_gain;     // K_d
+  S resistance_ohm;      // R
+  S integral_time_s;     // τ_i
+  S first_zero_s;        // τ_z1
+  S second_zero_s;       // τ_z2
 };
 
 template <std::floating_point S>
 [[nodiscard]] DigitalGains<S> emulate_analog_gains(const AnalogEmulationInputs<S>& a,
-                                                   S length_to_current_a_per_m, S sensor_gain_v_per_m,
-                                                   S tick_s) noexcept {
+                                                   S length_to_current_a_per_m,
+                                                   S sensor_gain_v_per_m, S tick_s) noexcept {
   const S g = sensor_gain_v_per_m / (a.resistance_ohm * length_to_current_a_per_m);
   DigitalGains<S> d;
   d.length_to_current_a_per_m = length_to_current_a_per_m;
@@ -303,12 +318,14 @@ template <std::floating_point S>
   law.dead_band.dead_band_width_a = valve.hysteresis.dead_band_width_a;
   law.dead_band.dither = default_dither(valve);
   // The analogue knee (16.7 mV) scaled like the slopes, by G = K_s/(R·b) with R = 4 Ω (Table 1).
-  law.dead_band.knee_v = S(16.7e-3) * valve.sensor.gain_v_per_m / (S(4) * g.length_to_current_a_per_m);
+  law.dead_band.knee_v =
+      S(16.7e-3) * valve.sensor.gain_v_per_m / (S(4) * g.length_to_current_a_per_m);
   const S phi = valve.spool.force_per_current_n_per_a;
   law.friction.current_a = valve.friction.coulomb_n / phi;
   law.friction.breakaway_current_a = valve.friction.stiction_n / phi;
   law.friction.stribeck_velocity_m_per_s = valve.friction.stribeck_velocity_m_per_s;
-  const S lead = valve.hysteresis.lag_time_constant_s - inner_loop_delay_s(valve) - S(0.5) * valve.tick_s;
+  const S lead =
+      valve.hysteresis.lag_time_constant_s - inner_loop_delay_s(valve) - S(0.5) * valve.tick_s;
   law.friction.lead_s = lead > S(0) ? lead : S(0);
   if (with_flow_force) {
     law.flow_force.current_per_position_a_per_m = valve.flow.steady_stiffness_n_per_m() / phi;
@@ -323,10 +340,10 @@ template <std::floating_point S>
 
 template <std::floating_point S>
 struct LoopCheck {
-  S spectral_radius;          // the largest |eigenvalue| of the closed loop (< 1: stable; inf if unsolved)
-  S gain_margin_db;           // at the worst phase crossover (inf when there is none)
+  S spectral_radius;  // the largest |eigenvalue| of the closed loop (< 1: stable; inf if unsolved)
+  S gain_margin_db;   // at the worst phase crossover (inf when there is none)
   S gain_margin_frequency_hz;
-  S phase_margin_deg;         // at the worst gain crossover
+  S phase_margin_deg;  // at the worst gain crossover
   S crossover_frequency_hz;
   [[nodiscard]] bool stable() const noexcept { return spectral_radius < S(1); }
 };
@@ -366,11 +383,13 @@ template <std::floating_point S, std::size_t Order>
   return a;
 }
 
-// The reference filter's response (trapezoidal rule: s = (2/T)(z - 1)/(z + 1), and the input stage).
+// The reference filter's response (trapezoidal rule: s = (2/T)(z - 1)/(z + 1), and the input
+// stage).
 template <std::floating_point S>
 [[nodiscard]] std::complex<S> reference_filter_response(const ReferenceFilterParams<S>& f,
                                                         S frequency_hz) noexcept {
-  const std::complex<S> z = std::polar(S(1), S(2) * std::numbers::pi_v<S> * frequency_hz * f.tick_s);
+  const std::complex<S> z =
+      std::polar(S(1), S(2) * std::numbers::pi_v<S> * frequency_hz * f.tick_s);
   const std::complex<S> s = S(2) / f.tick_s * (z - S(1)) / (z + S(1));
   const S w = f.angular_frequency_rad_per_s();
   const S g = f.input_gain();  // the input stage r_s(k) = r_s(k-1) + g·(r(k) - r_s(k-1))
@@ -380,7 +399,8 @@ template <std::floating_point S>
 // The linear closed loop from the reference filter's output r_x to the true spool position x(t_k),
 // by terms: u/b enters as to_u·r_x with to_u = K_dr + K_rv·T·s_T + K_ra·T²·s_T² + K_rj·T³·j_T
 // + k_p·shift (s_T the trapezoid's s, j_T the backward difference of r̈_x, shift the error's delay
-// 1 - d·s_T + (d·s_T)²/2) and the integral as shift·r_x, so x = to_u·per_current + shift·per_integral.
+// 1 - d·s_T + (d·s_T)²/2) and the integral as shift·r_x, so x = to_u·per_current +
+// shift·per_integral.
 template <std::floating_point S>
 struct ReferenceResponseTerms {
   std::complex<S> per_current;   // x per unit of u/b (through b and the valve)
@@ -393,8 +413,8 @@ struct ReferenceResponseTerms {
 
 template <std::floating_point S, std::size_t Order>
 [[nodiscard]] ReferenceResponseTerms<S> reference_response_terms(
-    const LinearValve<S>& v, const PositionControllerParams<S, Order>& p, const DesignMatrix<S>& loop,
-    const SampledValve<S>& plant, S frequency_hz) {
+    const LinearValve<S>& v, const PositionControllerParams<S, Order>& p,
+    const DesignMatrix<S>& loop, const SampledValve<S>& plant, S frequency_hz) {
   using C = std::complex<S>;
   using CV = DesignVector<C>;
   const int np = plant.states();
@@ -418,12 +438,14 @@ template <std::floating_point S, std::size_t Order>
 [[nodiscard]] std::complex<S> reference_to_position_response(
     const LinearValve<S>& v, const PositionControllerParams<S, Order>& p, S frequency_hz,
     ProportionalSlope at = ProportionalSlope::outer) {
-  const auto q = reference_response_terms(v, p, closed_loop_matrix(v, p, at), sample(v), frequency_hz);
+  const auto q =
+      reference_response_terms(v, p, closed_loop_matrix(v, p, at), sample(v), frequency_hz);
   const auto& l = p.law;
   const std::complex<S> to_u = l.feedforward + l.reference_rate * q.rate +
-                               l.reference_acceleration * q.acceleration + l.reference_jerk * q.jerk +
-                               proportional_slope(l, at) * q.shift;
-  return (to_u * q.per_current + q.shift * q.per_integral) * reference_filter_response(p.reference, frequency_hz);
+                               l.reference_acceleration * q.acceleration +
+                               l.reference_jerk * q.jerk + proportional_slope(l, at) * q.shift;
+  return (to_u * q.per_current + q.shift * q.per_integral) *
+         reference_filter_response(p.reference, frequency_hz);
 }
 
 // The band and delay range of fit_reference_feedforward.
@@ -449,7 +471,8 @@ struct FeedforwardFit {
 // the exact sampled loop of `v` (reference_response_terms), so the predictor's dynamics, the hold,
 // the tick mean and the LVDT are in it, unlike in the reduced model of place_digital_gains.
 template <std::floating_point S, std::size_t Order>
-FeedforwardFit<S> fit_reference_feedforward(const LinearValve<S>& v, PositionControllerParams<S, Order>& p,
+FeedforwardFit<S> fit_reference_feedforward(const LinearValve<S>& v,
+                                            PositionControllerParams<S, Order>& p,
                                             const FeedforwardFitBand<S>& band = {}) {
   using C = std::complex<S>;
   constexpr int points = 40;
@@ -472,12 +495,14 @@ FeedforwardFit<S> fit_reference_feedforward(const LinearValve<S>& v, PositionCon
     const S f = band.min_frequency_hz *
                 std::pow(band.max_frequency_hz / band.min_frequency_hz, S(k) / S(points - 1));
     const auto q = reference_response_terms(v, p, loop, plant, f);
-    const C cols[3] = {q.rate * q.per_current, q.acceleration * q.per_current, q.jerk * q.per_current};
+    const C cols[3] = {q.rate * q.per_current, q.acceleration * q.per_current,
+                       q.jerk * q.per_current};
     for (int j = 0; j < 3; ++j) {
       a(2 * k, j) = cols[j].real() * scale[j];
       a(2 * k + 1, j) = cols[j].imag() * scale[j];
     }
-    fixed[std::size_t(k)] = (p.law.feedforward + kp * q.shift) * q.per_current + q.shift * q.per_integral;
+    fixed[std::size_t(k)] =
+        (p.law.feedforward + kp * q.shift) * q.per_current + q.shift * q.per_integral;
     omega[std::size_t(k)] = S(2) * std::numbers::pi_v<S> * f;
   }
   // a = Q·R by modified Gram-Schmidt (3 columns; no Eigen decomposition, so nothing allocates
@@ -530,7 +555,8 @@ FeedforwardFit<S> fit_reference_feedforward(const LinearValve<S>& v, PositionCon
   S worst = S(0);
   for (int k = 0; k < points; ++k) {
     const C fit = fixed[std::size_t(k)] + C(a(2 * k, 0), a(2 * k + 1, 0)) * best(0) +
-                  C(a(2 * k, 1), a(2 * k + 1, 1)) * best(1) + C(a(2 * k, 2), a(2 * k + 1, 2)) * best(2);
+                  C(a(2 * k, 1), a(2 * k + 1, 1)) * best(1) +
+                  C(a(2 * k, 2), a(2 * k + 1, 2)) * best(2);
     worst = std::max(worst, std::abs(S(20) * std::log10(std::abs(fit))));
   }
   out.max_error_db = worst;
@@ -557,7 +583,8 @@ template <std::floating_point S, std::size_t Order>
   S prev_f = S(0);
   for (int i = 0; i <= points; ++i) {
     const S f = f_lo * std::pow(f_hi / f_lo, S(i) / S(points));
-    const std::complex<S> l = digital_feedback_response(p, f, at) * sampled_response(plant, f, v.tick_s);
+    const std::complex<S> l =
+        digital_feedback_response(p, f, at) * sampled_response(plant, f, v.tick_s);
     if (i > 0) {
       const S m0 = std::abs(prev), m1 = std::abs(l);
       if ((m0 - S(1)) * (m1 - S(1)) <= S(0)) {  // gain crossover
@@ -641,9 +668,11 @@ template <std::floating_point S>
     DeadBandPolicy policy = DeadBandPolicy::dither, bool with_flow_force = true) noexcept {
   const ValveParams<S> valve = drive_view(design_valve);
   const auto inside = linearise(valve, FlowRegion::inside_lap);
-  auto p = digital_controller_params(valve, design_digital_gains(inside, target), policy, with_flow_force);
+  auto p = digital_controller_params(valve, design_digital_gains(inside, target), policy,
+                                     with_flow_force);
   // A failed fit leaves the model inverse's gains (they are the fit's starting point anyway).
-  if (target.feedforward == ReferenceFeedforward::fitted) (void)fit_reference_feedforward(inside, p);
+  if (target.feedforward == ReferenceFeedforward::fitted)
+    (void)fit_reference_feedforward(inside, p);
   return p;
 }
 
@@ -651,7 +680,8 @@ template <std::floating_point S>
 [[nodiscard]] PositionController<S, 4> make_digital_controller(
     const ValveParams<S>& valve, const DigitalGainTarget<S>& target = {},
     DeadBandPolicy policy = DeadBandPolicy::dither, bool with_flow_force = true) noexcept {
-  return PositionController<S, 4>(make_digital_controller_params(valve, target, policy, with_flow_force));
+  return PositionController<S, 4>(
+      make_digital_controller_params(valve, target, policy, with_flow_force));
 }
 
 }  // namespace ehvalve

@@ -20,14 +20,14 @@ namespace ehvalve {
 template <std::floating_point S>
 struct LinearValve {
   S mass_kg;
-  S stiffness_n_per_m;            // spring, plus the steady flow stiffness beyond the lap
-  S damping_n_s_per_m;            // viscous friction plus the transient flow damping
-  S force_per_current_n_per_a;    // phi
-  S lag_time_constant_s;          // tau_a
-  S current_delay_s;              // tau
-  S sensor_gain_v_per_m;          // the sensor's true gain K_s*(1 + dK_s)
-  S sensor_time_constant_s;       // tau_s = 1/(2 pi f_s)
-  S tick_s;                       // T, the hold and averaging interval of the sampled model
+  S stiffness_n_per_m;          // spring, plus the steady flow stiffness beyond the lap
+  S damping_n_s_per_m;          // viscous friction plus the transient flow damping
+  S force_per_current_n_per_a;  // phi
+  S lag_time_constant_s;        // tau_a
+  S current_delay_s;            // tau
+  S sensor_gain_v_per_m;        // the sensor's true gain K_s*(1 + dK_s)
+  S sensor_time_constant_s;     // tau_s = 1/(2 pi f_s)
+  S tick_s;                     // T, the hold and averaging interval of the sampled model
 };
 
 // Whether the linear model includes the flow stiffness, which acts only beyond the lap.
@@ -65,7 +65,8 @@ template <std::floating_point S>
 
 // Continuous response from the current reference to the spool position, m/A, at s = j*2*pi*f.
 template <std::floating_point S>
-[[nodiscard]] std::complex<S> current_to_position(const LinearValve<S>& v, S frequency_hz) noexcept {
+[[nodiscard]] std::complex<S> current_to_position(const LinearValve<S>& v,
+                                                  S frequency_hz) noexcept {
   const std::complex<S> s(S(0), S(2) * std::numbers::pi_v<S> * frequency_hz);
   return std::exp(-s * v.current_delay_s) * v.force_per_current_n_per_a /
          ((S(1) + s * v.lag_time_constant_s) *
@@ -132,8 +133,12 @@ HeldInterval<S> held_interval(const LinearValve<S>& v, S h) {
   // integral by that times h.
   const S x_per_a = v.force_per_current_n_per_a / v.stiffness_n_per_m;
   const S w0 = std::sqrt(v.stiffness_n_per_m / v.mass_kg);
-  const S d[6] = {S(1), x_per_a, x_per_a * w0, v.sensor_gain_v_per_m * x_per_a,
-                  v.sensor_gain_v_per_m * x_per_a * (h > S(0) ? h : S(1)), S(1)};
+  const S d[6] = {S(1),
+                  x_per_a,
+                  x_per_a * w0,
+                  v.sensor_gain_v_per_m * x_per_a,
+                  v.sensor_gain_v_per_m * x_per_a * (h > S(0) ? h : S(1)),
+                  S(1)};
   Eigen::Matrix<S, 6, 6> balanced;
   for (int i = 0; i < 6; ++i)
     for (int j = 0; j < 6; ++j) balanced(i, j) = M(i, j) * h * d[j] / d[i];
@@ -141,8 +146,8 @@ HeldInterval<S> held_interval(const LinearValve<S>& v, S h) {
   Eigen::Matrix<S, 6, 6> E;
   for (int i = 0; i < 6; ++i)
     for (int j = 0; j < 6; ++j) E(i, j) = Eb(i, j) * d[i] / d[j];
-  return {E.template block<4, 4>(0, 0), E.template block<4, 1>(0, 5),
-          E.template block<1, 4>(4, 0), E(4, 5)};
+  return {E.template block<4, 4>(0, 0), E.template block<4, 1>(0, 5), E.template block<1, 4>(4, 0),
+          E(4, 5)};
 }
 }  // namespace detail
 
@@ -176,8 +181,10 @@ template <std::floating_point S>
   const int old_input = iw + d;  // u(k-d-1)
   // u(k-d) is a delay state, or the new input itself when the delay is under one tick.
   auto add_new_input = [&](int row, S gain) {
-    if (d == 0) out.B(row) += gain;
-    else out.A(row, iw + d - 1) += gain;
+    if (d == 0)
+      out.B(row) += gain;
+    else
+      out.A(row, iw + d - 1) += gain;
   };
   const Eigen::Matrix<S, 4, 4> Phi = second.Phi * first.Phi;
   const Eigen::Matrix<S, 4, 1> Gamma_old = second.Phi * first.Gamma;
@@ -200,8 +207,7 @@ template <std::floating_point S>
 
 // Sampled response from I_ref(k) to y(k), V/A, at z = exp(j*2*pi*f*T): C (zI - A)^-1 B.
 template <std::floating_point S>
-[[nodiscard]] std::complex<S> sampled_response(const SampledValve<S>& m, S frequency_hz,
-                                               S tick_s) {
+[[nodiscard]] std::complex<S> sampled_response(const SampledValve<S>& m, S frequency_hz, S tick_s) {
   using C = std::complex<S>;
   const C z = std::polar(S(1), S(2) * std::numbers::pi_v<S> * frequency_hz * tick_s);
   const DesignVector<C> x = solve_resolvent(m.A, z, DesignVector<C>(m.B.template cast<C>()));

@@ -100,8 +100,7 @@ template <std::floating_point S, std::size_t Order>
 // on them, Theorem 1); no checks.
 template <std::floating_point S, std::size_t Order>
 [[nodiscard]] constexpr PredictorGains<S, Order> predictor_gains(
-    const PredictorCoefficients<S, Order>& c,
-    const std::array<S, Order - 3>& free_gains) noexcept {
+    const PredictorCoefficients<S, Order>& c, const std::array<S, Order - 3>& free_gains) noexcept {
   constexpr std::size_t n = Order - 3;
   PredictorGains<S, Order> g{};
   g.beta = c[Order - 1];
@@ -111,8 +110,10 @@ template <std::floating_point S, std::size_t Order>
     const S l = k == 0 ? g.l_a : g.l_d[k - 1];
     const S next = k < n ? g.l_d[k] : S(0);
     const S m = c[n - k] - g.beta * l - next;
-    if (k == 0) g.m_a = m;
-    else g.m_d[k - 1] = m;
+    if (k == 0)
+      g.m_a = m;
+    else
+      g.m_d[k - 1] = m;
   }
   return g;
 }
@@ -292,16 +293,17 @@ template <std::floating_point S, std::size_t Order>
 // constant-input solution, s' = s - y·e_0, for which (zI - A)s' = -δ·e_0·y (since L + A·e_0 =
 // e_0) and y = C s' + (1, 0, 0)y: no cancellation of l_a·y against l_a·x̂ as f → 0.
 template <std::floating_point S, std::size_t Order>
-[[nodiscard]] PredictorResponse<S> predictor_response_state_space(
-    const PredictorGains<S, Order>& g, S frequency_hz, S tick_s) noexcept {
+[[nodiscard]] PredictorResponse<S> predictor_response_state_space(const PredictorGains<S, Order>& g,
+                                                                  S frequency_hz,
+                                                                  S tick_s) noexcept {
   using C = std::complex<S>;
   const auto ss = predictor_state_space(g);
   const C delta = delta_at(frequency_hz, tick_s);
   DesignVector<C> rhs = DesignVector<C>::Zero(int(Order));
   rhs(0) = -delta;
   // zI - A = δI - (A - I), precise as z → 1.
-  const DesignVector<C> deviation = solve_resolvent<S>(
-      ss.A - Eigen::Matrix<S, int(Order), int(Order)>::Identity(), delta, rhs);
+  const DesignVector<C> deviation =
+      solve_resolvent<S>(ss.A - Eigen::Matrix<S, int(Order), int(Order)>::Identity(), delta, rhs);
   const Eigen::Matrix<C, 3, 1> y = ss.C.template cast<C>() * deviation;
   return {C(S(1)) + y(0), y(1), y(2)};
 }
@@ -321,7 +323,9 @@ template <std::floating_point S, std::size_t Order>
 
 // The Nyquist frequency of the control tick, f_max = 1/(2T).
 template <std::floating_point S>
-[[nodiscard]] constexpr S nyquist_frequency_hz(S tick_s) noexcept { return S(0.5) / tick_s; }
+[[nodiscard]] constexpr S nyquist_frequency_hz(S tick_s) noexcept {
+  return S(0.5) / tick_s;
+}
 
 namespace detail {
 inline constexpr std::size_t response_grid = 8192;  // uniform in [0, f_max] for scans
@@ -359,7 +363,10 @@ template <std::floating_point S, std::size_t Order>
   S best_gain = S(0);
   for (std::size_t i = 0; i <= detail::response_grid; ++i) {
     const S g = detail::position_gain(c, step * S(i), tick_s);
-    if (g > best_gain) { best_gain = g; best = i; }
+    if (g > best_gain) {
+      best_gain = g;
+      best = i;
+    }
   }
   // Golden-section refinement inside the neighbouring grid cells.
   S lo = best == 0 ? S(0) : step * S(best - 1);
@@ -368,8 +375,10 @@ template <std::floating_point S, std::size_t Order>
   for (int i = 0; i < 200 && hi - lo > S(1e-9) * f_max; ++i) {
     const S a = hi - r * (hi - lo);
     const S b = lo + r * (hi - lo);
-    if (detail::position_gain(c, a, tick_s) < detail::position_gain(c, b, tick_s)) lo = a;
-    else hi = b;
+    if (detail::position_gain(c, a, tick_s) < detail::position_gain(c, b, tick_s))
+      lo = a;
+    else
+      hi = b;
   }
   const S f = S(0.5) * (lo + hi);
   const S g = detail::position_gain(c, f, tick_s);
@@ -408,15 +417,16 @@ template <std::floating_point S, std::size_t Order>
 // ν = f_v/f_max (1 by default: |V_px| ≤ α must at least hold at the Nyquist frequency).
 template <std::floating_point S>
 struct PredictorRequirements {
-  S peak_gain_max = S(1.25);       // V_p,max
-  S attenuation = S(0.1);          // α
-  S bandwidth_ratio_max = S(1);    // largest acceptable f_v/f_max
+  S peak_gain_max = S(1.25);     // V_p,max
+  S attenuation = S(0.1);        // α
+  S bandwidth_ratio_max = S(1);  // largest acceptable f_v/f_max
 
   [[nodiscard]] constexpr Validation validate() const noexcept {
     if (!is_finite(peak_gain_max)) return reject(Status::not_finite, "peak_gain_max");
     if (!is_finite(attenuation)) return reject(Status::not_finite, "attenuation");
     if (!is_finite(bandwidth_ratio_max)) return reject(Status::not_finite, "bandwidth_ratio_max");
-    if (!(attenuation > S(0) && attenuation < S(1))) return reject(Status::out_of_range, "attenuation");
+    if (!(attenuation > S(0) && attenuation < S(1)))
+      return reject(Status::out_of_range, "attenuation");
     if (!(peak_gain_max > S(1))) return reject(Status::out_of_range, "peak_gain_max");
     if (!(bandwidth_ratio_max > S(0) && bandwidth_ratio_max <= S(1)))
       return reject(Status::out_of_range, "bandwidth_ratio_max");
@@ -440,8 +450,9 @@ template <std::floating_point S, std::size_t Order>
   Eq24Check<S> r{predictor_gain_peak(c, tick_s),
                  predictor_attenuation_frequency_hz(c, tick_s, req.attenuation), false, false};
   r.peak_ok = r.peak.gain <= req.peak_gain_max;
-  r.attenuation_ok = r.attenuation_frequency_hz.has_value() &&
-                     *r.attenuation_frequency_hz <= req.bandwidth_ratio_max * nyquist_frequency_hz(tick_s);
+  r.attenuation_ok =
+      r.attenuation_frequency_hz.has_value() &&
+      *r.attenuation_frequency_hz <= req.bandwidth_ratio_max * nyquist_frequency_hz(tick_s);
   return r;
 }
 

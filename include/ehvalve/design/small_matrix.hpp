@@ -19,8 +19,8 @@ namespace ehvalve {
 inline constexpr int design_capacity = 32;
 
 template <class S>
-using DesignMatrix =
-    Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, design_capacity, design_capacity>;
+using DesignMatrix = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor,
+                                   design_capacity, design_capacity>;
 template <class S>
 using DesignVector = Eigen::Matrix<S, Eigen::Dynamic, 1, Eigen::ColMajor, design_capacity, 1>;
 template <class S>
@@ -29,8 +29,10 @@ using DesignRow = Eigen::Matrix<S, 1, Eigen::Dynamic, Eigen::RowMajor, 1, design
 // Rejects at compile time a matrix whose size is known and too large for DesignMatrix.
 template <class Derived>
 inline constexpr bool fits_design_capacity =
-    Derived::MaxRowsAtCompileTime != Eigen::Dynamic && Derived::MaxRowsAtCompileTime <= design_capacity &&
-    Derived::MaxColsAtCompileTime != Eigen::Dynamic && Derived::MaxColsAtCompileTime <= design_capacity;
+    Derived::MaxRowsAtCompileTime !=
+    Eigen::Dynamic&& Derived::MaxRowsAtCompileTime <=
+        design_capacity&& Derived::MaxColsAtCompileTime !=
+    Eigen::Dynamic&& Derived::MaxColsAtCompileTime <= design_capacity;
 
 // The eigenvalues of a square matrix, in Eigen's order, and the verdict: out_of_range ("matrix")
 // when it is not square, not_finite when the real Schur iteration fails (a NaN or an infinity).
@@ -56,10 +58,11 @@ template <std::floating_point S>
 
 // Any real matrix expression whose size is bounded at compile time by design_capacity.
 template <class Derived>
-  requires std::floating_point<typename Derived::Scalar>
+requires std::floating_point<typename Derived::Scalar>
 [[nodiscard]] Eigenvalues<typename Derived::Scalar> eigenvalues(
     const Eigen::MatrixBase<Derived>& a) noexcept {
-  static_assert(fits_design_capacity<Derived>, "a design matrix holds at most design_capacity rows and columns");
+  static_assert(fits_design_capacity<Derived>,
+                "a design matrix holds at most design_capacity rows and columns");
   return eigenvalues(DesignMatrix<typename Derived::Scalar>(a));
 }
 

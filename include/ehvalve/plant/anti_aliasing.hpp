@@ -11,7 +11,9 @@ namespace ehvalve {
 template <std::floating_point S>
 class IntegrateAndDump {
  public:
-  constexpr explicit IntegrateAndDump(S initial_sample_v = S(0)) noexcept { reset(initial_sample_v); }
+  constexpr explicit IntegrateAndDump(S initial_sample_v = S(0)) noexcept {
+    reset(initial_sample_v);
+  }
 
   // The sample at the end of one plant step.
   constexpr void accumulate(S sample_v) noexcept {

@@ -61,9 +61,12 @@ class Coil {
   [[nodiscard]] constexpr S resistance_ohm() const noexcept { return resistance_ohm_; }
   [[nodiscard]] constexpr S sense_offset_a() const noexcept { return sense_offset_a_; }
   // L/R, s.
-  [[nodiscard]] constexpr S time_constant_s() const noexcept { return inductance_h_ / resistance_ohm_; }
+  [[nodiscard]] constexpr S time_constant_s() const noexcept {
+    return inductance_h_ / resistance_ohm_;
+  }
   // The voltage that holds `current_a` at `velocity_m_per_s`: R·I + φ·ẋ.
-  [[nodiscard]] constexpr S holding_voltage_v(S current_a, S velocity_m_per_s = S(0)) const noexcept {
+  [[nodiscard]] constexpr S holding_voltage_v(S current_a,
+                                              S velocity_m_per_s = S(0)) const noexcept {
     return resistance_ohm_ * current_a + back_emf_ * velocity_m_per_s;
   }
 
@@ -90,8 +93,9 @@ class Coil {
 template <std::floating_point S, CurrentRegulatorBlock<S> Regulator = CurrentRegulator<S>>
 class RegulatedCoil {
  public:
-  RegulatedCoil(const CoilParams<S>& coil, const CurrentRegulatorParams<S>& regulator, S back_emf_v_per_m_per_s,
-                S step_s, unsigned steps_per_period, std::uint64_t seed, bool sense_noise = true) noexcept
+  RegulatedCoil(const CoilParams<S>& coil, const CurrentRegulatorParams<S>& regulator,
+                S back_emf_v_per_m_per_s, S step_s, unsigned steps_per_period, std::uint64_t seed,
+                bool sense_noise = true) noexcept
       : coil_(without_noise(coil, sense_noise), back_emf_v_per_m_per_s, step_s, seed),
         regulator_(regulator),
         steps_per_period_(steps_per_period == 0 ? 1 : steps_per_period) {}
@@ -123,7 +127,9 @@ class RegulatedCoil {
   void set_resistance(S resistance_ohm) noexcept { coil_.set_resistance(resistance_ohm); }
 
   // The reference that holds the present coil current: I plus the sense offset the regulator sees.
-  [[nodiscard]] constexpr S equilibrium_reference_a() const noexcept { return coil_.current_a() + coil_.sense_offset_a(); }
+  [[nodiscard]] constexpr S equilibrium_reference_a() const noexcept {
+    return coil_.current_a() + coil_.sense_offset_a();
+  }
 
   [[nodiscard]] constexpr S current_a() const noexcept { return coil_.current_a(); }
   // The bridge's mean voltage over the present period, V.

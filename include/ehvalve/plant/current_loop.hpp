@@ -48,8 +48,8 @@ class CurrentLoop {
   // One plant step with the current reference `reference_a`; returns the coil current I.
   constexpr S step(S reference_a) noexcept {
     line_[head_] = reference_a;
-    const S delayed = line_[head_ >= delay_samples_ ? head_ - delay_samples_
-                                                    : head_ + Capacity - delay_samples_];
+    const S delayed =
+        line_[head_ >= delay_samples_ ? head_ - delay_samples_ : head_ + Capacity - delay_samples_];
     head_ = head_ + 1 == Capacity ? 0 : head_ + 1;
     S target = std::clamp(delayed + jitter_a_, S(0), max_current_a_);
     if (max_increment_a_ > S(0))

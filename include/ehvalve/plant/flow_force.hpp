@@ -8,8 +8,8 @@
 
 namespace ehvalve {
 
-// k_f = 0.43*w_f*dp (steady, capped at full port opening X_max) and b_f = 2*L_d*C_d*w_f*sqrt(rho*dp)
-// (transient damping); both vanish at dp = 0.
+// k_f = 0.43*w_f*dp (steady, capped at full port opening X_max) and b_f =
+// 2*L_d*C_d*w_f*sqrt(rho*dp) (transient damping); both vanish at dp = 0.
 template <std::floating_point S>
 class FlowForce {
  public:

@@ -52,7 +52,8 @@ class LugreFriction {
   [[nodiscard]] S steady_state_force_n(S velocity_m_per_s) const noexcept {
     const S v = velocity_m_per_s;
     if (!(std::abs(v) > S(0))) return S(0);
-    const S g = coulomb_n_ + stiction_excess_n_ * negligible_or_exp(square(v * inverse_stribeck_velocity_));
+    const S g =
+        coulomb_n_ + stiction_excess_n_ * negligible_or_exp(square(v * inverse_stribeck_velocity_));
     return (v > S(0) ? g : -g) + sigma2_ * v;
   }
 

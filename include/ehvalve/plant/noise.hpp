@@ -50,7 +50,8 @@ class Xoshiro256StarStar {
 };
 
 // The seed of an independent stream `stream` derived from a plant seed (one per noise source).
-[[nodiscard]] constexpr std::uint64_t stream_seed(std::uint64_t seed, std::uint64_t stream) noexcept {
+[[nodiscard]] constexpr std::uint64_t stream_seed(std::uint64_t seed,
+                                                  std::uint64_t stream) noexcept {
   std::uint64_t state = seed ^ (stream * 0xD1B54A32D192ED03ULL);
   return splitmix64(state);
 }
@@ -97,7 +98,8 @@ struct NormalZiggurat {
 template <std::floating_point S>
 class Noise {
  public:
-  explicit Noise(std::uint64_t seed = 1) noexcept : rng_(seed), ziggurat_(&NormalZiggurat::instance()) {}
+  explicit Noise(std::uint64_t seed = 1) noexcept
+      : rng_(seed), ziggurat_(&NormalZiggurat::instance()) {}
 
   constexpr void reseed(std::uint64_t seed) noexcept { rng_.reseed(seed); }
 
@@ -121,12 +123,14 @@ class Noise {
       const std::uint64_t bits = rng_.next();
       const auto layer = static_cast<std::size_t>(bits & 127U);
       const auto value = static_cast<std::int32_t>(bits >> 32);
-      const auto magnitude = static_cast<std::uint32_t>(value < 0 ? -static_cast<std::int64_t>(value) : value);
+      const auto magnitude =
+          static_cast<std::uint32_t>(value < 0 ? -static_cast<std::int64_t>(value) : value);
       const double x = static_cast<double>(value) * z.width[layer];
       if (magnitude < z.threshold[layer]) return static_cast<S>(x);
       if (layer == 0) return static_cast<S>(tail(value < 0));
       // The wedge between the layer's rectangle and the curve: accept under the density.
-      const double y = z.density[layer] + open_uniform() * (z.density[layer - 1] - z.density[layer]);
+      const double y =
+          z.density[layer] + open_uniform() * (z.density[layer - 1] - z.density[layer]);
       if (y < std::exp(-0.5 * x * x)) return static_cast<S>(x);
     }
   }

@@ -19,8 +19,8 @@ template <std::floating_point S>
 class Spool {
  public:
   // `with_friction = false` drops F_a (for tests); the flow force vanishes with dp = 0.
-  Spool(const SpoolParams<S>& spool, const FrictionParams<S>& friction, const FlowForceParams<S>& flow,
-        S step_s, bool with_friction = true) noexcept
+  Spool(const SpoolParams<S>& spool, const FrictionParams<S>& friction,
+        const FlowForceParams<S>& flow, S step_s, bool with_friction = true) noexcept
       : step_s_(step_s),
         inverse_mass_(S(1) / spool.mass_kg),
         force_per_current_n_per_a_(spool.force_per_current_n_per_a),
@@ -65,18 +65,23 @@ class Spool {
     friction_ = LugreFriction<S>(friction, step_s_);
     friction_.reset(z);
   }
-  void set_flow_force(const FlowForceParams<S>& flow) noexcept { flow_ = FlowForce<S>(flow, max_position_m_); }
+  void set_flow_force(const FlowForceParams<S>& flow) noexcept {
+    flow_ = FlowForce<S>(flow, max_position_m_);
+  }
 
   // The lagged current that holds the spool at rest at `position_m` with relaxed bristles:
   // (K*(X_0 + x) + F_f(x, 0))/phi (eq. 5 and 31's phi*c = K*x, plus the flow force).
   [[nodiscard]] constexpr S holding_current_a(S position_m) const noexcept {
-    return (stiffness_n_per_m_ * (preload_deflection_m_ + position_m) + flow_.force_n(position_m, S(0))) /
+    return (stiffness_n_per_m_ * (preload_deflection_m_ + position_m) +
+            flow_.force_n(position_m, S(0))) /
            force_per_current_n_per_a_;
   }
 
   [[nodiscard]] constexpr S position_m() const noexcept { return position_m_; }
   [[nodiscard]] constexpr S velocity_m_per_s() const noexcept { return velocity_m_per_s_; }
-  [[nodiscard]] constexpr S bristle_deflection_m() const noexcept { return friction_.bristle_deflection_m(); }
+  [[nodiscard]] constexpr S bristle_deflection_m() const noexcept {
+    return friction_.bristle_deflection_m();
+  }
 
  private:
   S step_s_;

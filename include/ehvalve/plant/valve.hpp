@@ -30,7 +30,9 @@ struct PlantOptions {
 
   // Every physical effect, no random or periodic disturbance.
   [[nodiscard]] static constexpr PlantOptions noiseless() noexcept {
-    return PlantOptions{.current_jitter = false, .sensor_noise = false, .sensor_ripple = false,
+    return PlantOptions{.current_jitter = false,
+                        .sensor_noise = false,
+                        .sensor_ripple = false,
                         .current_sense_noise = false};
   }
 };
@@ -58,15 +60,18 @@ class ValvePlant {
   explicit ValvePlant(const ValveParams<S>& params, std::uint64_t seed = 1) noexcept
       : ValvePlant(params, PlantOptions{}, seed) {}
 
-  ValvePlant(const ValveParams<S>& params, const PlantOptions& options, std::uint64_t seed = 1) noexcept
+  ValvePlant(const ValveParams<S>& params, const PlantOptions& options,
+             std::uint64_t seed = 1) noexcept
       : params_(params),
         options_(options),
         current_(jitter_params(params, options), params.step_s(), stream_seed(seed, 1)),
-        coil_(params.coil, params.regulator, params.spool.force_per_current_n_per_a, params.step_s(),
-              steps_per_period(params), stream_seed(seed, 3), options.current_sense_noise),
+        coil_(params.coil, params.regulator, params.spool.force_per_current_n_per_a,
+              params.step_s(), steps_per_period(params), stream_seed(seed, 3),
+              options.current_sense_noise),
         play_(params.hysteresis.dead_band_width_a, -S(0.5) * params.hysteresis.dead_band_width_a),
         lag_(params.hysteresis.lag_time_constant_s, params.step_s()),
-        spool_(params.spool, params.friction, flow_params(params, options), params.step_s(), options.friction),
+        spool_(params.spool, params.friction, flow_params(params, options), params.step_s(),
+               options.friction),
         sensor_(sensor_params(params, options), params.step_s(), stream_seed(seed, 2)) {
     sensor_.reset(spool_.position_m());
   }
@@ -87,7 +92,8 @@ class ValvePlant {
     spool_.step(lagged_at_start_a);
     S coil_a;
     if (regulated()) {
-      coil_a = coil_.substep(current_reference_a, (spool_.position_m() - position_before_m) * inverse_step_);
+      coil_a = coil_.substep(current_reference_a,
+                             (spool_.position_m() - position_before_m) * inverse_step_);
     } else {
       if (substep_in_tick_ == 0) current_.draw_jitter();
       coil_a = current_.step(current_reference_a);
@@ -114,8 +120,8 @@ class ValvePlant {
     substep_in_tick_ = 0;
   }
 
-  // Run-time changes of the operating condition, exact at the step they are made: the state (motion,
-  // bristles, current, lag, sensor) carries over. The pressure drop is in Pa.
+  // Run-time changes of the operating condition, exact at the step they are made: the state
+  // (motion, bristles, current, lag, sensor) carries over. The pressure drop is in Pa.
   void set_pressure_drop_pa(S pressure_drop_pa) noexcept {
     params_.flow.pressure_drop_pa = pressure_drop_pa;
     spool_.set_flow_force(flow_params(params_, options_));
@@ -134,7 +140,9 @@ class ValvePlant {
 
   // The current reference that holds reset_at's position (may exceed I_max at very high dp); with
   // the regulated coil it includes the current sense's offset.
-  [[nodiscard]] constexpr S equilibrium_current_a() const noexcept { return equilibrium_current_a_; }
+  [[nodiscard]] constexpr S equilibrium_current_a() const noexcept {
+    return equilibrium_current_a_;
+  }
 
   [[nodiscard]] constexpr S position_m() const noexcept { return spool_.position_m(); }
   [[nodiscard]] constexpr S velocity_m_per_s() const noexcept { return spool_.velocity_m_per_s(); }
@@ -144,18 +152,25 @@ class ValvePlant {
   }
   // regulated_coil: the bridge's mean voltage over the present PWM period, and whether it is a
   // regulator output clamped to the supply (the "voltage use"); ideal loop: 0 and false.
-  [[nodiscard]] constexpr S coil_voltage_v() const noexcept { return regulated() ? coil_.voltage_v() : S(0); }
+  [[nodiscard]] constexpr S coil_voltage_v() const noexcept {
+    return regulated() ? coil_.voltage_v() : S(0);
+  }
   [[nodiscard]] constexpr bool coil_voltage_saturated() const noexcept {
     return regulated() && coil_.voltage_saturated();
   }
-  [[nodiscard]] constexpr bool regulated() const noexcept { return params_.inner_loop == InnerLoop::regulated_coil; }
-  [[nodiscard]] constexpr const RegulatedCoil<S, Regulator>& regulated_coil() const noexcept { return coil_; }
+  [[nodiscard]] constexpr bool regulated() const noexcept {
+    return params_.inner_loop == InnerLoop::regulated_coil;
+  }
+  [[nodiscard]] constexpr const RegulatedCoil<S, Regulator>& regulated_coil() const noexcept {
+    return coil_;
+  }
   [[nodiscard]] constexpr S lagged_current_a() const noexcept { return lag_.output(); }
   [[nodiscard]] constexpr S sensor_voltage_v() const noexcept { return sensor_.output_v(); }
   [[nodiscard]] constexpr const ValveParams<S>& params() const noexcept { return params_; }
 
  private:
-  static constexpr CurrentLoopParams<S> jitter_params(const ValveParams<S>& p, const PlantOptions& o) noexcept {
+  static constexpr CurrentLoopParams<S> jitter_params(const ValveParams<S>& p,
+                                                      const PlantOptions& o) noexcept {
     CurrentLoopParams<S> c = p.current;
     if (!o.current_jitter) c.jitter_a = S(0);
     return c;
@@ -165,12 +180,14 @@ class ValvePlant {
     const S n = S(1) / (p.coil.pwm_frequency_hz * p.step_s());
     return n >= S(1) && n <= S(1e5) ? static_cast<unsigned>(std::lround(n)) : 1U;
   }
-  static constexpr FlowForceParams<S> flow_params(const ValveParams<S>& p, const PlantOptions& o) noexcept {
+  static constexpr FlowForceParams<S> flow_params(const ValveParams<S>& p,
+                                                  const PlantOptions& o) noexcept {
     FlowForceParams<S> f = p.flow;
     if (!o.flow_force) f.pressure_drop_pa = S(0);  // k_f = b_f = 0
     return f;
   }
-  static constexpr SensorParams<S> sensor_params(const ValveParams<S>& p, const PlantOptions& o) noexcept {
+  static constexpr SensorParams<S> sensor_params(const ValveParams<S>& p,
+                                                 const PlantOptions& o) noexcept {
     SensorParams<S> s = p.sensor;
     if (!o.sensor_noise) s.noise_density_m_per_sqrt_hz = S(0);
     if (!o.sensor_ripple) s.ripple_amplitude_v.fill(S(0));

@@ -16,10 +16,10 @@ namespace ehvalve {
 // Current regulator seen from the position loop (eq. 1): a pure delay plus bounded jitter.
 template <std::floating_point S>
 struct CurrentLoopParams {
-  S delay_s = S(0.2e-3);        // tau, 0.2 ms
-  S jitter_a = S(1.5e-3);       // |e_t| bound, uniform, redrawn each tick
-  S max_current_a = S(3);       // I_max; the current is clamped to [0, I_max]
-  S slew_rate_a_per_s = S(0);   // dI/dt limit; 0 turns it off (about 800 A/s when on)
+  S delay_s = S(0.2e-3);       // tau, 0.2 ms
+  S jitter_a = S(1.5e-3);      // |e_t| bound, uniform, redrawn each tick
+  S max_current_a = S(3);      // I_max; the current is clamped to [0, I_max]
+  S slew_rate_a_per_s = S(0);  // dI/dt limit; 0 turns it off (about 800 A/s when on)
 };
 
 // The true solenoid coil and its bridge (u = R(ϑ)·i + L·di/dt + φ·ẋ, φ from SpoolParams): a
@@ -43,7 +43,12 @@ struct CoilParams {
 
   // Names the first field outside its physical range (or not finite).
   [[nodiscard]] constexpr Validation validate() const noexcept {
-    struct Rule { S value; S low; S high; const char* name; };
+    struct Rule {
+      S value;
+      S low;
+      S high;
+      const char* name;
+    };
     const Rule rules[] = {
         {resistance_ohm, S(1e-3), S(1e3), "coil.resistance_ohm"},
         {temperature_coefficient_per_k, S(0), S(0.01), "coil.temperature_coefficient_per_k"},
@@ -71,8 +76,8 @@ enum class InnerLoop : unsigned char {
 // Magnetic hysteresis (eq. 6): play operator of total width w, then a first-order lag.
 template <std::floating_point S>
 struct HysteresisParams {
-  S dead_band_width_a = S(0.3);      // w, total width (±w/2), unit-slope edges
-  S lag_time_constant_s = S(1.5e-3); // tau_a, 1-2 ms
+  S dead_band_width_a = S(0.3);       // w, total width (±w/2), unit-slope edges
+  S lag_time_constant_s = S(1.5e-3);  // tau_a, 1-2 ms
 };
 
 // Solenoid, plunger and spool (eq. 2-3, 5): mass-spring with the spring preload balanced by
@@ -80,11 +85,11 @@ struct HysteresisParams {
 template <std::floating_point S>
 struct SpoolParams {
   S mass_kg = S(0.1);
-  S natural_frequency_hz = S(50);         // f_o = sqrt(K/m)/(2 pi)
-  S force_per_current_n_per_a = S(35);    // phi
-  S bias_current_a = S(1.5);              // I_0, balances the preload at x = 0
-  S min_position_m = S(-2.5e-3);          // X_min, rest stop
-  S max_position_m = S(1.25e-3);          // X_max, end stop
+  S natural_frequency_hz = S(50);       // f_o = sqrt(K/m)/(2 pi)
+  S force_per_current_n_per_a = S(35);  // phi
+  S bias_current_a = S(1.5);            // I_0, balances the preload at x = 0
+  S min_position_m = S(-2.5e-3);        // X_min, rest stop
+  S max_position_m = S(1.25e-3);        // X_max, end stop
 
   [[nodiscard]] constexpr S spring_stiffness_n_per_m() const noexcept {
     const S w = S(2) * std::numbers::pi_v<S> * natural_frequency_hz;
@@ -103,24 +108,24 @@ struct SpoolParams {
 // LuGre friction (Canudas de Wit et al. 1995); sigma1 = sqrt(sigma0*m).
 template <std::floating_point S>
 struct FrictionParams {
-  S coulomb_n = S(0.5);                       // F_c
-  S stiction_n = S(0.8);                      // F_st
-  S stribeck_velocity_m_per_s = S(5e-3);      // v_s
-  S bristle_stiffness_n_per_m = S(5e5);       // sigma0
-  S bristle_damping_n_s_per_m = S(224);       // sigma1
-  S viscous_n_s_per_m = S(5);                 // sigma2
+  S coulomb_n = S(0.5);                   // F_c
+  S stiction_n = S(0.8);                  // F_st
+  S stribeck_velocity_m_per_s = S(5e-3);  // v_s
+  S bristle_stiffness_n_per_m = S(5e5);   // sigma0
+  S bristle_damping_n_s_per_m = S(224);   // sigma1
+  S viscous_n_s_per_m = S(5);             // sigma2
 };
 
 // Flow force closing the valve (Merritt): steady k_f = 0.43*w_f*dp beyond the lap, capped at
 // full opening, and transient damping b_f = 2*L_d*C_d*w_f*sqrt(rho*dp). Both vanish at dp = 0.
 template <std::floating_point S>
 struct FlowForceParams {
-  S pressure_drop_pa = S(20e5);           // dp, 20 bar (the paper's P_s); 100 bar is "high"
-  S area_gradient_m = S(2.5e-3);          // w_f
-  S lap_m = S(0.05e-3);                   // overlap around the hydraulic zero
-  S damping_length_m = S(5e-3);           // L_d
-  S discharge_coefficient = S(0.61);      // C_d
-  S oil_density_kg_per_m3 = S(870);       // rho
+  S pressure_drop_pa = S(20e5);       // dp, 20 bar (the paper's P_s); 100 bar is "high"
+  S area_gradient_m = S(2.5e-3);      // w_f
+  S lap_m = S(0.05e-3);               // overlap around the hydraulic zero
+  S damping_length_m = S(5e-3);       // L_d
+  S discharge_coefficient = S(0.61);  // C_d
+  S oil_density_kg_per_m3 = S(870);   // rho
 
   [[nodiscard]] constexpr S steady_stiffness_n_per_m() const noexcept {
     return S(0.43) * area_gradient_m * pressure_drop_pa;
@@ -137,13 +142,13 @@ struct FlowForceParams {
 template <std::floating_point S>
 struct SensorParams {
   static constexpr std::size_t ripple_harmonics = 3;
-  S gain_v_per_m = S(3300);                        // K_s
-  S gain_error = S(0.005);                         // dK_s, +0.5 %
-  S bias_v = S(5e-3);                              // b_0
-  S bandwidth_hz = S(500);                         // 1/(2 pi tau_s)
-  S saturation_v = S(10);                          // V_m,max
-  S noise_density_m_per_sqrt_hz = S(0.04e-6);      // A_n, input-referred (times K_s in volts)
-  S excitation_frequency_hz = S(4800);             // f_s, "close to 5 kHz"
+  S gain_v_per_m = S(3300);                    // K_s
+  S gain_error = S(0.005);                     // dK_s, +0.5 %
+  S bias_v = S(5e-3);                          // b_0
+  S bandwidth_hz = S(500);                     // 1/(2 pi tau_s)
+  S saturation_v = S(10);                      // V_m,max
+  S noise_density_m_per_sqrt_hz = S(0.04e-6);  // A_n, input-referred (times K_s in volts)
+  S excitation_frequency_hz = S(4800);         // f_s, "close to 5 kHz"
   std::array<S, ripple_harmonics> ripple_amplitude_v = {S(10e-3), S(3e-3), S(1e-3)};  // E_k
 };
 
@@ -151,7 +156,8 @@ namespace detail {
 // Equal C strings (constexpr, no <cstring>).
 [[nodiscard]] constexpr bool same_name(const char* a, const char* b) noexcept {
   if (a == nullptr || b == nullptr) return a == b;
-  for (; *a != '\0' && *a == *b; ++a, ++b) {}
+  for (; *a != '\0' && *a == *b; ++a, ++b) {
+  }
   return *a == *b;
 }
 }  // namespace detail
@@ -159,15 +165,15 @@ namespace detail {
 // The whole valve plus the loop timing: control tick T and plant sub-steps per tick.
 template <std::floating_point S>
 struct ValveParams {
-  S tick_s = S(100e-6);          // T, 10 kHz
-  unsigned substeps = 20;        // plant steps per tick (5 us by default)
+  S tick_s = S(100e-6);    // T, 10 kHz
+  unsigned substeps = 20;  // plant steps per tick (5 us by default)
   CurrentLoopParams<S> current{};
   HysteresisParams<S> hysteresis{};
   // The inner loop: regulated_coil (the default) the coil under the drive's regulator; ideal the
   // paper's eq. 1, kept for its comparison.
   InnerLoop inner_loop = InnerLoop::regulated_coil;
-  CoilParams<S> coil{};                       // the true coil and bridge (regulated_coil)
-  CurrentRegulatorParams<S> regulator{};      // the drive's regulator settings (R̂, L̂, bandwidth, U_s)
+  CoilParams<S> coil{};                   // the true coil and bridge (regulated_coil)
+  CurrentRegulatorParams<S> regulator{};  // the drive's regulator settings (R̂, L̂, bandwidth, U_s)
   SpoolParams<S> spool{};
   FrictionParams<S> friction{};
   FlowForceParams<S> flow{};
@@ -188,7 +194,13 @@ struct ValveParams {
 
 template <std::floating_point S>
 constexpr Validation ValveParams<S>::validate() const noexcept {
-  struct Rule { S value; S low; S high; bool low_open; const char* name; };
+  struct Rule {
+    S value;
+    S low;
+    S high;
+    bool low_open;
+    const char* name;
+  };
   const S inf = S(1e30);
   const Rule rules[] = {
       {tick_s, S(0), S(1e-2), true, "tick_s"},
@@ -196,7 +208,8 @@ constexpr Validation ValveParams<S>::validate() const noexcept {
       {current.jitter_a, S(0), S(0.1), false, "current.jitter_a"},
       {current.max_current_a, S(0), S(100), true, "current.max_current_a"},
       {current.slew_rate_a_per_s, S(0), inf, false, "current.slew_rate_a_per_s"},
-      {hysteresis.dead_band_width_a, S(0), current.max_current_a, false, "hysteresis.dead_band_width_a"},
+      {hysteresis.dead_band_width_a, S(0), current.max_current_a, false,
+       "hysteresis.dead_band_width_a"},
       {hysteresis.lag_time_constant_s, S(0), S(1), true, "hysteresis.lag_time_constant_s"},
       {spool.mass_kg, S(0), S(100), true, "spool.mass_kg"},
       {spool.natural_frequency_hz, S(0), S(1e4), true, "spool.natural_frequency_hz"},
@@ -221,7 +234,8 @@ constexpr Validation ValveParams<S>::validate() const noexcept {
       {sensor.bias_v, -sensor.saturation_v, sensor.saturation_v, false, "sensor.bias_v"},
       {sensor.bandwidth_hz, S(0), inf, true, "sensor.bandwidth_hz"},
       {sensor.saturation_v, S(0), inf, true, "sensor.saturation_v"},
-      {sensor.noise_density_m_per_sqrt_hz, S(0), S(1e-3), false, "sensor.noise_density_m_per_sqrt_hz"},
+      {sensor.noise_density_m_per_sqrt_hz, S(0), S(1e-3), false,
+       "sensor.noise_density_m_per_sqrt_hz"},
       {sensor.excitation_frequency_hz, S(0), inf, true, "sensor.excitation_frequency_hz"},
       {sensor.ripple_amplitude_v[0], S(0), sensor.saturation_v, false, "sensor.ripple_amplitude_v"},
       {sensor.ripple_amplitude_v[1], S(0), sensor.saturation_v, false, "sensor.ripple_amplitude_v"},
@@ -233,13 +247,17 @@ constexpr Validation ValveParams<S>::validate() const noexcept {
     if (!above_low || r.value > r.high) return reject(Status::out_of_range, r.name);
   }
   if (substeps == 0 || substeps > 1000) return reject(Status::out_of_range, "substeps");
-  if (spool.min_position_m >= spool.max_position_m) return reject(Status::out_of_range, "spool.min_position_m");
+  if (spool.min_position_m >= spool.max_position_m)
+    return reject(Status::out_of_range, "spool.min_position_m");
   if (inner_loop != InnerLoop::ideal && inner_loop != InnerLoop::regulated_coil)
     return reject(Status::out_of_range, "inner_loop");
   if (const Validation c = coil.validate(); !c.ok()) return c;
   if (const Validation r = regulator.validate(); !r.ok()) {
     // The regulator's own field names, under "regulator.": a static table, no string building.
-    struct Name { const char* field; const char* qualified; };
+    struct Name {
+      const char* field;
+      const char* qualified;
+    };
     constexpr Name names[] = {{"resistance_ohm", "regulator.resistance_ohm"},
                               {"inductance_h", "regulator.inductance_h"},
                               {"supply_v", "regulator.supply_v"},
@@ -259,12 +277,14 @@ constexpr Validation ValveParams<S>::validate() const noexcept {
     const S per_tick = tick_s * coil.pwm_frequency_hz;
     const S per_step = step_s() * coil.pwm_frequency_hz;
     const auto periods = static_cast<unsigned>(per_tick + S(0.5));
-    if (periods == 0 || !(per_tick - static_cast<S>(periods) < S(1e-4) * per_tick &&
-                          static_cast<S>(periods) - per_tick < S(1e-4) * per_tick) ||
+    if (periods == 0 ||
+        !(per_tick - static_cast<S>(periods) < S(1e-4) * per_tick &&
+          static_cast<S>(periods) - per_tick < S(1e-4) * per_tick) ||
         !(per_step <= S(1)) || substeps % periods != 0)
       return reject(Status::out_of_range, "coil.pwm_frequency_hz");
     const S mismatch = regulator.pwm_frequency_hz - coil.pwm_frequency_hz;
-    if (!(mismatch < S(1e-6) * coil.pwm_frequency_hz && -mismatch < S(1e-6) * coil.pwm_frequency_hz))
+    if (!(mismatch < S(1e-6) * coil.pwm_frequency_hz &&
+          -mismatch < S(1e-6) * coil.pwm_frequency_hz))
       return reject(Status::out_of_range, "regulator.pwm_frequency_hz");
   }
   return {};

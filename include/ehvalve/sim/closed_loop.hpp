@@ -26,7 +26,8 @@ concept SubstepController = std::floating_point<S> && requires(C c, S r, S v) {
   { c.substep(r, v) } -> std::convertible_to<S>;
 };
 
-// A controller that says how much of its output is a deliberate dither (control/triangle_dither.hpp).
+// A controller that says how much of its output is a deliberate dither
+// (control/triangle_dither.hpp).
 template <class C, class S>
 concept DitheringController = requires(const C c) {
   { c.dither_a() } -> std::convertible_to<S>;
@@ -34,7 +35,9 @@ concept DitheringController = requires(const C c) {
 
 // A controller that can start so that its first output equals current_a (SPEC §4.4).
 template <class C, class S>
-concept BumplessController = requires(C c, S r, S v, S i) { c.reset_bumpless(r, v, i); };
+concept BumplessController = requires(C c, S r, S v, S i) {
+  c.reset_bumpless(r, v, i);
+};
 
 // A plant seen by the loop (plant/valve.hpp's ValvePlant): substep(I_ref) advances one plant step
 // and returns the sensor voltage; the timing and the nominal sensor come from params().
@@ -71,12 +74,14 @@ struct TickSample {
   S v_m_per_s;           // true velocity at t_k
   S peak_speed_m_per_s;  // max |ẋ| over the plant steps of (t_{k-1}, t_k]
   S dither_a = S(0);     // the deliberate dither in i_ref_a (DitheringController), else 0
-  S coil_voltage_v = S(0);    // the bridge's mean voltage over (t_{k-1}, t_k] (0 for the ideal loop)
-  S voltage_saturated = S(0); // the share of (t_{k-1}, t_k]'s plant steps at the supply's limit
+  S coil_voltage_v = S(0);  // the bridge's mean voltage over (t_{k-1}, t_k] (0 for the ideal loop)
+  S voltage_saturated = S(0);  // the share of (t_{k-1}, t_k]'s plant steps at the supply's limit
 };
 
 template <class K, class S>
-concept TickSink = requires(K k, const TickSample<S>& s) { k.record(s); };
+concept TickSink = requires(K k, const TickSample<S>& s) {
+  k.record(s);
+};
 
 // A sink that keeps every column (struct of arrays, ready for sim/metrics.hpp); reserve() first
 // and recording allocates nothing.
@@ -86,8 +91,9 @@ struct Trace {
       coil_voltage_v, voltage_saturated;
 
   void reserve(std::size_t ticks) {
-    for (std::vector<S>* c : {&t_s, &r_m, &x_m, &y_m, &i_ref_a, &i_a, &v_m_per_s, &peak_speed_m_per_s,
-                              &dither_a, &coil_voltage_v, &voltage_saturated}) {
+    for (std::vector<S>* c :
+         {&t_s, &r_m, &x_m, &y_m, &i_ref_a, &i_a, &v_m_per_s, &peak_speed_m_per_s, &dither_a,
+          &coil_voltage_v, &voltage_saturated}) {
       c->reserve(ticks);
     }
   }
@@ -110,13 +116,13 @@ struct Trace {
 // Runs controller C against plant P (both referenced, not copied) from the plant's present state,
 // which is t = 0. Timing (SPEC §1): the measurement of tick k is the mean of V_m over
 // [t_{k-1}, t_k) (plant/anti_aliasing.hpp's trapezoidal integrate-and-dump of the plant-step
-// samples); at k = 0, with no past tick, it is the plant's present sensor voltage. I_ref(k) = step(r(t_k), that
-// mean) is held over the N plant steps of [t_k, t_{k+1}). A substep controller is instead called
-// before every plant step with r(t) and the latest sensor voltage. A BumplessController is reset
-// at construction with r(0), the first measurement and the plant's equilibrium current.
-// run() may be called again: the loop continues where it stopped.
+// samples); at k = 0, with no past tick, it is the plant's present sensor voltage. I_ref(k) =
+// step(r(t_k), that mean) is held over the N plant steps of [t_k, t_{k+1}). A substep controller is
+// instead called before every plant step with r(t) and the latest sensor voltage. A
+// BumplessController is reset at construction with r(0), the first measurement and the plant's
+// equilibrium current. run() may be called again: the loop continues where it stopped.
 template <std::floating_point S, Plant<S> P, class C>
-  requires TickController<C, S> || SubstepController<C, S>
+requires TickController<C, S> || SubstepController<C, S>
 class ClosedLoop {
  public:
   template <ReferenceSignal<S> R>
@@ -157,7 +163,8 @@ class ClosedLoop {
       if constexpr (TickController<C, S>) {
         const S i_ref = static_cast<S>(controller_.step(r0, measurement_v_));
         sample.i_ref_a = i_ref;
-        if constexpr (DitheringController<C, S>) sample.dither_a = static_cast<S>(controller_.dither_a());
+        if constexpr (DitheringController<C, S>)
+          sample.dither_a = static_cast<S>(controller_.dither_a());
         for (unsigned j = 0; j < substeps_; ++j) {
           anti_aliasing_.accumulate(static_cast<S>(plant_.substep(i_ref)));
           peak = std::max(peak, abs_of(plant_.velocity_m_per_s()));
@@ -189,7 +196,10 @@ class ClosedLoop {
 
   // The coil's voltage and its saturation over this tick's plant steps, where the plant has a coil.
   void watch_voltage(unsigned substep) noexcept {
-    if constexpr (requires(const P& p) { p.coil_voltage_v(); p.coil_voltage_saturated(); }) {
+    if constexpr (requires(const P& p) {
+                    p.coil_voltage_v();
+                    p.coil_voltage_saturated();
+                  }) {
       const S inverse = S(1) / static_cast<S>(substeps_);
       if (substep == 0) next_voltage_v_ = next_saturated_ = S(0);
       next_voltage_v_ += static_cast<S>(plant_.coil_voltage_v()) * inverse;
@@ -211,13 +221,13 @@ class ClosedLoop {
   S peak_speed_m_per_s_;  // max |ẋ| over the last tick's plant steps
   std::size_t tick_ = 0;
   S next_voltage_v_ = S(0), next_saturated_ = S(0);
-  S voltage_sum_v_ = S(0);   // the last tick's mean coil voltage
-  S saturated_share_ = S(0); // and the share of its plant steps at the limit
+  S voltage_sum_v_ = S(0);    // the last tick's mean coil voltage
+  S saturated_share_ = S(0);  // and the share of its plant steps at the limit
 };
 
 // Runs `ticks` ticks from the plant's present state and returns the whole trace.
 template <std::floating_point S, Plant<S> P, class C, ReferenceSignal<S> R>
-  requires TickController<C, S> || SubstepController<C, S>
+requires TickController<C, S> || SubstepController<C, S>
 [[nodiscard]] Trace<S> simulate(P& plant, C& controller, const R& reference, std::size_t ticks) {
   Trace<S> trace;
   trace.reserve(ticks);

@@ -11,16 +11,6 @@
 #include <concepts>
 #include <cstdint>
 #include <cstdio>
-#include <ehvalve/control/analog_pidd2.hpp>
-#include <ehvalve/control/tustin_pidd2.hpp>
-#include <ehvalve/design/analog_design.hpp>
-#include <ehvalve/design/digital_response.hpp>
-#include <ehvalve/design/gain_design.hpp>
-#include <ehvalve/plant/valve.hpp>
-#include <ehvalve/sim/closed_loop.hpp>
-#include <ehvalve/sim/json.hpp>
-#include <ehvalve/sim/metrics.hpp>
-#include <ehvalve/sim/reference.hpp>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -31,6 +21,17 @@
 #include <thread>
 #include <type_traits>
 #include <vector>
+
+#include <ehvalve/control/analog_pidd2.hpp>
+#include <ehvalve/control/tustin_pidd2.hpp>
+#include <ehvalve/design/analog_design.hpp>
+#include <ehvalve/design/digital_response.hpp>
+#include <ehvalve/design/gain_design.hpp>
+#include <ehvalve/plant/valve.hpp>
+#include <ehvalve/sim/closed_loop.hpp>
+#include <ehvalve/sim/json.hpp>
+#include <ehvalve/sim/metrics.hpp>
+#include <ehvalve/sim/reference.hpp>
 
 namespace ehvalve {
 

@@ -19,7 +19,9 @@ template <std::floating_point S>
   const std::size_t n = current_a.size();
   const std::size_t half = window_ticks / 2;
   const bool dithered = dither_a.size() == n;
-  const auto v = [&](std::size_t k) { return dithered ? current_a[k] - dither_a[k] : current_a[k]; };
+  const auto v = [&](std::size_t k) {
+    return dithered ? current_a[k] - dither_a[k] : current_a[k];
+  };
   if (half == 0 || n <= 2 * half) return S(0);
   S sum = S(0);
   std::size_t count = 0;

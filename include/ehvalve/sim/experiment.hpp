@@ -10,17 +10,6 @@
 #include <concepts>
 #include <cstdint>
 #include <cstdio>
-#include <ehvalve/control/analog_pidd2.hpp>
-#include <ehvalve/control/tustin_pidd2.hpp>
-#include <ehvalve/design/analog_design.hpp>
-#include <ehvalve/design/digital_response.hpp>
-#include <ehvalve/design/gain_design.hpp>
-#include <ehvalve/plant/valve.hpp>
-#include <ehvalve/sim/closed_loop.hpp>
-#include <ehvalve/sim/current_metrics.hpp>
-#include <ehvalve/sim/json.hpp>
-#include <ehvalve/sim/metrics.hpp>
-#include <ehvalve/sim/reference.hpp>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -31,7 +20,19 @@
 #include <thread>
 #include <type_traits>
 #include <vector>
+
+#include <ehvalve/control/analog_pidd2.hpp>
+#include <ehvalve/control/tustin_pidd2.hpp>
+#include <ehvalve/design/analog_design.hpp>
+#include <ehvalve/design/digital_response.hpp>
+#include <ehvalve/design/gain_design.hpp>
+#include <ehvalve/plant/valve.hpp>
+#include <ehvalve/sim/closed_loop.hpp>
 #include <ehvalve/sim/controllers.hpp>
+#include <ehvalve/sim/current_metrics.hpp>
+#include <ehvalve/sim/json.hpp>
+#include <ehvalve/sim/metrics.hpp>
+#include <ehvalve/sim/reference.hpp>
 
 namespace ehvalve {
 
@@ -131,21 +132,12 @@ using Metrics = std::vector<Metric>;
 }
 
 // The keys of a run's metrics, in the order they are written (issue 5 item 2).
-inline constexpr std::array<std::string_view, 15> run_metric_keys = {"delay_s",
-                                                                     "delay_at_search_bound",
-                                                                     "residual_max_m",
-                                                                     "residual_rms_m",
-                                                                     "residual_eq9_max_m",
-                                                                     "slew_rate_m_per_s",
-                                                                     "transit_10_90_s",
-                                                                     "peak_velocity_m_per_s",
-                                                                     "x_min_m",
-                                                                     "x_max_m",
-                                                                     "i_ref_min_a",
-                                                                     "i_ref_max_a",
-                                                                     "current_chatter_a",
-                                                                     "coil_voltage_rms_v",
-                                                                     "voltage_saturated_share"};
+inline constexpr std::array<std::string_view, 15> run_metric_keys = {
+    "delay_s",           "delay_at_search_bound", "residual_max_m",
+    "residual_rms_m",    "residual_eq9_max_m",    "slew_rate_m_per_s",
+    "transit_10_90_s",   "peak_velocity_m_per_s", "x_min_m",
+    "x_max_m",           "i_ref_min_a",           "i_ref_max_a",
+    "current_chatter_a", "coil_voltage_rms_v",    "voltage_saturated_share"};
 
 // The least-squares delay is searched in [0, delay_search_max_s].
 inline constexpr double delay_search_max_s = 10e-3;
@@ -217,7 +209,8 @@ template <std::floating_point S>
   // The current a coil must follow (sim/current_metrics.hpp), after the first period like the
   // delay: chatter without the deliberate dither, the coil's RMS voltage and the share of plant
   // steps at the supply's limit (both 0 for the ideal loop, which has no coil).
-  const auto skip = static_cast<std::size_t>(std::llround((reference.start_s + reference.period_s()) / tick_s));
+  const auto skip =
+      static_cast<std::size_t>(std::llround((reference.start_s + reference.period_s()) / tick_s));
   const std::size_t first = skip < trace.size() ? skip : 0;
   const S chatter = current_chatter_rms_a<S>(trace.i_ref_a, trace.dither_a, first);
   S square_v = S(0), saturated = S(0);
@@ -225,7 +218,8 @@ template <std::floating_point S>
     square_v += trace.coil_voltage_v[k] * trace.coil_voltage_v[k];
     saturated += trace.voltage_saturated[k];
   }
-  const S counted = static_cast<S>(trace.coil_voltage_v.size() > first ? trace.coil_voltage_v.size() - first : 1);
+  const S counted =
+      static_cast<S>(trace.coil_voltage_v.size() > first ? trace.coil_voltage_v.size() - first : 1);
   out.metrics.push_back({"current_chatter_a", opt(any, chatter)});
   out.metrics.push_back({"coil_voltage_rms_v", opt(any, std::sqrt(square_v / counted))});
   out.metrics.push_back({"voltage_saturated_share", opt(any, saturated / counted)});
@@ -240,7 +234,8 @@ template <std::floating_point S>
   last = std::min(last, t.size());
   first = std::min(first, last);
   const auto cut = [&](const std::vector<S>& c) {
-    return std::vector<S>(c.begin() + static_cast<std::ptrdiff_t>(first), c.begin() + static_cast<std::ptrdiff_t>(last));
+    return std::vector<S>(c.begin() + static_cast<std::ptrdiff_t>(first),
+                          c.begin() + static_cast<std::ptrdiff_t>(last));
   };
   out.t_s = cut(t.t_s);
   out.r_m = cut(t.r_m);

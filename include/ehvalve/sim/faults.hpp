@@ -29,31 +29,41 @@ namespace ehvalve {
 // drifting); sensor-jump:V: V_m stepped by V (a connector, an offset jump); spool-jam: the spool
 // held where it is at the onset (contamination), its reading still live with the sensor's noise.
 enum class FaultKind : std::uint8_t {
-  sensor_nan, sensor_open, sensor_stuck, pressure_step, friction_x10, current_limit,
-  sensor_drift, sensor_jump, spool_jam
+  sensor_nan,
+  sensor_open,
+  sensor_stuck,
+  pressure_step,
+  friction_x10,
+  current_limit,
+  sensor_drift,
+  sensor_jump,
+  spool_jam
 };
 
-inline constexpr std::string_view fault_names[] = {
-    "sensor-nan",    "sensor-open",   "sensor-stuck", "pressure-step", "friction-x10",
-    "current-limit", "sensor-drift", "sensor-jump",  "spool-jam"};
+inline constexpr std::string_view fault_names[] = {"sensor-nan",    "sensor-open",  "sensor-stuck",
+                                                   "pressure-step", "friction-x10", "current-limit",
+                                                   "sensor-drift",  "sensor-jump",  "spool-jam"};
 
 [[nodiscard]] constexpr std::string_view to_string(FaultKind k) noexcept {
   return fault_names[static_cast<std::size_t>(k)];
 }
 
 [[nodiscard]] constexpr bool fault_takes_value(FaultKind k) noexcept {
-  return k == FaultKind::pressure_step || k == FaultKind::current_limit || k == FaultKind::sensor_drift ||
-         k == FaultKind::sensor_jump;
+  return k == FaultKind::pressure_step || k == FaultKind::current_limit ||
+         k == FaultKind::sensor_drift || k == FaultKind::sensor_jump;
 }
 
 // One fault: KIND[:VALUE]@TIME[+DURATION] on the command line, times in s; permanent by default.
 struct FaultSpec {
   FaultKind kind = FaultKind::sensor_nan;
-  double value = 0;  // bar for pressure-step, A for current-limit, V/s for sensor-drift, V for sensor-jump
+  double value =
+      0;  // bar for pressure-step, A for current-limit, V/s for sensor-drift, V for sensor-jump
   double time_s = 0;
   double duration_s = std::numeric_limits<double>::infinity();
 
-  [[nodiscard]] bool active_at(double t_s) const noexcept { return t_s >= time_s && t_s < time_s + duration_s; }
+  [[nodiscard]] bool active_at(double t_s) const noexcept {
+    return t_s >= time_s && t_s < time_s + duration_s;
+  }
   [[nodiscard]] bool changes_plant() const noexcept {
     return kind == FaultKind::pressure_step || kind == FaultKind::friction_x10;
   }
@@ -101,16 +111,20 @@ namespace faults_detail {
     }
   if (!known) {
     error = "unknown fault " + faults_detail::quoted(kind) +
-            " (sensor-nan, sensor-open, sensor-stuck, pressure-step:BAR, friction-x10, current-limit:A, "
+            " (sensor-nan, sensor-open, sensor-stuck, pressure-step:BAR, friction-x10, "
+            "current-limit:A, "
             "sensor-drift:V_PER_S, sensor-jump:V, spool-jam)";
     return false;
   }
   const bool needs_value = fault_takes_value(f.kind);
   const bool is_signed = f.kind == FaultKind::sensor_drift || f.kind == FaultKind::sensor_jump;
-  const bool read = is_signed ? faults_detail::signed_number(value, f.value) : faults_detail::number(value, f.value);
+  const bool read = is_signed ? faults_detail::signed_number(value, f.value)
+                              : faults_detail::number(value, f.value);
   if (needs_value != !value.empty() || (needs_value && !read)) {
-    error = faults_detail::quoted(text) + ": " + std::string(kind) +
-            (needs_value ? (is_signed ? " needs a number after ':'" : " needs a value ≥ 0 after ':'") : " takes no value");
+    error =
+        faults_detail::quoted(text) + ": " + std::string(kind) +
+        (needs_value ? (is_signed ? " needs a number after ':'" : " needs a value ≥ 0 after ':'")
+                     : " takes no value");
     return false;
   }
   if (f.kind == FaultKind::pressure_step && f.value > 500) {
@@ -122,7 +136,8 @@ namespace faults_detail {
     duration = when.substr(plus + 1);
     when = when.substr(0, plus);
   }
-  if (!faults_detail::number(when, f.time_s) || (!duration.empty() && !faults_detail::number(duration, f.duration_s))) {
+  if (!faults_detail::number(when, f.time_s) ||
+      (!duration.empty() && !faults_detail::number(duration, f.duration_s))) {
     error = faults_detail::quoted(text) + ": TIME and DURATION are seconds ≥ 0";
     return false;
   }
@@ -140,7 +155,9 @@ class FaultyValve {
  public:
   FaultyValve(const ValveParams<S>& params, std::uint64_t seed, std::span<const FaultSpec> faults,
               const PlantOptions& options = {})
-      : nominal_(params), faults_(faults.begin(), faults.end()), plant_(params, options, seed),
+      : nominal_(params),
+        faults_(faults.begin(), faults.end()),
+        plant_(params, options, seed),
         sensor_v_(plant_.sensor_voltage_v()) {}
 
   void reset_at(S position_m) {
@@ -158,7 +175,8 @@ class FaultyValve {
     ++substep_;
     S i = current_reference_a;
     for (const FaultSpec& f : faults_)
-      if (f.kind == FaultKind::current_limit && f.active_at(t)) i = std::min(i, static_cast<S>(f.value));
+      if (f.kind == FaultKind::current_limit && f.active_at(t))
+        i = std::min(i, static_cast<S>(f.value));
     const S v = plant_.substep(i);
     // A jammed spool stays at jam_m_: the plant's motion behind it is hidden, its reading shifted
     // back by what the LVDT's gain makes of that motion, so the noise and ripple stay live.
@@ -182,7 +200,9 @@ class FaultyValve {
   }
 
   [[nodiscard]] S position_m() const noexcept { return jam_m_ ? *jam_m_ : plant_.position_m(); }
-  [[nodiscard]] S velocity_m_per_s() const noexcept { return jam_m_ ? S(0) : plant_.velocity_m_per_s(); }
+  [[nodiscard]] S velocity_m_per_s() const noexcept {
+    return jam_m_ ? S(0) : plant_.velocity_m_per_s();
+  }
   [[nodiscard]] S coil_current_a() const noexcept { return plant_.coil_current_a(); }
   [[nodiscard]] S sensor_voltage_v() const noexcept { return sensor_v_; }
   [[nodiscard]] S equilibrium_current_a() const noexcept { return plant_.equilibrium_current_a(); }
@@ -195,7 +215,8 @@ class FaultyValve {
   }
 
   [[nodiscard]] bool any_active(FaultKind k, double t) const noexcept {
-    return std::any_of(faults_.begin(), faults_.end(), [&](const FaultSpec& f) { return f.kind == k && f.active_at(t); });
+    return std::any_of(faults_.begin(), faults_.end(),
+                       [&](const FaultSpec& f) { return f.kind == k && f.active_at(t); });
   }
 
   void apply_operating_condition(double t) {
@@ -211,7 +232,8 @@ class FaultyValve {
       }
     }
     const ValveParams<S>& now = plant_.params();
-    if (pressure_drop_pa < now.flow.pressure_drop_pa || pressure_drop_pa > now.flow.pressure_drop_pa)
+    if (pressure_drop_pa < now.flow.pressure_drop_pa ||
+        pressure_drop_pa > now.flow.pressure_drop_pa)
       plant_.set_pressure_drop_pa(pressure_drop_pa);
     if (friction.coulomb_n < now.friction.coulomb_n || friction.coulomb_n > now.friction.coulomb_n)
       plant_.set_friction(friction);
@@ -261,12 +283,16 @@ class SupervisorRecorder {
     const double t = static_cast<double>(tick_) * static_cast<double>(tick_s_);
     note(t, before);
     const bool seen = supervisor_.measurement_status() != MeasurementStatus::ok ||
-                      supervisor_.innovation_status() != InnovationStatus::ok || supervisor_.distrusted() ||
-                      supervisor_.deviation().mean_square_ratio() > 0.25 || supervisor_.state() == DeviceState::fault;
+                      supervisor_.innovation_status() != InnovationStatus::ok ||
+                      supervisor_.distrusted() ||
+                      supervisor_.deviation().mean_square_ratio() > 0.25 ||
+                      supervisor_.state() == DeviceState::fault;
     // Half a tick of slack: the onset and the tick times are both multiples of T in double.
     for (FaultTiming& f : timings)
-      if (seen && !f.first_sign_s && t + 0.5 * static_cast<double>(tick_s_) >= f.onset_s) f.first_sign_s = t;
-    if (!timings.empty() && timings.front().first_sign_s && !detected_s) detected_s = timings.front().first_sign_s;
+      if (seen && !f.first_sign_s && t + 0.5 * static_cast<double>(tick_s_) >= f.onset_s)
+        f.first_sign_s = t;
+    if (!timings.empty() && timings.front().first_sign_s && !detected_s)
+      detected_s = timings.front().first_sign_s;
     states.push_back(supervisor_.state());
     ++tick_;
     return i;
@@ -279,10 +305,18 @@ class SupervisorRecorder {
   }
 
   // The supervisor's commands, recorded at the time of the next tick.
-  bool enable() { return command([&] { return supervisor_.enable(); }); }
-  bool hold() { return command([&] { return supervisor_.hold(); }); }
-  bool disable() { return command([&] { return supervisor_.disable(); }); }
-  bool clear_fault() { return command([&] { return supervisor_.clear_fault(); }); }
+  bool enable() {
+    return command([&] { return supervisor_.enable(); });
+  }
+  bool hold() {
+    return command([&] { return supervisor_.hold(); });
+  }
+  bool disable() {
+    return command([&] { return supervisor_.disable(); });
+  }
+  bool clear_fault() {
+    return command([&] { return supervisor_.clear_fault(); });
+  }
 
   std::vector<Transition> transitions;
   std::vector<DeviceState> states;   // after each tick
@@ -324,20 +358,23 @@ struct FaultedRun {
 };
 
 template <std::floating_point S>
-[[nodiscard]] FaultedRun<S> run_faulted_experiment(const ExperimentSetup<S>& e, std::span<const FaultSpec> faults,
+[[nodiscard]] FaultedRun<S> run_faulted_experiment(const ExperimentSetup<S>& e,
+                                                   std::span<const FaultSpec> faults,
                                                    const SupervisorParams<S>& supervision = {}) {
   std::vector<double> onsets;
   for (const FaultSpec& f : faults) onsets.push_back(f.time_s);
   FaultyValve<S> plant(e.valve, e.seed, faults);
   plant.reset_at(S(0));
-  Supervisor<S> supervisor(supervision, make_digital_controller_params(e.design_for_loop()));  // what the drive knows
+  Supervisor<S> supervisor(
+      supervision, make_digital_controller_params(e.design_for_loop()));  // what the drive knows
   SupervisorRecorder<S> recorder(supervisor, e.valve.tick_s, std::span<const double>(onsets));
   FaultedRun<S> out;
   out.trace = simulate<S>(plant, recorder, e.reference, e.ticks());
   out.transitions = recorder.transitions;
   out.timings = recorder.timings;
   for (const FaultTiming& f : out.timings)
-    if (f.first_sign_s && (!out.detected_s || *f.first_sign_s < *out.detected_s)) out.detected_s = f.first_sign_s;
+    if (f.first_sign_s && (!out.detected_s || *f.first_sign_s < *out.detected_s))
+      out.detected_s = f.first_sign_s;
   out.final_state = supervisor.state();
   out.fault = supervisor.fault();
   return out;
@@ -346,14 +383,17 @@ template <std::floating_point S>
 // metrics.json's fault fields: faults [{kind, value, time_s, duration_s, first_sign_s, latch_s}],
 // fault_detected_s, transitions [{t_s, from, to, fault}], final_state, fault.
 template <std::floating_point S>
-void write_fault_fields(JsonWriter& json, std::span<const FaultSpec> faults, const FaultedRun<S>& run) {
+void write_fault_fields(JsonWriter& json, std::span<const FaultSpec> faults,
+                        const FaultedRun<S>& run) {
   json.key("faults").begin_array();
   for (std::size_t k = 0; k < faults.size(); ++k) {
     const FaultSpec& f = faults[k];
     json.begin_object().key("kind").value(to_string(f.kind)).key("value").value(f.value);
     json.key("time_s").value(f.time_s).key("duration_s");
-    if (f.duration_s < std::numeric_limits<double>::infinity()) json.value(f.duration_s);
-    else json.null();
+    if (f.duration_s < std::numeric_limits<double>::infinity())
+      json.value(f.duration_s);
+    else
+      json.null();
     const FaultTiming timing = k < run.timings.size() ? run.timings[k] : FaultTiming{};
     json.key("first_sign_s").value(timing.first_sign_s).key("latch_s").value(timing.latch_s);
     json.end_object();
@@ -370,7 +410,10 @@ void write_fault_fields(JsonWriter& json, std::span<const FaultSpec> faults, con
     json.key("to").value(to_string(t.to)).key("fault").value(to_string(t.fault)).end_object();
   }
   json.end_array();
-  json.key("final_state").value(to_string(run.final_state)).key("fault").value(to_string(run.fault));
+  json.key("final_state")
+      .value(to_string(run.final_state))
+      .key("fault")
+      .value(to_string(run.fault));
 }
 
 }  // namespace ehvalve

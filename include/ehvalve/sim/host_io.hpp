@@ -1,5 +1,6 @@
-// Host I/O of the simulations: metrics and sweeps as JSON, traces and spectra as CSV (std::to_chars),
-// files written whole or not at all, and a fixed thread pool. Host-side (allocates, threads, files).
+// Host I/O of the simulations: metrics and sweeps as JSON, traces and spectra as CSV
+// (std::to_chars), files written whole or not at all, and a fixed thread pool. Host-side
+// (allocates, threads, files).
 #pragma once
 #include <algorithm>
 #include <array>
@@ -10,16 +11,6 @@
 #include <concepts>
 #include <cstdint>
 #include <cstdio>
-#include <ehvalve/control/analog_pidd2.hpp>
-#include <ehvalve/control/tustin_pidd2.hpp>
-#include <ehvalve/design/analog_design.hpp>
-#include <ehvalve/design/digital_response.hpp>
-#include <ehvalve/design/gain_design.hpp>
-#include <ehvalve/plant/valve.hpp>
-#include <ehvalve/sim/closed_loop.hpp>
-#include <ehvalve/sim/json.hpp>
-#include <ehvalve/sim/metrics.hpp>
-#include <ehvalve/sim/reference.hpp>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -30,7 +21,18 @@
 #include <thread>
 #include <type_traits>
 #include <vector>
+
+#include <ehvalve/control/analog_pidd2.hpp>
+#include <ehvalve/control/tustin_pidd2.hpp>
+#include <ehvalve/design/analog_design.hpp>
+#include <ehvalve/design/digital_response.hpp>
+#include <ehvalve/design/gain_design.hpp>
+#include <ehvalve/plant/valve.hpp>
+#include <ehvalve/sim/closed_loop.hpp>
 #include <ehvalve/sim/experiment.hpp>
+#include <ehvalve/sim/json.hpp>
+#include <ehvalve/sim/metrics.hpp>
+#include <ehvalve/sim/reference.hpp>
 
 namespace ehvalve {
 
@@ -71,14 +73,15 @@ namespace experiments_detail {
 // 9 significant digits (%.9g); to_chars, as the report writes millions of them.
 inline void append_number(std::string& out, double v) {
   char buffer[32];
-  const auto end = std::to_chars(buffer, buffer + sizeof buffer, v, std::chars_format::general, 9).ptr;
+  const auto end =
+      std::to_chars(buffer, buffer + sizeof buffer, v, std::chars_format::general, 9).ptr;
   out.append(buffer, end);
 }
 }  // namespace experiments_detail
 
 inline constexpr std::array<std::string_view, 10> trace_columns = {
-    "t_s", "r_m", "x_m", "y_m", "i_ref_a", "i_a", "v_m_per_s", "peak_speed_m_per_s", "dither_a",
-    "coil_voltage_v"};
+    "t_s",      "r_m",           "x_m", "y_m", "i_ref_a", "i_a", "v_m_per_s", "peak_speed_m_per_s",
+    "dither_a", "coil_voltage_v"};
 
 namespace experiments_detail {
 // Formats rows [first, last) of `trace` into `p` (room for 16 characters per number) and returns
@@ -87,12 +90,13 @@ template <std::floating_point S>
 char* trace_rows(const Trace<S>& trace, std::size_t first, std::size_t last, char* p) {
   constexpr std::size_t cell = 16;
   const std::vector<S>* columns[] = {
-      &trace.t_s,     &trace.r_m, &trace.x_m,       &trace.y_m,
-      &trace.i_ref_a, &trace.i_a, &trace.v_m_per_s, &trace.peak_speed_m_per_s,
+      &trace.t_s,      &trace.r_m,           &trace.x_m,       &trace.y_m,
+      &trace.i_ref_a,  &trace.i_a,           &trace.v_m_per_s, &trace.peak_speed_m_per_s,
       &trace.dither_a, &trace.coil_voltage_v};
   for (std::size_t k = first; k < last; ++k) {
     for (std::size_t c = 0; c < trace_columns.size(); ++c) {
-      p = std::to_chars(p, p + cell - 1, double((*columns[c])[k]), std::chars_format::general, 9).ptr;
+      p = std::to_chars(p, p + cell - 1, double((*columns[c])[k]), std::chars_format::general, 9)
+              .ptr;
       *p++ = c + 1 < trace_columns.size() ? ',' : '\n';
     }
   }
@@ -169,8 +173,8 @@ template <std::floating_point S>
 // trace_csv(trace) written as write_file_atomically would, formatted block by block into a
 // fixed buffer (the CSV is never whole in memory).
 template <std::floating_point S>
-[[nodiscard]] bool write_trace_csv_atomically(const std::filesystem::path& path, const Trace<S>& trace,
-                                              std::string& error) {
+[[nodiscard]] bool write_trace_csv_atomically(const std::filesystem::path& path,
+                                              const Trace<S>& trace, std::string& error) {
   const std::filesystem::path tmp = path.parent_path() / (".tmp-" + path.filename().string());
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
   bool ok = f != nullptr;
@@ -179,7 +183,8 @@ template <std::floating_point S>
   constexpr std::size_t rows = 512;
   std::vector<char> buffer(rows * trace_columns.size() * 16);
   for (std::size_t k = 0; ok && k < trace.size(); k += rows) {
-    const char* end = experiments_detail::trace_rows(trace, k, std::min(trace.size(), k + rows), buffer.data());
+    const char* end =
+        experiments_detail::trace_rows(trace, k, std::min(trace.size(), k + rows), buffer.data());
     const auto n = static_cast<std::size_t>(end - buffer.data());
     ok = std::fwrite(buffer.data(), 1, n, f) == n;
   }

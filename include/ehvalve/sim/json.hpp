@@ -1,6 +1,6 @@
 // A small JSON writer for host-side reports (sim/experiments.hpp, ehvalve-sim): nested objects and
-// arrays with commas handled, escaped strings, numbers in the shortest form that reads back exactly, and absent or
-// non-finite numbers written as null. Host-side: builds a std::string.
+// arrays with commas handled, escaped strings, numbers in the shortest form that reads back
+// exactly, and absent or non-finite numbers written as null. Host-side: builds a std::string.
 #pragma once
 #include <charconv>
 #include <cmath>

@@ -30,7 +30,8 @@ template <std::floating_point S>
   return frac > Wide<S>(0) ? r0 + frac * (Wide<S>(r[i - 1]) - r0) : r0;
 }
 
-// The first sample at or after t_s; a thousandth of a sample of rounding in t_s/dt (a float t_s) is forgiven.
+// The first sample at or after t_s; a thousandth of a sample of rounding in t_s/dt (a float t_s) is
+// forgiven.
 template <class W>
 [[nodiscard]] std::size_t first_sample_at(W t_s, W dt_s) {
   return static_cast<std::size_t>(std::max(W(0), std::ceil(t_s / dt_s - W(1e-3))));
@@ -62,8 +63,8 @@ struct DelayFit {
 // cost is an exact quadratic in alpha on each tick interval m: minimised in closed form on each,
 // the global least-squares minimum is found to sub-tick resolution without a search.
 template <std::floating_point S>
-[[nodiscard]] DelayFit<S> fit_delay(std::span<const S> reference_m, std::span<const S> position_m, S dt_s,
-                                    S window_start_s, S max_delay_s = S(10e-3)) {
+[[nodiscard]] DelayFit<S> fit_delay(std::span<const S> reference_m, std::span<const S> position_m,
+                                    S dt_s, S window_start_s, S max_delay_s = S(10e-3)) {
   using W = metrics_detail::Wide<S>;
   DelayFit<S> fit;
   const std::size_t n = std::min(reference_m.size(), position_m.size());
@@ -113,8 +114,9 @@ template <std::floating_point S>
 
 // eta_x(t_k) = x(t_k) - r(t_k - tau_x) over the fit's window (eq. 8; the offset counts as error).
 template <std::floating_point S>
-[[nodiscard]] std::vector<S> delay_residual(std::span<const S> reference_m, std::span<const S> position_m,
-                                            S dt_s, const DelayFit<S>& fit) {
+[[nodiscard]] std::vector<S> delay_residual(std::span<const S> reference_m,
+                                            std::span<const S> position_m, S dt_s,
+                                            const DelayFit<S>& fit) {
   using W = metrics_detail::Wide<S>;
   std::vector<S> eta;
   if (fit.status != Status::ok) return eta;
@@ -122,7 +124,8 @@ template <std::floating_point S>
   const W shift = W(fit.delay_s) / W(dt_s);
   eta.reserve(n - fit.first);
   for (std::size_t k = fit.first; k < n; ++k) {
-    eta.push_back(static_cast<S>(W(position_m[k]) - metrics_detail::delayed(reference_m, k, shift)));
+    eta.push_back(
+        static_cast<S>(W(position_m[k]) - metrics_detail::delayed(reference_m, k, shift)));
   }
   return eta;
 }
@@ -130,8 +133,9 @@ template <std::floating_point S>
 // Eq. 9's first-order form e_x - r_dot*tau_x = r - x - r_dot*tau_x (about -eta_x) over the fit's
 // window, r_dot by central differences; it spikes by 2 r_dot tau_x at a triangle's corners.
 template <std::floating_point S>
-[[nodiscard]] std::vector<S> eq9_residual(std::span<const S> reference_m, std::span<const S> position_m,
-                                          S dt_s, const DelayFit<S>& fit) {
+[[nodiscard]] std::vector<S> eq9_residual(std::span<const S> reference_m,
+                                          std::span<const S> position_m, S dt_s,
+                                          const DelayFit<S>& fit) {
   using W = metrics_detail::Wide<S>;
   std::vector<S> e;
   if (fit.status != Status::ok) return e;
@@ -139,7 +143,8 @@ template <std::floating_point S>
   e.reserve(n - fit.first);
   for (std::size_t k = fit.first; k < n; ++k) {
     const std::size_t hi = k + 1 < n ? k + 1 : k;
-    const W rate = (W(reference_m[hi]) - W(reference_m[k - 1])) / (static_cast<W>(hi - k + 1) * W(dt_s));
+    const W rate =
+        (W(reference_m[hi]) - W(reference_m[k - 1])) / (static_cast<W>(hi - k + 1) * W(dt_s));
     e.push_back(static_cast<S>(W(reference_m[k]) - W(position_m[k]) - rate * W(fit.delay_s)));
   }
   return e;
@@ -160,7 +165,8 @@ template <std::floating_point S>
     sum += W(v) * W(v);
     peak = std::max(peak, std::abs(W(v)));
   }
-  return {static_cast<S>(e.empty() ? W(0) : std::sqrt(sum / static_cast<W>(e.size()))), static_cast<S>(peak)};
+  return {static_cast<S>(e.empty() ? W(0) : std::sqrt(sum / static_cast<W>(e.size()))),
+          static_cast<S>(peak)};
 }
 
 // The delay, eq. 8's residual and eq. 9's beside it, as SPEC §5 reports them.
@@ -172,8 +178,8 @@ struct Tracking {
 };
 
 template <std::floating_point S>
-[[nodiscard]] Tracking<S> tracking(std::span<const S> reference_m, std::span<const S> position_m, S dt_s,
-                                   S window_start_s, S max_delay_s = S(10e-3)) {
+[[nodiscard]] Tracking<S> tracking(std::span<const S> reference_m, std::span<const S> position_m,
+                                   S dt_s, S window_start_s, S max_delay_s = S(10e-3)) {
   Tracking<S> t;
   t.delay = fit_delay(reference_m, position_m, dt_s, window_start_s, max_delay_s);
   const std::vector<S> eta = delay_residual(reference_m, position_m, dt_s, t.delay);
@@ -206,10 +212,12 @@ template <std::floating_point S>
                                     std::span<const S> speed_m_per_s, S dt_s) {
   using W = metrics_detail::Wide<S>;
   SlewRate<S> out;
-  for (const S v : speed_m_per_s) out.peak_speed_m_per_s = std::max(out.peak_speed_m_per_s, std::abs(v));
+  for (const S v : speed_m_per_s)
+    out.peak_speed_m_per_s = std::max(out.peak_speed_m_per_s, std::abs(v));
   const std::size_t n = std::min(reference_m.size(), position_m.size());
   if (n < 2) return out;
-  const auto [lo, hi] = std::minmax_element(reference_m.begin(), reference_m.begin() + static_cast<std::ptrdiff_t>(n));
+  const auto [lo, hi] = std::minmax_element(reference_m.begin(),
+                                            reference_m.begin() + static_cast<std::ptrdiff_t>(n));
   const W threshold = W(0.75) * (W(*hi) - W(*lo));
   if (!(threshold > W(0))) return out;
   std::vector<std::size_t> jumps;
@@ -266,8 +274,8 @@ struct Fundamental {
 };
 
 template <std::floating_point S>
-[[nodiscard]] Fundamental<S> fit_fundamental(std::span<const S> signal, S dt_s, S frequency_hz, std::size_t first,
-                                             std::size_t count) {
+[[nodiscard]] Fundamental<S> fit_fundamental(std::span<const S> signal, S dt_s, S frequency_hz,
+                                             std::size_t first, std::size_t count) {
   using W = metrics_detail::Wide<S>;
   const W w = W(2) * std::numbers::pi_v<W> * W(frequency_hz) * W(dt_s);
   // Normal equations A^T A p = A^T s for the basis (cos, sin, 1).
@@ -306,8 +314,9 @@ struct FrequencyPoint {
 // SPEC §5: the fundamental of x over r, fitted over the whole periods that fit between
 // max(0.1 s, 3 periods) and the end of the record.
 template <std::floating_point S>
-[[nodiscard]] FrequencyPoint<S> frequency_point(std::span<const S> reference_m, std::span<const S> position_m,
-                                                S dt_s, S frequency_hz) {
+[[nodiscard]] FrequencyPoint<S> frequency_point(std::span<const S> reference_m,
+                                                std::span<const S> position_m, S dt_s,
+                                                S frequency_hz) {
   using W = metrics_detail::Wide<S>;
   FrequencyPoint<S> out;
   out.frequency_hz = frequency_hz;
@@ -381,14 +390,15 @@ template <std::floating_point S>
 template <std::floating_point S>
 [[nodiscard]] Crossing<S> phase_90(std::span<const FrequencyPoint<S>> sweep) {
   const std::vector<S> phase = unwrapped_phase_deg(sweep);
-  return metrics_detail::first_fall<S>(sweep, [&](std::size_t i) { return phase[i]; }, S(-90));
+  return metrics_detail::first_fall<S>(
+      sweep, [&](std::size_t i) { return phase[i]; }, S(-90));
 }
 
 // SPEC §5's "delay-like" phase: within ±tolerance_deg of -360° f tau_x at every sweep point up to
 // max_frequency_hz (compared modulo 360°).
 template <std::floating_point S>
-[[nodiscard]] bool delay_like(std::span<const FrequencyPoint<S>> sweep, S delay_s, S max_frequency_hz = S(100),
-                              S tolerance_deg = S(10)) {
+[[nodiscard]] bool delay_like(std::span<const FrequencyPoint<S>> sweep, S delay_s,
+                              S max_frequency_hz = S(100), S tolerance_deg = S(10)) {
   for (const FrequencyPoint<S>& p : sweep) {
     if (p.frequency_hz > max_frequency_hz) continue;
     const S d = std::remainder(p.phase_deg + S(360) * p.frequency_hz * delay_s, S(360));
@@ -399,10 +409,12 @@ template <std::floating_point S>
 
 // The largest |20 log10 |X/R|| over the sweep points up to max_frequency_hz (Table 3's ±1 dB).
 template <std::floating_point S>
-[[nodiscard]] S max_magnitude_deviation_db(std::span<const FrequencyPoint<S>> sweep, S max_frequency_hz = S(100)) {
+[[nodiscard]] S max_magnitude_deviation_db(std::span<const FrequencyPoint<S>> sweep,
+                                           S max_frequency_hz = S(100)) {
   S worst = S(0);
   for (const FrequencyPoint<S>& p : sweep) {
-    if (p.frequency_hz <= max_frequency_hz) worst = std::max(worst, std::abs(S(20) * std::log10(p.magnitude)));
+    if (p.frequency_hz <= max_frequency_hz)
+      worst = std::max(worst, std::abs(S(20) * std::log10(p.magnitude)));
   }
   return worst;
 }
@@ -457,7 +469,8 @@ template <std::floating_point S>
   std::vector<W> window(n);
   W window_power = W(0);
   for (std::size_t i = 0; i < n; ++i) {  // periodic Hann, as scipy.signal.welch
-    window[i] = W(0.5) - W(0.5) * std::cos(W(2) * std::numbers::pi_v<W> * static_cast<W>(i) / static_cast<W>(n));
+    window[i] = W(0.5) - W(0.5) * std::cos(W(2) * std::numbers::pi_v<W> * static_cast<W>(i) /
+                                           static_cast<W>(n));
     window_power += window[i] * window[i];
   }
   std::vector<W> sum(n / 2 + 1, W(0));
@@ -467,7 +480,8 @@ template <std::floating_point S>
     W mean = W(0);
     for (std::size_t i = 0; i < n; ++i) mean += W(signal[start + i]);
     mean /= static_cast<W>(n);
-    for (std::size_t i = 0; i < n; ++i) buffer[i] = {(W(signal[start + i]) - mean) * window[i], W(0)};
+    for (std::size_t i = 0; i < n; ++i)
+      buffer[i] = {(W(signal[start + i]) - mean) * window[i], W(0)};
     (void)fft(std::span<std::complex<W>>(buffer));
     for (std::size_t k = 0; k <= n / 2; ++k) sum[k] += std::norm(buffer[k]);
   }

@@ -11,17 +11,18 @@
 #include <concepts>
 #include <cstdint>
 #include <cstdio>
-#include <ehvalve/plant/noise.hpp>
-#include <ehvalve/sim/experiments.hpp>
-#include <ehvalve/sim/json.hpp>
-#include <ehvalve/sim/montecarlo_spread.hpp>
-#include <ehvalve/sim/valve_fields.hpp>
 #include <mutex>
 #include <optional>
 #include <span>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include <ehvalve/plant/noise.hpp>
+#include <ehvalve/sim/experiments.hpp>
+#include <ehvalve/sim/json.hpp>
+#include <ehvalve/sim/montecarlo_spread.hpp>
+#include <ehvalve/sim/valve_fields.hpp>
 
 namespace ehvalve {
 
@@ -33,7 +34,7 @@ namespace ehvalve {
 inline constexpr double small_signal_band_hz = 100;
 
 struct MonteCarloPlan {
-  std::vector<ExperimentSpec> experiments;    // time-domain, in the report's order
+  std::vector<ExperimentSpec> experiments;  // time-domain, in the report's order
   std::vector<SweepSpec> sweeps;
   std::vector<double> sweep_frequencies_hz;  // ascending; point i seeded as the report's point i
 };
@@ -114,10 +115,10 @@ template <std::floating_point S, class OnRunDone>
   std::vector<double> cost(per_run);
   for (std::size_t t = 0; t < per_run; ++t) {
     order[t] = t;
-    cost[t] = t < n_time ? plan.experiments[t].duration_s
-                         : frequency_point_duration_s(
-                               plan.sweep_frequencies_hz[(t - n_time) % n_freq],
-                               double(nominal.tick_s));
+    cost[t] = t < n_time
+                  ? plan.experiments[t].duration_s
+                  : frequency_point_duration_s(plan.sweep_frequencies_hz[(t - n_time) % n_freq],
+                                               double(nominal.tick_s));
   }
   std::stable_sort(order.begin(), order.end(),
                    [&](std::size_t a, std::size_t b) { return cost[a] > cost[b]; });
@@ -135,18 +136,24 @@ template <std::floating_point S, class OnRunDone>
     const double bar = double(sample_pressure_bar(study.spread, samples[i], nominal));
     std::vector<Row> rows;
     for (std::size_t e = 0; e < n_time; ++e)
-      rows.push_back({kind, bar, std::string(plan.experiments[e].name),
-                      std::move(time_metrics[i * n_time + e]), {}});
+      rows.push_back({kind,
+                      bar,
+                      std::string(plan.experiments[e].name),
+                      std::move(time_metrics[i * n_time + e]),
+                      {}});
     for (std::size_t s = 0; s < plan.sweeps.size(); ++s) {
       Sweep<S> sweep;
-      const auto first = points.begin() + static_cast<std::ptrdiff_t>(
-                                              (i * plan.sweeps.size() + s) * n_freq);
+      const auto first =
+          points.begin() + static_cast<std::ptrdiff_t>((i * plan.sweeps.size() + s) * n_freq);
       sweep.points.assign(first, first + static_cast<std::ptrdiff_t>(n_freq));
       for (const Row& r : rows)
         if (r.experiment == plan.sweeps[s].delay_experiment)
           if (const auto d = find_metric(r.metrics, "delay_s")) sweep.delay_s = S(*d);
-      rows.push_back({kind, bar, std::string(plan.sweeps[s].name),
-                      sweep_metrics(sweep, S(small_signal_band_hz)), {}});
+      rows.push_back({kind,
+                      bar,
+                      std::string(plan.sweeps[s].name),
+                      sweep_metrics(sweep, S(small_signal_band_hz)),
+                      {}});
     }
     runs[i] = judge(std::move(rows));
     const std::lock_guard<std::mutex> lock(progress);
@@ -217,8 +224,7 @@ struct MonteCarloSummary {
       if (v.met) ++s.met;
       if (missing) continue;
       const bool worse =
-          i == 0 || !v.value ||
-          (at_most ? *v.value > *s.worst_value : *v.value < *s.worst_value);
+          i == 0 || !v.value || (at_most ? *v.value > *s.worst_value : *v.value < *s.worst_value);
       if (worse) {
         s.worst_value = v.value;
         s.worst_run = i;
@@ -261,16 +267,16 @@ void write_sample(JsonWriter& json, const MonteCarloSpread<S>& spread, const Val
   for (std::size_t k = 0; k < requirements.size(); ++k) {
     const Requirement& req = requirements[k];
     const RequirementSummary& s = summary.by_requirement[k];
-    const std::string worst =
-        req.metric == "delay_like"
-            ? (s.worst_value ? (*s.worst_value > 0.5 ? "yes" : "no") : "n/a")
-            : experiments_detail::number_text(s.worst_value, req.scale);
+    const std::string worst = req.metric == "delay_like"
+                                  ? (s.worst_value ? (*s.worst_value > 0.5 ? "yes" : "no") : "n/a")
+                                  : experiments_detail::number_text(s.worst_value, req.scale);
     out += padded(req.label, label_width) + padded(count(s.met, s.runs), cell) +
            padded(rate(s.met, s.runs), cell) + padded(worst, cell) +
            (s.runs > 0 ? std::to_string(s.worst_run) : "-") + "\n";
   }
-  out += padded("all requirements", label_width) + padded(count(summary.all_met, summary.runs), cell) +
-         rate(summary.all_met, summary.runs) + "\n";
+  out += padded("all requirements", label_width) +
+         padded(count(summary.all_met, summary.runs), cell) + rate(summary.all_met, summary.runs) +
+         "\n";
   return out;
 }
 

@@ -9,16 +9,17 @@
 #include <concepts>
 #include <cstdint>
 #include <cstdio>
-#include <ehvalve/plant/noise.hpp>
-#include <ehvalve/sim/experiments.hpp>
-#include <ehvalve/sim/json.hpp>
-#include <ehvalve/sim/valve_fields.hpp>
 #include <mutex>
 #include <optional>
 #include <span>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include <ehvalve/plant/noise.hpp>
+#include <ehvalve/sim/experiments.hpp>
+#include <ehvalve/sim/json.hpp>
+#include <ehvalve/sim/valve_fields.hpp>
 
 namespace ehvalve {
 
@@ -27,7 +28,13 @@ namespace ehvalve {
 
 // How a spread value acts on the valve: a field set to it (a key path of sim/valve_fields.hpp, or
 // a name below for the classic ones), or a factor on the base valve's fields.
-enum class SpreadAction : unsigned char { set, friction_scale, mass_scale, spring_scale, pressure_bar };
+enum class SpreadAction : unsigned char {
+  set,
+  friction_scale,
+  mass_scale,
+  spring_scale,
+  pressure_bar
+};
 
 // The named values besides the key paths. friction_scale multiplies F_c, F_st and sigma2 (as the
 // friction-x10 fault does); mass_scale multiplies m at a fixed spring K (f_o moves);
@@ -69,7 +76,8 @@ template <std::floating_point S>
   for (const SpreadName& n : spread_names)
     if (n.name == name) return ResolvedSpread{n.action, n.path, n.name};
   std::string_view path = name;
-  if (const std::size_t open = name.find('['); open != std::string_view::npos) path = name.substr(0, open);
+  if (const std::size_t open = name.find('['); open != std::string_view::npos)
+    path = name.substr(0, open);
   const ValveField<S>* f = find_valve_field<S>(path);
   if (f == nullptr) return std::nullopt;
   ValveParams<S> probe;
@@ -270,7 +278,8 @@ struct Shard {
   std::size_t first = 0;
   std::size_t count = 0;
 };
-[[nodiscard]] constexpr Shard shard_slice(std::size_t total, std::size_t k, std::size_t n) noexcept {
+[[nodiscard]] constexpr Shard shard_slice(std::size_t total, std::size_t k,
+                                          std::size_t n) noexcept {
   const std::size_t lo = total * (k - 1) / n, hi = total * k / n;
   return {lo, hi - lo};
 }

@@ -16,10 +16,14 @@ enum class Waveform : std::uint8_t { square, triangle, sine, step };
 
 [[nodiscard]] constexpr const char* to_string(Waveform waveform) noexcept {
   switch (waveform) {
-    case Waveform::square: return "square";
-    case Waveform::triangle: return "triangle";
-    case Waveform::sine: return "sine";
-    case Waveform::step: return "step";
+    case Waveform::square:
+      return "square";
+    case Waveform::triangle:
+      return "triangle";
+    case Waveform::sine:
+      return "sine";
+    case Waveform::step:
+      return "step";
   }
   return "unknown";
 }
@@ -42,7 +46,7 @@ enum class Waveform : std::uint8_t { square, triangle, sine, step };
 template <std::floating_point S>
 struct Reference {
   Waveform waveform = Waveform::sine;
-  S amplitude_m = S(0);     // A = stroke * X_max (SPEC §1: 100 % stroke = 2 X_max peak to peak)
+  S amplitude_m = S(0);  // A = stroke * X_max (SPEC §1: 100 % stroke = 2 X_max peak to peak)
   S frequency_hz = S(10);
   S start_s = S(0);
 

@@ -10,16 +10,6 @@
 #include <concepts>
 #include <cstdint>
 #include <cstdio>
-#include <ehvalve/control/analog_pidd2.hpp>
-#include <ehvalve/control/tustin_pidd2.hpp>
-#include <ehvalve/design/analog_design.hpp>
-#include <ehvalve/design/digital_response.hpp>
-#include <ehvalve/design/gain_design.hpp>
-#include <ehvalve/plant/valve.hpp>
-#include <ehvalve/sim/closed_loop.hpp>
-#include <ehvalve/sim/json.hpp>
-#include <ehvalve/sim/metrics.hpp>
-#include <ehvalve/sim/reference.hpp>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -30,7 +20,18 @@
 #include <thread>
 #include <type_traits>
 #include <vector>
+
+#include <ehvalve/control/analog_pidd2.hpp>
+#include <ehvalve/control/tustin_pidd2.hpp>
+#include <ehvalve/design/analog_design.hpp>
+#include <ehvalve/design/digital_response.hpp>
+#include <ehvalve/design/gain_design.hpp>
+#include <ehvalve/plant/valve.hpp>
+#include <ehvalve/sim/closed_loop.hpp>
 #include <ehvalve/sim/host_io.hpp>
+#include <ehvalve/sim/json.hpp>
+#include <ehvalve/sim/metrics.hpp>
+#include <ehvalve/sim/reference.hpp>
 
 namespace ehvalve {
 
@@ -195,8 +196,10 @@ struct Figure {
 
 inline constexpr std::array<Figure, 17> report_figures = {{
     {"coil voltage RMS, 70 % triangle [V]", "triangle_70", "coil_voltage_rms_v", 1, false},
-    {"coil voltage at the supply, 70 % triangle [%]", "triangle_70", "voltage_saturated_share", 100, false},
-    {"coil voltage at the supply, 50 % square [%]", "square_50", "voltage_saturated_share", 100, false},
+    {"coil voltage at the supply, 70 % triangle [%]", "triangle_70", "voltage_saturated_share", 100,
+     false},
+    {"coil voltage at the supply, 50 % square [%]", "square_50", "voltage_saturated_share", 100,
+     false},
     {"delay, 50 % square [ms]", "square_50", "delay_s", 1e3, false},
     {"transit 10-90 %, 50 % square [ms]", "square_50", "transit_10_90_s", 1e3, false},
     {"peak |x_dot|, 50 % square [m/s]", "square_50", "peak_velocity_m_per_s", 1, false},
@@ -263,7 +266,9 @@ namespace experiments_detail {
         const std::string figure = req.metric == "delay_like"
                                        ? (v.value ? (v.met ? "yes" : "no") : "n/a")
                                        : experiments_detail::number_text(v.value, req.scale);
-        out += padded(figure + (v.met ? " met" : v.at_bound ? " not met (at bound)" : " not met"),
+        out += padded(figure + (v.met        ? " met"
+                                : v.at_bound ? " not met (at bound)"
+                                             : " not met"),
                       cell_width);
       }
     }
