@@ -3,7 +3,7 @@
 # names given as arguments are installed too (the firmware job adds its cross toolchain).
 set -euo pipefail
 packages=(cmake ninja-build g++ libeigen3-dev catch2 libbenchmark-dev nlohmann-json3-dev libcli11-dev python3-numpy python3-matplotlib
-  clang libclang-rt-14-dev "$@")
+  clang clang-format libclang-rt-14-dev "$@")
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

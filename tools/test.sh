@@ -6,6 +6,9 @@ cd "$(dirname "$0")/.."
 bash tools/install-deps.sh
 jobs=$(nproc)
 
+# Formatting first: unformatted C++ fails the suite (fix with tools/format.sh).
+bash tools/format.sh --check
+
 cmake --preset release >/dev/null
 cmake --build --preset release -j "$jobs"
 ctest --preset release -j "$jobs"
