@@ -376,25 +376,9 @@ struct MergeCommand {
       } else if (key == "workers" || key == "wall_time_s") {
         json.key(key).null();
       } else if (key == "summary") {
-        json.key("summary").begin_array();
-        for (std::size_t k = 0; k < requirements.size(); ++k) {
-          const Requirement& req = requirements[k];
-          const RequirementSummary& s = summary.by_requirement[k];
-          json.begin_object().key("id").value(req.id).key("label").value(req.label);
-          json.key("experiment").value(req.experiment).key("metric").value(req.metric);
-          json.key("bound").value(req.bound == Bound::at_most ? "at_most" : "at_least");
-          json.key("limit").value(req.limit).key("met").value(static_cast<double>(s.met));
-          json.key("runs").value(static_cast<double>(s.runs)).key("pass_rate").value(s.pass_rate());
-          json.key("worst_value").value(s.worst_value);
-          json.key("worst_run").value(static_cast<double>(s.worst_run));
-          json.end_object();
-        }
-        json.end_array();
-      } else if (key == "all_met") {
-        json.key("all_met").value(static_cast<double>(summary.all_met));
-      } else if (key == "all_pass_rate") {
-        json.key("all_pass_rate")
-            .value(static_cast<double>(summary.all_met) / static_cast<double>(summary.runs));
+        write_summary(json, summary);  // all_met and all_pass_rate with it
+      } else if (key == "all_met" || key == "all_pass_rate") {
+        continue;  // written by write_summary, which follows "summary" as in one run's file
       } else if (key == "runs") {
         json.key("runs").begin_array();
         for (const auto& [i, run] : by_index) json.raw(run.dump());

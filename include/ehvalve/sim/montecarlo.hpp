@@ -280,25 +280,11 @@ void write_sample(JsonWriter& json, const MonteCarloSpread<S>& spread, const Val
   return out;
 }
 
-// montecarlo.json: `extra` fields first, then spread {field: [low, high]}, sweep_frequencies_hz,
-// summary [{id, label, experiment, metric, bound, limit, met, runs, pass_rate, worst_value,
-// worst_run}], all_met, all_pass_rate, runs [{index, sample, all_met, results [{id, value, met}],
-// experiments {name: metrics}}]; run i is sample first_index + i of the study.
-template <std::floating_point S, class Extra>
-[[nodiscard]] std::string monte_carlo_json(const MonteCarloSpread<S>& spread,
-                                           const MonteCarloPlan& plan,
-                                           std::span<const ValveSample<S>> samples,
-                                           std::span<const MonteCarloRun> runs,
-                                           const MonteCarloSummary& summary, Extra&& extra,
-                                           std::size_t first_index = 0) {
-  JsonWriter json;
-  json.begin_object();
-  extra(json);
-  json.key("spread").begin_object();
-  for (const SpreadRange<S>& r : spread.ranges)
-    json.key(r.name).begin_array().value(double(r.low)).value(double(r.high)).end_array();
-  json.end_object();
-  json.key("sweep_frequencies_hz").numbers(plan.sweep_frequencies_hz);
+// The summary fields of montecarlo.json: summary [{id, label, experiment, metric, bound, limit,
+// met, runs, pass_rate, worst_value, worst_run}], all_met, all_pass_rate; worst_run counts from
+// first_index (null where no run gave the metric).
+inline void write_summary(JsonWriter& json, const MonteCarloSummary& summary,
+                          std::size_t first_index = 0) {
   json.key("summary").begin_array();
   for (std::size_t k = 0; k < requirements.size(); ++k) {
     const Requirement& req = requirements[k];
@@ -322,6 +308,28 @@ template <std::floating_point S, class Extra>
       .value(summary.runs > 0
                  ? static_cast<double>(summary.all_met) / static_cast<double>(summary.runs)
                  : 0.0);
+}
+
+// montecarlo.json: `extra` fields first, then spread {field: [low, high]}, sweep_frequencies_hz,
+// summary [{id, label, experiment, metric, bound, limit, met, runs, pass_rate, worst_value,
+// worst_run}], all_met, all_pass_rate, runs [{index, sample, all_met, results [{id, value, met}],
+// experiments {name: metrics}}]; run i is sample first_index + i of the study.
+template <std::floating_point S, class Extra>
+[[nodiscard]] std::string monte_carlo_json(const MonteCarloSpread<S>& spread,
+                                           const MonteCarloPlan& plan,
+                                           std::span<const ValveSample<S>> samples,
+                                           std::span<const MonteCarloRun> runs,
+                                           const MonteCarloSummary& summary, Extra&& extra,
+                                           std::size_t first_index = 0) {
+  JsonWriter json;
+  json.begin_object();
+  extra(json);
+  json.key("spread").begin_object();
+  for (const SpreadRange<S>& r : spread.ranges)
+    json.key(r.name).begin_array().value(double(r.low)).value(double(r.high)).end_array();
+  json.end_object();
+  json.key("sweep_frequencies_hz").numbers(plan.sweep_frequencies_hz);
+  write_summary(json, summary, first_index);
   json.key("runs").begin_array();
   for (std::size_t i = 0; i < runs.size() && i < samples.size(); ++i) {
     json.begin_object().key("index").value(static_cast<double>(first_index + i)).key("sample");
