@@ -1,17 +1,20 @@
-// Option handling shared by the ehvalve tools, on CLI11: strict number validators that name the
-// option and the value as typed, the plant and design valve options, bounds on simulated time,
-// output directories that appear only complete, and the one-line error convention.
+// Option handling shared by the ehvalve tools, on CLI11: the tools' main, strict number validators
+// that name the option and the value as typed, the plant and design valve options, bounds on
+// simulated time, output directories that appear only complete, and the one-line error convention.
 #pragma once
 #include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <exception>
 #include <filesystem>
 #include <limits>
+#include <new>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <system_error>
+#include <tuple>
 #include <unistd.h>
 #include <vector>
 
@@ -25,6 +28,10 @@ namespace ehvalve::cli {
 
 namespace fs = std::filesystem;
 
+// The tools' names, the first word of each of their messages.
+inline constexpr std::string_view sim_tool = "ehvalve-sim";
+inline constexpr std::string_view design_tool = "ehvalve-design";
+
 // Prints "tool: message" on stderr and returns the exit status for bad input.
 inline int fail(std::string_view tool, std::string_view message) {
   std::fprintf(stderr, "%.*s: %.*s\n", static_cast<int>(tool.size()), tool.data(),
@@ -37,6 +44,18 @@ inline int fail(std::string_view tool, std::string_view message) {
   char buffer[32];
   std::snprintf(buffer, sizeof buffer, "%.*g", digits, v);
   return buffer;
+}
+
+// Numbers formatted and separated, for tables ("0.4  0.4  0.04").
+template <class Range>
+[[nodiscard]] std::string join(const Range& values, std::string_view separator = "  ",
+                               int digits = 6) {
+  std::string s;
+  for (double v : values) {
+    if (!s.empty()) s += separator;
+    s += format(v, digits);
+  }
+  return s;
 }
 
 // The whole token as a finite number, or nothing ("1e-3" yes; "1e-3x", "nan", "inf", "" no).
@@ -78,6 +97,15 @@ inline int fail(std::string_view tool, std::string_view message) {
         return {};
       },
       "integer in " + range);
+}
+
+// Any finite number (the option names its unit and meaning in its description).
+[[nodiscard]] inline CLI::Validator finite() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        return parse_number(text) ? std::string() : "value " + text + " is not a finite number";
+      },
+      "finite number");
 }
 
 // The value of an option as typed (for messages about combinations).
@@ -248,5 +276,39 @@ class StagedDirectory {
   fs::path final_, staging_, created_;
   bool committed_ = false;
 };
+
+// ---------------------------------------------------------------------------------------------
+// The tools' main: `tool <subcommand> [options]`. Each of Commands adds its subcommand with
+// add(app), and its callback leaves the exit status in `result`. Help goes to stdout with exit
+// 0; bad input is one line on stderr and exit 2; an internal error one line and exit 1.
+
+template <class... Commands>
+int run_tool(std::string_view tool, const std::string& description,
+             std::string_view out_of_memory_hint, int argc, char** argv) {
+  try {
+    CLI::App app(description, std::string(tool));
+    app.require_subcommand(1, 1);
+    std::tuple<Commands...> commands;
+    std::apply([&app](auto&... c) { (c.add(app), ...); }, commands);
+    try {
+      app.parse(argc, argv);
+    } catch (const CLI::CallForHelp&) {
+      std::fputs(app.help().c_str(), stdout);
+      return 0;
+    } catch (const CLI::ParseError& e) {
+      if (argc > 1 && argv[1][0] != '-' && app.get_subcommands().empty())
+        return fail(tool, "unknown subcommand '" + std::string(argv[1]) + "' (see --help)");
+      return fail(tool, e.what());
+    }
+    int result = 0;
+    std::apply([&result](const auto&... c) { ((result = result != 0 ? result : c.result), ...); },
+               commands);
+    return result;
+  } catch (const std::bad_alloc&) {
+    return fail(tool, "out of memory (" + std::string(out_of_memory_hint) + ")") - 1;
+  } catch (const std::exception& e) {
+    return fail(tool, std::string("internal error: ") + e.what()) - 1;
+  }
+}
 
 }  // namespace ehvalve::cli

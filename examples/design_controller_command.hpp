@@ -5,39 +5,16 @@
 #include <complex>
 #include <cstdio>
 #include <numbers>
-#include <span>
 #include <string>
 #include <vector>
 
 #include <ehvalve/sim/experiments.hpp>
 #include <ehvalve/sim/json.hpp>
 
-#include "cli_args.hpp"
+#include "sim_common.hpp"
 #include "valve_file.hpp"
 
 namespace ehvalve::cli {
-
-inline constexpr const char* controller_help =
-    R"(usage: ehvalve-design controller --controller analog|tustin|digital [options]
-
-The feedback transfer function K = -dI_ref/dV_m of a position controller (Fig. 6),
-in A/V, with K_p / K_dp linearised at their outer slope, for the nominal valve (plant/valve_params.hpp) or --valve FILE:
-  analog    the analogue PIDD² of eq. 10, continuous time;
-  tustin    the same discretised at T by Tustin (the traditional conversion);
-  digital   the EMC digital controller (predictor + eq. 31 law), as designed by
-            make_digital_controller for the valve at the given pressure.
-
-  --controller C     analog, tustin or digital (required).
-  --freq F...        frequencies, Hz (> 0; below f_max = 5 kHz for tustin and digital);
-                     default 20 log-spaced from 1 Hz to 5 kHz (4.9 kHz for the sampled ones).
-  --valve FILE       the valve to design for (a JSON valve file, see ehvalve-design valve);
-                     default the nominal valve.
-  --pressure-bar B   pressure drop the digital design assumes (flow-force feedforward), bar,
-                     in [0, 500]; default the valve's (20 for the nominal one).
-  --json             JSON instead of a table. Keys: controller, parameters (every value used,
-                     SI units, names as in the library's Params structs), response
-                     [{frequency_hz, magnitude (A/V), phase_deg}].
-)";
 
 namespace detail {
 
@@ -120,103 +97,125 @@ inline void add_digital(Parameters& out, const PositionControllerParams<double, 
 
 }  // namespace detail
 
-inline int run_controller(std::span<char* const> args) {
-  static constexpr const char* tool = "ehvalve-design";
-  static constexpr OptionSpec specs[] = {{"--controller", 1, 1},
-                                         {"--freq", 1, unbounded},
-                                         {"--pressure-bar", 1, 1},
-                                         {"--json", 0, 0},
-                                         {"--valve", 1, 1}};
-  std::string error;
-  const auto o = parse_options(args, specs, error);
-  if (!o) return fail(tool, error);
-  if (!o->has("--controller")) return fail(tool, "--controller is required (see --help)");
-  const std::string_view name = o->values("--controller").front();
+struct ControllerCommand {
   ControllerKind kind{};
-  if (parse_controller(name, kind) != Status::ok)
-    return fail(tool, "--controller: unknown controller '" + std::string(name) +
-                          "' (analog, tustin or digital)");
-  ValveParams<double> valve;
-  if (o->has("--valve") &&
-      !read_valve_file(std::string(o->values("--valve").front()), valve, error))
-    return fail(tool, error);
-  double pressure_bar = valve.flow.pressure_drop_pa / 1e5;
-  if (!number(*o, "--pressure-bar", pressure_bar, error)) return fail(tool, error);
-  if (!(pressure_bar >= 0 && pressure_bar <= 500))
-    return fail(tool, "--pressure-bar value " + format(pressure_bar) + " outside [0, 500] bar");
-  if (o->has("--pressure-bar") && kind != ControllerKind::digital)
-    return fail(
-        tool, "--pressure-bar: only the digital design uses the pressure (flow-force feedforward)");
-  valve = valve.at_pressure_bar(pressure_bar);
-  const double f_max = 0.5 / valve.tick_s;
-  const bool sampled = kind != ControllerKind::analog;
-
   std::vector<double> frequencies;
-  const double f_top = sampled ? 0.98 * f_max : f_max;
-  for (int i = 0; i < 20; ++i) frequencies.push_back(std::pow(f_top, i / 19.0));
-  if (!numbers(*o, "--freq", frequencies, error)) return fail(tool, error);
-  for (double f : frequencies) {
-    if (!(f > 0) || f > 1e6)
-      return fail(tool, "--freq value " + format(f) + " is outside (0, 1e6] Hz");
-    if (sampled && !(f < f_max))
-      return fail(tool, "--freq value " + format(f) + " at or above f_max = " + format(f_max) +
-                            " Hz for a sampled controller");
+  std::string valve_file;
+  double pressure_bar = 0;
+  bool json = false;
+  CLI::Option *freq_option = nullptr, *pressure_option = nullptr;
+  int result = 0;
+
+  void add(CLI::App& app) {
+    CLI::App* c = app.add_subcommand(
+        "controller",
+        "feedback transfer function of the analog, tustin or digital controller (Fig. 6)");
+    c->footer(R"(
+The feedback transfer function K = -dI_ref/dV_m of a position controller (Fig. 6), in A/V, with
+K_p / K_dp linearised at their outer slope, for the nominal valve (plant/valve_params.hpp) or
+--valve FILE:
+  analog    the analogue PIDD2 of eq. 10, continuous time;
+  tustin    the same discretised at T by Tustin (the traditional conversion);
+  digital   the EMC digital controller (predictor + eq. 31 law), as designed by
+            make_digital_controller for the valve at the given pressure.
+--json keys: controller, parameters (every value used, SI units, names as in the library's
+Params structs), response [{frequency_hz, magnitude (A/V), phase_deg}].
+)");
+    add_controller(*c, kind);
+    freq_option = c->add_option("--freq", frequencies,
+                                "frequencies, Hz, in (0, 1e6], below f_max = 5 kHz for tustin and "
+                                "digital; default 20 log-spaced from 1 Hz to f_max")
+                      ->check(real(0, 1e6, true, "Hz"));
+    c->add_option("--valve", valve_file,
+                  "the valve to design for (a JSON valve file, see ehvalve-design valve); "
+                  "default the nominal valve")
+        ->check(CLI::ExistingFile);
+    pressure_option = c->add_option("--pressure-bar", pressure_bar,
+                                    "pressure drop the digital design assumes (flow-force "
+                                    "feedforward), bar; default the valve's (20)")
+                          ->check(real(0, 500, false, "bar"));
+    c->add_flag("--json", json, "JSON instead of a table");
+    c->callback([this] { result = run(); });
   }
 
-  detail::Parameters parameters;
-  if (kind == ControllerKind::analog) {
-    detail::add_analog(parameters, analog_params_for(valve), "");
-  } else if (kind == ControllerKind::tustin) {
-    const auto p = tustin_params_for(valve);
-    detail::add_analog(parameters, p.analog, "analog.");
-    parameters.emplace_back("tick_s", p.tick_s);
-    parameters.emplace_back("prewarp_hz", p.prewarp_hz);
-  } else {
-    detail::add_digital(parameters, make_digital_controller_params(valve));
-    parameters.emplace_back("pressure_drop_pa", valve.flow.pressure_drop_pa);
-  }
+  [[nodiscard]] int run() const {
+    constexpr std::string_view tool = design_tool;
+    std::string error;
+    ValveParams<double> valve;
+    if (!valve_file.empty() && !read_valve_file(valve_file, valve, error)) return fail(tool, error);
+    if (pressure_option->count() > 0 && kind != ControllerKind::digital)
+      return fail(tool, typed(pressure_option) +
+                            ": only the digital design uses the pressure (flow-force feedforward)");
+    if (pressure_option->count() > 0) valve = valve.at_pressure_bar(pressure_bar);
+    const double f_max = 0.5 / valve.tick_s;
+    const bool sampled = kind != ControllerKind::analog;
 
-  for (const auto& [key, value] : parameters)
-    if (!std::isfinite(value)) return fail(tool, "the design gives a non-finite " + key);
-  struct Point {
-    double f, magnitude, phase_deg;
-  };
-  std::vector<Point> response;
-  for (double f : frequencies) {
-    const auto k = feedback_response(kind, valve, f);
-    if (!k || !std::isfinite(k->real()) || !std::isfinite(k->imag()))
-      return fail(tool, "--freq value " + format(f) + ": the response is not finite there");
-    response.push_back({f, std::abs(*k), std::arg(*k) * 180.0 / std::numbers::pi});
-  }
+    std::vector<double> f = frequencies;
+    if (freq_option->count() == 0) {
+      const double f_top = sampled ? 0.98 * f_max : f_max;
+      for (int i = 0; i < 20; ++i) f.push_back(std::pow(f_top, i / 19.0));
+    }
+    for (std::size_t i = 0; i < f.size(); ++i)
+      if (sampled && !(f[i] < f_max))
+        return fail(tool, "--freq: value " + freq_option->results()[i] +
+                              " is at or above f_max = " + format(f_max) +
+                              " Hz of a sampled controller");
 
-  if (o->has("--json")) {
-    JsonWriter j;
-    j.begin_object().key("controller").value(to_string(kind)).key("parameters").begin_object();
-    for (const auto& [key, value] : parameters) j.key(key).value(value);
-    j.end_object().key("response").begin_array();
+    detail::Parameters parameters;
+    if (kind == ControllerKind::analog) {
+      detail::add_analog(parameters, analog_params_for(valve), "");
+    } else if (kind == ControllerKind::tustin) {
+      const auto p = tustin_params_for(valve);
+      detail::add_analog(parameters, p.analog, "analog.");
+      parameters.emplace_back("tick_s", p.tick_s);
+      parameters.emplace_back("prewarp_hz", p.prewarp_hz);
+    } else {
+      detail::add_digital(parameters, make_digital_controller_params(valve));
+      parameters.emplace_back("pressure_drop_pa", valve.flow.pressure_drop_pa);
+    }
+
+    for (const auto& [key, value] : parameters)
+      if (!std::isfinite(value)) return fail(tool, "the design gives a non-finite " + key);
+    struct Point {
+      double f, magnitude, phase_deg;
+    };
+    std::vector<Point> response;
+    for (const double x : f) {
+      const auto k = feedback_response(kind, valve, x);
+      if (!k || !std::isfinite(k->real()) || !std::isfinite(k->imag()))
+        return fail(tool, "--freq: value " + format(x) + ": the response is not finite there");
+      response.push_back({x, std::abs(*k), std::arg(*k) * 180.0 / std::numbers::pi});
+    }
+
+    if (json) {
+      JsonWriter j;
+      j.begin_object().key("controller").value(to_string(kind)).key("parameters").begin_object();
+      for (const auto& [key, value] : parameters) j.key(key).value(value);
+      j.end_object().key("response").begin_array();
+      for (const auto& p : response)
+        j.begin_object()
+            .key("frequency_hz")
+            .value(p.f)
+            .key("magnitude")
+            .value(p.magnitude)
+            .key("phase_deg")
+            .value(p.phase_deg)
+            .end_object();
+      j.end_array().end_object();
+      std::printf("%s\n", j.str().c_str());
+      return 0;
+    }
+    std::printf("Feedback transfer function of the %s controller, K = -dI_ref/dV_m (Fig. 6)\n\n",
+                to_string(kind));
+    std::printf("  %-12s %14s %12s\n", "f [Hz]", "|K| [A/V]", "phase [deg]");
     for (const auto& p : response)
-      j.begin_object()
-          .key("frequency_hz")
-          .value(p.f)
-          .key("magnitude")
-          .value(p.magnitude)
-          .key("phase_deg")
-          .value(p.phase_deg)
-          .end_object();
-    j.end_array().end_object();
-    std::printf("%s\n", j.str().c_str());
+      std::printf("  %-12s %14s %12s\n", format(p.f, 5).c_str(), format(p.magnitude, 5).c_str(),
+                  format(p.phase_deg, 4).c_str());
+    std::printf("\nParameters (SI):\n");
+    for (const auto& [key, value] : parameters)
+      std::printf("  %-44s %s\n", key.c_str(), format(value).c_str());
     return 0;
   }
-  std::printf("Feedback transfer function of the %s controller, K = -dI_ref/dV_m (Fig. 6)\n\n",
-              to_string(kind));
-  std::printf("  %-12s %14s %12s\n", "f [Hz]", "|K| [A/V]", "phase [deg]");
-  for (const auto& p : response)
-    std::printf("  %-12s %14s %12s\n", format(p.f, 5).c_str(), format(p.magnitude, 5).c_str(),
-                format(p.phase_deg, 4).c_str());
-  std::printf("\nParameters (SI):\n");
-  for (const auto& [key, value] : parameters)
-    std::printf("  %-44s %s\n", key.c_str(), format(value).c_str());
-  return 0;
-}
+};
 
 }  // namespace ehvalve::cli

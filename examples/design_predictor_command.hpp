@@ -6,69 +6,22 @@
 #include <complex>
 #include <cstdio>
 #include <numbers>
-#include <span>
 #include <string>
 #include <vector>
+
+#include <CLI/CLI.hpp>
 
 #include <ehvalve/design/predictor_design.hpp>
 #include <ehvalve/plant/valve_params.hpp>
 #include <ehvalve/sim/json.hpp>
 
-#include "cli_args.hpp"
+#include "cli_options.hpp"
 
 namespace ehvalve::cli {
 
-inline constexpr const char* predictor_help =
-    R"(usage: ehvalve-design predictor --gamma G1 G2 G3 G4 [options]
-
-The EMC state predictor (eqs. 13-30) designed from its complementary
-eigenvalues gamma_k = 1 - lambda_k: gains, characteristic coefficients c_k, eigenvalues of the
-state matrix, peak gain, -3 dB bandwidth, f_v and the eq. 24 checks, both sides of the discrete
-Bode integral (eq. 25) and the responses V_px, V_pv, V_pa (eq. 23).
-
-  --gamma G...    complementary eigenvalues, each in (0, 1], dimensionless; their number is the
-                  order: 4 is the paper's (x, v, d, q), 3 has no drift state, 5..8 add drift
-                  states (a ramp disturbance, ...). Default: none, it is required.
-  --ld L...       the free gain(s) l_d, one per drift state (order - 3), in 1/tick^2 per m of
-                  model error; default 0. Each must lie in its admissible interval (printed),
-                  the paper's [c1 - beta*l_a, c0/beta] at order 4.
-  --freq F...     frequencies for the responses, Hz, in (0, f_max]; default 20 log-spaced
-                  from 1 Hz to 5 kHz.
-  --tick T        control tick, s; default 100e-6 (f_max = 1/(2T) = 5 kHz).
-  --vp-max V      overshoot bound V_p,max of eq. 24, dimensionless (> 1); default 1.25.
-  --alpha A       attenuation alpha of eq. 24 defining f_v, dimensionless in (0, 1); default 0.1.
-  --json          JSON instead of a table. Keys: gamma, c ([c_{N-1}..c_0]), gains {beta, l_a,
-                  l_d, m_a, m_d} (l_d, m_d numbers at order 4, arrays otherwise),
-                  l_d_interval, eigenvalues [{re, im}], peak_gain, peak_frequency_hz,
-                  bandwidth_3db_hz, f_v_hz, eq24 {...}, bode_integral {mean_ln_gain, ln_c2,
-                  minimum_phase} (ln_c2 is ln c_{N-2}, K_inf), response [{frequency_hz,
-                  position, rate, acceleration: {magnitude, phase_deg}}]. A value that does not
-                  exist (no -3 dB point below f_max, say) is null.
-
-V_pv is per tick (m/tick per m), V_pa per tick^2. Eigenvalues are computed from the state matrix:
-a double root splits numerically by about 1e-8.
-)";
-
-inline constexpr const char* bound_help =
-    R"(usage: ehvalve-design bound [--vp-max V] [--alpha A] [--gamma G...] [--json]
-
-The smallest bandwidth ratio nu = f_v/f_max (f_v: |V_px| <= alpha above it, f_max = 1/(2T))
-that the discrete Bode integral allows for a design (eqs. 24-29, exact):
-  nu >= (ln K_inf - ln alpha) / (ln V_p,max - ln alpha),  K_inf = c2 for the paper's order,
-beside the paper's heuristic of eq. 29, rho(nu) <= 1, which assumes K_inf ~ (pi nu)^2 (eq. 27)
-and does not depend on the design at all.
-
-  --vp-max V      overshoot bound V_p,max, dimensionless (> 1); default 1.25.
-  --alpha A       attenuation alpha, dimensionless in (0, 1); default 0.1.
-  --gamma G...    complementary eigenvalues of the design, in (0, 1] (3 to 8 of them);
-                  default the paper's 0.4 0.4 0.04 0.04.
-  --tick T        control tick, s, for the design's own f_v in Hz; default 100e-6.
-  --json          JSON instead of text.
-)";
-
 namespace detail {
 
-inline constexpr std::string_view tool = "ehvalve-design";
+inline constexpr std::string_view tool = design_tool;
 
 // Runs f.template operator()<N>() for the order N = count, if it is supported.
 template <class F>
@@ -105,14 +58,6 @@ std::optional<PredictorDesign<double, N>> design_or_report(const std::vector<dou
     return std::nullopt;
   }
   std::copy(ld.begin(), ld.end(), free.begin());
-  // An eigenvalue 1 - gamma that rounds to 1 (or whose product term underflows) is a marginal
-  // design whose figures mean nothing.
-  for (const double x : g)
-    if (x > 0 && x < 1e-9) {
-      status = fail(tool, "--gamma value " + format(x, 17) +
-                              " is below 1e-9: the eigenvalue 1 - gamma is 1 in double precision");
-      return std::nullopt;
-    }
   const auto d = design_predictor<double, N>(g, free);
   if (d.ok()) return d;
   const std::string field = d.validation.field;
@@ -142,32 +87,40 @@ struct CommonInputs {
   bool json = false;
 };
 
-// Reads --gamma, --tick, --vp-max, --alpha and --json, or reports the bad one.
-inline bool read_common(const Options& o, CommonInputs& in, int& status) {
-  std::string error;
-  if (!numbers(o, "--gamma", in.gamma, error) || !number(o, "--tick", in.tick_s, error) ||
-      !number(o, "--vp-max", in.requirements.peak_gain_max, error) ||
-      !number(o, "--alpha", in.requirements.attenuation, error)) {
-    status = fail(tool, error);
+// What predictor and bound share: --gamma, --tick, --vp-max, --alpha and --json.
+struct CommonOptions {
+  CommonInputs in;
+  CLI::Option* alpha = nullptr;
+
+  void add(CLI::App& c, bool gamma_required) {
+    CLI::Option* g =
+        c.add_option("--gamma", in.gamma,
+                     gamma_required
+                         ? "complementary eigenvalues gamma_k = 1 - lambda_k, each in [1e-9, 1]; "
+                           "their number (3 to 8) is the order: 4 is the paper's (x, v, d, q), 3 "
+                           "has no drift state, 5..8 add drift states"
+                         : "complementary eigenvalues of the design, in [1e-9, 1] (3 to 8 of "
+                           "them); default the paper's 0.4 0.4 0.04 0.04")
+            ->check(real(1e-9, 1));  // below 1e-9, 1 - gamma rounds to 1: a marginal design
+    if (gamma_required) g->required();
+    c.add_option("--tick", in.tick_s, "control tick T, s (f_max = 1/(2T)); default 100e-6")
+        ->check(real(1e-7, 1, false, "s"));
+    c.add_option("--vp-max", in.requirements.peak_gain_max,
+                 "overshoot bound V_p,max of eq. 24, dimensionless, in (1, 1000]; default 1.25")
+        ->check(real(1, 1000, true));
+    alpha = c.add_option("--alpha", in.requirements.attenuation,
+                         "attenuation alpha of eq. 24 defining f_v, in (0, 1); default 0.1")
+                ->check(real(0, 1, true));
+    c.add_flag("--json", in.json, "JSON instead of text");
+  }
+
+  // The open end of --alpha's range, which the validator's (0, 1] lets through.
+  [[nodiscard]] bool check(int& status) const {
+    if (in.requirements.attenuation < 1) return true;
+    status = fail(tool, "--alpha: value " + alpha->results().back() + " is outside (0, 1)");
     return false;
   }
-  in.json = o.has("--json");
-  if (!(in.tick_s >= 1e-7 && in.tick_s <= 1.0)) {
-    status = fail(tool, "--tick value " + std::string(o.values("--tick").front()) +
-                            " is outside [1e-7, 1] s");
-    return false;
-  }
-  const auto v = in.requirements.validate();
-  if (!v.ok()) {
-    const bool peak = std::string_view(v.field) == "peak_gain_max";
-    status =
-        fail(tool,
-             peak ? "--vp-max value " + format(in.requirements.peak_gain_max) + " must exceed 1"
-                  : "--alpha value " + format(in.requirements.attenuation) + " must lie in (0, 1)");
-    return false;
-  }
-  return true;
-}
+};
 
 template <std::size_t N>
 int report_predictor(const CommonInputs& in, const std::vector<double>& ld,
@@ -375,50 +328,90 @@ int report_bound(const CommonInputs& in) {
 
 }  // namespace detail
 
-inline int run_predictor(std::span<char* const> args) {
-  static constexpr OptionSpec specs[] = {
-      {"--gamma", 1, unbounded}, {"--ld", 1, unbounded}, {"--freq", 1, unbounded}, {"--tick", 1, 1},
-      {"--vp-max", 1, 1},        {"--alpha", 1, 1},      {"--json", 0, 0}};
-  std::string error;
-  const auto o = parse_options(args, specs, error);
-  if (!o) return fail(detail::tool, error);
-  int status = 0;
-  detail::CommonInputs in;
-  if (!detail::read_common(*o, in, status)) return status;
-  if (in.gamma.empty()) return fail(detail::tool, "--gamma is required (see --help)");
-  std::vector<double> ld, frequencies = detail::default_frequencies();
-  // The default frequencies stop at the tick's f_max.
-  std::erase_if(frequencies, [&](double f) { return f > nyquist_frequency_hz(in.tick_s); });
-  if (!numbers(*o, "--ld", ld, error) || !numbers(*o, "--freq", frequencies, error))
-    return fail(detail::tool, error);
-  for (double f : frequencies)
-    if (!(f > 0.0 && f <= nyquist_frequency_hz(in.tick_s)))
-      return fail(detail::tool, "--freq value " + format(f) + " outside (0, f_max = " +
-                                    format(nyquist_frequency_hz(in.tick_s)) + "] Hz");
-  return detail::with_order(in.gamma.size(), [&]<std::size_t N>() {
-    if constexpr (N == 3) {
-      if (!ld.empty()) return fail(detail::tool, "--ld: order 3 has no free gain");
-    }
-    return detail::report_predictor<N>(in, ld, frequencies);
-  });
-}
+struct PredictorCommand {
+  detail::CommonOptions common;
+  std::vector<double> ld, frequencies;
+  CLI::Option* freq_option = nullptr;
+  int result = 0;
 
-inline int run_bound(std::span<char* const> args) {
-  static constexpr OptionSpec specs[] = {{"--vp-max", 1, 1},
-                                         {"--alpha", 1, 1},
-                                         {"--gamma", 1, unbounded},
-                                         {"--tick", 1, 1},
-                                         {"--json", 0, 0}};
-  std::string error;
-  const auto o = parse_options(args, specs, error);
-  if (!o) return fail(detail::tool, error);
-  int status = 0;
-  detail::CommonInputs in;
-  const auto paper = paper_complementary_eigenvalues<double>();
-  in.gamma.assign(paper.begin(), paper.end());
-  if (!detail::read_common(*o, in, status)) return status;
-  return detail::with_order(in.gamma.size(),
-                            [&]<std::size_t N>() { return detail::report_bound<N>(in); });
-}
+  void add(CLI::App& app) {
+    CLI::App* c = app.add_subcommand(
+        "predictor", "EMC state predictor from complementary eigenvalues (eqs. 13-30)");
+    c->footer(R"(
+The EMC state predictor (eqs. 13-30) designed from its complementary eigenvalues gamma_k =
+1 - lambda_k: gains, characteristic coefficients c_k, eigenvalues of the state matrix, peak gain,
+-3 dB bandwidth, f_v and the eq. 24 checks, both sides of the discrete Bode integral (eq. 25) and
+the responses V_px, V_pv, V_pa (eq. 23). V_pv is per tick (m/tick per m), V_pa per tick^2.
+Eigenvalues are computed from the state matrix: a double root splits numerically by about 1e-8.
+--json keys: order, tick_s, gamma, c ([c_{N-1}..c_0]), gains {beta, l_a, l_d, m_a, m_d} (l_d,
+m_d numbers at order 4, arrays otherwise), l_d_interval, eigenvalues [{re, im}], peak_gain,
+peak_frequency_hz, bandwidth_3db_hz, f_v_hz, eq24 {...}, bode_integral {mean_ln_gain, ln_c2,
+minimum_phase} (ln_c2 is ln c_{N-2}, K_inf), response [{frequency_hz, position, rate,
+acceleration: {magnitude, phase_deg}}]. A value that does not exist (no -3 dB point below
+f_max, say) is null.
+)");
+    common.add(*c, true);
+    c->add_option("--ld", ld,
+                  "the free gain(s) l_d, one per drift state (order - 3), in 1/tick^2 per m of "
+                  "model error; default 0. Each must lie in its admissible interval (printed), "
+                  "the paper's [c1 - beta*l_a, c0/beta] at order 4")
+        ->check(finite());
+    freq_option = c->add_option("--freq", frequencies,
+                                "frequencies for the responses, Hz, in (0, f_max]; default 20 "
+                                "log-spaced from 1 Hz to f_max")
+                      ->check(real(0, 1e6, true, "Hz"));
+    c->callback([this] { result = run(); });
+  }
+
+  [[nodiscard]] int run() const {
+    int status = 0;
+    const detail::CommonInputs& in = common.in;
+    if (!common.check(status)) return status;
+    const double f_max = nyquist_frequency_hz(in.tick_s);
+    std::vector<double> f = frequencies;
+    if (freq_option->count() == 0) {
+      f = detail::default_frequencies();
+      std::erase_if(f, [&](double x) { return x > f_max; });  // the defaults stop at f_max
+    }
+    for (std::size_t i = 0; i < f.size(); ++i)
+      if (!(f[i] <= f_max))
+        return fail(detail::tool, "--freq: value " + freq_option->results()[i] +
+                                      " is above f_max = " + format(f_max) + " Hz");
+    return detail::with_order(in.gamma.size(), [&]<std::size_t N>() {
+      if constexpr (N == 3) {
+        if (!ld.empty()) return fail(detail::tool, "--ld: order 3 has no free gain");
+      }
+      return detail::report_predictor<N>(in, ld, f);
+    });
+  }
+};
+
+struct BoundCommand {
+  detail::CommonOptions common;
+  int result = 0;
+
+  void add(CLI::App& app) {
+    CLI::App* c = app.add_subcommand(
+        "bound", "smallest bandwidth ratio f_v/f_max the Bode integral allows (eqs. 24-29)");
+    c->footer(R"(
+The smallest bandwidth ratio nu = f_v/f_max (f_v: |V_px| <= alpha above it, f_max = 1/(2T))
+that the discrete Bode integral allows for a design (eqs. 24-29, exact):
+  nu >= (ln K_inf - ln alpha) / (ln V_p,max - ln alpha),  K_inf = c2 for the paper's order,
+beside the paper's heuristic of eq. 29, rho(nu) <= 1, which assumes K_inf ~ (pi nu)^2 (eq. 27)
+and does not depend on the design at all.
+)");
+    const auto paper = paper_complementary_eigenvalues<double>();
+    common.in.gamma.assign(paper.begin(), paper.end());
+    common.add(*c, false);
+    c->callback([this] { result = run(); });
+  }
+
+  [[nodiscard]] int run() const {
+    int status = 0;
+    if (!common.check(status)) return status;
+    return detail::with_order(common.in.gamma.size(),
+                              [&]<std::size_t N>() { return detail::report_bound<N>(common.in); });
+  }
+};
 
 }  // namespace ehvalve::cli

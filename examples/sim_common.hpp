@@ -14,8 +14,6 @@
 
 namespace ehvalve::cli {
 
-inline constexpr std::string_view sim_tool = "ehvalve-sim";
-
 inline CLI::Option* add_controller(CLI::App& app, ControllerKind& kind, bool required = true) {
   CLI::Option* o =
       app.add_option_function<std::string>(

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Every bad input of issue 11 item 5 (and the valve file's): exactly one line on stderr, a
+# Every bad input the tools reject (and the valve file's): exactly one line on stderr, a
 # non-zero exit, nothing left under the output path. Usage: cli_errors.sh SIM DESIGN
 set -u
 sim=$1 design=$2
@@ -61,6 +61,7 @@ expect_error "design: valve typo" "$design" valve --valve "$work/typo.json"
 expect_error "design: gamma 1e-300" "$design" predictor --gamma 1e-300 0.4 0.04 0.04
 expect_error "design: alpha near 1" "$design" bound --alpha 0.999999
 expect_error "design: tick 1e300" "$design" predictor --gamma 0.4 0.4 0.04 0.04 --tick 1e300
+expect_error "design: unknown subcommand" "$design" frobnicate --json
 expect_error "no subcommand" "$sim"
 expect_error "run: duration without a full period" "${run[@]}" --frequency 10 --duration 0.15 --out "$work/out"
 echo "$((cases - failures)) passed, $failures failed"
