@@ -2,8 +2,8 @@
 // controller's plant-step substep for comparison (20 per tick).
 #include <benchmark/benchmark.h>
 
-#include <ehvalve/control/analog_pidd2.hpp>
-#include <ehvalve/control/tustin_pidd2.hpp>
+#include <ehvalve/baseline/analog_pidd2.hpp>
+#include <ehvalve/baseline/tustin_pidd2.hpp>
 
 namespace {
 

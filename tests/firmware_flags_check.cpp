@@ -1,4 +1,12 @@
 // Compiled with -fno-exceptions -fno-rtti: the umbrella header must build as firmware would.
+// firmware.hpp comes first and alone: it must pull no Eigen (the baselines' matrix functions
+// live in baseline/).
+#include <ehvalve/firmware.hpp>
+
+#if defined(EIGEN_CORE_H) || defined(EIGEN_MATRIX_FUNCTIONS)
+#error "<ehvalve/firmware.hpp> must not include Eigen"
+#endif
+
 #include <ehvalve/ehvalve.hpp>
 
 #if defined(__cpp_exceptions) || defined(__GXX_RTTI)

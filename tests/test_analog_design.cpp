@@ -6,7 +6,7 @@
 
 #include <catch2/catch.hpp>
 
-#include <ehvalve/design/analog_design.hpp>
+#include <ehvalve/baseline/analog_design.hpp>
 
 using namespace ehvalve;
 

@@ -8,8 +8,8 @@
 #include <Eigen/Dense>
 #include <catch2/catch.hpp>
 
-#include <ehvalve/control/tustin_pidd2.hpp>
-#include <ehvalve/design/analog_design.hpp>
+#include <ehvalve/baseline/analog_design.hpp>
+#include <ehvalve/baseline/tustin_pidd2.hpp>
 
 using namespace ehvalve;
 

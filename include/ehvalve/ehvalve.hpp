@@ -5,11 +5,13 @@
 
 #include <ehvalve/firmware.hpp>
 
-// Continuous-time reference controller, simulated at the plant step.
-#include <ehvalve/control/analog_pidd2.hpp>
+// The baselines: the paper's analogue PIDD² (simulated at the plant step), its Tustin
+// conversion, and their design maths (Eigen, matrix functions).
+#include <ehvalve/baseline/analog_design.hpp>
+#include <ehvalve/baseline/analog_pidd2.hpp>
+#include <ehvalve/baseline/tustin_pidd2.hpp>
 
 // Design maths.
-#include <ehvalve/design/analog_design.hpp>
 #include <ehvalve/design/digital_response.hpp>
 #include <ehvalve/design/gain_design.hpp>
 #include <ehvalve/design/linear_valve.hpp>

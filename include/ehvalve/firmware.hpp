@@ -1,5 +1,6 @@
 // The firmware blocks only: what a drive's firmware includes (no heap, no exceptions, no RTTI,
-// no virtual dispatch; see README "Firmware").
+// no virtual dispatch, no Eigen; see README "Firmware"). The analogue and Tustin baselines live in
+// baseline/ and come with <ehvalve/ehvalve.hpp>.
 #pragma once
 
 #include <ehvalve/control/controller_concepts.hpp>
@@ -10,13 +11,10 @@
 #include <ehvalve/control/innovation_monitor.hpp>
 #include <ehvalve/control/measurement_monitor.hpp>
 #include <ehvalve/control/pidd2_law.hpp>
-#include <ehvalve/control/piecewise_gain.hpp>
 #include <ehvalve/control/position_controller.hpp>
 #include <ehvalve/control/reference_filter.hpp>
-#include <ehvalve/control/smooth_gain.hpp>
 #include <ehvalve/control/supervisor.hpp>
 #include <ehvalve/control/triangle_dither.hpp>
-#include <ehvalve/control/tustin_pidd2.hpp>
 #include <ehvalve/control/two_slope_gain.hpp>
 #include <ehvalve/numeric.hpp>
 #include <ehvalve/status.hpp>

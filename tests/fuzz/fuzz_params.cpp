@@ -8,8 +8,8 @@
 #include <cstddef>
 #include <cstdint>
 
+#include <ehvalve/baseline/tustin_pidd2.hpp>
 #include <ehvalve/control/supervisor.hpp>
-#include <ehvalve/control/tustin_pidd2.hpp>
 #include <ehvalve/design/gain_design.hpp>
 #include <ehvalve/design/predictor_design.hpp>
 

@@ -5,8 +5,8 @@
 #include <concepts>
 #include <cstdint>
 
-#include <ehvalve/control/smooth_gain.hpp>
 #include <ehvalve/control/triangle_dither.hpp>
+#include <ehvalve/control/two_slope_gain.hpp>
 #include <ehvalve/numeric.hpp>
 #include <ehvalve/plant/play_operator.hpp>
 #include <ehvalve/status.hpp>

@@ -167,8 +167,6 @@ class DeviationMonitor {
   }
 
  private:
-  [[nodiscard]] static constexpr S abs_of(S v) noexcept { return v < S(0) ? -v : v; }
-
   S window_m_;
   unsigned trip_ticks_;
   unsigned settle_ticks_;

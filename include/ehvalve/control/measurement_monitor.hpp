@@ -103,8 +103,6 @@ class MeasurementMonitor {
   constexpr void reset() noexcept { anchored_ = false; }
 
  private:
-  [[nodiscard]] static constexpr S abs_of(S v) noexcept { return v < S(0) ? -v : v; }
-
   Params p_;
   S anchor_v_ = S(0);
   S anchor_a_ = S(0);

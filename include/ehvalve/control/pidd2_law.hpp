@@ -5,7 +5,7 @@
 #include <concepts>
 
 #include <ehvalve/control/dead_band_compensation.hpp>
-#include <ehvalve/control/smooth_gain.hpp>
+#include <ehvalve/control/two_slope_gain.hpp>
 #include <ehvalve/numeric.hpp>
 #include <ehvalve/status.hpp>
 

@@ -8,6 +8,7 @@
 #include <initializer_list>
 #include <vector>
 
+#include <ehvalve/numeric.hpp>
 #include <ehvalve/plant/anti_aliasing.hpp>
 
 namespace ehvalve {
@@ -192,8 +193,6 @@ class ClosedLoop {
   [[nodiscard]] S time_s() const noexcept { return static_cast<S>(tick_) * tick_s_; }
 
  private:
-  [[nodiscard]] static S abs_of(S v) noexcept { return v < S(0) ? -v : v; }
-
   // The coil's voltage and its saturation over this tick's plant steps, where the plant has a coil.
   void watch_voltage(unsigned substep) noexcept {
     if constexpr (requires(const P& p) {

@@ -22,9 +22,9 @@
 #include <type_traits>
 #include <vector>
 
-#include <ehvalve/control/analog_pidd2.hpp>
-#include <ehvalve/control/tustin_pidd2.hpp>
-#include <ehvalve/design/analog_design.hpp>
+#include <ehvalve/baseline/analog_design.hpp>
+#include <ehvalve/baseline/analog_pidd2.hpp>
+#include <ehvalve/baseline/tustin_pidd2.hpp>
 #include <ehvalve/design/digital_response.hpp>
 #include <ehvalve/design/gain_design.hpp>
 #include <ehvalve/plant/valve.hpp>
@@ -68,7 +68,7 @@ inline constexpr std::array<ControllerKind, 3> all_controllers = {
   return Status::not_supported;
 }
 
-// The analogue design (Table 1 and design/analog_design.hpp's time constants) with the valve's
+// The analogue design (Table 1 and baseline/analog_design.hpp's time constants) with the valve's
 // I_0, I_max and nominal sensor K_s, b_0.
 template <std::floating_point S>
 [[nodiscard]] AnalogPidd2Params<S> analog_params_for(const ValveParams<S>& valve) noexcept {

@@ -21,9 +21,9 @@
 #include <type_traits>
 #include <vector>
 
-#include <ehvalve/control/analog_pidd2.hpp>
-#include <ehvalve/control/tustin_pidd2.hpp>
-#include <ehvalve/design/analog_design.hpp>
+#include <ehvalve/baseline/analog_design.hpp>
+#include <ehvalve/baseline/analog_pidd2.hpp>
+#include <ehvalve/baseline/tustin_pidd2.hpp>
 #include <ehvalve/design/digital_response.hpp>
 #include <ehvalve/design/gain_design.hpp>
 #include <ehvalve/plant/valve.hpp>

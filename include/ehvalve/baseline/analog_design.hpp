@@ -25,8 +25,8 @@
 #include <Eigen/Core>
 #include <Eigen/LU>
 
-#include <ehvalve/control/analog_pidd2.hpp>
-#include <ehvalve/control/tustin_pidd2.hpp>
+#include <ehvalve/baseline/analog_pidd2.hpp>
+#include <ehvalve/baseline/tustin_pidd2.hpp>
 #include <ehvalve/design/linear_valve.hpp>
 #include <ehvalve/design/small_matrix.hpp>
 

@@ -8,15 +8,15 @@
 #include <Eigen/Core>
 #include <unsupported/Eigen/MatrixFunctions>
 
-#include <ehvalve/control/piecewise_gain.hpp>
+#include <ehvalve/control/two_slope_gain.hpp>
 #include <ehvalve/numeric.hpp>
 #include <ehvalve/plant/valve_params.hpp>
 #include <ehvalve/status.hpp>
 
 namespace ehvalve {
 
-// Table 1 gains and the time constants the paper omits, chosen in design/analog_design.hpp so that
-// the linear loop with the nominal valve at the outer K_p slope has PM ≥ 35° and GM ≥ 6 dB.
+// Table 1 gains and the time constants the paper omits, chosen in baseline/analog_design.hpp so
+// that the linear loop with the nominal valve at the outer K_p slope has PM ≥ 35° and GM ≥ 6 dB.
 // The valve-side values (I_0, I_max, the nominal K_s and b_0) come from ValveParams' defaults.
 template <std::floating_point S>
 struct AnalogPidd2Params {

@@ -9,7 +9,7 @@
 #include <Eigen/Core>
 #include <Eigen/LU>
 
-#include <ehvalve/control/analog_pidd2.hpp>
+#include <ehvalve/baseline/analog_pidd2.hpp>
 #include <ehvalve/numeric.hpp>
 #include <ehvalve/plant/valve_params.hpp>
 #include <ehvalve/status.hpp>
@@ -19,7 +19,7 @@ namespace ehvalve {
 // The analogue design, the tick and the prewarp frequency. Tustin, s = (z - 1)/(α·(z + 1)), maps
 // f_a to f_d = atan(π·f_a·T)/(π·T) for α = T/2; α = tan(π·f_p·T)/(2π·f_p) makes K(z) = K(s)
 // exactly at f_p.
-// The default f_p is the loop's crossover (design/analog_design.hpp), where the phase margin is
+// The default f_p is the loop's crossover (baseline/analog_design.hpp), where the phase margin is
 // decided; below it warping is negligible, and the 3 kHz derivative filters are warped in any case.
 template <std::floating_point S>
 struct TustinPidd2Params {
