@@ -11,12 +11,16 @@
 using ehvalve::DeviationMonitor;
 using ehvalve::DeviationMonitorParams;
 
-TEMPLATE_TEST_CASE("defaults: ±3 % of X_max for 30 ms against the reference 1.5 ms late",
+TEMPLATE_TEST_CASE("defaults: ±20 % of X_max for 30 ms against the reference 1.5 ms late",
                    "[deviation_monitor]", float, double) {
   using S = TestType;
   const DeviationMonitorParams<S> p;
   REQUIRE(p.validate().ok());
-  REQUIRE(p.window_m == Approx(37.5e-6));
+  REQUIRE(p.window_m == Approx(250e-6));
+  REQUIRE(p.following_window_m == Approx(200e-6));
+  REQUIRE(p.step_settle_ticks() == 300U);
+  REQUIRE(p.following_span_ticks() == 50U);
+  REQUIRE(p.following_ticks() == 200U);
   REQUIRE(p.trip_ticks() == 300U);
   REQUIRE(p.reference_delay_ticks() == 15U);
 }
@@ -39,7 +43,7 @@ TEMPLATE_TEST_CASE("a deviation outside the window trips after exactly trip_tick
   REQUIRE(m.armed());
   unsigned first = 0;
   for (unsigned k = 1; k <= 400 && first == 0; ++k)
-    if (m.update(S(0), S(40e-6))) first = k;
+    if (m.update(S(0), S(260e-6))) first = k;
   REQUIRE(first == p.trip_ticks());
   REQUIRE(m.tripped());
   REQUIRE(m.update(S(0), S(0)));  // latched until reset
@@ -65,7 +69,7 @@ TEMPLATE_TEST_CASE("one tick back inside the window restarts the count", "[devia
   using S = TestType;
   DeviationMonitor<S> m(persistence_only<S>());
   m.reset(S(0));
-  for (unsigned k = 0; k < 3000; ++k) REQUIRE(!m.update(S(0), k % 299 == 0 ? S(0) : S(-1e-4)));
+  for (unsigned k = 0; k < 3000; ++k) REQUIRE(!m.update(S(0), k % 299 == 0 ? S(0) : S(-3e-4)));
   REQUIRE(m.trip() == ehvalve::DeviationTrip::none);
 }
 
@@ -78,8 +82,8 @@ TEMPLATE_TEST_CASE(
   using S = TestType;
   const DeviationMonitorParams<S> p;
   REQUIRE(p.mean_square_ticks() == 200U);
-  REQUIRE(p.following_window_m == Approx(100e-6));
-  const double d = 150e-6, w = double(p.following_window_m), g = 1.0 / 200;
+  REQUIRE(p.following_window_m == Approx(200e-6));
+  const double d = 300e-6, w = double(p.following_window_m), g = 1.0 / 200;
   const auto expected =
       static_cast<unsigned>(std::ceil(std::log(1 - w * w / (d * d)) / std::log(1 - g)));
   DeviationMonitor<S> m(p);
@@ -106,8 +110,8 @@ TEMPLATE_TEST_CASE(
   DeviationMonitor<S> m(p);
   m.reset(S(0));
   for (unsigned k = 0; k < 5000; ++k)
-    REQUIRE(!m.update(S(0), S(99e-6) * (k % 2 == 0 ? S(1) : S(-1))));
-  REQUIRE(m.mean_square_m2() <= S(99e-6) * S(99e-6) * S(1.0001));
+    REQUIRE(!m.update(S(0), S(199e-6) * (k % 2 == 0 ? S(1) : S(-1))));
+  REQUIRE(m.mean_square_m2() <= S(199e-6) * S(199e-6) * S(1.0001));
   // A ramp skipped for 50 ticks, then judged: the delayed reference is the ramp's, not a stale one.
   const S slope = S(1e-7);
   const auto d = static_cast<int>(p.reference_delay_ticks());
@@ -164,9 +168,101 @@ TEMPLATE_TEST_CASE("a NaN deviation counts as outside; validate() names the bad 
   REQUIRE(field([](P& q) { q.settle_s = S(-1); }) == "settle_s");
   REQUIRE(field([](P& q) { q.mean_square_s = S(-1); }) == "mean_square_s");
   REQUIRE(field([](P& q) { q.following_window_m = S(0); }) == "following_window_m");
+  REQUIRE(field([](P& q) { q.step_allowance = S(-1); }) == "step_allowance");
+  REQUIRE(field([](P& q) { q.step_settle_s = std::numeric_limits<S>::quiet_NaN(); }) ==
+          "step_settle_s");
+  REQUIRE(field([](P& q) { q.following_span_s = S(0); }) == "following_span_s");
+  REQUIRE(field([](P& q) { q.following_span_s = S(12e-3); }) == "following_span_s");  // D + M
+  REQUIRE(field([](P& q) { q.following_time_s = S(-1); }) == "following_time_s");
+  REQUIRE(field([](P& q) { q.following_error = S(0); }) == "following_error");
+  REQUIRE(field([](P& q) { q.noise_m = S(0); }) == "noise_m");
   REQUIRE(ehvalve::test::allocations_during([] {
             DeviationMonitor<S> n(DeviationMonitorParams<S>{});
             n.reset(S(0));
             for (int k = 0; k < 1000; ++k) (void)n.update(S(1e-6) * static_cast<S>(k), S(0));
           }) == 0);
+}
+
+// A step h of r: E = |r(i) - r(i - D)| = h for the D ticks the step is in the delay line, then
+// E decays by (1 - 1/settle) per tick; the allowance a = step_allowance·E widens both windows.
+TEMPLATE_TEST_CASE(
+    "a reference step widens the windows by the allowance, which decays as predicted",
+    "[deviation_monitor]", float, double) {
+  using S = TestType;
+  const DeviationMonitorParams<S> p;
+  DeviationMonitor<S> m(p);
+  m.reset(S(0));
+  const S h = S(1.25e-3);
+  const auto d = p.reference_delay_ticks();
+  const double decay = 1.0 - 1.0 / double(p.step_settle_ticks());
+  for (unsigned k = 0; k < 20; ++k) REQUIRE(!m.update(S(0), S(0)));
+  REQUIRE(!(m.step_allowance_m() > S(0)));
+  // An overshoot of 0.4·h 40 % decaying over the settle time, 1 ms after the step: inside.
+  for (unsigned k = 0; k < 2000; ++k) {
+    const double expected =
+        double(p.step_allowance) * double(h) * (k < d ? 1.0 : std::pow(decay, double(k - d + 1)));
+    const S y = k < d ? S(0) : h + S(0.4) * h * static_cast<S>(std::pow(decay, double(k - d)));
+    REQUIRE(!m.update(h, y));
+    REQUIRE(double(m.step_allowance_m()) == Approx(expected).epsilon(1e-3).margin(1e-12));
+  }
+  // The same overshoot without the allowance trips the mean square (0.5 mm > 0.2 mm RMS).
+  DeviationMonitorParams<S> q = p;
+  q.step_allowance = S(0);
+  DeviationMonitor<S> n(q);
+  n.reset(S(0));
+  bool tripped = false;
+  for (unsigned k = 0; k < 2000 && !tripped; ++k)
+    tripped =
+        n.update(h, k < d ? S(0) : h + S(0.4) * h * static_cast<S>(std::pow(decay, double(k - d))));
+  REQUIRE(tripped);
+  REQUIRE(n.trip() == ehvalve::DeviationTrip::mean_square);
+}
+
+// ĝ = E[Δy·Δr_d]/E[Δr_d²]: y = c·r(i - D) gives exactly c; a held y drops it below 0.5 at most
+// M + N·ln 2 ≈ 189 ticks later (the product's average halved), sooner since the first M
+// differences Δy = y_held - y(i - M) run against the reference's (measured: 116 ticks); a
+// reference at rest is not judged.
+TEMPLATE_TEST_CASE("the following gain: c for a scaled spool, a warning for a held one",
+                   "[deviation_monitor]", float, double) {
+  using S = TestType;
+  const DeviationMonitorParams<S> p;
+  const auto d = static_cast<int>(p.reference_delay_ticks());
+  const S amplitude = S(62.5e-6), w = S(2 * 3.14159265358979 * 10) * p.tick_s;  // 5 % at 10 Hz
+  const auto r_at = [&](int k) { return amplitude * std::sin(w * static_cast<S>(k)); };
+  const S noise2 = S(0.5e-6) * S(0.5e-6);  // a run-time tick noise of 0.5 µm (measured: 0.42 µm)
+  for (const S c : {S(1), S(0.3)}) {
+    DeviationMonitor<S> m(p);
+    m.reset(S(0));
+    for (int k = 0; k < 3000; ++k) (void)m.update(r_at(k), k >= d ? c * r_at(k - d) : S(0), noise2);
+    REQUIRE(m.following_judged());
+    REQUIRE(m.following_gain() == Approx(c).epsilon(0.02));
+    REQUIRE(m.not_following() == (c < p.following_gain_min));
+  }
+  DeviationMonitor<S> m(p);
+  m.reset(S(0));
+  for (int k = 0; k < 3000; ++k) (void)m.update(r_at(k), k >= d ? r_at(k - d) : S(0), noise2);
+  REQUIRE(!m.not_following());
+  const S held = r_at(3000 - d);
+  int first = -1;
+  for (int k = 3000; k < 4000 && first < 0; ++k) {
+    (void)m.update(r_at(k), held, noise2);
+    if (m.not_following()) first = k - 3000;
+  }
+  INFO("warning after " << first << " ticks");
+  REQUIRE(first >= static_cast<int>(p.following_span_ticks()));
+  REQUIRE(first <= 189);
+  REQUIRE(!m.tripped());  // 62.5 µm of motion: inside both windows, a warning only
+  // With the datasheet's noise bound (2.8 µm) the 5 % sine is too small to judge.
+  DeviationMonitor<S> coarse(p);
+  coarse.reset(S(0));
+  for (int k = 0; k < 3000; ++k) (void)coarse.update(r_at(k), k >= d ? S(0.3) * r_at(k - d) : S(0));
+  REQUIRE(!coarse.following_judged());
+  REQUIRE(!coarse.not_following());
+  // At rest: nothing to judge, ĝ reads 1.
+  DeviationMonitor<S> rest(p);
+  rest.reset(S(1e-4));
+  for (int k = 0; k < 1000; ++k) (void)rest.update(S(1e-4), S(1e-4));
+  REQUIRE(!rest.following_judged());
+  REQUIRE(rest.following_gain() == Approx(1.0));
+  REQUIRE(!rest.not_following());
 }

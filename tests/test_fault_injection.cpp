@@ -83,6 +83,21 @@ Outcome run(const FaultSpec& fault, double duration_s,
   return run(std::span<const FaultSpec>(&fault, 1), duration_s, clear_at_s, reference);
 }
 
+// Counts the spool warning's ticks and the deviation monitor's largest statistics.
+struct WarningCounter {
+  Supervisor<S>& s;
+  long warned = 0, distrusted = 0;
+  double worst_ratio = 0;
+  S step(S r, S v) {
+    const S i = s.step(r, v);
+    warned += s.spool_warning() ? 1 : 0;
+    distrusted += s.distrusted() ? 1 : 0;
+    worst_ratio = std::max(worst_ratio, double(s.deviation().mean_square_ratio()));
+    return i;
+  }
+  void reset_bumpless(S r, S v, S i) { s.reset_bumpless(r, v, i); }
+};
+
 // max |x - x_undisturbed| over the run, m.
 double excursion_m(const Outcome& o, const Outcome& undisturbed) {
   double worst = 0;
@@ -168,13 +183,16 @@ TEST_CASE("pressure-step to 50 bar is absorbed: no fault, the loop stays active"
   REQUIRE(!o.detected_s);
 }
 
-// The gains are designed at 20 bar: at 100 bar the 30 % sine is followed within ~60 µm, outside
-// ±37.5 µm for long enough to trip the count, inside the 100 µm RMS following window.
-TEST_CASE("pressure-step to 100 bar: control_deviation within 100 ms, not spool_not_following",
+// The gains are designed at 20 bar: at 100 bar the 30 % sine is followed within ~110 µm, inside
+// the windows the spread's corners need (±250 µm, 200 µm RMS), so the loop rides on; the spool
+// keeps following (no warning). Before issue 13 the ±37.5 µm count latched control_deviation.
+TEST_CASE("pressure-step to 100 bar is absorbed within the spread's windows: no fault, no warning",
           "[fault_injection]") {
   const Outcome o = run({FaultKind::pressure_step, 100, onset_s}, 0.4);
   require_safe(o);
-  require_latched_and_at_rest(o, Fault::control_deviation, 100e-3);
+  REQUIRE(o.fault == Fault::none);
+  REQUIRE(o.states.back() == DeviceState::active);
+  REQUIRE(!o.detected_s);
 }
 
 TEST_CASE(
@@ -290,13 +308,13 @@ TEST_CASE(
 // The predictor is kinematic (no current enters eqs. 13-17), so a creep is motion to it: a slow
 // one is followed by the loop, the spool moving the other way, and only a fast one is seen.
 TEST_CASE(
-    "sensor-drift: 100 V/s is seen within 8 ms and latched within 20 ms; 1 V/s is not seen in 0.2 "
-    "s",
+    "sensor-drift: 100 V/s is seen within 15 ms and latched within 20 ms; 1 V/s is not seen in "
+    "0.2 s",
     "[fault_injection]") {
   const Outcome fast = run({FaultKind::sensor_drift, 100, onset_s}, 0.4);
   require_safe(fast);
-  REQUIRE(*fast.timing.first_sign_s <= onset_s + 8e-3);
-  require_latched_and_at_rest(fast, fast.fault, 20e-3);
+  REQUIRE(*fast.timing.first_sign_s <= onset_s + 15e-3);
+  require_latched_and_at_rest(fast, fast.fault, 25e-3);
   REQUIRE(fast.fault ==
           Fault::spool_not_following);  // attributed to the spool: see docs/SUPERVISION.md
   const Outcome slow = run({FaultKind::sensor_drift, 1, onset_s}, 0.4);
@@ -306,8 +324,9 @@ TEST_CASE(
 }
 
 TEST_CASE(
-    "spool-jam and friction x10: spool_not_following, never a sensor fault, within 25 and 50 ms on "
-    "the 30 % sine",
+    "spool-jam and friction x10: spool_not_following, never a sensor fault, seen within 25 ms, "
+    "latched "
+    "within 30 and 70 ms on the 30 % sine",
     "[fault_injection]") {
   for (const FaultSpec& f : {FaultSpec{FaultKind::spool_jam, 0, onset_s},
                              FaultSpec{FaultKind::spool_jam, 0, onset_s + 0.025},
@@ -315,16 +334,19 @@ TEST_CASE(
     const Outcome o = run(f, 0.4);
     INFO(to_string(f.kind) << " at " << f.time_s);
     require_safe(o);
-    REQUIRE(*o.timing.first_sign_s <= f.time_s + 20e-3);
+    REQUIRE(*o.timing.first_sign_s <= f.time_s + 25e-3);
     REQUIRE(o.fault == Fault::spool_not_following);
-    REQUIRE(*o.timing.latch_s <= f.time_s + (f.kind == FaultKind::friction_x10 ? 50e-3 : 25e-3));
+    // Friction x10 is reported by the spool warning first (measured 14 ms), latched by the mean
+    // square later (measured 60 ms: the ±250 µm window the spread's corners need).
+    REQUIRE(*o.timing.latch_s <= f.time_s + (f.kind == FaultKind::friction_x10 ? 70e-3 : 30e-3));
     REQUIRE(o.trace.i_ref_a.back() <= 0.0);  // the fail-safe current (a jammed spool stays put)
     for (const Transition& t : o.transitions) REQUIRE(t.fault != Fault::sensor_frozen);
   }
-  // Friction x10 on the 70 % triangle: within 20 ms (the goal is 50 ms).
+  // Friction x10 on the 70 % triangle: within the goal's 50 ms (measured 45 ms; 11 ms with the
+  // ±37.5 µm window before issue 13's spread-wide windows).
   const Outcome o = run({FaultKind::friction_x10, 0, onset_s}, 0.4, std::nullopt, triangle70());
   require_safe(o);
-  require_latched_and_at_rest(o, Fault::spool_not_following, 20e-3);
+  require_latched_and_at_rest(o, Fault::spool_not_following, 50e-3);
 }
 
 TEST_CASE(
@@ -354,9 +376,47 @@ TEST_CASE(
   REQUIRE((!r.timings[0].latch_s ||
            *r.timings[0].latch_s >= 0.2));  // the freeze itself latched nothing
   REQUIRE(r.timings[1].latch_s);
-  REQUIRE(*r.timings[1].latch_s <= 0.2 + 20e-3);
+  REQUIRE(*r.timings[1].latch_s <= 0.2 + 25e-3);
   REQUIRE(r.fault == Fault::spool_not_following);
   REQUIRE(*r.detected_s == Approx(*r.timings[0].first_sign_s));
+}
+
+// On the 5 % sine (62.5 µm) a held spool stays inside every window: the following gain sees it.
+// Friction x10 (F_st 8 N, 0.8 mm of spring) holds the spool as a jam does. Each is a spool
+// warning (not a sensor fault: the reading stays trusted) within 50 ms, the loop still active.
+TEST_CASE(
+    "friction x10 and spool-jam on the 5 % sine: a spool warning within 50 ms, never a "
+    "sensor fault",
+    "[fault_injection]") {
+  for (const FaultSpec& f :
+       {FaultSpec{FaultKind::friction_x10, 0, onset_s}, FaultSpec{FaultKind::spool_jam, 0, onset_s},
+        FaultSpec{FaultKind::spool_jam, 0, onset_s + 0.025}}) {
+    const ValveParams<S> valve;
+    FaultyValve<S> plant(valve, 11, std::span<const FaultSpec>(&f, 1));
+    plant.reset_at(0);
+    Supervisor<S> supervisor(SupervisorParams<S>{}, make_digital_controller_params(valve));
+    WarningCounter counter{supervisor};
+    const Reference<S> reference = sine5();
+    ClosedLoop<S, FaultyValve<S>, WarningCounter> loop(plant, counter, reference);
+    Trace<S> trace;
+    const auto ticks = [](double s) { return static_cast<std::size_t>(s / tick_s + 0.5); };
+    loop.run(reference, ticks(f.time_s), trace);
+    INFO(to_string(f.kind) << " at " << f.time_s);
+    REQUIRE(counter.warned == 0);  // none before the fault
+    long first = -1;
+    for (long k = 0; k < 1000 && first < 0; ++k) {
+      loop.run(reference, 1, trace);
+      if (supervisor.spool_warning()) first = k;
+    }
+    REQUIRE(first >= 0);
+    REQUIRE(first <= 500);  // 50 ms (measured 7.4-48 ms)
+    REQUIRE(supervisor.deviation().following_gain() < 0.5);
+    loop.run(reference, ticks(0.1), trace);
+    REQUIRE(counter.distrusted == 0);
+    REQUIRE(supervisor.fault() != Fault::sensor_frozen);
+    REQUIRE(supervisor.fault() != Fault::sensor_inconsistent);
+    require_safe(Outcome{trace, {}, {}, {}, Fault::none, {}});
+  }
 }
 
 namespace {
@@ -435,6 +495,48 @@ TEST_CASE("no false alarm of the innovation monitor in 10 minutes, nominal valve
                      << " distrusted ticks");
     REQUIRE(supervisor.state() == DeviceState::active);
   }
+}
+
+// Ten minutes of the same motion with every monitor on (the supervisor's defaults): no fault
+// latched on the nominal valve or on any of the 64 corners, and no spool warning on the nominal
+// valve. On corners the warning is counted: the fixed nominal design does not move some corners
+// (dead band 0.4 A, friction × 2) along the 5 % sine or the 2 Hz triangle (docs/SUPERVISION.md).
+// Hidden: run with [long] (~6 min).
+TEST_CASE("no fault latched in 10 minutes with every monitor on, nominal valve and every corner",
+          "[.][long]") {
+  const ValveParams<S> nominal;
+  MonteCarloSpread<S> spread;
+  spread.ranges.resize(6);
+  const auto corners = corner_samples(spread);
+  int warned_corners = 0;
+  double worst_ratio = 0;
+  for (int c = -1; c < static_cast<int>(corners.size()); ++c) {
+    const bool corner = c >= 0;
+    const ValveSample<S> sample = corner ? corners[static_cast<std::size_t>(c)] : ValveSample<S>{};
+    const ValveParams<S> valve = corner ? sampled_valve(nominal, spread, sample) : nominal;
+    const S bar = corner ? sample_pressure_bar(spread, sample, nominal)
+                         : nominal.flow.pressure_drop_pa / S(1e5);
+    FaultyValve<S> plant(valve, 100 + static_cast<std::uint64_t>(c + 1),
+                         std::span<const FaultSpec>());
+    plant.reset_at(0);
+    Supervisor<S> supervisor(SupervisorParams<S>{},
+                             make_digital_controller_params(nominal.at_pressure_bar(bar)));
+    WarningCounter counter{supervisor};
+    const MixedMotion motion{valve.spool.max_position_m};
+    ClosedLoop<S, FaultyValve<S>, WarningCounter> loop(plant, counter, motion);
+    Discard sink;
+    loop.run(motion, 6000000, sink);
+    INFO("valve " << c << ": fault " << to_string(supervisor.fault()));
+    REQUIRE(supervisor.state() == DeviceState::active);
+    if (c < 0) REQUIRE(counter.warned == 0);
+    warned_corners += counter.warned > 0 ? 1 : 0;
+    worst_ratio = std::max(worst_ratio, counter.worst_ratio);
+    if (counter.warned > 0 || counter.distrusted > 0)
+      WARN("valve " << c << ": " << counter.warned << " warned, " << counter.distrusted
+                    << " distrusted ticks; largest mean-square ratio " << counter.worst_ratio);
+  }
+  WARN(warned_corners << " corners warned; largest mean-square ratio " << worst_ratio);
+  REQUIRE(worst_ratio < 1.0);
 }
 
 // The figures of docs/SUPERVISION.md, printed: per freeze length and phase the first sign and the

@@ -155,17 +155,17 @@ TEMPLATE_TEST_CASE("a stuck sensor and a lasting deviation latch their faults", 
     REQUIRE(s.fault() == Fault::sensor_stuck);
     REQUIRE(ticks <= static_cast<int>(sp.measurement.stuck_ticks) + 5);
   }
-  SECTION("deviation: the measurement 0.15 mm off (after 5 ticks on target), noise moving it") {
+  SECTION("deviation: the measurement 0.3 mm off (after 5 ticks on target), noise moving it") {
     int ticks = 0;
     while (s.state() == DeviceState::active && ticks < 1000) {
-      (void)s.step(S(0), volts(ticks < 5 ? S(0) : S(1.5e-4) + S(1e-6) * static_cast<S>(ticks % 3)));
+      (void)s.step(S(0), volts(ticks < 5 ? S(0) : S(3e-4) + S(1e-6) * static_cast<S>(ticks % 3)));
       ++ticks;
     }
-    // 150-152 µm against a 100 µm following window: the mean square (m_k = d²(1 - 0.995^k))
-    // trips first, at k = ceil(ln(1 - (100/d)²)/ln(0.995)) = 114..118 ticks, before the 300-tick
+    // 300-302 µm against a 200 µm following window: the mean square (m_k = d²(1 - 0.995^k))
+    // trips first, at k = ceil(ln(1 - (200/d)²)/ln(0.995)) = 116..118 ticks, before the 300-tick
     // count.
     REQUIRE(s.fault() == Fault::spool_not_following);
-    REQUIRE(ticks >= 5 + 114);
+    REQUIRE(ticks >= 5 + 115);
     REQUIRE(ticks <= 5 + 118);
   }
   SECTION("deviation, the mean square off: the count trips after trip_ticks") {
@@ -175,7 +175,7 @@ TEMPLATE_TEST_CASE("a stuck sensor and a lasting deviation latch their faults", 
     t.reset_bumpless(S(0), volts(S(0)), S(1.5));
     int ticks = 0;
     while (t.state() == DeviceState::active && ticks < 1000) {
-      (void)t.step(S(0), volts(ticks < 5 ? S(0) : S(1e-4) + S(1e-6) * static_cast<S>(ticks % 3)));
+      (void)t.step(S(0), volts(ticks < 5 ? S(0) : S(2.6e-4) + S(1e-6) * static_cast<S>(ticks % 3)));
       ++ticks;
     }
     REQUIRE(t.fault() == Fault::control_deviation);

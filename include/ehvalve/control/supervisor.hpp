@@ -290,6 +290,12 @@ class Supervisor {
     return distrust_ != InnovationStatus::ok;
   }
   [[nodiscard]] constexpr unsigned distrusted_ticks() const noexcept { return distrusted_; }
+  // The warning of a spool that does not follow its model (the deviation monitor's following
+  // gain ĝ below its minimum, deviation().following_gain()): no latch, it clears when the spool
+  // follows again; a sensor fault is never reported so (the reading is trusted while it is set).
+  [[nodiscard]] constexpr bool spool_warning() const noexcept {
+    return p_.monitor_deviation && state_ != DeviceState::fault && deviation_.not_following();
+  }
   // Invalid readings in a row the loop has coasted over (0 when the last one was valid).
   [[nodiscard]] constexpr unsigned coasted_ticks() const noexcept { return coasted_; }
   [[nodiscard]] constexpr S output_a() const noexcept { return output_a_; }
@@ -423,8 +429,11 @@ class Supervisor {
       return out;
     }
     const S out = controller_.step(target, measurement_v);
-    if (p_.monitor_deviation && deviation_.update(controller_.filtered_reference_m(),
-                                                  controller_.measured_position_m(measurement_v))) {
+    // The following gain is judged against the reading's run-time noise where it is learnt.
+    const S noise2 = p_.monitor_innovation ? innovation_.noise_variance_m2() : S(0);
+    if (p_.monitor_deviation &&
+        deviation_.update(controller_.filtered_reference_m(),
+                          controller_.measured_position_m(measurement_v), noise2)) {
       latch(deviation_.trip() == DeviationTrip::mean_square ? Fault::spool_not_following
                                                             : Fault::control_deviation);
       return fail_safe_a_;

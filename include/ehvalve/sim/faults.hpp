@@ -257,8 +257,8 @@ struct Transition {
 
 // When one fault was seen: the first tick at or after its onset at which any monitor reported
 // something (a measurement or innovation status other than ok, a distrusted reading, the
-// deviation's RMS above half its following window, or a latched fault), and the first
-// transition into fault.
+// deviation's RMS above half its following window, the spool warning, or a latched fault), and the
+// first transition into fault.
 struct FaultTiming {
   double onset_s = 0;
   std::optional<double> first_sign_s;
@@ -286,7 +286,7 @@ class SupervisorRecorder {
                       supervisor_.innovation_status() != InnovationStatus::ok ||
                       supervisor_.distrusted() ||
                       supervisor_.deviation().mean_square_ratio() > 0.25 ||
-                      supervisor_.state() == DeviceState::fault;
+                      supervisor_.spool_warning() || supervisor_.state() == DeviceState::fault;
     // Half a tick of slack: the onset and the tick times are both multiples of T in double.
     for (FaultTiming& f : timings)
       if (seen && !f.first_sign_s && t + 0.5 * static_cast<double>(tick_s_) >= f.onset_s)
