@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -5,7 +6,9 @@
 
 #include <catch2/catch.hpp>
 
+#include <ehvalve/control/emc_predictor.hpp>
 #include <ehvalve/control/innovation_monitor.hpp>
+#include <ehvalve/design/gain_design.hpp>
 
 #include "support/allocation_counter.hpp"
 
@@ -112,8 +115,11 @@ TEMPLATE_TEST_CASE(
     const S jumped = static_cast<S>(static_cast<double>(y.next()) + factor * threshold);
     const InnovationStatus s = m.update(jumped, static_cast<S>(y.truth()));
     REQUIRE((s == InnovationStatus::inconsistent) == (factor > 1));
-    REQUIRE(m.within_threshold(S(0.99) * static_cast<S>(threshold)));
-    REQUIRE(!m.within_threshold(S(1.01) * static_cast<S>(threshold)));
+    // A step that is judged ok teaches the acceleration allowance (κ·A): the threshold after it.
+    const double after = std::sqrt(double(m.threshold2()));
+    REQUIRE(after >= threshold);
+    REQUIRE(m.within_threshold(S(0.99) * static_cast<S>(after)));
+    REQUIRE(!m.within_threshold(S(1.01) * static_cast<S>(after)));
   }
 }
 
@@ -183,4 +189,66 @@ TEMPLATE_TEST_CASE("a window of W ticks sees a stopped reading's ramp |v|·W",
   // threshold ≈ √(49·0.24e-12/3·... + 1e-10) ≈ 10.1 µm: the ramp passes it at 3 ticks (10.5 µm).
   REQUIRE(first >= 3);
   REQUIRE(first <= 4);
+}
+
+// κ from the predictor's gains: the default design's predictor, fed a spool whose acceleration
+// steps from 0 to a, changes its model error by at most 9.1·a in one tick (18 ticks after the
+// step); the default κ = 10 covers it with 10 % to spare.
+TEMPLATE_TEST_CASE("the acceleration allowance κ covers the default predictor's lag",
+                   "[innovation_monitor]", float, double) {
+  using S = TestType;
+  const auto params = ehvalve::make_digital_controller_params(ehvalve::ValveParams<S>{});
+  ehvalve::EmcPredictor<S, 4> predictor(params.predictor);
+  predictor.reset(S(0));
+  const double a = 1e-6;  // m/tick²
+  double previous = 0, peak = 0;
+  for (int k = 0; k < 400; ++k) {
+    const double y = 0.5 * a * double(k) * double(k);
+    const double e = y - double(predictor.predicted_position_m());
+    (void)predictor.update(static_cast<S>(y));
+    peak = std::max(peak, std::abs(e - previous));
+    previous = e;
+  }
+  const InnovationMonitorParams<S> p;
+  INFO("peak one-tick change of e_m: " << peak / a << " a");
+  REQUIRE(peak <= double(p.acceleration_lag_ticks) * a);
+  REQUIRE(peak >= 0.85 * double(p.acceleration_lag_ticks) * a);
+}
+
+// A spool braking at A = 8 µm/tick² (harder than a corner valve at a 50 % square's step) whose
+// model error changes by up to 0.95·κ·A + nothing else per tick: allowed with κ, inconsistent
+// without; a 0.2 mm jump during the braking is still seen at its first tick.
+TEMPLATE_TEST_CASE("the change test allows the lag of a braking spool, not a jump",
+                   "[innovation_monitor]", float, double) {
+  using S = TestType;
+  for (const bool with_lag : {true, false}) {
+    InnovationMonitorParams<S> p;
+    if (!with_lag) p.acceleration_lag_ticks = S(0);
+    REQUIRE(p.validate().ok());
+    InnovationMonitor<S> m(p);
+    std::mt19937 rng(9);
+    std::normal_distribution<double> noise(0, 0.4e-6);
+    const double A = 8e-6;
+    double lag = 0;
+    int flagged = 0;
+    for (int k = 0; k < 160; ++k) {
+      const double y = -0.5 * A * double(k) * double(k) + noise(rng);
+      // The model error grows by 0.95·κ·A per tick once the braking is established.
+      lag += 0.95 * 10 * A * std::min(1.0, double(k) / 100.0);
+      const InnovationStatus s = m.update(static_cast<S>(y), static_cast<S>(y - lag));
+      if (k >= 100 && s != InnovationStatus::ok) ++flagged;
+    }
+    INFO("with the lag allowance: " << with_lag);
+    if (with_lag) {
+      REQUIRE(flagged == 0);
+      REQUIRE(double(m.acceleration_m_per_tick2()) == Approx(A).epsilon(0.05));
+      // The jump: at its first tick, while the allowance stays what the braking taught.
+      const double y = -0.5 * A * 160.0 * 160.0 + 2e-4;
+      lag += 0.95 * 10 * A;
+      REQUIRE(m.update(static_cast<S>(y), static_cast<S>(y - 2e-4 - lag)) ==
+              InnovationStatus::inconsistent);
+    } else {
+      REQUIRE(flagged > 50);
+    }
+  }
 }

@@ -22,7 +22,8 @@ namespace ehvalve {
 //   following:   the gain ĝ = E[Δy·Δr_d]/E[Δr_d²] of the spool's motion on the delayed reference's,
 //                Δ over following_span_s, E over following_time_s: 1 for a spool that follows, 0
 //                for one held; below following_gain_min (judged only where the reference moved
-//                enough for ĝ's noise to be small) it is a warning, not a latch.
+//                enough for ĝ's noise to be small, and not through a step larger than window_m)
+//                it is a warning, not a latch.
 // The step allowance: step_allowance·E, E = |r_x(i) - r_x(i - D)| held and decaying with
 // step_settle_s. The design's linear model does not hold through a step that saturates the coil
 // (the nominal valve overshoots a 50 % square's 1.25 mm step by 250 µm, 40 ms to settle): the
@@ -293,7 +294,9 @@ class DeviationMonitor {
     power_m2_ += following_gain_ * (dr * dr - power_m2_);
     const S noise2 =
         is_finite(noise_variance_m2) && noise_variance_m2 > S(0) ? noise_variance_m2 : noise2_;
-    judged_ = power_m2_ > judge_factor_ * noise2 && power_m2_ > S(0);
+    // Not through a step that saturates the coil (E above the window): the spool then lags r_x
+    // by more than the span, the linear model's delay does not hold, and the windows judge it.
+    judged_ = power_m2_ > judge_factor_ * noise2 && power_m2_ > S(0) && envelope_m_ <= window_m_;
     not_following_ = judged_ && product_m2_ < gain_min_ * power_m2_;
   }
 

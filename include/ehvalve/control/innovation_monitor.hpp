@@ -56,6 +56,15 @@ struct InnovationMonitorParams {
   S sigmas = S(7);              // k
   S model_change_m = S(50e-6);  // a: the change of e_m over W ticks the design's model error allows
   unsigned persist_ticks = 1;
+  // κ: the predictor's largest one-tick change of e_m per unit step of the spool's acceleration,
+  // ticks (from its gains: 9.1 for the default design, test_innovation_monitor.cpp). The change
+  // test allows κ·A more, A the reading's recent acceleration |Δ²y| (low-passed over
+  // acceleration_ticks, its peak held over acceleration_hold_ticks, learnt on trusted ticks only):
+  // a spool that brakes hard (a 50 % square's steps on the corner valves, 5 µm/tick²) is motion
+  // the predictor lags, not a jump. 0 turns it off.
+  S acceleration_lag_ticks = S(10);
+  unsigned acceleration_ticks = 4;
+  unsigned acceleration_hold_ticks = 20;
 
   static constexpr unsigned max_window = 16;
 
@@ -77,6 +86,14 @@ struct InnovationMonitorParams {
       return reject(Status::out_of_range, "model_change_m");
     if (persist_ticks < 1 || persist_ticks > 1000000U)
       return reject(Status::out_of_range, "persist_ticks");
+    if (!is_finite(acceleration_lag_ticks))
+      return reject(Status::not_finite, "acceleration_lag_ticks");
+    if (!(acceleration_lag_ticks >= S(0) && acceleration_lag_ticks < S(1e3)))
+      return reject(Status::out_of_range, "acceleration_lag_ticks");
+    if (acceleration_ticks < 1 || acceleration_ticks > 1000000U)
+      return reject(Status::out_of_range, "acceleration_ticks");
+    if (acceleration_hold_ticks < 1 || acceleration_hold_ticks > 1000000U)
+      return reject(Status::out_of_range, "acceleration_hold_ticks");
     return {};
   }
 };
@@ -102,7 +119,13 @@ class InnovationMonitor {
         window_(p.window_ticks < 1
                     ? 1U
                     : (p.window_ticks > Params::max_window ? Params::max_window : p.window_ticks)),
-        persist_ticks_(p.persist_ticks < 1 ? 1U : p.persist_ticks) {}
+        persist_ticks_(p.persist_ticks < 1 ? 1U : p.persist_ticks),
+        lag_(p.acceleration_lag_ticks),
+        acceleration_gain_(S(1) /
+                           static_cast<S>(p.acceleration_ticks < 1 ? 1U : p.acceleration_ticks)),
+        hold_decay_(S(1) - S(1) / static_cast<S>(p.acceleration_hold_ticks < 1
+                                                     ? 1U
+                                                     : p.acceleration_hold_ticks)) {}
 
   constexpr InnovationStatus update(S measured_m, S predicted_m) noexcept {
     const S e = measured_m - predicted_m;
@@ -127,7 +150,18 @@ class InnovationMonitor {
       status_ = InnovationStatus::inconsistent;
     else
       status_ = InnovationStatus::ok;
-    if (status_ == InnovationStatus::ok && !still && !far) learn(d2 * d2);
+    // The second difference holds a step of the reading for two ticks: nothing is learnt from the
+    // two ticks after a verdict other than ok (a jump would teach its own size as noise and
+    // acceleration, and the threshold would then let it pass).
+    if (status_ != InnovationStatus::ok) quiet_ = 2;
+    if (status_ == InnovationStatus::ok && !still && !far && quiet_ > 0) {
+      --quiet_;
+    } else if (status_ == InnovationStatus::ok && !still && !far) {
+      learn(d2 * d2);
+      acceleration_m_ += acceleration_gain_ * (d2 - acceleration_m_);
+      const S a = acceleration_m_ < S(0) ? -acceleration_m_ : acceleration_m_;
+      held_m_ = a > hold_decay_ * held_m_ ? a : hold_decay_ * held_m_;
+    }
     return status_;
   }
 
@@ -138,6 +172,9 @@ class InnovationMonitor {
     far_ = 0;
     head_ = 0;
     change_m_ = S(0);
+    acceleration_m_ = S(0);
+    held_m_ = S(0);
+    quiet_ = 0;
     status_ = InnovationStatus::ok;
   }
   // Also the noise estimate: learnt again from the next readings.
@@ -159,10 +196,13 @@ class InnovationMonitor {
   [[nodiscard]] constexpr bool within_threshold(S e) const noexcept {
     return e * e <= threshold2();
   }
-  // The change test's threshold squared: k²·n²/3 + a², m².
+  // The change test's threshold squared: k²·n²/3 + a² + (κ·A)², m².
   [[nodiscard]] constexpr S threshold2() const noexcept {
-    return sigmas2_third_ * noise2_ + allowance2_;
+    const S lagged = lag_ * held_m_;
+    return sigmas2_third_ * noise2_ + allowance2_ + lagged * lagged;
   }
+  // A, the reading's recent acceleration the threshold allows for, m/tick².
+  [[nodiscard]] constexpr S acceleration_m_per_tick2() const noexcept { return held_m_; }
   [[nodiscard]] constexpr unsigned still_ticks() const noexcept { return still_; }
 
  private:
@@ -201,6 +241,11 @@ class InnovationMonitor {
   unsigned freeze_ticks_;
   unsigned window_;
   unsigned persist_ticks_;
+  S lag_;
+  S acceleration_gain_;
+  S hold_decay_;
+  S acceleration_m_ = S(0);
+  S held_m_ = S(0);
   S noise2_ = S(0);
   unsigned learnt_ = 0;
   std::array<S, Params::max_window> errors_{};
@@ -211,6 +256,7 @@ class InnovationMonitor {
   unsigned history_ = 0;
   unsigned still_ = 0;
   unsigned far_ = 0;
+  unsigned quiet_ = 0;
   InnovationStatus status_ = InnovationStatus::ok;
 };
 
