@@ -460,10 +460,10 @@ struct InnovationCounter {
 }  // namespace
 
 // Ten minutes of normal operation on the nominal valve and each of the Monte Carlo spread's 64
-// corner valves (the controller designed for the nominal valve at the corner's dp): the frozen
-// test never fires; the change test never on the nominal valve, while on corner valves the
-// reference's jumps between segments (up to ~1.9 mm) can exceed its fixed allowance a (counted,
-// docs/SUPERVISION.md). The deviation monitors are off here. Hidden: run with [long] (~10 min).
+// corner valves (the controller designed for the nominal valve at the corner's dp): neither test
+// fires on any valve (the change test allows the predictor's lag of the reading's acceleration,
+// κ·A, which a corner braking at a 50 % square's step needs; docs/SUPERVISION.md). The deviation
+// monitors are off here. Hidden: run with [long] (~15 min).
 TEST_CASE("no false alarm of the innovation monitor in 10 minutes, nominal valve and every corner",
           "[.][long]") {
   const ValveParams<S> nominal;
@@ -489,7 +489,7 @@ TEST_CASE("no false alarm of the innovation monitor in 10 minutes, nominal valve
     loop.run(motion, 6000000, sink);
     INFO("corner " << c);
     REQUIRE(counter.frozen == 0);
-    if (c < 0) REQUIRE(counter.inconsistent + counter.distrusted == 0);
+    REQUIRE(counter.inconsistent + counter.distrusted == 0);
     if (counter.inconsistent > 0)
       WARN("corner " << c << ": " << counter.inconsistent << " inconsistent, " << counter.distrusted
                      << " distrusted ticks");
