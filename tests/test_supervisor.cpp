@@ -403,3 +403,62 @@ TEMPLATE_TEST_CASE(
   REQUIRE(allocations == 0);
   for (const int n : states) REQUIRE(n > 0);  // every state visited
 }
+
+namespace {
+// CountingController whose filtered reference is the reference itself (a design without a
+// pre-filter): what the deviation monitor compares the reading with.
+template <class S>
+struct UnfilteredController : CountingController<S> {
+  using CountingController<S>::CountingController;
+  constexpr S step(S r, S v) noexcept {
+    this->filtered_ = r;
+    return CountingController<S>::step(r, v);
+  }
+};
+}  // namespace
+
+static_assert(ehvalve::PredictiveControl<UnfilteredController<double>, double>);
+
+// Over any controller of the concept: a reading that follows the 5 % sine 1.5 ms late gives no
+// warning and ĝ ≈ 1; held (with its noise) it is the spool warning within M + N·ln 2 = 189 ticks,
+// the reading still trusted and nothing latched; following again, the warning clears.
+TEMPLATE_TEST_CASE("the spool warning: a held spool is warned of, not latched, and cleared",
+                   "[supervisor]", float, double) {
+  using S = TestType;
+  using C = UnfilteredController<S>;
+  ehvalve::Supervisor<S, C> s(SupervisorParams<S>{}, typename C::Params{});
+  REQUIRE(s.validation().ok());
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0, 0.5e-6);
+  const auto r_at = [](int k) {
+    return 62.5e-6 * std::sin(2 * 3.14159265358979 * 10 * 1e-4 * double(k));
+  };
+  s.reset_bumpless(S(0), S(0), S(1));
+  int k = 0;
+  for (; k < 3000; ++k) {
+    (void)s.step(static_cast<S>(r_at(k)), static_cast<S>(r_at(k - 15) + noise(rng)));
+    if (k >= 500) REQUIRE(!s.spool_warning());
+  }
+  REQUIRE(s.deviation().following_judged());
+  REQUIRE(double(s.deviation().following_gain()) == Approx(1.0).margin(0.15));
+  const double held = r_at(k - 15);
+  int warned = -1;
+  for (int j = 0; j < 1000; ++j, ++k) {
+    (void)s.step(static_cast<S>(r_at(k)), static_cast<S>(held + noise(rng)));
+    if (warned < 0 && s.spool_warning()) warned = j;
+    REQUIRE(!s.distrusted());
+  }
+  INFO("warned after " << warned << " ticks");
+  REQUIRE(warned >= 50);
+  REQUIRE(warned <= 189);
+  REQUIRE(s.state() == DeviceState::active);
+  REQUIRE(s.fault() == Fault::none);
+  int cleared = -1;
+  for (int j = 0; j < 1000; ++j, ++k) {
+    (void)s.step(static_cast<S>(r_at(k)), static_cast<S>(r_at(k - 15) + noise(rng)));
+    if (cleared < 0 && !s.spool_warning()) cleared = j;
+  }
+  REQUIRE(cleared >= 0);
+  REQUIRE(cleared <= 400);
+  REQUIRE(!s.spool_warning());
+}
