@@ -35,3 +35,7 @@ endforeach()
 add_library(ehvalve_firmware_flags_check OBJECT firmware_flags_check.cpp)
 target_link_libraries(ehvalve_firmware_flags_check PRIVATE ehvalve::ehvalve ehvalve_warnings)
 target_compile_options(ehvalve_firmware_flags_check PRIVATE -fno-exceptions -fno-rtti)
+
+# Generator of tests/data/digital_controller_iref_*.txt (see its header); not a test.
+add_executable(golden_digital_controller_iref golden/digital_controller_iref.cpp)
+target_link_libraries(golden_digital_controller_iref PRIVATE ehvalve::ehvalve ehvalve_warnings)
