@@ -39,12 +39,12 @@ void BM_ClosedLoopSecond(benchmark::State& state) {
   const auto ref = ehvalve::Reference<S>::from_stroke(ehvalve::Waveform::sine, S(0.5), S(10),
                                                       p.spool.max_position_m);
   const auto ticks = static_cast<std::size_t>(S(1) / p.tick_s + S(0.5));
-  const ehvalve::PositionController<S, 4> designed = ehvalve::make_digital_controller(p);
+  const ehvalve::DigitalController<S> designed = ehvalve::make_digital_controller(p);
   LastSample<S> sink;
   for (auto _ : state) {
     plant.reset_at(S(0));
-    ehvalve::PositionController<S, 4> controller = designed;
-    ehvalve::ClosedLoop<S, ehvalve::ValvePlant<S>, ehvalve::PositionController<S, 4>> loop(
+    ehvalve::DigitalController<S> controller = designed;
+    ehvalve::ClosedLoop<S, ehvalve::ValvePlant<S>, ehvalve::DigitalController<S>> loop(
         plant, controller, ref);
     loop.run(ref, ticks, sink);
     benchmark::DoNotOptimize(sink.last);

@@ -26,7 +26,7 @@ struct Inputs {
 };
 
 template <class S>
-ehvalve::PositionControllerParams<S, 4> design() {
+ehvalve::DigitalControllerParams<S> design() {
   return ehvalve::make_digital_controller_params(ehvalve::ValveParams<S>{});
 }
 
@@ -48,7 +48,7 @@ struct FlatController {
   S rp = 0, rr = 0, ra = 0, rprev = 0, rlast = 0, rslewed = 0;
   S integral = 0, filtered = 0, play = 0;
 
-  explicit FlatController(const ehvalve::PositionControllerParams<S, 4>& p) {
+  explicit FlatController(const ehvalve::DigitalControllerParams<S>& p) {
     inv_ks = S(1) / p.input.sensor_gain_v_per_m;
     b0 = p.input.sensor_bias_v;
     beta = p.predictor.beta;
@@ -86,15 +86,18 @@ struct FlatController {
     t = l.tick_s;
     t2 = t * t;
     t3 = t2 * t;
-    const auto kp = ehvalve::proportional_gain_under(l.dead_band, l.proportional, b, ks);
+    const auto kp =
+        ehvalve::DitherCompensation<S>::proportional_gain(l.dead_band, l.proportional, b, ks);
     kp_outer = b * kp.outer_slope;
     kp_step = (b * kp.inner_slope - kp_outer) * (kp.knee_v / ks);
     kp_inv_knee = S(1) / (kp.knee_v / ks);
     kp_linear = !(kp.inner_slope > kp.outer_slope || kp.inner_slope < kp.outer_slope);
     db_quarter = S(0.25) * l.dead_band.dead_band_width_a;
-    db_inv_half_transition = S(2) / l.dead_band.transition_width_a;
+    // The play inverse's arithmetic (heavier than the default's dither), at its default width.
+    const S transition_width_a = typename ehvalve::PlayInverse<S>::Params{}.transition_width_a;
+    db_inv_half_transition = S(2) / transition_width_a;
     db_smoothing = S(1);
-    db_half_play = S(0.5) * l.dead_band.transition_width_a;
+    db_half_play = S(0.5) * transition_width_a;
     fc = l.friction.current_a;
     fc_rate_gain = S(1) / (t * l.friction.velocity_scale_m_per_s);
     fc_acceleration_gain = l.friction.lead_s / (t * t * l.friction.velocity_scale_m_per_s);
@@ -178,7 +181,7 @@ struct FlatController {
 template <class S>
 void BM_PositionControllerTick(benchmark::State& state) {
   const Inputs<S> in;
-  ehvalve::PositionController<S, 4> c(design<S>());
+  ehvalve::DigitalController<S> c(design<S>());
   c.reset_bumpless(S(0), in.v[0], S(1.5));
   std::size_t i = 0;
   for (auto _ : state) {
@@ -205,7 +208,7 @@ void BM_PositionControllerFlatReference(benchmark::State& state) {
 template <class S>
 void BM_Pidd2LawTick(benchmark::State& state) {
   const Inputs<S> in;
-  ehvalve::Pidd2Law<S> law(design<S>().law);
+  typename ehvalve::DigitalController<S>::Law law(design<S>().law);
   std::size_t i = 0;
   for (auto _ : state) {
     const S r = in.r[i & 1023];
@@ -231,11 +234,11 @@ void BM_ReferenceFilterTick(benchmark::State& state) {
 template <class S>
 void BM_DeadBandCompensationTick(benchmark::State& state) {
   const Inputs<S> in;
-  ehvalve::DeadBandCompensation<S> c(design<S>().law.dead_band, S(1e-4));
-  c.reset(S(1.5));
+  ehvalve::DitherCompensation<S> c(design<S>().law.dead_band, S(1e-4));
+  c.reset();
   std::size_t i = 0;
   for (auto _ : state) {
-    const S out = c.step(S(1.5) + S(100) * in.r[i++ & 1023]);
+    const S out = c.demand_a(S(1.5) + S(100) * in.r[i++ & 1023]);
     benchmark::DoNotOptimize(out);
   }
   state.SetItemsProcessed(state.iterations());

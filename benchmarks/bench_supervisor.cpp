@@ -107,7 +107,7 @@ void BM_SupervisedTick(benchmark::State& state) {
 template <class S>
 void BM_UnsupervisedControllerTick(benchmark::State& state) {
   const Readings<S> in;
-  ehvalve::PositionController<S, 4> c(
+  ehvalve::DigitalController<S> c(
       ehvalve::make_digital_controller_params(ehvalve::ValveParams<S>{}));
   c.reset_bumpless(in.r[0], in.v[0], S(1.5));
   std::size_t i = 0;

@@ -11,7 +11,16 @@ foreach(tool ehvalve-design ehvalve-sim)
   endif()
 endforeach()
 
+# A user's own block plugged into the controller (a short program; not installed).
+add_executable(custom_friction_compensation custom_friction_compensation.cpp)
+target_link_libraries(custom_friction_compensation PRIVATE ehvalve::ehvalve ehvalve_warnings)
+
 if(EHVALVE_BUILD_TESTS)
+  # The program exits non-zero unless its figure is plausible (rms error < 50 um, delay < 3 ms).
+  add_test(NAME "examples: a user-written friction compensation runs in closed loop"
+    COMMAND custom_friction_compensation)
+  set_tests_properties("examples: a user-written friction compensation runs in closed loop"
+    PROPERTIES FAIL_REGULAR_EXPRESSION "nan|inf|invalid")
   # The tools as a user meets them: bad input, and sharded Monte Carlo studies.
   add_test(NAME "tools: every bad input is one line, a non-zero exit and no output"
     COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/cli_errors.sh $<TARGET_FILE:ehvalve-sim> $<TARGET_FILE:ehvalve-design>)

@@ -71,7 +71,7 @@ inline void add_analog(Parameters& out, const AnalogPidd2Params<double>& p,
   for (const auto& [name, value] : fields) out.emplace_back(prefix + name, value);
 }
 
-inline void add_digital(Parameters& out, const PositionControllerParams<double, 4>& p) {
+inline void add_digital(Parameters& out, const DigitalControllerParams<double>& p) {
   const auto& g = p.predictor;
   const auto& l = p.law;
   const std::pair<const char*, double> fields[] = {
@@ -103,9 +103,8 @@ inline void add_digital(Parameters& out, const PositionControllerParams<double, 
       {"law.proportional.outer_slope", l.proportional.outer_slope},
       {"law.proportional.knee_v", l.proportional.knee_v},
       {"law.dead_band.dead_band_width_a", l.dead_band.dead_band_width_a},
-      {"law.dead_band.transition_width_a", l.dead_band.transition_width_a},
-      {"law.dead_band.smoothing_time_constant_s", l.dead_band.smoothing_time_constant_s},
-      {"law.dead_band.knee_v", l.dead_band.knee_v},
+      {"law.dead_band.dither.period_ticks", static_cast<double>(l.dead_band.dither.period_ticks)},
+      {"law.dead_band.dither.amplitude_a", l.dead_band.dither.amplitude_a},
       {"law.friction.current_a", l.friction.current_a},
       {"law.friction.breakaway_current_a", l.friction.breakaway_current_a},
       {"law.friction.stribeck_velocity_m_per_s", l.friction.stribeck_velocity_m_per_s},

@@ -7,7 +7,13 @@
 
 // Instantiate the firmware blocks in float so that their bodies are compiled too.
 template class ehvalve::EmcPredictor<float, 4>;
-template class ehvalve::PositionController<float, 4>;
+// DigitalController<float>'s composition, and the other dead-band policies.
+template class ehvalve::PositionController<float, 4, ehvalve::DitherCompensation<float>,
+                                           ehvalve::FrictionCompensation<float>,
+                                           ehvalve::FlowForceCompensation<float>>;
+template class ehvalve::Pidd2Law<float, ehvalve::PlayInverse<float>>;
+template class ehvalve::Pidd2Law<float, ehvalve::SteepProportionalGain<float>>;
+template class ehvalve::Pidd2Law<float>;
 template class ehvalve::TustinPidd2<float>;
 template class ehvalve::Supervisor<float>;
 template class ehvalve::InnovationMonitor<float>;

@@ -4,21 +4,29 @@
 
 #include <catch2/catch.hpp>
 
+#include <ehvalve/control/controller_concepts.hpp>
 #include <ehvalve/control/dead_band_compensation.hpp>
 #include <ehvalve/plant/play_operator.hpp>
 
 #include "support/allocation_counter.hpp"
 
-using ehvalve::DeadBandCompensation;
-using ehvalve::DeadBandCompensationParams;
-using ehvalve::DeadBandPolicy;
+using ehvalve::DitherCompensation;
+using ehvalve::NoDeadBandCompensation;
+using ehvalve::PlayInverse;
+using ehvalve::SteepProportionalGain;
+
+static_assert(ehvalve::DeadBandCompensator<NoDeadBandCompensation<float>, float>);
+static_assert(ehvalve::DeadBandCompensator<SteepProportionalGain<double>, double>);
+static_assert(ehvalve::DeadBandCompensator<PlayInverse<float>, float>);
+static_assert(ehvalve::DeadBandCompensator<DitherCompensation<double>, double>);
+static_assert(!ehvalve::DeadBandCompensator<PlayInverse<float>, double>);  // one scalar
 
 TEMPLATE_TEST_CASE(
     "the play inverse makes the dead band transparent after each turn of the current",
     "[dead_band_compensation]", float, double) {
   using S = TestType;
-  DeadBandCompensationParams<S> p;  // w = 0.3 A, transition 0.01 A
-  DeadBandCompensation<S> comp(p, S(1e-4));
+  typename PlayInverse<S>::Params p;  // w = 0.3 A, transition 0.01 A
+  PlayInverse<S> comp(p, S(1e-4));
   ehvalve::PlayOperator<S> dead_band(S(0.3), S(1.5) - S(0.15));
   comp.reset(S(1.5));
   const S amplitude = S(0.05);  // a small signal: 0.1 A peak to peak, a third of the band
@@ -27,7 +35,7 @@ TEMPLATE_TEST_CASE(
             for (int k = 0; k < 4000; ++k) {
               const S u = S(1.5) + amplitude * static_cast<S>(
                                                    std::sin(2 * std::numbers::pi * 10 * k * 1e-4));
-              const S out = dead_band.step(u + comp.step(u));
+              const S out = dead_band.step(comp.demand_a(u));
               // Once the current has moved by more than the 10 mA transition after a turn, the
               // output is u.
               const double phase = std::fmod(10 * k * 1e-4, 1.0);
@@ -42,8 +50,8 @@ TEMPLATE_TEST_CASE(
 TEMPLATE_TEST_CASE("the compensation is odd in the direction, bounded by w/2, and continuous",
                    "[dead_band_compensation]", float, double) {
   using S = TestType;
-  DeadBandCompensationParams<S> p;
-  DeadBandCompensation<S> comp(p, S(1e-4));
+  typename PlayInverse<S>::Params p;
+  PlayInverse<S> comp(p, S(1e-4));
   comp.reset(S(1));
   REQUIRE(comp.step(S(1)) == Approx(0.15));  // at rest after a rise: +w/2
   S previous = comp.step(S(1));
@@ -56,21 +64,30 @@ TEMPLATE_TEST_CASE("the compensation is odd in the direction, bounded by w/2, an
     previous = c;
   }
   REQUIRE(previous == Approx(-0.15));
-  p.policy = DeadBandPolicy::none;
-  DeadBandCompensation<S> off(p, S(1e-4));
-  REQUIRE(off.step(S(2)) == Approx(0).margin(0));
+  // Without a policy the demand is u itself, and so under the steep K_dp (it acts on K_dp alone).
+  NoDeadBandCompensation<S> off({}, S(1e-4));
+  REQUIRE(off.demand_a(S(2)) == Approx(2).margin(0));
+  SteepProportionalGain<S> steep({}, S(1e-4));
+  REQUIRE(steep.demand_a(S(2)) == Approx(2).margin(0));
+  REQUIRE(off.reset_for_output(S(1.2)) == Approx(1.2).margin(0));
+  // At rest after a rise, the play inverse adds +w/2: the u for a demand i is i - w/2.
+  REQUIRE(comp.reset_for_output(S(1.2)) == Approx(1.05));
+  REQUIRE(comp.demand_a(S(1.05)) == Approx(1.2));
+  p.transition_width_a = S(0);
+  REQUIRE(std::string(p.validate().field) == "transition_width_a");
 }
 
 TEMPLATE_TEST_CASE("under dither the dead band's output follows the law's current within a - w/2",
                    "[dead_band_compensation]", float, double) {
   using S = TestType;
-  DeadBandCompensationParams<S> p;
-  p.policy = DeadBandPolicy::dither;
+  typename DitherCompensation<S>::Params p;
+  REQUIRE(p.validate().ok());  // the default: 1.75·w/2
   p.dither = {20, S(0.2)};
   REQUIRE(p.validate().ok());
-  DeadBandCompensation<S> comp(p, S(1e-4));
-  REQUIRE(comp.centre_offset_a() == Approx(0.15));
-  comp.reset(S(1.5));
+  DitherCompensation<S> comp(p, S(1e-4));
+  // At rest u sits w/2 below the demand (the dither's centre; its first sample is its zero).
+  REQUIRE(comp.reset_for_output(S(1.5)) == Approx(1.5 - 0.15));
+  REQUIRE(comp.dither_a() == Approx(0).margin(0));
   ehvalve::PlayOperator<S> dead_band(S(0.3), S(1.5) - S(0.15));
   S worst = S(0), worst_without = S(0);
   ehvalve::PlayOperator<S> undithered(S(0.3), S(1.5) - S(0.15));
@@ -79,7 +96,7 @@ TEMPLATE_TEST_CASE("under dither the dead band's output follows the law's curren
               // The same small signal as above, centred where the play's output sits.
               const S u = S(1.5) - S(0.15) +
                           S(0.05) * static_cast<S>(std::sin(2 * std::numbers::pi * 10 * k * 1e-4));
-              const S out = dead_band.step(u + comp.step(u));
+              const S out = dead_band.step(comp.demand_a(u));
               REQUIRE(comp.dither_a() >= S(-0.2) * S(1.0001));
               if (k >= 20) worst = std::max(worst, std::abs(out - u));
               worst_without = std::max(worst_without, std::abs(undithered.step(u) - u));
@@ -87,58 +104,23 @@ TEMPLATE_TEST_CASE("under dither the dead band's output follows the law's curren
           }) == 0);
   REQUIRE(worst <= S(0.05) + S(4 * 0.2 / 20));  // a - w/2, plus one tick's step of the triangle
   REQUIRE(worst_without > S(0.04));             // undithered, the play never moves for this signal
+  p.dither.amplitude_a = S(0.14);               // below w/2: the play would stick
+  REQUIRE(std::string(p.validate().field) == "dither.amplitude_a");
 }
 
-TEMPLATE_TEST_CASE("paper_literal reshapes K_dp so that its step supplies w/2",
+TEMPLATE_TEST_CASE("the steep proportional gain reshapes K_dp so that its step supplies w/2",
                    "[dead_band_compensation]", float, double) {
   using S = TestType;
-  DeadBandCompensationParams<S> p;
-  p.policy = DeadBandPolicy::paper_literal;
+  typename SteepProportionalGain<S>::Params p;
   const ehvalve::TwoSlopeGainParams<S> base{S(4), S(4), S(0.01)};
   const S b = S(282), ks = S(3300);
-  const auto kp = ehvalve::proportional_gain_under(p, base, b, ks);
+  const auto kp = SteepProportionalGain<S>::proportional_gain(p, base, b, ks);
   // In current: b·step/K_s = w/2.
   REQUIRE(b * kp.step_v() / ks == Approx(0.15).epsilon(1e-5));
   REQUIRE(kp.outer_slope == Approx(4).margin(0));
-  p.policy = DeadBandPolicy::play_inverse;
-  REQUIRE(ehvalve::proportional_gain_under(p, base, b, ks).inner_slope == Approx(4).margin(0));
-}
-
-TEMPLATE_TEST_CASE("friction and flow-force feedforward: odd, bounded, continuous; validation",
-                   "[dead_band_compensation]", float, double) {
-  using S = TestType;
-  ehvalve::FrictionCompensationParams<S> f;
-  f.current_a = S(0.5) / S(35);
-  REQUIRE(f.validate().ok());
-  REQUIRE(f.current_for(S(1), S(0)) == Approx(0.5 / 35));
-  REQUIRE(f.current_for(S(-2e-5), S(0)) == Approx(-f.current_for(S(2e-5), S(0))));
-  f.lead_s = S(1e-3);  // a deceleration turns it early
-  REQUIRE(f.current_for(S(1e-4), S(-0.2)) < S(0));
-  f.lead_s = S(0);
-  // On the Stribeck curve: breakaway level just off rest, Coulomb level far up the curve, and
-  // within 0.036 of the hump of LuGre's Gaussian e^{-u²} everywhere ((1 - u²/8)⁸'s worst).
-  f.breakaway_current_a = S(0.8) / S(35);
-  REQUIRE(f.validate().ok());
-  const double ic = 0.5 / 35, hump = 0.3 / 35, v_st = 5e-3;
-  REQUIRE(f.current_for(S(0.1) * S(v_st), S(0)) ==
-          Approx(ic + hump * std::exp(-0.01)).epsilon(1e-4));
-  REQUIRE(f.current_for(S(-40) * S(v_st), S(0)) == Approx(-ic).epsilon(1e-4));
-  for (const double u : {0.5, 1.0, 1.3, 1.62, 2.0, 2.8, 3.0}) {
-    const double gaussian = ic + hump * std::exp(-u * u);
-    REQUIRE(static_cast<double>(f.current_for(S(u * v_st), S(0))) ==
-            Approx(gaussian).margin(0.036 * hump));
-  }
-  f.breakaway_current_a = S(0.4) / S(35);  // below Coulomb: no hump, not an error
-  REQUIRE(f.validate().ok());
-  REQUIRE(f.current_for(S(1e-3), S(0)) == Approx(ic).epsilon(1e-4));
-  f.stribeck_velocity_m_per_s = S(0);
-  REQUIRE(std::string(f.validate().field) == "stribeck_velocity_m_per_s");
-  ehvalve::FlowForceCompensationParams<S> q{S(2150) / S(35), S(0.05e-3), S(1.25e-3)};
-  REQUIRE(q.validate().ok());
-  REQUIRE(q.current_for(S(0.04e-3)) == Approx(0).margin(0));
-  REQUIRE(q.current_for(S(0.5e-3)) == Approx(2150.0 / 35 * 0.45e-3).epsilon(1e-5));
-  REQUIRE(q.current_for(S(-2e-3)) == Approx(-2150.0 / 35 * 1.2e-3).epsilon(1e-5));  // capped
-  DeadBandCompensationParams<S> bad;
-  bad.transition_width_a = S(0);
-  REQUIRE(std::string(bad.validate().field) == "transition_width_a");
+  REQUIRE(PlayInverse<S>::proportional_gain({}, base, b, ks).inner_slope == Approx(4).margin(0));
+  REQUIRE(DitherCompensation<S>::proportional_gain({}, base, b, ks).inner_slope ==
+          Approx(4).margin(0));
+  p.knee_v = S(0);
+  REQUIRE(std::string(p.validate().field) == "knee_v");
 }

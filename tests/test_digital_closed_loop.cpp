@@ -7,6 +7,7 @@
 #include <ehvalve/design/gain_design.hpp>
 #include <ehvalve/plant/valve.hpp>
 #include <ehvalve/sim/closed_loop.hpp>
+#include <ehvalve/sim/controllers.hpp>
 #include <ehvalve/sim/current_metrics.hpp>
 #include <ehvalve/sim/metrics.hpp>
 #include <ehvalve/sim/reference.hpp>
@@ -20,13 +21,18 @@ template <class S>
 ehvalve::Trace<S> run(DeadBandPolicy policy, Waveform w, S stroke, S f, S seconds, S bar = S(20),
                       S start_s = S(0)) {
   const auto valve = ValveParams<S>{}.at_pressure_bar(bar);
-  auto controller = ehvalve::make_digital_controller(valve, {}, policy);
-  ehvalve::ValvePlant<S> plant(valve, 7);
-  plant.reset_at(S(0));
-  auto r = ehvalve::Reference<S>::from_stroke(w, stroke, f, valve.spool.max_position_m);
-  r.start_s = start_s;
-  return ehvalve::simulate<S>(plant, controller, r,
-                              static_cast<std::size_t>(seconds / valve.tick_s));
+  // The policy picks the controller's type: DigitalController<S, DeadBand>.
+  return ehvalve::with_dead_band_policy<S>(policy, [&](auto dead_band) {
+    using DeadBand = typename decltype(dead_band)::type;
+    auto controller =
+        ehvalve::make_digital_controller<ehvalve::DigitalController<S, DeadBand>>(valve);
+    ehvalve::ValvePlant<S> plant(valve, 7);
+    plant.reset_at(S(0));
+    auto r = ehvalve::Reference<S>::from_stroke(w, stroke, f, valve.spool.max_position_m);
+    r.start_s = start_s;
+    return ehvalve::simulate<S>(plant, controller, r,
+                                static_cast<std::size_t>(seconds / valve.tick_s));
+  });
 }
 template <class S>
 std::span<const S> view(const std::vector<S>& v) {

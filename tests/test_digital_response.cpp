@@ -14,8 +14,9 @@ TEST_CASE("the design's noise-to-current figure matches the controller driven by
           "[digital_response]") {
   using S = double;
   ehvalve::ValveParams<S> valve{};
-  auto p = ehvalve::make_digital_controller_params(valve);
-  p.law.dead_band.policy = ehvalve::DeadBandPolicy::none;  // the linear feedback alone
+  // The linear feedback alone: the default design without its dither.
+  using Linear = ehvalve::DigitalController<S, ehvalve::NoDeadBandCompensation<S>>;
+  auto p = ehvalve::make_digital_controller_params<Linear>(valve);
   const auto predicted = ehvalve::noise_to_current(p, valve.sensor.noise_density_m_per_sqrt_hz,
                                                    valve.sensor.bandwidth_hz);
   auto sensor = valve.sensor;
@@ -24,7 +25,7 @@ TEST_CASE("the design's noise-to-current figure matches the controller driven by
   ehvalve::Lvdt<S> lvdt(sensor, valve.step_s(), 11);
   lvdt.reset(S(0));
   ehvalve::IntegrateAndDump<S> mean(lvdt.output_v());
-  ehvalve::PositionController<S, 4> c(p);
+  Linear c(p);
   c.reset_bumpless(S(0), lvdt.output_v(), S(1.5));
   std::vector<S> current;
   S v = lvdt.output_v();

@@ -298,11 +298,11 @@ TEST_CASE("the controller is designed from the design valve, the nominal one by 
   ExperimentSetup<double> e{
       plant, Reference<double>::from_stroke(Waveform::triangle, 0.7, 10, 1.25e-3), 0.05, 3};
   const Trace<double> nominal_design = run_experiment(ControllerKind::digital, e);
-  PositionController<double, 4> by_hand = make_digital_controller(ValveParams<double>{});
+  DigitalController<double> by_hand = make_digital_controller(ValveParams<double>{});
   CHECK(run_closed_loop(by_hand, e).i_ref_a == nominal_design.i_ref_a);
   e.design = plant;
   const Trace<double> own_design = run_experiment(ControllerKind::digital, e);
-  PositionController<double, 4> exact = make_digital_controller(plant);
+  DigitalController<double> exact = make_digital_controller(plant);
   CHECK(run_closed_loop(exact, e).i_ref_a == own_design.i_ref_a);
   CHECK(own_design.i_ref_a != nominal_design.i_ref_a);
   // The loop timing is the plant's whatever the design valve says.

@@ -125,8 +125,7 @@ TEST_CASE(
 namespace {
 // The largest |dB| of r_x → x (the reference filter divided out) over 1-100 Hz, 60 log points.
 template <class S>
-double worst_db(const ehvalve::LinearValve<S>& v,
-                const ehvalve::PositionControllerParams<S, 4>& p) {
+double worst_db(const ehvalve::LinearValve<S>& v, const ehvalve::DigitalControllerParams<S>& p) {
   double worst = 0;
   for (int k = 0; k < 60; ++k) {
     const S f = S(std::pow(100.0, k / 59.0));

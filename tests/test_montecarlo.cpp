@@ -312,7 +312,7 @@ TEST_CASE("runs do not depend on the worker count; the controller is the nominal
   const ExperimentSetup<double> e{
       valve, Reference<double>::from_stroke(Waveform::sine, 0.05, 10, valve.spool.max_position_m),
       0.5, report_noise_seed(1, bar, "sine_5")};
-  PositionController<double, 4> fixed = make_digital_controller(nominal);
+  DigitalController<double> fixed = make_digital_controller(nominal);
   const Metrics by_hand = analyse_run(run_closed_loop(fixed, e), e.reference, valve.tick_s).metrics;
   REQUIRE(one[0].rows.front().experiment == "sine_5");
   CHECK(same_metrics(one[0].rows.front().metrics, by_hand));
@@ -322,7 +322,7 @@ TEST_CASE("runs do not depend on the worker count; the controller is the nominal
   const auto per_sample =
       run_monte_carlo(plan, own, std::span<const ValveSample<double>>(samples).first(1), 1, 1,
                       [](std::size_t, std::size_t) {});
-  PositionController<double, 4> exact = make_digital_controller(valve);
+  DigitalController<double> exact = make_digital_controller(valve);
   const Metrics redesigned =
       analyse_run(run_closed_loop(exact, e), e.reference, valve.tick_s).metrics;
   CHECK(same_metrics(per_sample[0].rows.front().metrics, redesigned));

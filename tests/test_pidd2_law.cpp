@@ -1,22 +1,25 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <type_traits>
 
 #include <catch2/catch.hpp>
 
+#include <ehvalve/control/flow_force_compensation.hpp>
+#include <ehvalve/control/friction_compensation.hpp>
 #include <ehvalve/control/pidd2_law.hpp>
 
 #include "support/allocation_counter.hpp"
 
 using ehvalve::Pidd2Inputs;
 using ehvalve::Pidd2Law;
-using ehvalve::Pidd2Params;
 
 namespace {
-// A linear law: no compensation, K_dp a straight line, no delay on the error.
-template <class S>
-Pidd2Params<S> linear_params() {
-  Pidd2Params<S> p;
+// A linear law: no compensation, K_dp a straight line, no delay on the error (or the given
+// blocks with their default parameters).
+template <class S, class DeadBand = ehvalve::NoDeadBandCompensation<S>, class... Compensations>
+typename Pidd2Law<S, DeadBand, Compensations...>::Params linear_params() {
+  typename Pidd2Law<S, DeadBand, Compensations...>::Params p;
   p.feedforward = S(0.8);
   p.reference_rate = S(20);
   p.reference_acceleration = S(300);
@@ -25,10 +28,15 @@ Pidd2Params<S> linear_params() {
   p.rate = S(40);
   p.acceleration = S(500);
   p.proportional = {S(3), S(3), S(0.01)};
-  p.dead_band.policy = ehvalve::DeadBandPolicy::none;
   return p;
 }
 }  // namespace
+
+// A block left out of the type has no state and no term in the tick.
+static_assert(sizeof(Pidd2Law<float>) <
+              sizeof(Pidd2Law<float, ehvalve::NoDeadBandCompensation<float>,
+                              ehvalve::FrictionCompensation<float>>));
+static_assert(sizeof(Pidd2Law<float>) < sizeof(Pidd2Law<float, ehvalve::PlayInverse<float>>));
 
 TEMPLATE_TEST_CASE("eq. 31 with the signs of SPEC §4.3, tick by tick", "[pidd2_law]", float,
                    double) {
@@ -75,10 +83,9 @@ TEMPLATE_TEST_CASE("the integral does not wind up while the current is clamped",
 TEMPLATE_TEST_CASE("the clamp is never exceeded, also with NaN and infinite inputs", "[pidd2_law]",
                    float, double) {
   using S = TestType;
-  auto p = linear_params<S>();
-  p.dead_band.policy = ehvalve::DeadBandPolicy::play_inverse;
+  auto p = linear_params<S, ehvalve::PlayInverse<S>, ehvalve::FrictionCompensation<S>>();
   p.friction.current_a = S(0.0143);
-  Pidd2Law<S> law(p);
+  Pidd2Law<S, ehvalve::PlayInverse<S>, ehvalve::FrictionCompensation<S>> law(p);
   const S nan = std::numeric_limits<S>::quiet_NaN();
   const S inf = std::numeric_limits<S>::infinity();
   const S values[] = {S(0), S(1e-3), S(-1e-3), S(1), nan, inf, -inf, S(1e30)};
@@ -98,22 +105,24 @@ TEMPLATE_TEST_CASE("the clamp is never exceeded, also with NaN and infinite inpu
 TEMPLATE_TEST_CASE("bumpless preset: the first output equals the current at enable", "[pidd2_law]",
                    float, double) {
   using S = TestType;
-  for (const auto policy : {ehvalve::DeadBandPolicy::none, ehvalve::DeadBandPolicy::paper_literal,
-                            ehvalve::DeadBandPolicy::play_inverse}) {
-    auto p = linear_params<S>();
-    p.dead_band.policy = policy;
-    Pidd2Law<S> law(p);
+  const auto starts_at = [](auto dead_band) {
+    using DeadBand = typename decltype(dead_band)::type;
+    Pidd2Law<S, DeadBand> law(linear_params<S, DeadBand>());
     const Pidd2Inputs<S> in{S(2e-4), S(0), S(0), S(0), S(1.5e-4), S(0), S(0)};
     law.reset_bumpless(in, S(1.83));
-    REQUIRE(law.step(in) == Approx(1.83).epsilon(1e-5));
-  }
+    return law.step(in);
+  };
+  REQUIRE(starts_at(std::type_identity<ehvalve::NoDeadBandCompensation<S>>{}) ==
+          Approx(1.83).epsilon(1e-5));
+  REQUIRE(starts_at(std::type_identity<ehvalve::SteepProportionalGain<S>>{}) ==
+          Approx(1.83).epsilon(1e-5));
+  REQUIRE(starts_at(std::type_identity<ehvalve::PlayInverse<S>>{}) == Approx(1.83).epsilon(1e-5));
   // Under dither the first output is the dither's centre w/2 below (the play's output, 1.83 - w/2
   // after a rise, then stays where it was), and the dither starts at its rising zero.
-  auto p = linear_params<S>();
-  p.dead_band.policy = ehvalve::DeadBandPolicy::dither;
+  auto p = linear_params<S, ehvalve::DitherCompensation<S>>();
   p.dead_band.dither = {20, S(0.2625)};
   REQUIRE(p.validate().ok());
-  Pidd2Law<S> law(p);
+  Pidd2Law<S, ehvalve::DitherCompensation<S>> law(p);
   const Pidd2Inputs<S> in{S(2e-4), S(0), S(0), S(0), S(1.5e-4), S(0), S(0)};
   law.reset_bumpless(in, S(1.83));
   REQUIRE(law.step(in) == Approx(1.83 - 0.15).epsilon(1e-5));

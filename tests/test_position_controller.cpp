@@ -3,6 +3,7 @@
 #include <limits>
 #include <numbers>
 #include <random>
+#include <type_traits>
 
 #include <catch2/catch.hpp>
 
@@ -13,14 +14,16 @@
 
 #include "support/allocation_counter.hpp"
 
+using ehvalve::DigitalController;
 using ehvalve::PositionController;
 using ehvalve::PositionControllerParams;
 
 namespace {
-// A frozen design, checked at compile time (SPEC §4.4): the paper's predictor and fixed gains.
-template <class S>
-constexpr PositionControllerParams<S, 4> frozen_design() {
-  PositionControllerParams<S, 4> p;
+// A frozen design, checked at compile time (SPEC §4.4): the paper's predictor and fixed gains,
+// the linear law alone unless a dead-band policy is given.
+template <class S, class DeadBand = ehvalve::NoDeadBandCompensation<S>>
+constexpr PositionControllerParams<S, 4, DeadBand> frozen_design() {
+  PositionControllerParams<S, 4, DeadBand> p;
   p.predictor = ehvalve::paper_predictor_gains<S>();
   p.law.integral = S(0.016);
   p.law.rate = S(70);
@@ -29,8 +32,27 @@ constexpr PositionControllerParams<S, 4> frozen_design() {
   return p;
 }
 static_assert(frozen_design<float>().validate().ok());
-static_assert(frozen_design<double>().predictor_is_stable());
+static_assert(frozen_design<double>().predictor.is_stable());
+static_assert(frozen_design<double, ehvalve::DitherCompensation<double>>().validate().ok());
+// The default parameters validate: their predictor's gains are the paper's Table 2.
+static_assert(ehvalve::DigitalControllerParams<float>{}.validate().ok());
+static_assert(
+    PositionControllerParams<double, 4, ehvalve::NoDeadBandCompensation<double>>{}.validate().ok());
 }  // namespace
+
+TEMPLATE_TEST_CASE("the default predictor gains are Table 2's, as the design derives them",
+                   "[position_controller]", float, double) {
+  using S = TestType;
+  const auto table2 = ehvalve::table2_predictor_gains<S, 4>();
+  const auto derived = ehvalve::paper_predictor_gains<S>();
+  const double tol = sizeof(S) == 4 ? 1e-6 : 1e-12;
+  REQUIRE(table2.beta == Approx(derived.beta).epsilon(tol));
+  REQUIRE(table2.l_a == Approx(derived.l_a).epsilon(tol));
+  REQUIRE(table2.m_a == Approx(derived.m_a).epsilon(tol));
+  REQUIRE(table2.l_d[0] == Approx(derived.l_d[0]).margin(tol));
+  REQUIRE(table2.m_d[0] == Approx(derived.m_d[0]).margin(tol));
+  REQUIRE(table2.is_stable());
+}
 
 TEMPLATE_TEST_CASE(
     "validate() rejects an unstable predictor (Jury test agrees with the eigenvalues)",
@@ -55,7 +77,7 @@ TEMPLATE_TEST_CASE(
                                                 {double(p.predictor.m_d[0])}}))
       radius = std::max(radius, std::abs(l));
     if (std::abs(radius - 1) < 1e-3) continue;  // too close to call in float
-    REQUIRE(p.predictor_is_stable() == (radius < 1));
+    REQUIRE(p.predictor.is_stable() == (radius < 1));
     (radius < 1 ? stable : unstable) += 1;
   }
   REQUIRE(stable > 10);  // both verdicts are exercised
@@ -65,9 +87,7 @@ TEMPLATE_TEST_CASE(
 TEMPLATE_TEST_CASE("the controller's response to a measured sine matches its K(z)",
                    "[position_controller]", float, double) {
   using S = TestType;
-  auto p = frozen_design<S>();
-  p.law.dead_band.policy = ehvalve::DeadBandPolicy::none;
-  PositionController<S, 4> c(p);
+  PositionController<S, 4, ehvalve::NoDeadBandCompensation<S>> c(frozen_design<S>());
   const double T = 1e-4, a_v = 3300 * 2e-6;  // 2 µm of measured position
   for (const double f : {20.0, 200.0, 1000.0}) {
     c.reset_bumpless(S(0), S(5e-3), S(1.5));
@@ -90,7 +110,7 @@ TEMPLATE_TEST_CASE(
     "NaN and infinite measurements: I_ref stays in [0, I_max], the states stay finite",
     "[position_controller]", float, double) {
   using S = TestType;
-  PositionController<S, 4> c(frozen_design<S>());
+  PositionController<S, 4, ehvalve::PlayInverse<S>> c(frozen_design<S, ehvalve::PlayInverse<S>>());
   c.reset_bumpless(S(0), S(5e-3), S(1.5));
   const S bad[] = {std::numeric_limits<S>::quiet_NaN(), std::numeric_limits<S>::infinity(),
                    -std::numeric_limits<S>::infinity(), S(1e30), S(-1e30)};
@@ -114,7 +134,7 @@ TEMPLATE_TEST_CASE("bumpless enable and zero heap around construction and ticks"
   REQUIRE(params.validate().ok());
   S first = S(0);
   const std::size_t allocations = ehvalve::test::allocations_during([&] {
-    PositionController<S, 4> c(params);
+    DigitalController<S> c(params);
     c.reset_bumpless(S(2e-4), S(0.67), S(1.71));
     first = c.step(S(2e-4), S(0.67));
     for (int k = 0; k < 1000; ++k) (void)c.step(S(2e-4), S(0.67));
@@ -122,6 +142,7 @@ TEMPLATE_TEST_CASE("bumpless enable and zero heap around construction and ticks"
   REQUIRE(allocations == 0);
   // The default design dithers the dead band: the first output is the dither's centre, w/2 below
   // the current at enable (the play's output after a rise), so the force does not move.
-  REQUIRE(params.law.dead_band.policy == ehvalve::DeadBandPolicy::dither);
+  static_assert(std::is_same_v<std::remove_cvref_t<decltype(params.law.dead_band)>,
+                               typename ehvalve::DitherCompensation<S>::Params>);
   REQUIRE(first == Approx(1.71 - 0.15).epsilon(sizeof(S) == 4 ? 5e-5 : 1e-9));
 }

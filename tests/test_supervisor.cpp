@@ -17,7 +17,7 @@ using ehvalve::SupervisorParams;
 
 namespace {
 template <class S>
-const ehvalve::PositionControllerParams<S, 4>& design() {
+const ehvalve::DigitalControllerParams<S>& design() {
   static const auto p = ehvalve::make_digital_controller_params(ehvalve::ValveParams<S>{});
   return p;
 }
@@ -66,7 +66,7 @@ TEMPLATE_TEST_CASE(
   const S first = s.step(S(0), volts(S(-2.5e-3)));
   // The integral preset to the current being output: the controller's own bumpless start (0.4 A,
   // or under the dither policy its centre, 0.4 A - w/2).
-  ehvalve::PositionController<S, 4> alone(design<S>());
+  ehvalve::DigitalController<S> alone(design<S>());
   alone.reset_bumpless(S(0), volts(S(-2.5e-3)), S(0.4));
   REQUIRE(first == Approx(alone.step(S(0), volts(S(-2.5e-3)))).epsilon(1e-4));
   for (int k = 0; k < 50; ++k) (void)s.step(S(0), volts(S(-2.5e-3)));
@@ -230,8 +230,10 @@ struct CountingController {
 };
 }  // namespace
 
-static_assert(ehvalve::PredictiveControl<ehvalve::PositionController<float, 4>, float>);
-static_assert(ehvalve::PredictiveControl<ehvalve::PositionController<double, 6>, double>);
+static_assert(ehvalve::PredictiveControl<ehvalve::DigitalController<float>, float>);
+static_assert(
+    ehvalve::PredictiveControl<
+        ehvalve::PositionController<double, 6, ehvalve::NoDeadBandCompensation<double>>, double>);
 static_assert(ehvalve::PredictiveControl<CountingController<float>, float>);
 static_assert(
     !ehvalve::PredictiveControl<ehvalve::Pidd2Law<float>, float>);  // no input stage, no model

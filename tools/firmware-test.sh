@@ -24,7 +24,7 @@ cmake --build "$build" -j "$(nproc)" >/dev/null
 ctest --test-dir "$build" --output-on-failure -j "$(nproc)"
 
 # Sizes: the whole image, then the controller alone (the functions of its translation unit and
-# the statically allocated controller object, whose size is sizeof(PositionController<float, 4>)).
+# the statically allocated controller object, whose size is sizeof(DigitalController<float>)).
 echo
 echo "image ($image):"
 arm-none-eabi-size "$image"
@@ -38,7 +38,7 @@ arm-none-eabi-nm -S -t d "$image" | awk -v list="$controller_symbols" '
     text = section["T"] + section["t"]; data = section["D"] + section["d"]; bss = section["B"] + section["b"]
     printf "controller: .text %d B, .data %d B, .bss %d B\n", text, data, bss
   }' | arm-none-eabi-c++filt
-echo "sizeof(fw::Controller) = sizeof(ehvalve::PositionController<float, 4>) =" \
+echo "sizeof(fw::Controller) = sizeof(ehvalve::DigitalController<float>) =" \
   "$(arm-none-eabi-nm -S -t d "$image" | awk '$4 == "_ZN2fw12_GLOBAL__N_110controllerE" {print $2 + 0}') B"
 echo "tick: $(arm-none-eabi-nm -S -t d "$image" | awk -v s=$tick '$4 == s {print $2 + 0}') B of code," \
   "$(arm-none-eabi-objdump -d --no-show-raw-insn --disassemble=$tick "$image" | grep -cE '^ +[0-9a-f]+:') instructions"

@@ -6,7 +6,7 @@
 
 namespace fw {
 
-using Controller = ehvalve::PositionController<float, 4>;
+using Controller = ehvalve::DigitalController<float>;
 
 // Replaces the controller by one built from these parameters (validated by the caller).
 void controller_configure(const Controller::Params& params) noexcept;

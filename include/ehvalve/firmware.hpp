@@ -7,6 +7,8 @@
 #include <ehvalve/control/dead_band_compensation.hpp>
 #include <ehvalve/control/deviation_monitor.hpp>
 #include <ehvalve/control/emc_predictor.hpp>
+#include <ehvalve/control/flow_force_compensation.hpp>
+#include <ehvalve/control/friction_compensation.hpp>
 #include <ehvalve/control/innovation_monitor.hpp>
 #include <ehvalve/control/measurement_monitor.hpp>
 #include <ehvalve/control/pidd2_law.hpp>

@@ -40,3 +40,34 @@ foreach(define RANGE 2)
     message(STATUS "compile_fail: ${label} design fails as expected: \"${diagnostic}\"")
   endif()
 endforeach()
+
+# A wrong block in a controller's composition (issue 10 item 1): one concept failure, named.
+set(ehvalve_composition_labels valid_composition wrong_compensation wrong_dead_band)
+set(ehvalve_composition_diagnostics "" "CurrentCompensation" "DeadBandCompensator")
+foreach(define RANGE 2)
+  list(GET ehvalve_composition_labels ${define} label)
+  list(GET ehvalve_composition_diagnostics ${define} diagnostic)
+  try_compile(ehvalve_composition_${label}
+    ${CMAKE_CURRENT_BINARY_DIR}/compile_fail/${label}
+    SOURCES ${CMAKE_CURRENT_LIST_DIR}/composition_check.cpp
+    CMAKE_FLAGS "-DINCLUDE_DIRECTORIES=${PROJECT_SOURCE_DIR}/include"
+    COMPILE_DEFINITIONS -DEHVALVE_COMPOSITION=${define}
+    CXX_STANDARD 20
+    OUTPUT_VARIABLE ehvalve_composition_output)
+  if(define EQUAL 0)
+    if(NOT ehvalve_composition_${label})
+      message(FATAL_ERROR "compile_fail: the ${label} should compile:\n${ehvalve_composition_output}")
+    endif()
+    message(STATUS "compile_fail: ${label} compiles as expected")
+  else()
+    if(ehvalve_composition_${label})
+      message(FATAL_ERROR "compile_fail: the ${label} compiled; its concept check is missing")
+    endif()
+    string(FIND "${ehvalve_composition_output}" "${diagnostic}" at)
+    if(at EQUAL -1)
+      message(FATAL_ERROR "compile_fail: the ${label} failed without naming \"${diagnostic}\":\n"
+                          "${ehvalve_composition_output}")
+    endif()
+    message(STATUS "compile_fail: ${label} fails as expected on \"${diagnostic}\"")
+  endif()
+endforeach()

@@ -19,8 +19,8 @@ namespace {
 [[maybe_unused]] constexpr std::array<double, 4> gamma_out_of_range = {1.5, 0.4, 0.04, 0.04};
 [[maybe_unused]] constexpr std::array<double, 4> gamma_unstable = {-0.2, 0.4, 0.04, 0.04};
 
-constexpr ehvalve::PositionControllerParams<double, 4> design() {
-  ehvalve::PositionControllerParams<double, 4> p;
+constexpr ehvalve::DigitalControllerParams<double> design() {
+  ehvalve::DigitalControllerParams<double> p;
 #if EHVALVE_DESIGN == 0
   p.predictor = ehvalve::compile_time_predictor_gains(gamma_valid);
 #elif EHVALVE_DESIGN == 1

@@ -83,8 +83,8 @@ bool gains_finite(const DigitalGains<S>& g) {
 
 // A controller the parameters accept runs: I_ref in [0, I_max] on in-stroke and arbitrary inputs.
 template <class S>
-void run_controller(FuzzedDataProvider& in, const PositionControllerParams<S, 4>& p) {
-  PositionController<S, 4> c(p);
+void run_controller(FuzzedDataProvider& in, const DigitalControllerParams<S>& p) {
+  DigitalController<S> c(p);
   for (int k = 0; k < ticks && in.remaining_bytes() > 0; ++k) {
     const bool wild = in.ConsumeBool();
     const S r = wild ? fuzz::any_bits<S>(in) : fuzz::in_range(in, S(-2.5e-3), S(1.25e-3));
@@ -114,13 +114,11 @@ void fuzz_valve_design(FuzzedDataProvider& in) {
   fuzz::check_verdict(g.validation);
   check(!g.validation.ok() || gains_finite(g));  // no silent NaN or infinite gain
   if (!g.validation) return;
-  const auto p = digital_controller_params(
-      valve, g, static_cast<DeadBandPolicy>(in.ConsumeIntegralInRange<int>(0, 2)),
-      in.ConsumeBool());
+  const auto p = digital_controller_params(valve, g);  // DigitalController<S>'s composition
   const Validation controller = p.validate();
   fuzz::check_verdict(controller);
   if (!controller) return;
-  run_controller(in, p);
+  run_controller<S>(in, p);
   // The closed sampled loop (what check_digital_loop() calls stable): its eigenvalues or a
   // verdict, never a NaN radius (about 1 ms). The margins' 4000-point sweep (100 ms under the
   // sanitizers) only when a byte asks for it, so that libFuzzer keeps its rate.
@@ -194,11 +192,8 @@ void fuzz_controller_params(FuzzedDataProvider& in) {
   law.proportional.inner_slope = around(in, law.proportional.inner_slope);
   law.proportional.outer_slope = around(in, law.proportional.outer_slope);
   law.proportional.knee_v = around(in, law.proportional.knee_v);
-  law.dead_band.policy = static_cast<DeadBandPolicy>(in.ConsumeIntegralInRange<int>(0, 3));
   law.dead_band.dead_band_width_a = around(in, law.dead_band.dead_band_width_a);
-  law.dead_band.transition_width_a = around(in, law.dead_band.transition_width_a);
-  law.dead_band.smoothing_time_constant_s = around(in, S(1e-4));
-  law.dead_band.knee_v = around(in, law.dead_band.knee_v);
+  law.dead_band.dither.amplitude_a = around(in, law.dead_band.dither.amplitude_a);
   law.friction.current_a = around(in, law.friction.current_a);
   law.friction.velocity_scale_m_per_s = around(in, law.friction.velocity_scale_m_per_s);
   law.friction.lead_s = around(in, law.friction.lead_s);
@@ -208,7 +203,7 @@ void fuzz_controller_params(FuzzedDataProvider& in) {
   law.flow_force.max_opening_m = around(in, law.flow_force.max_opening_m);
   const Validation verdict = p.validate();
   fuzz::check_verdict(verdict);
-  if (verdict) run_controller(in, p);
+  if (verdict) run_controller<S>(in, p);
 }
 
 // The monitors' and the supervisor's parameters: validate(), then the blocks they configure run.

@@ -20,7 +20,7 @@ constexpr int max_ticks = 4096;  // bounded work per input, whatever its length
 
 // The default design, once per scalar type (pole placement is host maths, not per input).
 template <class S>
-const PositionControllerParams<S, 4>& nominal() {
+const DigitalControllerParams<S>& nominal() {
   static const auto p = make_digital_controller_params(ValveParams<S>{});
   return p;
 }
@@ -100,7 +100,7 @@ SupervisorParams<S> supervisor_params(FuzzedDataProvider& in) {
 
 // The parts of a controller design a user would retune (the rest is the design's).
 template <class S>
-PositionControllerParams<S, 4> controller_params(FuzzedDataProvider& in) {
+DigitalControllerParams<S> controller_params(FuzzedDataProvider& in) {
   auto p = nominal<S>();
   if (!in.ConsumeBool()) return p;
   p.input.sensor_gain_v_per_m = fuzz::around(in, p.input.sensor_gain_v_per_m);
@@ -127,10 +127,8 @@ PositionControllerParams<S, 4> controller_params(FuzzedDataProvider& in) {
   law.acceleration = fuzz::around(in, law.acceleration);
   law.proportional.inner_slope = fuzz::around(in, law.proportional.inner_slope);
   law.proportional.knee_v = fuzz::around(in, law.proportional.knee_v);
-  law.dead_band.policy = static_cast<DeadBandPolicy>(in.ConsumeIntegralInRange<int>(0, 3));
   law.dead_band.dead_band_width_a = fuzz::around(in, law.dead_band.dead_band_width_a);
-  law.dead_band.transition_width_a = fuzz::around(in, law.dead_band.transition_width_a);
-  law.dead_band.smoothing_time_constant_s = fuzz::around(in, S(1e-4));
+  law.dead_band.dither.amplitude_a = fuzz::around(in, law.dead_band.dither.amplitude_a);
   law.friction.current_a = fuzz::around(in, law.friction.current_a);
   law.friction.lead_s = fuzz::around(in, law.friction.lead_s);
   law.flow_force.current_per_position_a_per_m =
@@ -225,7 +223,7 @@ void fuzz_controller(FuzzedDataProvider& in) {
   const Validation verdict = p.validate();
   fuzz::check_verdict(verdict);
   if (!verdict) return;
-  PositionController<S, 4> c(p);
+  DigitalController<S> c(p);
   if (in.ConsumeBool())
     c.reset_bumpless(reference<S>(in), measurement<S>(in, S(0)), fuzz::around(in, S(1.5)));
   S v = S(0);

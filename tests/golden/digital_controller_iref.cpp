@@ -1,10 +1,11 @@
 // Records the default digital controller's I_ref in closed loop against the nominal valve (70 %
 // triangle at 10 Hz for 0.1 s, regulated coil, plant seed 7), one hexadecimal float per tick, so
 // that test_digital_controller_equality.cpp proves a refactoring keeps its numbers. Regenerate
-// (only when the default design is meant to change):
+// (only when the default design is meant to change) from the source tree:
 //   cmake --build --preset release --target golden_digital_controller_iref
-//   ./build/release/tests/golden_digital_controller_iref double > tests/data/digital_controller_iref_double.txt
-//   ./build/release/tests/golden_digital_controller_iref float > tests/data/digital_controller_iref_float.txt
+//   g=build/release/tests/golden_digital_controller_iref
+//   $g double > tests/data/digital_controller_iref_double.txt
+//   $g float > tests/data/digital_controller_iref_float.txt
 #include <cstdio>
 #include <cstring>
 

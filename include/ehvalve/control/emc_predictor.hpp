@@ -56,7 +56,83 @@ struct PredictorGains {
     if (!(beta > S(0) && beta < S(2))) return reject(Status::out_of_range, "beta");
     return {};
   }
+
+  // Every eigenvalue of the predictor's error dynamics (eq. 16 closed by e_m = y - x̂ with y = 0)
+  // inside the unit circle: the characteristic polynomial det(zI - A) by Faddeev-LeVerrier, then
+  // Jury's table decides |z| < 1 without roots (arithmetic only, so constexpr).
+  [[nodiscard]] constexpr bool is_stable() const noexcept {
+    constexpr std::size_t n = Order;
+    // State order [x̂, v̂, d̂_1 … d̂_(n-3), q]; e_m = -x̂.
+    S a[n][n] = {};
+    a[0][0] = S(1);
+    a[0][1] = S(1);
+    a[1][0] = -l_a;
+    a[1][1] = S(1);
+    if constexpr (n > 3) a[1][2] = S(1);
+    a[1][n - 1] = m_a;
+    for (std::size_t k = 0; k + 3 < n; ++k) {
+      a[2 + k][0] = -l_d[k];
+      a[2 + k][2 + k] = S(1);
+      if (k + 4 < n) a[2 + k][3 + k] = S(1);
+      a[2 + k][n - 1] = m_d[k];
+    }
+    a[n - 1][0] = S(-1);
+    a[n - 1][n - 1] = S(1) - beta;
+    // Characteristic polynomial by the Faddeev-LeVerrier recursion: c[0] = 1, z^n + c1 z^(n-1)…
+    S c[n + 1] = {};
+    c[0] = S(1);
+    S m[n][n] = {};
+    for (std::size_t k = 1; k <= n; ++k) {
+      S am[n][n] = {};
+      for (std::size_t i = 0; i < n; ++i)
+        for (std::size_t j = 0; j < n; ++j) {
+          S sum = S(0);
+          for (std::size_t l = 0; l < n; ++l)
+            sum += a[i][l] * (m[l][j] + (l == j ? c[k - 1] : S(0)));
+          am[i][j] = sum;
+        }
+      S trace = S(0);
+      for (std::size_t i = 0; i < n; ++i) trace += am[i][i];
+      c[k] = -trace / static_cast<S>(k);
+      for (std::size_t i = 0; i < n; ++i)
+        for (std::size_t j = 0; j < n; ++j) m[i][j] = am[i][j];
+    }
+    return schur_cohn_stable(c);
+  }
+
+ private:
+  // Schur-Cohn (Jury) recursion on p(z) = c0 z^n + … + cn: all roots inside |z| < 1 iff every
+  // reflection coefficient has magnitude below one.
+  [[nodiscard]] static constexpr bool schur_cohn_stable(
+      const S (&coefficients)[Order + 1]) noexcept {
+    S p[Order + 1] = {};
+    for (std::size_t i = 0; i <= Order; ++i) p[i] = coefficients[i];
+    for (std::size_t len = Order + 1; len > 1; --len) {
+      const S k = p[len - 1] / p[0];
+      if (!(k > S(-1) && k < S(1))) return false;
+      S next[Order + 1] = {};
+      for (std::size_t i = 0; i + 1 < len; ++i)
+        next[i] = (p[i] - k * p[len - 1 - i]) / (S(1) - k * k);
+      for (std::size_t i = 0; i <= Order; ++i) p[i] = next[i];
+    }
+    return true;
+  }
 };
+
+// The paper's Table 2 gains (γ = {0.4, 0.4, 0.04, 0.04}, l_d = 0; design/predictor_design.hpp's
+// paper_predictor_gains() derives them), the default of a controller's parameters so that
+// PositionControllerParams<S, 4, …>{} validates. Other orders have no default: their Params must
+// be given gains (the static_assert fires when a default would be used).
+template <std::floating_point S, std::size_t Order>
+[[nodiscard]] consteval PredictorGains<S, Order> table2_predictor_gains() noexcept {
+  static_assert(Order == 4, "the paper's Table 2 has order-4 gains only: set the predictor's");
+  PredictorGains<S, Order> g{};
+  g.beta = S(0.88);
+  g.l_a = S(0.2256);
+  g.m_a = S(-0.184448);
+  if constexpr (Order == 4) g.m_d[0] = S(0.000256);
+  return g;
+}
 
 // One tick per control period (eqs. 13-17): from the anti-aliased position y_x (m), with the
 // model error e_m = y_x - x̂, it returns x̂(i), v̂(i) (m/tick) and â(i) = d̂_1 + l_a·e_m + m_a·q

@@ -1,9 +1,12 @@
-// The digital PIDD² control law of eq. 31 with the signs of SPEC §4.3, its integral anti-windup,
-// the dead-band and friction compensation policies and the current clamp. Firmware block: no libm,
-// no heap, no virtual, bounded work.
+// The digital PIDD² control law of eq. 31 with the signs of SPEC §4.3, its integral anti-windup and
+// the current clamp, composed at compile time with a dead-band policy and a list of current
+// compensations (controller_concepts.hpp). Firmware block: no libm, no heap, no virtual, bounded
+// work.
 #pragma once
 #include <concepts>
+#include <tuple>
 
+#include <ehvalve/control/controller_concepts.hpp>
 #include <ehvalve/control/dead_band_compensation.hpp>
 #include <ehvalve/control/smooth_gain.hpp>
 #include <ehvalve/numeric.hpp>
@@ -33,9 +36,6 @@ struct Pidd2Params {
   S acceleration = S(100);               // K_da ≥ 0, on â in m/tick²
   TwoSlopeGainParams<S> proportional{S(1), S(1),
                                      S(0.01)};  // K_dp(·), V/V (before the policy's reshaping)
-  DeadBandCompensationParams<S> dead_band{};
-  FrictionCompensationParams<S> friction{};
-  FlowForceCompensationParams<S> flow_force{};
 
   // Every gain finite, the feedback gains positive (each term stabilising), 0 ≤ I_0 ≤ I_max.
   [[nodiscard]] constexpr Validation validate() const noexcept {
@@ -69,24 +69,27 @@ struct Pidd2Params {
     if (!(integral > S(0))) return reject(Status::out_of_range, "integral");
     if (!(rate >= S(0))) return reject(Status::out_of_range, "rate");
     if (!(acceleration >= S(0))) return reject(Status::out_of_range, "acceleration");
-    if (const auto v = proportional.validate(); !v) return v;
-    if (const auto v = dead_band.validate(); !v) return v;
-    if (const auto v = friction.validate(); !v) return v;
-    return flow_force.validate();
+    return proportional.validate();
   }
 };
 
-// What the law reads each tick: the filtered reference and its derivatives (reference_filter.hpp)
-// and the predictor's estimates (emc_predictor.hpp), all per tick.
-template <std::floating_point S>
-struct Pidd2Inputs {
-  S reference_m;                         // r_x
-  S reference_rate_m_per_tick;           // ṙ_x·T
-  S reference_acceleration_m_per_tick2;  // r̈_x·T²
-  S reference_jerk_m_per_tick3;          // its jerk·T³
-  S position_m;                          // x̂
-  S rate_m_per_tick;                     // v̂
-  S acceleration_m_per_tick2;            // â
+// The law's gains with its blocks' parameters: the dead-band policy's as `dead_band`, each
+// compensation's in its Slot under its own name (law.friction, law.flow_force, …).
+template <std::floating_point S, DeadBandCompensator<S> DeadBand,
+          CurrentCompensation<S>... Compensations>
+struct CompensatedPidd2Params : Pidd2Params<S>, Compensations::Slot... {
+  typename DeadBand::Params dead_band = typename DeadBand::Params();
+
+  // The gains, then each block's own check, in the order of the type.
+  [[nodiscard]] constexpr Validation validate() const noexcept {
+    if (const auto v = Pidd2Params<S>::validate(); !v) return v;
+    if (const auto v = dead_band.validate(); !v) return v;
+    Validation out{};
+    (void)((out = static_cast<const typename Compensations::Slot&>(*this).params().validate(),
+            out.ok()) &&
+           ...);
+    return out;
+  }
 };
 
 // Eq. 31 (SPEC §4.3), per tick, with the delayed reference r_d = r_x - D·ṙ_x + (D²/2)·r̈_x
@@ -94,14 +97,19 @@ struct Pidd2Inputs {
 //   u     = I_0 + b·(K_dr·r_x + K_rv·ṙ_x + K_ra·r̈_x + K_rj·r⃛_x + K_di·x_i + K_dp(K_s·e_x)/K_s
 //                    - K_dv·v̂ - K_da·â) + i_f(ṙ_x, r̈_x) + i_q(r_x)
 //   I_ref = clamp(u + i_db(u), 0, I_max)   (i_db: dead-band policy, i_f: friction, i_q: flow force)
+// where the compensations i_f, i_q, … are the type's list (none: no term at all) and u + i_db(u)
+// is DeadBand::demand_a(u) (u itself without a policy in the tick).
 //   x_i  ← x_i + e_x, unless (u + i_db > I_max and e_x > 0) or (u + i_db < 0 and e_x < 0)
 // i.e. conditional integration: the integral freezes while the current is clamped and the error
 // pushes further into the limit, so it cannot wind up. A NaN never passes the clamp (it gives 0)
 // and a non-finite error leaves the integral untouched.
-template <std::floating_point S>
+template <std::floating_point S, DeadBandCompensator<S> DeadBand = NoDeadBandCompensation<S>,
+          CurrentCompensation<S>... Compensations>
 class Pidd2Law {
  public:
-  constexpr explicit Pidd2Law(const Pidd2Params<S>& p) noexcept
+  using Params = CompensatedPidd2Params<S, DeadBand, Compensations...>;
+
+  constexpr explicit Pidd2Law(const Params& p) noexcept
       // Every gain is folded with b (and K_dp with b/K_s) here, so the tick does no unit changes.
       : bias_(p.bias_current_a),
         max_(p.max_current_a),
@@ -114,18 +122,18 @@ class Pidd2Law {
         bki_(p.length_to_current_a_per_m * p.integral),
         bkv_(p.length_to_current_a_per_m * p.rate),
         bka_(p.length_to_current_a_per_m * p.acceleration),
-        kp_(proportional_gain_under(p.dead_band, p.proportional, p.length_to_current_a_per_m,
-                                    p.sensor_gain_v_per_m),
+        kp_(DeadBand::proportional_gain(p.dead_band, p.proportional, p.length_to_current_a_per_m,
+                                        p.sensor_gain_v_per_m),
             p.length_to_current_a_per_m, p.sensor_gain_v_per_m),
         dead_band_(p.dead_band, p.tick_s),
-        friction_(p.friction, p.tick_s),
-        flow_force_(p.flow_force) {}
+        compensations_(Compensations(static_cast<const typename Compensations::Slot&>(p).params(),
+                                     p.tick_s)...) {}
 
   // One tick; returns I_ref in A.
   constexpr S step(const Pidd2Inputs<S>& in) noexcept {
     const S error = delayed_reference(in) - in.position_m;
     const S u = control_current(in, error);
-    const S demand = u + dead_band_.step(u);
+    const S demand = dead_band_.demand_a(u);
     // The clamp and the anti-windup test share one comparison per limit (each costs a VMRS).
     if (demand > max_) {
       if (!(error > S(0)) && is_finite(error)) integral_ += error;
@@ -149,17 +157,14 @@ class Pidd2Law {
   constexpr void reset_bumpless(const Pidd2Inputs<S>& in, S current_a) noexcept {
     integral_ = S(0);
     const S u0 = control_current(in, delayed_reference(in) - in.position_m);
-    const S target = clamp_or_low(current_a, S(0), max_);
-    dead_band_.reset(target);
     // At rest after a rise: i_db(u) = +w/2 (play inverse), or u at the dither's centre w/2 below.
-    const S u = target - dead_band_.peek(target) - dead_band_.centre_offset_a();
-    dead_band_.reset(u);
+    const S u = dead_band_.reset_for_output(clamp_or_low(current_a, S(0), max_));
     integral_ = (u - u0) / bki_;
     if (!is_finite(integral_)) integral_ = S(0);
   }
 
   [[nodiscard]] constexpr S integral_m() const noexcept { return integral_; }
-  // The deliberate dither in the last I_ref, A (DeadBandCompensation::dither_a).
+  // The deliberate dither in the last I_ref, A (the policy's dither_a(): 0 without a dither).
   [[nodiscard]] constexpr S dither_a() const noexcept { return dead_band_.dither_a(); }
 
  private:
@@ -169,19 +174,19 @@ class Pidd2Law {
   }
 
   constexpr S control_current(const Pidd2Inputs<S>& in, S error) const noexcept {
-    return bias_ + bkr_ * in.reference_m + bkrv_ * in.reference_rate_m_per_tick +
-           bkra_ * in.reference_acceleration_m_per_tick2 + bkrj_ * in.reference_jerk_m_per_tick3 +
-           bki_ * integral_ + kp_(error) - bkv_ * in.rate_m_per_tick -
-           bka_ * in.acceleration_m_per_tick2 +
-           friction_.step(in.reference_rate_m_per_tick, in.reference_acceleration_m_per_tick2) +
-           flow_force_.step(in.reference_m);
+    const S u = bias_ + bkr_ * in.reference_m + bkrv_ * in.reference_rate_m_per_tick +
+                bkra_ * in.reference_acceleration_m_per_tick2 +
+                bkrj_ * in.reference_jerk_m_per_tick3 + bki_ * integral_ + kp_(error) -
+                bkv_ * in.rate_m_per_tick - bka_ * in.acceleration_m_per_tick2;
+    // A left fold, ((u + i_1) + i_2) + …: the compensations in the order of the type.
+    return std::apply([&](const auto&... c) { return (u + ... + c.current_a(in)); },
+                      compensations_);
   }
 
   S bias_, max_, bkr_, bkrv_, bkra_, bkrj_, delay_ticks_, half_delay_ticks2_, bki_, bkv_, bka_;
   SmoothGain<S> kp_;  // b·K_dp(K_s·e_x)/K_s: metres to amperes
-  DeadBandCompensation<S> dead_band_;
-  FrictionCompensation<S> friction_;
-  FlowForceCompensation<S> flow_force_;
+  DeadBand dead_band_;
+  std::tuple<Compensations...> compensations_;
   S integral_ = S(0);  // x_i, m·tick
 };
 

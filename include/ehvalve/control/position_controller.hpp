@@ -1,11 +1,17 @@
 // The EMC digital position controller (SPEC §4.4): input stage (sensor volts to metres), state
 // predictor (eqs. 13-17), reference pre-filter and PIDD² law (eq. 31) as one block, one step per
-// tick. Firmware block: float or double, no heap, no virtual, no libm, bounded work.
+// tick, composed at compile time with a dead-band policy and a list of current compensations;
+// DigitalController<S> is the default design. Firmware block: float or double, no heap, no
+// virtual, no libm, bounded work.
 #pragma once
 #include <concepts>
 #include <cstddef>
 
+#include <ehvalve/control/controller_concepts.hpp>
+#include <ehvalve/control/dead_band_compensation.hpp>
 #include <ehvalve/control/emc_predictor.hpp>
+#include <ehvalve/control/flow_force_compensation.hpp>
+#include <ehvalve/control/friction_compensation.hpp>
 #include <ehvalve/control/pidd2_law.hpp>
 #include <ehvalve/control/reference_filter.hpp>
 #include <ehvalve/numeric.hpp>
@@ -29,17 +35,18 @@ struct InputStageParams {
   }
 };
 
-// Everything the controller needs; a literal type, so a design can be constexpr and checked with
-// static_assert(params.validate().ok()) (design/gain_design.hpp builds one from a valve).
-template <std::floating_point S, std::size_t Order = 4>
+// Everything the controller needs, built from its blocks' parameters; a literal type, so a design
+// can be constexpr and checked with static_assert(params.validate().ok()) (design/gain_design.hpp
+// builds one from a valve).
+template <std::floating_point S, std::size_t Order, DeadBandCompensator<S> DeadBand,
+          CurrentCompensation<S>... Compensations>
 struct PositionControllerParams {
   InputStageParams<S> input{};
-  PredictorGains<S, Order> predictor{};
+  PredictorGains<S, Order> predictor = table2_predictor_gains<S, Order>();  // order 4 only
   ReferenceFilterParams<S> reference{};
-  Pidd2Params<S> law{};
+  CompensatedPidd2Params<S, DeadBand, Compensations...> law{};
 
-  // The parts' own checks, then the predictor's stability: every eigenvalue of its closed loop
-  // inside the unit circle (Jury's test on the characteristic polynomial, arithmetic only).
+  // The parts' own checks, then the predictor's stability (PredictorGains::is_stable).
   [[nodiscard]] constexpr Validation validate() const noexcept {
     if (const auto v = input.validate(); !v) return v;
     if (const auto v = predictor.validate(); !v) return v;
@@ -47,68 +54,8 @@ struct PositionControllerParams {
     if (const auto v = law.validate(); !v) return v;
     if (reference.tick_s > law.tick_s || reference.tick_s < law.tick_s)
       return reject(Status::out_of_range, "reference.tick_s");  // one tick for every part
-    if (!predictor_is_stable()) return reject(Status::unstable, "predictor");
+    if (!predictor.is_stable()) return reject(Status::unstable, "predictor");
     return {};
-  }
-
-  // The predictor's error dynamics (eq. 16 closed by e_m = y - x̂ with y = 0) have the
-  // characteristic polynomial det(zI - A); Jury's table decides |z| < 1 without roots.
-  [[nodiscard]] constexpr bool predictor_is_stable() const noexcept {
-    constexpr std::size_t n = Order;
-    // State order [x̂, v̂, d̂_1 … d̂_(n-3), q]; e_m = -x̂.
-    S a[n][n] = {};
-    a[0][0] = S(1);
-    a[0][1] = S(1);
-    a[1][0] = -predictor.l_a;
-    a[1][1] = S(1);
-    if constexpr (n > 3) a[1][2] = S(1);
-    a[1][n - 1] = predictor.m_a;
-    for (std::size_t k = 0; k + 3 < n; ++k) {
-      a[2 + k][0] = -predictor.l_d[k];
-      a[2 + k][2 + k] = S(1);
-      if (k + 4 < n) a[2 + k][3 + k] = S(1);
-      a[2 + k][n - 1] = predictor.m_d[k];
-    }
-    a[n - 1][0] = S(-1);
-    a[n - 1][n - 1] = S(1) - predictor.beta;
-    // Characteristic polynomial by the Faddeev-LeVerrier recursion: c[0] = 1, z^n + c1 z^(n-1)…
-    S c[n + 1] = {};
-    c[0] = S(1);
-    S m[n][n] = {};
-    for (std::size_t k = 1; k <= n; ++k) {
-      S am[n][n] = {};
-      for (std::size_t i = 0; i < n; ++i)
-        for (std::size_t j = 0; j < n; ++j) {
-          S sum = S(0);
-          for (std::size_t l = 0; l < n; ++l)
-            sum += a[i][l] * (m[l][j] + (l == j ? c[k - 1] : S(0)));
-          am[i][j] = sum;
-        }
-      S trace = S(0);
-      for (std::size_t i = 0; i < n; ++i) trace += am[i][i];
-      c[k] = -trace / static_cast<S>(k);
-      for (std::size_t i = 0; i < n; ++i)
-        for (std::size_t j = 0; j < n; ++j) m[i][j] = am[i][j];
-    }
-    return schur_cohn_stable(c);
-  }
-
- private:
-  // Schur-Cohn (Jury) recursion on p(z) = c0 z^n + … + cn: all roots inside |z| < 1 iff every
-  // reflection coefficient has magnitude below one.
-  [[nodiscard]] static constexpr bool schur_cohn_stable(
-      const S (&coefficients)[Order + 1]) noexcept {
-    S p[Order + 1] = {};
-    for (std::size_t i = 0; i <= Order; ++i) p[i] = coefficients[i];
-    for (std::size_t len = Order + 1; len > 1; --len) {
-      const S k = p[len - 1] / p[0];
-      if (!(k > S(-1) && k < S(1))) return false;
-      S next[Order + 1] = {};
-      for (std::size_t i = 0; i + 1 < len; ++i)
-        next[i] = (p[i] - k * p[len - 1 - i]) / (S(1) - k * k);
-      for (std::size_t i = 0; i <= Order; ++i) p[i] = next[i];
-    }
-    return true;
   }
 };
 
@@ -117,10 +64,12 @@ struct PositionControllerParams {
 // last finite one; a non-finite measurement is replaced by the predictor's own prediction x̂(i+1) =
 // x̂ + v̂ (the model error is then zero: it coasts), so NaN never enters a state; I_ref stays in [0,
 // I_max] whatever the inputs.
-template <std::floating_point S, std::size_t Order = 4>
+template <std::floating_point S, std::size_t Order, DeadBandCompensator<S> DeadBand,
+          CurrentCompensation<S>... Compensations>
 class PositionController {
  public:
-  using Params = PositionControllerParams<S, Order>;
+  using Params = PositionControllerParams<S, Order, DeadBand, Compensations...>;
+  using Law = Pidd2Law<S, DeadBand, Compensations...>;
 
   constexpr explicit PositionController(const Params& p) noexcept
       : tick_s_(p.law.tick_s),
@@ -203,7 +152,7 @@ class PositionController {
     return (measurement_v - bias_v_) * inverse_gain_;
   }
 
-  [[nodiscard]] constexpr const Pidd2Law<S>& law() const noexcept { return law_; }
+  [[nodiscard]] constexpr const Law& law() const noexcept { return law_; }
   // The deliberate dither in the last I_ref, A (0 unless the dead-band policy is dither).
   [[nodiscard]] constexpr S dither_a() const noexcept { return law_.dither_a(); }
 
@@ -218,10 +167,19 @@ class PositionController {
   S half_delay_ticks2_;
   EmcPredictor<S, Order> predictor_;
   ReferenceFilter<S> reference_;
-  Pidd2Law<S> law_;
+  Law law_;
   S last_reference_m_ = S(0);
   S model_error_m_ = S(0);
   S filtered_m_ = S(0);
 };
+
+// THE DEFAULT DESIGN's composition (design/gain_design.hpp's make_digital_controller): order-4
+// predictor, a dither for the dead band, friction and flow-force feedforward. DeadBand selects
+// another policy with the same compensations.
+template <std::floating_point S, DeadBandCompensator<S> DeadBand = DitherCompensation<S>>
+using DigitalController =
+    PositionController<S, 4, DeadBand, FrictionCompensation<S>, FlowForceCompensation<S>>;
+template <std::floating_point S, DeadBandCompensator<S> DeadBand = DitherCompensation<S>>
+using DigitalControllerParams = typename DigitalController<S, DeadBand>::Params;
 
 }  // namespace ehvalve

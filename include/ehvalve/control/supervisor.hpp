@@ -151,7 +151,7 @@ struct SupervisorParams {
 // Output: the controller's I_ref in active and hold; the fail-safe current in init, disabled and
 // fault; always clamped to [0, I_max] (NaN gives 0). A reference outside [min, max]_position_m is
 // clamped and a non-finite one replaced by the last good one, both reported by reference_status().
-template <std::floating_point S, PredictiveControl<S> C = PositionController<S, 4>>
+template <std::floating_point S, PredictiveControl<S> C = DigitalController<S>>
 class Supervisor {
  public:
   using Controller = C;

@@ -18,11 +18,12 @@ namespace ehvalve {
 enum class ProportionalSlope : std::uint8_t { outer, inner };
 
 // The slope of the law's K_dp (after the dead-band policy's reshaping), V/V.
-template <std::floating_point S>
+template <std::floating_point S, class DeadBand, class... Compensations>
 [[nodiscard]] constexpr S proportional_slope(
-    const Pidd2Params<S>& law, ProportionalSlope at = ProportionalSlope::outer) noexcept {
-  const auto kp = proportional_gain_under(law.dead_band, law.proportional,
-                                          law.length_to_current_a_per_m, law.sensor_gain_v_per_m);
+    const CompensatedPidd2Params<S, DeadBand, Compensations...>& law,
+    ProportionalSlope at = ProportionalSlope::outer) noexcept {
+  const auto kp = DeadBand::proportional_gain(
+      law.dead_band, law.proportional, law.length_to_current_a_per_m, law.sensor_gain_v_per_m);
   return at == ProportionalSlope::outer ? kp.outer_slope : kp.inner_slope;
 }
 
@@ -31,9 +32,9 @@ template <std::floating_point S>
 //   K = (b/K_s_in)·[(k_p + K_di/δ)·V_px + K_dv·V_pv + K_da·V_pa]
 // K_s_in the input stage's gain, k_p the K_dp slope (outer by default). The dead-band and
 // friction compensation and the clamp are left out (a linearisation about a sliding motion).
-template <std::floating_point S, std::size_t Order>
+template <std::floating_point S, std::size_t Order, class... Blocks>
 [[nodiscard]] std::complex<S> digital_feedback_response(
-    const PositionControllerParams<S, Order>& p, S frequency_hz,
+    const PositionControllerParams<S, Order, Blocks...>& p, S frequency_hz,
     ProportionalSlope at = ProportionalSlope::outer) noexcept {
   const auto v = predictor_response(p.predictor, frequency_hz, p.law.tick_s);
   const std::complex<S> delta = delta_at(frequency_hz, p.law.tick_s);
@@ -54,10 +55,10 @@ struct NoiseCurrent {
   S chatter_rms_a;
 };
 
-template <std::floating_point S, std::size_t Order>
-[[nodiscard]] NoiseCurrent<S> noise_to_current(const PositionControllerParams<S, Order>& p,
-                                               S noise_density_m_per_sqrt_hz, S sensor_bandwidth_hz,
-                                               unsigned window_ticks = 10) noexcept {
+template <std::floating_point S, std::size_t Order, class... Blocks>
+[[nodiscard]] NoiseCurrent<S> noise_to_current(
+    const PositionControllerParams<S, Order, Blocks...>& p, S noise_density_m_per_sqrt_hz,
+    S sensor_bandwidth_hz, unsigned window_ticks = 10) noexcept {
   const S t = p.law.tick_s;
   const S nyquist = S(0.5) / t;
   const S density_v = noise_density_m_per_sqrt_hz * p.input.sensor_gain_v_per_m;

@@ -39,6 +39,7 @@
 #include <cstdint>
 #include <limits>
 #include <numbers>
+#include <type_traits>
 
 #include <Eigen/Core>
 
@@ -282,19 +283,25 @@ template <std::floating_point S>
   return d;
 }
 
-// The controller's parameters from a valve, gains and a dead-band policy: the input stage takes
-// the nominal K_s and b_0, the predictor low_noise_predictor_gains(), K_dp the designed slope as
-// its outer slope (its inner slope equal unless the policy reshapes it), I_0 and I_max the
-// valve's, the dead band's width the valve's and, under dither, default_dither(); the friction
-// feedforward on the valve's Stribeck curve (F_c, F_st, v_st over φ) led by τ_a - τ - T/2;
-// the flow-force feedforward k_f/φ at the valve's pressure drop when with_flow_force is set (it
-// needs Δp known; without it the integral alone rejects the flow force).
-template <std::floating_point S>
-[[nodiscard]] PositionControllerParams<S, 4> digital_controller_params(
+// The controller a design builds: Controller when given, else DigitalController<S>.
+template <class Controller, std::floating_point S>
+using DesignedController =
+    std::conditional_t<std::is_void_v<Controller>, DigitalController<S>, Controller>;
+
+// The controller's parameters from a valve and gains, for any composition (Controller, the
+// default DigitalController<S>): the input stage takes the nominal K_s and b_0, the predictor
+// low_noise_predictor_gains(), K_dp the designed slope as its outer slope (its inner slope equal
+// unless the policy reshapes it), I_0 and I_max the valve's; then each block the type holds: the
+// dead band's width the valve's, a dither default_dither(), a steep K_dp's knee the analogue one
+// scaled; the friction feedforward on the valve's Stribeck curve (F_c, F_st, v_st over φ) led by
+// τ_a - τ - T/2; the flow-force feedforward k_f/φ at the valve's pressure drop (it needs Δp
+// known; a composition without it leaves the flow force to the integral). Blocks it does not
+// know keep their Params' defaults.
+template <class Controller = void, std::floating_point S>
+[[nodiscard]] typename DesignedController<Controller, S>::Params digital_controller_params(
     const ValveParams<S>& valve, const DigitalGains<S>& g,
-    DeadBandPolicy policy = DeadBandPolicy::dither, bool with_flow_force = true,
     const ReferenceFilterParams<S>& reference = {}) noexcept {
-  PositionControllerParams<S, 4> p;
+  typename DesignedController<Controller, S>::Params p;
   p.input = {valve.sensor.gain_v_per_m, valve.sensor.bias_v};
   p.predictor = low_noise_predictor_gains<S>();
   p.reference = reference;
@@ -314,20 +321,24 @@ template <std::floating_point S>
   law.rate = g.rate;
   law.acceleration = g.acceleration;
   law.proportional = {g.proportional_slope, g.proportional_slope, S(0.01)};
-  law.dead_band.policy = policy;
-  law.dead_band.dead_band_width_a = valve.hysteresis.dead_band_width_a;
-  law.dead_band.dither = default_dither(valve);
+  auto& dead_band = law.dead_band;
+  if constexpr (requires { dead_band.dead_band_width_a; })
+    dead_band.dead_band_width_a = valve.hysteresis.dead_band_width_a;
+  if constexpr (requires { dead_band.dither; }) dead_band.dither = default_dither(valve);
   // The analogue knee (16.7 mV) scaled like the slopes, by G = K_s/(R·b) with R = 4 Ω (Table 1).
-  law.dead_band.knee_v =
-      S(16.7e-3) * valve.sensor.gain_v_per_m / (S(4) * g.length_to_current_a_per_m);
+  if constexpr (requires { dead_band.knee_v; })
+    dead_band.knee_v =
+        S(16.7e-3) * valve.sensor.gain_v_per_m / (S(4) * g.length_to_current_a_per_m);
   const S phi = valve.spool.force_per_current_n_per_a;
-  law.friction.current_a = valve.friction.coulomb_n / phi;
-  law.friction.breakaway_current_a = valve.friction.stiction_n / phi;
-  law.friction.stribeck_velocity_m_per_s = valve.friction.stribeck_velocity_m_per_s;
-  const S lead =
-      valve.hysteresis.lag_time_constant_s - inner_loop_delay_s(valve) - S(0.5) * valve.tick_s;
-  law.friction.lead_s = lead > S(0) ? lead : S(0);
-  if (with_flow_force) {
+  if constexpr (requires { law.friction; }) {
+    law.friction.current_a = valve.friction.coulomb_n / phi;
+    law.friction.breakaway_current_a = valve.friction.stiction_n / phi;
+    law.friction.stribeck_velocity_m_per_s = valve.friction.stribeck_velocity_m_per_s;
+    const S lead =
+        valve.hysteresis.lag_time_constant_s - inner_loop_delay_s(valve) - S(0.5) * valve.tick_s;
+    law.friction.lead_s = lead > S(0) ? lead : S(0);
+  }
+  if constexpr (requires { law.flow_force; }) {
     law.flow_force.current_per_position_a_per_m = valve.flow.steady_stiffness_n_per_m() / phi;
     law.flow_force.lap_m = valve.flow.lap_m;
     law.flow_force.max_opening_m = valve.spool.max_position_m;
@@ -350,10 +361,10 @@ struct LoopCheck {
 
 // The closed loop's state matrix: sampled valve (ξ, y in volts), predictor (s) and integral x_i,
 // with u = -b·[k_p·x̂ + K_dv·v̂ + K_da·â - K_di·x_i] (the reference set to zero).
-template <std::floating_point S, std::size_t Order>
-[[nodiscard]] DesignMatrix<S> closed_loop_matrix(const LinearValve<S>& v,
-                                                 const PositionControllerParams<S, Order>& p,
-                                                 ProportionalSlope at = ProportionalSlope::outer) {
+template <std::floating_point S, std::size_t Order, class... Blocks>
+[[nodiscard]] DesignMatrix<S> closed_loop_matrix(
+    const LinearValve<S>& v, const PositionControllerParams<S, Order, Blocks...>& p,
+    ProportionalSlope at = ProportionalSlope::outer) {
   static_assert(SampledValve<S>::max_states + int(Order) + 1 <= design_capacity,
                 "the closed loop must fit a DesignMatrix");
   using M = DesignMatrix<S>;
@@ -411,9 +422,9 @@ struct ReferenceResponseTerms {
   std::complex<S> shift;         // the delayed reference the error compares x̂ with, per r_x
 };
 
-template <std::floating_point S, std::size_t Order>
+template <std::floating_point S, std::size_t Order, class... Blocks>
 [[nodiscard]] ReferenceResponseTerms<S> reference_response_terms(
-    const LinearValve<S>& v, const PositionControllerParams<S, Order>& p,
+    const LinearValve<S>& v, const PositionControllerParams<S, Order, Blocks...>& p,
     const DesignMatrix<S>& loop, const SampledValve<S>& plant, S frequency_hz) {
   using C = std::complex<S>;
   using CV = DesignVector<C>;
@@ -434,9 +445,9 @@ template <std::floating_point S, std::size_t Order>
 }
 
 // What SPEC §5's small-signal frequency response measures: r → x with the reference filter.
-template <std::floating_point S, std::size_t Order>
+template <std::floating_point S, std::size_t Order, class... Blocks>
 [[nodiscard]] std::complex<S> reference_to_position_response(
-    const LinearValve<S>& v, const PositionControllerParams<S, Order>& p, S frequency_hz,
+    const LinearValve<S>& v, const PositionControllerParams<S, Order, Blocks...>& p, S frequency_hz,
     ProportionalSlope at = ProportionalSlope::outer) {
   const auto q =
       reference_response_terms(v, p, closed_loop_matrix(v, p, at), sample(v), frequency_hz);
@@ -470,9 +481,9 @@ struct FeedforwardFit {
 // r_x → x is e^{-j2πfτ_d}; τ_d is scanned and the best fit kept (one QR for all). It acts on
 // the exact sampled loop of `v` (reference_response_terms), so the predictor's dynamics, the hold,
 // the tick mean and the LVDT are in it, unlike in the reduced model of place_digital_gains.
-template <std::floating_point S, std::size_t Order>
+template <std::floating_point S, std::size_t Order, class... Blocks>
 FeedforwardFit<S> fit_reference_feedforward(const LinearValve<S>& v,
-                                            PositionControllerParams<S, Order>& p,
+                                            PositionControllerParams<S, Order, Blocks...>& p,
                                             const FeedforwardFitBand<S>& band = {}) {
   using C = std::complex<S>;
   constexpr int points = 40;
@@ -565,10 +576,10 @@ FeedforwardFit<S> fit_reference_feedforward(const LinearValve<S>& v,
 
 // Spectral radius of the closed loop and the margins of L(z) = K(z)·P(z) over a log grid from
 // 0.5 Hz to just below Nyquist (K from digital_response.hpp, P the exact sampled valve).
-template <std::floating_point S, std::size_t Order>
-[[nodiscard]] LoopCheck<S> check_digital_loop(const LinearValve<S>& v,
-                                              const PositionControllerParams<S, Order>& p,
-                                              ProportionalSlope at = ProportionalSlope::outer) {
+template <std::floating_point S, std::size_t Order, class... Blocks>
+[[nodiscard]] LoopCheck<S> check_digital_loop(
+    const LinearValve<S>& v, const PositionControllerParams<S, Order, Blocks...>& p,
+    ProportionalSlope at = ProportionalSlope::outer) {
   const auto poles = eigenvalues(closed_loop_matrix(v, p, at));
   S radius = poles.validation ? S(0) : std::numeric_limits<S>::infinity();  // unsolved: unstable
   for (const auto& z : poles.values) radius = std::max(radius, std::abs(z));
@@ -660,28 +671,26 @@ template <std::floating_point S>
 // THE DEFAULT DIGITAL CONTROLLER for a valve: gains by pole placement on its linearisation inside
 // the lap (the flow stiffness is fed forward, the rest left to the integral) with the default
 // target (ω_n = 45.7 Hz for the nominal valve; call design_for_margins() for another valve), the
-// fitted reference feedforward, a dither for the dead band (play inverse and the others are
-// selectable by policy), friction and flow-force feedforward.
-template <std::floating_point S>
-[[nodiscard]] PositionControllerParams<S, 4> make_digital_controller_params(
-    const ValveParams<S>& design_valve, const DigitalGainTarget<S>& target = {},
-    DeadBandPolicy policy = DeadBandPolicy::dither, bool with_flow_force = true) noexcept {
+// fitted reference feedforward, and the blocks of DigitalController<S> (a dither for the dead
+// band, friction and flow-force feedforward); Controller designs another composition the same way,
+// e.g. DigitalController<S, PlayInverse<S>>.
+template <class Controller = void, std::floating_point S>
+[[nodiscard]] typename DesignedController<Controller, S>::Params make_digital_controller_params(
+    const ValveParams<S>& design_valve, const DigitalGainTarget<S>& target = {}) noexcept {
   const ValveParams<S> valve = drive_view(design_valve);
   const auto inside = linearise(valve, FlowRegion::inside_lap);
-  auto p = digital_controller_params(valve, design_digital_gains(inside, target), policy,
-                                     with_flow_force);
+  auto p = digital_controller_params<Controller>(valve, design_digital_gains(inside, target));
   // A failed fit leaves the model inverse's gains (they are the fit's starting point anyway).
   if (target.feedforward == ReferenceFeedforward::fitted)
     (void)fit_reference_feedforward(inside, p);
   return p;
 }
 
-template <std::floating_point S>
-[[nodiscard]] PositionController<S, 4> make_digital_controller(
-    const ValveParams<S>& valve, const DigitalGainTarget<S>& target = {},
-    DeadBandPolicy policy = DeadBandPolicy::dither, bool with_flow_force = true) noexcept {
-  return PositionController<S, 4>(
-      make_digital_controller_params(valve, target, policy, with_flow_force));
+template <class Controller = void, std::floating_point S>
+[[nodiscard]] DesignedController<Controller, S> make_digital_controller(
+    const ValveParams<S>& valve, const DigitalGainTarget<S>& target = {}) noexcept {
+  return DesignedController<Controller, S>(
+      make_digital_controller_params<Controller>(valve, target));
 }
 
 }  // namespace ehvalve

@@ -104,8 +104,60 @@ template <std::floating_point S, class F>
     TustinPidd2<S> c(tustin_params_for(valve));
     return f(c);
   }
-  PositionController<S, 4> c = make_digital_controller(valve);
+  DigitalController<S> c = make_digital_controller(valve);
   return f(c);
+}
+
+// The dead-band policies of the digital controller by name, for the tools: a run-time choice on
+// the host among the compile-time types of control/dead_band_compensation.hpp.
+enum class DeadBandPolicy : std::uint8_t { none, paper_literal, play_inverse, dither };
+
+inline constexpr std::array<DeadBandPolicy, 4> all_dead_band_policies = {
+    DeadBandPolicy::none, DeadBandPolicy::paper_literal, DeadBandPolicy::play_inverse,
+    DeadBandPolicy::dither};
+
+[[nodiscard]] constexpr const char* to_string(DeadBandPolicy p) noexcept {
+  switch (p) {
+    case DeadBandPolicy::none:
+      return "none";
+    case DeadBandPolicy::paper_literal:
+      return "paper_literal";
+    case DeadBandPolicy::play_inverse:
+      return "play_inverse";
+    case DeadBandPolicy::dither:
+      return "dither";
+  }
+  return "unknown";
+}
+
+// Reads a policy's name; an unknown name gives Status::not_supported.
+[[nodiscard]] constexpr Status parse_dead_band_policy(std::string_view name,
+                                                      DeadBandPolicy& policy) noexcept {
+  for (const DeadBandPolicy p : all_dead_band_policies) {
+    if (name == to_string(p)) {
+      policy = p;
+      return Status::ok;
+    }
+  }
+  return Status::not_supported;
+}
+
+// Calls f(std::type_identity<D>{}) with the dead-band compensator type D of `policy`
+// (NoDeadBandCompensation, SteepProportionalGain, PlayInverse or DitherCompensation of S); each
+// call instantiates its own controller, so the firmware tick never tests the policy.
+template <std::floating_point S, class F>
+decltype(auto) with_dead_band_policy(DeadBandPolicy policy, F&& f) {
+  switch (policy) {
+    case DeadBandPolicy::none:
+      return f(std::type_identity<NoDeadBandCompensation<S>>{});
+    case DeadBandPolicy::paper_literal:
+      return f(std::type_identity<SteepProportionalGain<S>>{});
+    case DeadBandPolicy::play_inverse:
+      return f(std::type_identity<PlayInverse<S>>{});
+    case DeadBandPolicy::dither:
+      break;
+  }
+  return f(std::type_identity<DitherCompensation<S>>{});
 }
 
 // The feedback transfer function -dI_ref/dV_m of controller `kind` (Fig. 6, SPEC §4.4), A/V, K_p

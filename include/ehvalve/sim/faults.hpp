@@ -267,7 +267,7 @@ struct FaultTiming {
 
 // Runs a Supervisor as the harness's TickController and records its transitions, its state per
 // tick, and per onset time in `onsets_s` the FaultTiming of that fault.
-template <std::floating_point S, class C = PositionController<S, 4>>
+template <std::floating_point S, class C = DigitalController<S>>
 class SupervisorRecorder {
  public:
   SupervisorRecorder(Supervisor<S, C>& supervisor, S tick_s, std::span<const double> onsets_s)
