@@ -29,7 +29,7 @@ namespace {
 using namespace ehvalve;
 
 template <class S>
-using Params = PositionControllerParams<S, 4>;
+using Params = DigitalControllerParams<S>;  // the default composition: dither, friction, flow force
 
 // Every field of the controller's parameters under the name the parameter file uses.
 template <class S, class F>
@@ -64,11 +64,7 @@ void visit_fields(Params<S>& p, F&& f) {
   f("law.proportional.inner_slope", l.proportional.inner_slope);
   f("law.proportional.outer_slope", l.proportional.outer_slope);
   f("law.proportional.knee_v", l.proportional.knee_v);
-  f("law.dead_band.policy", l.dead_band.policy);
   f("law.dead_band.dead_band_width_a", l.dead_band.dead_band_width_a);
-  f("law.dead_band.transition_width_a", l.dead_band.transition_width_a);
-  f("law.dead_band.smoothing_time_constant_s", l.dead_band.smoothing_time_constant_s);
-  f("law.dead_band.knee_v", l.dead_band.knee_v);
   f("law.dead_band.dither.period_ticks", l.dead_band.dither.period_ticks);
   f("law.dead_band.dither.amplitude_a", l.dead_band.dither.amplitude_a);
   f("law.friction.current_a", l.friction.current_a);
@@ -113,16 +109,7 @@ Params<S> read_params() {
     INFO("field " << name);
     REQUIRE(it != pairs.end());
     using T = std::remove_reference_t<decltype(field)>;
-    if constexpr (std::is_same_v<T, DeadBandPolicy>) {
-      bool known = false;
-      for (const auto policy : {DeadBandPolicy::none, DeadBandPolicy::paper_literal,
-                                DeadBandPolicy::play_inverse, DeadBandPolicy::dither})
-        if (it->second == to_string(policy)) {
-          field = policy;
-          known = true;
-        }
-      REQUIRE(known);
-    } else if constexpr (std::is_same_v<T, unsigned>) {
+    if constexpr (std::is_same_v<T, unsigned>) {
       field = static_cast<unsigned>(std::stoul(it->second));
     } else {
       field = static_cast<S>(std::stod(it->second));
@@ -139,9 +126,7 @@ std::map<std::string, std::string> as_pairs(Params<double>& p) {
   visit_fields<double>(p, [&](const char* name, auto& field) {
     using T = std::remove_reference_t<decltype(field)>;
     char text[64];
-    if constexpr (std::is_same_v<T, DeadBandPolicy>)
-      std::snprintf(text, sizeof text, "%s", to_string(field));
-    else if constexpr (std::is_same_v<T, unsigned>)
+    if constexpr (std::is_same_v<T, unsigned>)
       std::snprintf(text, sizeof text, "%u", field);
     else
       std::snprintf(text, sizeof text, "%.17g", field);
@@ -182,7 +167,7 @@ std::vector<Row> read_golden() {
 
 // The same outputs from the controller after a step.
 template <class S>
-Row observe(const PositionController<S, 4>& c, S reference_m, S measurement_v, S current_a) {
+Row observe(const DigitalController<S>& c, S reference_m, S measurement_v, S current_a) {
   return {static_cast<double>(reference_m),
           static_cast<double>(measurement_v),
           static_cast<double>(current_a),
@@ -195,7 +180,7 @@ Row observe(const PositionController<S, 4>& c, S reference_m, S measurement_v, S
 }
 
 template <class S>
-std::vector<Row> run(PositionController<S, 4>& c, const std::vector<Row>& in, std::size_t begin,
+std::vector<Row> run(DigitalController<S>& c, const std::vector<Row>& in, std::size_t begin,
                      std::size_t end) {
   std::vector<Row> out;
   for (std::size_t i = begin; i < end; ++i) {
@@ -270,18 +255,15 @@ TEST_CASE("the parameter file is the default design of the nominal valve", "[con
   for (const auto& [name, value] : now) {
     INFO("field " << name << ": run \"[.generate]\" and the script if the design changed");
     REQUIRE(file.count(name) == 1);
-    const std::string& stored = file.at(name);
-    if (name == "law.dead_band.policy")
-      CHECK(stored == value);
-    else  // 1e-9 leaves room for another compiler's rounding in the design's fits
-      CHECK(std::stod(stored) == Approx(std::stod(value)).epsilon(1e-9).margin(1e-300));
+    // 1e-9 leaves room for another compiler's rounding in the design's fits.
+    CHECK(std::stod(file.at(name)) == Approx(std::stod(value)).epsilon(1e-9).margin(1e-300));
   }
 }
 
 TEST_CASE("double: the tick equals the golden data within 1e-12", "[controller_tick]") {
   const auto golden = read_golden();
   REQUIRE(golden.size() == 400);
-  PositionController<double, 4> c(read_params<double>());
+  DigitalController<double> c(read_params<double>());
   const auto got = run(c, golden, 0, golden.size());
   const auto w = compare(got, golden);
   std::printf(
@@ -308,7 +290,7 @@ TEST_CASE("double: the tick equals the golden data within 1e-12", "[controller_t
 
 TEST_CASE("float: the tick equals the golden data within 1e-5 of full scale", "[controller_tick]") {
   const auto golden = read_golden();
-  PositionController<float, 4> c(read_params<float>());
+  DigitalController<float> c(read_params<float>());
   const auto got = run(c, golden, 0, golden.size());
   const auto w = compare(got, golden);
   std::printf(
@@ -328,12 +310,12 @@ TEMPLATE_TEST_CASE("two passes with the state carried equal one pass", "[control
   const auto golden = read_golden();
   const std::size_t half = golden.size() / 2;
   const auto params = read_params<S>();
-  PositionController<S, 4> one(params);
+  DigitalController<S> one(params);
   const auto whole = run(one, golden, 0, golden.size());
 
-  PositionController<S, 4> first(params);
+  DigitalController<S> first(params);
   const auto a = run(first, golden, 0, half);
-  PositionController<S, 4> second = first;  // the second half from a copy
+  DigitalController<S> second = first;  // the second half from a copy
   const auto b = run(second, golden, half, golden.size());
   const auto c = run(first, golden, half, golden.size());  // and from the original
   for (std::size_t i = 0; i < half; ++i) REQUIRE(same(a[i], whole[i]));
@@ -343,7 +325,7 @@ TEMPLATE_TEST_CASE("two passes with the state carried equal one pass", "[control
     REQUIRE(same(c[i - half], whole[i]));
   }
   // The state matters: a fresh controller fed the second half alone answers otherwise.
-  PositionController<S, 4> fresh(params);
+  DigitalController<S> fresh(params);
   const auto d = run(fresh, golden, half, golden.size());
   REQUIRE_FALSE(same(d.front(), whole[half]));
 }

@@ -27,7 +27,7 @@ def read_params(path):
             if line.startswith("#") or not line.strip():
                 continue
             key, value = line.split()
-            p[key] = value if key == "law.dead_band.policy" else float(value)
+            p[key] = float(value)
     return p
 
 
@@ -44,7 +44,7 @@ def finite(v):
 
 class Controller:
     def __init__(self, p):
-        assert p["law.dead_band.policy"] == "dither", "only the default (dither) policy is modelled"
+        # The default composition (DigitalController): the dither for the dead band.
         self.p = p
         self.T = p["law.tick_s"]
         assert p["reference.tick_s"] == self.T
