@@ -1,6 +1,7 @@
-// The EMC digital position controller (SPEC §4.4): each block's tick and the whole controller tick
-// in float and double, beside a flat hand-written version of the whole tick (same arithmetic, no
-// blocks, no templates on the order), so the cost of the composition reads as a ratio.
+// The EMC digital position controller (docs/MODEL.md §4.4): each block's tick and the whole
+// controller tick in float and double, beside a flat hand-written version of the whole tick (same
+// arithmetic, no blocks, no templates on the order), so the cost of the composition reads as a
+// ratio.
 #include <array>
 #include <cmath>
 #include <cstddef>

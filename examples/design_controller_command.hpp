@@ -1,5 +1,5 @@
 // `ehvalve-design controller`: the feedback transfer function of a position controller (Fig. 6,
-// SPEC.md §4.4), from the measured position in volts to I_ref, with every parameter it uses.
+// docs/MODEL.md §4.4), from the measured position in volts to I_ref, with every parameter it uses.
 #pragma once
 #include <cmath>
 #include <complex>

@@ -1,5 +1,5 @@
 // `ehvalve-design predictor` and `ehvalve-design bound`: the EMC state predictor's design
-// (SPEC.md §4.2) from complementary eigenvalues, and the bandwidth bound of eqs. 24-29.
+// (docs/MODEL.md §4.2) from complementary eigenvalues, and the bandwidth bound of eqs. 24-29.
 #pragma once
 #include <array>
 #include <cmath>

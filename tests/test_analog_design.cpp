@@ -10,7 +10,7 @@
 
 using namespace ehvalve;
 
-TEMPLATE_TEST_CASE("the analogue loop meets SPEC §3's margins at the outer slope",
+TEMPLATE_TEST_CASE("the analogue loop meets docs/MODEL.md §3's margins at the outer slope",
                    "[analog_design]", float, double) {
   using S = TestType;
   const AnalogPidd2Params<S> p{};

@@ -1,5 +1,6 @@
-// The multi-rate loop's timing (SPEC.md §1), checked against a first-order-lag plant whose tick
-// responses have a closed form, and, with the valve plant, the plant-step halving of SPEC §2.
+// The multi-rate loop's timing (docs/MODEL.md §1), checked against a first-order-lag plant whose
+// tick responses have a closed form, and, with the valve plant, the plant-step halving of
+// docs/MODEL.md §2.
 #include <cmath>
 #include <cstddef>
 #include <vector>
@@ -218,8 +219,9 @@ namespace {
 
 // A stable tick controller for the valve, only good enough to settle a square wave: feedforward
 // b*r from the equilibrium, PID on the measured position (derivative on the measurement, for the
-// 50 Hz spring), and the play inverse of SPEC §4.3 driven by the direction of the control current
-// (a narrow play of eps_a sets the direction), so that the 0.3 A dead band does not stall it.
+// 50 Hz spring), and the play inverse of docs/MODEL.md §4.3 driven by the direction of the control
+// current (a narrow play of eps_a sets the direction), so that the 0.3 A dead band does not stall
+// it.
 template <class S>
 struct SettlingPid {
   S b_a_per_m, gain_v_per_m, bias_v, tick_s, dead_band_a;
@@ -244,8 +246,8 @@ struct SettlingPid {
   }
 };
 
-// SPEC §5's metrics of a 0.5 s, 50 % stroke, 10 Hz square-wave run of the noiseless valve (the
-// default inner loop, the regulated coil) under the library's default digital controller.
+// docs/MODEL.md §5's metrics of a 0.5 s, 50 % stroke, 10 Hz square-wave run of the noiseless valve
+// (the default inner loop, the regulated coil) under the library's default digital controller.
 template <class S>
 std::vector<double> square_wave_metrics(unsigned substeps) {
   ValveParams<S> p{};

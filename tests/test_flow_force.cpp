@@ -44,7 +44,7 @@ TEMPLATE_TEST_CASE("flow force closes the valve beyond the lap, capped at full o
   const double b_f = 2 * 5e-3 * 0.61 * 2.5e-3 * std::sqrt(870 * 20e5);
   REQUIRE(static_cast<double>(flow.force_n(S(0.55e-3), S(0.1)) - flow.force_n(S(0.55e-3), S(0))) ==
           Approx(b_f * 0.1).epsilon(1e-4));
-  // At 100 bar the cap is 12.9 N (SPEC §8).
+  // At 100 bar the cap is 12.9 N (docs/MODEL.md §8).
   FlowForceParams<S> high_pressure = p;
   high_pressure.pressure_drop_pa = S(100e5);
   const FlowForce<S> high(high_pressure, S(1.25e-3));

@@ -159,8 +159,8 @@ TEMPLATE_TEST_CASE(
     const double after = worst_db(v, p);
     CAPTURE(before, after, fit.delay_s, fit.max_error_db);
     REQUIRE(after < before);
-    // SPEC §5 asks ±1 dB of the whole nonlinear loop. With the low-noise predictor (its lag in
-    // the loop) three feedforward gains leave 2.2 dB on the nominal valve (1.5-2.5 dB on the
+    // docs/MODEL.md §5 asks ±1 dB of the whole nonlinear loop. With the low-noise predictor (its
+    // lag in the loop) three feedforward gains leave 2.2 dB on the nominal valve (1.5-2.5 dB on the
     // others): the linear part alone misses the requirement (docs/MODEL.md; Table 2's predictor
     // left 0.3-0.6 dB, at 7x the sensor noise in I_ref).
     REQUIRE(after < (&valve == &valves[0] ? 2.3 : 2.6));
@@ -195,7 +195,7 @@ TEST_CASE("the float fit agrees with the double one", "[gain_design]") {
           Approx(pd.law.reference_jerk).epsilon(1e-2));
 }
 
-TEST_CASE("analogue emulation follows SPEC §4.3's formulas; b is K/φ, not Table 2's 0.035",
+TEST_CASE("analogue emulation follows docs/MODEL.md §4.3's formulas; b is K/φ, not Table 2's 0.035",
           "[gain_design]") {
   const ValveParams<double> valve{};
   const double b = valve.spool.current_per_position_a_per_m();

@@ -1,4 +1,4 @@
-// SPEC.md §5's metrics on signals whose answer is known in closed form: delayed copies, pure
+// docs/MODEL.md §5's metrics on signals whose answer is known in closed form: delayed copies, pure
 // sines, first-order and rate-limited square responses, white noise of known density.
 #include <algorithm>
 #include <cmath>
@@ -75,7 +75,8 @@ TEMPLATE_TEST_CASE("the residual counts the offset; eq. 9 spikes by 2 r_dot tau 
   CHECK(t.delay.delay_s == Approx(3e-3).epsilon(1e-3));
   CHECK(t.residual.rms == Approx(4e-6).epsilon(0.01));
   CHECK(t.residual.max_abs == Approx(4e-6).epsilon(0.05));
-  // SPEC §5: ≈ 210 µm at 70 %, 10 Hz, 3 ms; sampled, the largest is one tick after the corner.
+  // docs/MODEL.md §5: ≈ 210 µm at 70 %, 10 Hz, 3 ms; sampled, the largest is one tick after the
+  // corner.
   const double slope = 4 * 0.875e-3 * 10;
   CHECK(double(t.eq9.max_abs) <= 2 * slope * 3e-3 + 4e-6 + 1e-9);
   CHECK(double(t.eq9.max_abs) >= 2 * slope * (3e-3 - 100e-6) - 4e-6);
@@ -240,7 +241,7 @@ TEST_CASE("radix-2 FFT equals the direct DFT; other lengths are refused", "[metr
 TEMPLATE_TEST_CASE("Welch PSD of white noise of known density; a tone's power", "[metrics][psd]",
                    float, double) {
   using S = TestType;
-  // sigma per sample at step h is A_n sqrt(1/(2h)) (SPEC §2.4): one-sided density A_n^2.
+  // sigma per sample at step h is A_n sqrt(1/(2h)) (docs/MODEL.md §2.4): one-sided density A_n^2.
   const double density = 0.04e-6 * 0.04e-6, sigma = std::sqrt(density / (2 * 100e-6));
   std::mt19937_64 rng(42);
   std::normal_distribution<double> normal(0, sigma);

@@ -38,8 +38,8 @@ static_assert(sizeof(Pidd2Law<float>) <
                               ehvalve::FrictionCompensation<float>>));
 static_assert(sizeof(Pidd2Law<float>) < sizeof(Pidd2Law<float, ehvalve::PlayInverse<float>>));
 
-TEMPLATE_TEST_CASE("eq. 31 with the signs of SPEC §4.3, tick by tick", "[pidd2_law]", float,
-                   double) {
+TEMPLATE_TEST_CASE("eq. 31 with the signs of docs/MODEL.md §4.3, tick by tick", "[pidd2_law]",
+                   float, double) {
   using S = TestType;
   const auto p = linear_params<S>();
   REQUIRE(p.validate().ok());

@@ -19,8 +19,8 @@ using ehvalve::PositionController;
 using ehvalve::PositionControllerParams;
 
 namespace {
-// A frozen design, checked at compile time (SPEC §4.4): the paper's predictor and fixed gains,
-// the linear law alone unless a dead-band policy is given.
+// A frozen design, checked at compile time (docs/MODEL.md §4.4): the paper's predictor and fixed
+// gains, the linear law alone unless a dead-band policy is given.
 template <class S, class DeadBand = ehvalve::NoDeadBandCompensation<S>>
 constexpr PositionControllerParams<S, 4, DeadBand> frozen_design() {
   PositionControllerParams<S, 4, DeadBand> p;

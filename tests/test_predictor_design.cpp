@@ -174,7 +174,7 @@ TEMPLATE_TEST_CASE("gains, responses, peak, -3 dB and f_v match the numpy golden
   check_all_golden<TestType>();
 }
 
-TEST_CASE("the paper's design has the numbers of SPEC §4.2", "[design][paper]") {
+TEST_CASE("the paper's design has the numbers of docs/MODEL.md §4.2", "[design][paper]") {
   constexpr auto gains = ehvalve::paper_predictor_gains<double>();
   constexpr auto c = ehvalve::predictor_coefficients(gains);
   STATIC_REQUIRE(c[3] > 0.88 - 1e-12);

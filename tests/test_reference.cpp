@@ -1,4 +1,4 @@
-// Reference signals (SPEC.md §1, §6): shapes, amplitude from the stroke, parsing, validation.
+// Reference signals (docs/MODEL.md §1, §6): shapes, amplitude from the stroke, parsing, validation.
 #include <cmath>
 #include <limits>
 #include <numbers>

@@ -5,8 +5,8 @@
 
 #include <ehvalve/plant/valve_params.hpp>
 
-TEMPLATE_TEST_CASE("the nominal valve is valid and has the derived values of SPEC §8", "[params]",
-                   float, double) {
+TEMPLATE_TEST_CASE("the nominal valve is valid and has the derived values of docs/MODEL.md §8",
+                   "[params]", float, double) {
   using S = TestType;
   constexpr ehvalve::ValveParams<S> p{};
   STATIC_REQUIRE(p.validate().ok());

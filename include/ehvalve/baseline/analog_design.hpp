@@ -1,5 +1,5 @@
-// Design maths of the analogue PIDD² and its Tustin conversion (SPEC §3, §4.4, Fig. 6): the
-// feedback transfer functions K(s), K(z) from the measured position (volts) to I_ref, the loop
+// Design maths of the analogue PIDD² and its Tustin conversion (docs/MODEL.md §3, §4.4, Fig. 6):
+// the feedback transfer functions K(s), K(z) from the measured position (volts) to I_ref, the loop
 // margins with the linearised valve, the Tustin loop's closed-loop poles with the sampled valve,
 // and the current noise that the sensor noise causes. Host-side (std::complex, fixed-capacity
 // Eigen).
@@ -34,7 +34,7 @@ namespace ehvalve {
 
 namespace detail {
 // [k_p + K_i·K_m/(s·τ_i·(1 + s·τ_m)) + K_d·K_m·s·τ_z1·(1 + s·τ_z2)/((1 + s·τ_d)(1 + s·τ_d1)
-// (1 + s·τ_d2)(1 + s·τ_m))] / R: -dI_ref/dV_m of SPEC §3 at the complex frequency s, A/V.
+// (1 + s·τ_d2)(1 + s·τ_m))] / R: -dI_ref/dV_m of docs/MODEL.md §3 at the complex frequency s, A/V.
 template <std::floating_point S>
 std::complex<S> pidd2_feedback(const AnalogPidd2Params<S>& p, std::complex<S> s, S slope) {
   const S one = S(1);
@@ -55,7 +55,7 @@ template <std::floating_point S>
   return detail::pidd2_feedback(
       p, std::complex<S>(S(0), S(2) * std::numbers::pi_v<S> * frequency_hz), proportional_slope);
 }
-// ... at the outer slope (SPEC §4.4's default).
+// ... at the outer slope (docs/MODEL.md §4.4's default).
 template <std::floating_point S>
 [[nodiscard]] std::complex<S> analog_feedback_response(const AnalogPidd2Params<S>& p,
                                                        S frequency_hz) {

@@ -1,7 +1,8 @@
-// The industrial analogue PIDD² position controller of SPEC §3 (eq. 10-12, resolved): feedforward,
-// piecewise-linear K_p(·), integral, and a filtered double derivative on the filtered measurement,
-// then the ±13 V op-amp saturation and the voltage-to-current stage (eq. 11). Simulated in
-// continuous time at the plant step (exact discretisation for inputs held over the step).
+// The industrial analogue PIDD² position controller of docs/MODEL.md §3 (eq. 10-12, resolved):
+// feedforward, piecewise-linear K_p(·), integral, and a filtered double derivative on the filtered
+// measurement, then the ±13 V op-amp saturation and the voltage-to-current stage (eq. 11).
+// Simulated in continuous time at the plant step (exact discretisation for inputs held over the
+// step).
 #pragma once
 #include <concepts>
 
@@ -24,7 +25,7 @@ struct AnalogPidd2Params {
   TwoSlopeGainParams<S> proportional{};  // K_p(·): 40 to 16.7 mV, 4 beyond
   S integral_gain = S(0.5);              // K_i, V/V (Table 1: 0.4…0.6)
   S derivative_gain = S(4);              // K_d, V/V
-  S measurement_gain = S(1);             // K_m (SPEC §7: 1, else the integral biases x)
+  S measurement_gain = S(1);             // K_m (docs/MODEL.md §7: 1, else the integral biases x)
   S resistance_ohm = S(4);               // R of eq. 11
   S output_limit_v = S(13);              // ΔV_c,max, the op-amp rails
   S integral_time_s = S(20e-3);          // tau_i
@@ -131,10 +132,10 @@ template <std::floating_point S>
   return x;
 }
 
-// The analogue controller of SPEC §3 as a SubstepController: substep(r, V_m) once per plant step
-// of length step_s, with the inputs held over the step (exact: x⁺ = e^{Ah}·x + ∫e^{As}ds·B·u).
-// The integrator is bounded by the op-amp rails, |K_i·x_i| ≤ ΔV_c,max (a physical limit, not a
-// designed anti-windup). I_ref = clamp(sat(y_c, ±13 V)/R + I_0, 0, I_max) (eq. 11).
+// The analogue controller of docs/MODEL.md §3 as a SubstepController: substep(r, V_m) once per
+// plant step of length step_s, with the inputs held over the step (exact: x⁺ = e^{Ah}·x +
+// ∫e^{As}ds·B·u). The integrator is bounded by the op-amp rails, |K_i·x_i| ≤ ΔV_c,max (a physical
+// limit, not a designed anti-windup). I_ref = clamp(sat(y_c, ±13 V)/R + I_0, 0, I_max) (eq. 11).
 template <std::floating_point S>
 class AnalogPidd2 {
  public:
@@ -161,7 +162,7 @@ class AnalogPidd2 {
   // All states zero (eq. 10's initial condition).
   void reset() noexcept { x_.setZero(); }
 
-  // At rest with constant r and V_m, the first output equal to current_a (SPEC §4.4).
+  // At rest with constant r and V_m, the first output equal to current_a (docs/MODEL.md §4.4).
   void reset_bumpless(S reference_m, S sensor_voltage_v, S current_a) noexcept {
     const S control_v = (current_a - p_.bias_current_a) * p_.resistance_ohm;
     x_ = pidd2_rest_state(p_, reference_v(reference_m), measurement_v(sensor_voltage_v), control_v);

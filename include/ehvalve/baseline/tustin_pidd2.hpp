@@ -1,6 +1,7 @@
-// The traditional conversion (SPEC §4.4): the analogue PIDD² of SPEC §3 discretised at the tick T
-// by Tustin's rule, a TickController with the digital controller's interface. Firmware block: no
-// heap, no virtual, bounded work per tick (libm only at construction, for the prewarp).
+// The traditional conversion (docs/MODEL.md §4.4): the analogue PIDD² of docs/MODEL.md §3
+// discretised at the tick T by Tustin's rule, a TickController with the digital controller's
+// interface. Firmware block: no heap, no virtual, bounded work per tick (libm only at construction,
+// for the prewarp).
 #pragma once
 #include <cmath>
 #include <concepts>
@@ -77,7 +78,7 @@ class TustinPidd2 {
     u_.setZero();
   }
 
-  // At rest with constant r and V_m, the first I_ref equal to current_a (SPEC §4.4).
+  // At rest with constant r and V_m, the first I_ref equal to current_a (docs/MODEL.md §4.4).
   void reset_bumpless(S reference_m, S measurement_v, S current_a) noexcept {
     u_ << reference_v(reference_m), input_v(measurement_v);
     x_ = pidd2_rest_state(p_, u_(0), u_(1), (current_a - p_.bias_current_a) * p_.resistance_ohm);

@@ -1,5 +1,5 @@
-// The Embedded-Model-Control state predictor (SPEC.md §4.1, eqs. 13-17): position, increment per
-// tick and DT acceleration estimated from the measured position alone. Firmware block: no heap,
+// The Embedded-Model-Control state predictor (docs/MODEL.md §4.1, eqs. 13-17): position, increment
+// per tick and DT acceleration estimated from the measured position alone. Firmware block: no heap,
 // no exceptions, no libm; bounded work per tick.
 #pragma once
 #include <array>

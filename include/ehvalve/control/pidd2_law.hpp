@@ -1,7 +1,7 @@
-// The digital PIDD² control law of eq. 31 with the signs of SPEC §4.3, its integral anti-windup and
-// the current clamp, composed at compile time with a dead-band policy and a list of current
-// compensations (controller_concepts.hpp). Firmware block: no libm, no heap, no virtual, bounded
-// work.
+// The digital PIDD² control law of eq. 31 with the signs of docs/MODEL.md §4.3, its integral
+// anti-windup and the current clamp, composed at compile time with a dead-band policy and a list of
+// current compensations (controller_concepts.hpp). Firmware block: no libm, no heap, no virtual,
+// bounded work.
 #pragma once
 #include <concepts>
 #include <tuple>
@@ -15,7 +15,7 @@
 namespace ehvalve {
 
 // Gains of eq. 31. b turns a length into a current (its natural value is K/φ ≈ 282 A/m, not
-// Table 2's 0.035, SPEC §7); rates are per tick and accelerations per tick², like v̂ and â.
+// Table 2's 0.035, docs/MODEL.md §7); rates are per tick and accelerations per tick², like v̂ and â.
 // reference_rate and reference_acceleration extend eq. 31 with the feedforward of the filtered
 // reference's derivatives (a model inverse; 0 gives the paper's law), and error_delay_s compares
 // x̂ with the reference as delayed by the loop (current delay, hold, sensor): see Pidd2Law.
@@ -92,7 +92,7 @@ struct CompensatedPidd2Params : Pidd2Params<S>, Compensations::Slot... {
   }
 };
 
-// Eq. 31 (SPEC §4.3), per tick, with the delayed reference r_d = r_x - D·ṙ_x + (D²/2)·r̈_x
+// Eq. 31 (docs/MODEL.md §4.3), per tick, with the delayed reference r_d = r_x - D·ṙ_x + (D²/2)·r̈_x
 // (D = error_delay_s/T ticks, a Taylor shift) and e_x = r_d - x̂:
 //   u     = I_0 + b·(K_dr·r_x + K_rv·ṙ_x + K_ra·r̈_x + K_rj·r⃛_x + K_di·x_i + K_dp(K_s·e_x)/K_s
 //                    - K_dv·v̂ - K_da·â) + i_f(ṙ_x, r̈_x) + i_q(r_x)

@@ -1,6 +1,6 @@
-// The EMC digital position controller (SPEC §4.4): input stage (sensor volts to metres), state
-// predictor (eqs. 13-17), reference pre-filter and PIDD² law (eq. 31) as one block, one step per
-// tick, composed at compile time with a dead-band policy and a list of current compensations;
+// The EMC digital position controller (docs/MODEL.md §4.4): input stage (sensor volts to metres),
+// state predictor (eqs. 13-17), reference pre-filter and PIDD² law (eq. 31) as one block, one step
+// per tick, composed at compile time with a dead-band policy and a list of current compensations;
 // DigitalController<S> is the default design. Firmware block: float or double, no heap, no
 // virtual, no libm, bounded work.
 #pragma once
@@ -19,7 +19,8 @@
 
 namespace ehvalve {
 
-// The controller's view of the LVDT: y_x = (V_m - b_0)/K_s (SPEC §2.5), with its own K_s, b_0.
+// The controller's view of the LVDT: y_x = (V_m - b_0)/K_s (docs/MODEL.md §2.5), with its own K_s,
+// b_0.
 template <std::floating_point S>
 struct InputStageParams {
   S sensor_gain_v_per_m = S(3300);  // K_s
@@ -119,8 +120,8 @@ class PositionController {
                       e.rate_m_per_tick, e.acceleration_m_per_tick2});
   }
 
-  // Bumpless start (SPEC §4.4): the filter and predictor at rest at the present reference and
-  // measurement, the integral preset so that the next step(reference_m, measurement_v) returns
+  // Bumpless start (docs/MODEL.md §4.4): the filter and predictor at rest at the present reference
+  // and measurement, the integral preset so that the next step(reference_m, measurement_v) returns
   // current_a.
   constexpr void reset_bumpless(S reference_m, S measurement_v, S current_a) noexcept {
     const S r = is_finite(reference_m) ? reference_m : S(0);

@@ -1,5 +1,5 @@
-// The reference pre-filter of the digital law (SPEC §4.3): a second-order low-pass with unity DC
-// gain that also gives the filtered reference's rate. Firmware block: no libm, no heap.
+// The reference pre-filter of the digital law (docs/MODEL.md §4.3): a second-order low-pass with
+// unity DC gain that also gives the filtered reference's rate. Firmware block: no libm, no heap.
 #pragma once
 #include <concepts>
 #include <limits>
@@ -13,7 +13,7 @@ namespace ehvalve {
 // first-order stage (input_time_constant_s); the second-order part by the trapezoidal rule
 // (Tustin), the first-order by backward Euler: DC gain exactly 1, coefficients by arithmetic
 // only, so a design can be constexpr. Its low-frequency delay is 2ζ/ω + τ_in (delay_s()), part of
-// the ~3 ms budget of SPEC §5.
+// the ~3 ms budget of docs/MODEL.md §5.
 template <std::floating_point S>
 struct ReferenceFilterParams {
   // ω/2π. 250 Hz: the feedforward of a triangle's corner (r̈_x, its jerk) then has little left
@@ -24,8 +24,8 @@ struct ReferenceFilterParams {
   S tick_s = S(100e-6);      // T
   // A slew limit on the input before the filter, m/s (0: none): a jump becomes a ramp the filter
   // then rounds, so that the feedforward of a big step asks less beyond the 0-3 A range. 0.5 m/s
-  // (twice SPEC §5's slew target) was the best measured compromise on the nominal valve: at
-  // 0.8 m/s a 50 % square overshoots more, at 0.3 m/s a 100 % square's delay exceeds 5 ms.
+  // (twice docs/MODEL.md §5's slew target) was the best measured compromise on the nominal valve:
+  // at 0.8 m/s a 50 % square overshoots more, at 0.3 m/s a 100 % square's delay exceeds 5 ms.
   S max_rate_m_per_s = S(0.5);
   // A first-order stage after the slew limit, s: r̈_x is then continuous, so its difference (the
   // jerk the feedforward inverts the solenoid lag with) spreads over ticks instead of one tick's

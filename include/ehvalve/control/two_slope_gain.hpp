@@ -33,8 +33,8 @@ struct TwoSlopeGainParams {
   }
 };
 
-// The knee at which the steep part has supplied exactly the dead band's half width (SPEC §3):
-// (inner - outer)·V_knee = R·w/2, so V_knee = R·w / (2·(inner - outer)), V.
+// The knee at which the steep part has supplied exactly the dead band's half width (docs/MODEL.md
+// §3): (inner - outer)·V_knee = R·w/2, so V_knee = R·w / (2·(inner - outer)), V.
 template <std::floating_point S>
 [[nodiscard]] constexpr S dead_band_knee_v(S inner_slope, S outer_slope, S resistance_ohm,
                                            S dead_band_width_a) noexcept {

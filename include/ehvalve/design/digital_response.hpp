@@ -1,6 +1,6 @@
-// The digital controller's linearised feedback transfer function K(z) (Fig. 6, SPEC §4.4): from
-// the measured position in volts to the current reference, built from the predictor's responses
-// V_px, V_pv, V_pa (eq. 23) and the law's gains (eq. 31). Host-side design maths.
+// The digital controller's linearised feedback transfer function K(z) (Fig. 6, docs/MODEL.md §4.4):
+// from the measured position in volts to the current reference, built from the predictor's
+// responses V_px, V_pv, V_pa (eq. 23) and the law's gains (eq. 31). Host-side design maths.
 #pragma once
 #include <cmath>
 #include <complex>
@@ -14,7 +14,8 @@
 
 namespace ehvalve {
 
-// Where K_dp is linearised: its outer slope (SPEC §4.4's default) or its inner one at e = 0.
+// Where K_dp is linearised: its outer slope (docs/MODEL.md §4.4's default) or its inner one at e =
+// 0.
 enum class ProportionalSlope : std::uint8_t { outer, inner };
 
 // The slope of the law's K_dp (after the dead-band policy's reshaping), V/V.

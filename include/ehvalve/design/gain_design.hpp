@@ -1,8 +1,8 @@
-// Gain design of the EMC digital position controller (SPEC §4.3): b and the eq. 31 feedback gains
-// from the linearised valve and a closed-loop target, the check of the full sampled linear loop
-// (current delay, lag, spool, LVDT, tick mean, predictor, law) for stability and margins, the
-// emulation of the analogue gains as a labelled second option, and the factory of the default
-// controller. Host-side design maths (libm, Eigen, may allocate).
+// Gain design of the EMC digital position controller (docs/MODEL.md §4.3): b and the eq. 31
+// feedback gains from the linearised valve and a closed-loop target, the check of the full sampled
+// linear loop (current delay, lag, spool, LVDT, tick mean, predictor, law) for stability and
+// margins, the emulation of the analogue gains as a labelled second option, and the factory of the
+// default controller. Host-side design maths (libm, Eigen, may allocate).
 //
 // Method (pole placement on a reduced continuous model, then a check on the full sampled loop).
 // With b = K_e/φ the law in continuous form is u = b·(k_r·r + k_i∫e + k_p·e - k_v·ẋ - k_a·ẍ),
@@ -207,7 +207,7 @@ template <std::floating_point S>
   return place_digital_gains(v, target_poles(target), target.fold_delays, target.feedforward);
 }
 
-// THE SECOND OPTION, emulation of the analogue PIDD² at low frequency (SPEC §4.3): with
+// THE SECOND OPTION, emulation of the analogue PIDD² at low frequency (docs/MODEL.md §4.3): with
 // G = K_s/(R·b), K_dr = K_r·G, K_dp slope = k_p·G, K_di = K_i·G·T/τ_i, K_dv = K_d·G·τ_z1/T,
 // K_da = K_d·G·τ_z1·τ_z2/T². Time constants in s, R in Ω, b in A/m.
 template <std::floating_point S>
@@ -444,7 +444,8 @@ template <std::floating_point S, std::size_t Order, class... Blocks>
           S(1) - d * st + S(0.5) * d * d * st * st};
 }
 
-// What SPEC §5's small-signal frequency response measures: r → x with the reference filter.
+// What docs/MODEL.md §5's small-signal frequency response measures: r → x with the reference
+// filter.
 template <std::floating_point S, std::size_t Order, class... Blocks>
 [[nodiscard]] std::complex<S> reference_to_position_response(
     const LinearValve<S>& v, const PositionControllerParams<S, Order, Blocks...>& p, S frequency_hz,
@@ -463,7 +464,7 @@ template <std::floating_point S, std::size_t Order, class... Blocks>
 template <std::floating_point S>
 struct FeedforwardFitBand {
   S min_frequency_hz = S(1);
-  S max_frequency_hz = S(100);  // SPEC §5's small-signal band
+  S max_frequency_hz = S(100);  // docs/MODEL.md §5's small-signal band
   S max_delay_s = S(2e-3);      // the delays tried, 0 to this in 5 µs steps
 };
 
@@ -625,7 +626,8 @@ template <std::floating_point S, std::size_t Order, class... Blocks>
 // Design for margins and the default controller.
 
 // The margins a design must keep on the full sampled linear loop, both inside the lap and beyond
-// it (the flow stiffness added): SPEC §3's criteria for the analogue loop, kept for the digital.
+// it (the flow stiffness added): docs/MODEL.md §3's criteria for the analogue loop, kept for the
+// digital.
 template <std::floating_point S>
 struct MarginTarget {
   S gain_margin_db = S(6);

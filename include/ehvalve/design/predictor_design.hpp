@@ -1,7 +1,7 @@
-// Design maths of the EMC state predictor (SPEC.md §4.2, eqs. 18-30): gains from complementary
-// eigenvalues by polynomial matching, the transfer functions of eq. 23 (from the coefficients and
-// from the state space), the eq. 24 checks, the discrete Bode integral of eq. 25 and the bounds it
-// implies. Host and firmware alike may freeze a design at compile time.
+// Design maths of the EMC state predictor (docs/MODEL.md §4.2, eqs. 18-30): gains from
+// complementary eigenvalues by polynomial matching, the transfer functions of eq. 23 (from the
+// coefficients and from the state space), the eq. 24 checks, the discrete Bode integral of eq. 25
+// and the bounds it implies. Host and firmware alike may freeze a design at compile time.
 //
 // Polynomial matching for the generic chain (order N, n = N - 3 drift states). With δ = z - 1,
 // e = y - x̂ and q = e/(δ + β), each noise input w_k = l_k·e + m_k·q (k = 0 is "a": l_0 = l_a,
@@ -195,7 +195,7 @@ template <std::floating_point S, std::size_t Order>
   return d.gains;
 }
 
-// The paper's choice (Table 2, SPEC §8): γ = {0.4, 0.4, 0.04, 0.04}, l_d = 0.
+// The paper's choice (Table 2, docs/MODEL.md §8): γ = {0.4, 0.4, 0.04, 0.04}, l_d = 0.
 template <std::floating_point S>
 [[nodiscard]] constexpr std::array<S, 4> paper_complementary_eigenvalues() noexcept {
   return {S(0.4), S(0.4), S(0.04), S(0.04)};
@@ -319,7 +319,7 @@ template <std::floating_point S, std::size_t Order>
 }
 
 // ---------------------------------------------------------------------------------------------
-// Design checks (eqs. 24-25) and bounds (SPEC §4.2).
+// Design checks (eqs. 24-25) and bounds (docs/MODEL.md §4.2).
 
 // The Nyquist frequency of the control tick, f_max = 1/(2T).
 template <std::floating_point S>
@@ -493,7 +493,7 @@ template <std::floating_point S, std::size_t Order>
   return {sum / S(samples), std::log(c[Order - 2]), inside};
 }
 
-// The exact bound that eqs. 24-25 imply (SPEC §4.2): ν = f_v/f_max ≥ (ln K_∞ - ln α)/
+// The exact bound that eqs. 24-25 imply (docs/MODEL.md §4.2): ν = f_v/f_max ≥ (ln K_∞ - ln α)/
 // (ln V_p,max - ln α), with K_∞ = c_(N-2) for a minimum-phase design (0.322 for the paper's).
 template <std::floating_point S>
 [[nodiscard]] inline S bandwidth_ratio_lower_bound(S k_infinity, S peak_gain_max,

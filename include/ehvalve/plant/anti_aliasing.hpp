@@ -1,4 +1,4 @@
-// Anti-aliasing by integrate-and-dump (SPEC §2.5): y_x(i) is the mean of V_m over the tick
+// Anti-aliasing by integrate-and-dump (docs/MODEL.md §2.5): y_x(i) is the mean of V_m over the tick
 // [t_{i-1}, t_i), formed from the sensor samples of the plant steps.
 #pragma once
 #include <concepts>

@@ -1,4 +1,4 @@
-// The current regulator seen from the position loop (eq. 1, SPEC §2.1):
+// The current regulator seen from the position loop (eq. 1, docs/MODEL.md §2.1):
 // I(t) = clamp(I_ref(t - tau) + e_t(t), 0, I_max), |e_t| <= jitter, optional slew-rate limit.
 #pragma once
 #include <algorithm>

@@ -1,4 +1,4 @@
-// Flow force closing the valve on both sides (SPEC §2.3, Merritt), part of F_f in eq. 2:
+// Flow force closing the valve on both sides (docs/MODEL.md §2.3, Merritt), part of F_f in eq. 2:
 // F_f = k_f*sgn(x)*min(|x| - lap, X_max - lap) + b_f*v while |x| > lap, zero inside the lap.
 #pragma once
 #include <algorithm>

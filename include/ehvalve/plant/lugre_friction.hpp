@@ -1,4 +1,4 @@
-// LuGre friction (Canudas de Wit et al. 1995; SPEC §2.3), the F_a of eq. 2:
+// LuGre friction (Canudas de Wit et al. 1995; docs/MODEL.md §2.3), the F_a of eq. 2:
 // dz/dt = v - sigma0*|v|*z/g(v), g(v) = F_c + (F_st - F_c)*exp(-(v/v_s)^2),
 // F_a = sigma0*z + sigma1*exp(-(v/v_s)^2)*dz/dt + sigma2*v.
 #pragma once

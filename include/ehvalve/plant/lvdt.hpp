@@ -1,4 +1,4 @@
-// LVDT position sensor (eq. 7, SPEC §2.4): tau_s*dx_s/dt = -x_s + K_s*(1 + dK_s)*x + e_s,
+// LVDT position sensor (eq. 7, docs/MODEL.md §2.4): tau_s*dx_s/dt = -x_s + K_s*(1 + dK_s)*x + e_s,
 // V_m = sat(x_s + b_0, ±V_m,max), e_s = white noise + sum_k E_k*sin(2 pi k f_s t + phi_k).
 #pragma once
 #include <algorithm>

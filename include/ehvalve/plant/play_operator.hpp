@@ -1,5 +1,5 @@
-// Dead band of the solenoid hysteresis (eq. 6, SPEC §2.2): a play (backlash) operator of total
-// width w with unit-slope edges.
+// Dead band of the solenoid hysteresis (eq. 6, docs/MODEL.md §2.2): a play (backlash) operator of
+// total width w with unit-slope edges.
 #pragma once
 #include <algorithm>
 #include <concepts>
@@ -11,7 +11,8 @@ namespace ehvalve {
 template <std::floating_point S>
 class PlayOperator {
  public:
-  // `initial_output_a` is c_b(0); SPEC's default is I(0) - w/2, as after a rising current.
+  // `initial_output_a` is c_b(0); docs/MODEL.md §2.2's default is I(0) - w/2, as after a rising
+  // current.
   constexpr PlayOperator(S width_a, S initial_output_a) noexcept
       : half_width_a_(S(0.5) * width_a), output_a_(initial_output_a) {}
 

@@ -1,5 +1,6 @@
-// Solenoid plunger and spool (eq. 2, SPEC §2.3): m*a = F_s - F_a - F_f - K*(X_0 + x), with the
-// solenoid force F_s = phi*max(c, 0), LuGre friction F_a, flow force F_f and inelastic end stops.
+// Solenoid plunger and spool (eq. 2, docs/MODEL.md §2.3): m*a = F_s - F_a - F_f - K*(X_0 + x), with
+// the solenoid force F_s = phi*max(c, 0), LuGre friction F_a, flow force F_f and inelastic end
+// stops.
 #pragma once
 #include <algorithm>
 #include <concepts>

@@ -1,5 +1,5 @@
-// The nominal valve of SPEC.md §8 as documented defaults (SI units): every plant model and every
-// example starts from these, and every value can be overridden.
+// The nominal valve of docs/MODEL.md §8 as documented defaults (SI units): every plant model and
+// every example starts from these, and every value can be overridden.
 #pragma once
 #include <array>
 #include <cmath>

@@ -1,4 +1,4 @@
-// The multi-rate closed loop (SPEC.md §1, §2.5; issue 3 item 3): a controller at the tick T
+// The multi-rate closed loop (docs/MODEL.md §1, §2.5; issue 3 item 3): a controller at the tick T
 // against a plant integrated at T/N, recording one TickSample per tick into a caller's sink.
 // Host-side: the loop itself neither allocates nor dispatches virtually; a sink may allocate.
 #pragma once
@@ -34,7 +34,7 @@ concept DitheringController = requires(const C c) {
   { c.dither_a() } -> std::convertible_to<S>;
 };
 
-// A controller that can start so that its first output equals current_a (SPEC §4.4).
+// A controller that can start so that its first output equals current_a (docs/MODEL.md §4.4).
 template <class C, class S>
 concept BumplessController = requires(C c, S r, S v, S i) {
   c.reset_bumpless(r, v, i);
@@ -115,7 +115,7 @@ struct Trace {
 };
 
 // Runs controller C against plant P (both referenced, not copied) from the plant's present state,
-// which is t = 0. Timing (SPEC §1): the measurement of tick k is the mean of V_m over
+// which is t = 0. Timing (docs/MODEL.md §1): the measurement of tick k is the mean of V_m over
 // [t_{k-1}, t_k) (plant/anti_aliasing.hpp's trapezoidal integrate-and-dump of the plant-step
 // samples); at k = 0, with no past tick, it is the plant's present sensor voltage. I_ref(k) =
 // step(r(t_k), that mean) is held over the N plant steps of [t_k, t_{k+1}). A substep controller is

@@ -1,6 +1,6 @@
-// The controller catalogue of the simulations: the analogue PIDD² (SPEC §3), its Tustin
-// conversion and the EMC digital controller (SPEC §4.4) behind one seam, each built from the valve
-// it is designed for, and their feedback transfer functions. Host-side.
+// The controller catalogue of the simulations: the analogue PIDD² (docs/MODEL.md §3), its Tustin
+// conversion and the EMC digital controller (docs/MODEL.md §4.4) behind one seam, each built from
+// the valve it is designed for, and their feedback transfer functions. Host-side.
 #pragma once
 #include <algorithm>
 #include <array>
@@ -36,8 +36,8 @@
 namespace ehvalve {
 
 // ---------------------------------------------------------------------------------------------
-// The controllers: analogue PIDD² (SPEC §3), its Tustin conversion and the EMC digital
-// controller (SPEC §4.4), each built for a given valve.
+// The controllers: analogue PIDD² (docs/MODEL.md §3), its Tustin conversion and the EMC digital
+// controller (docs/MODEL.md §4.4), each built for a given valve.
 
 enum class ControllerKind : std::uint8_t { analog, tustin, digital };
 
@@ -160,8 +160,8 @@ decltype(auto) with_dead_band_policy(DeadBandPolicy policy, F&& f) {
   return f(std::type_identity<DitherCompensation<S>>{});
 }
 
-// The feedback transfer function -dI_ref/dV_m of controller `kind` (Fig. 6, SPEC §4.4), A/V, K_p
-// or K_dp at the outer slope; nothing for the sampled controllers at or above the Nyquist
+// The feedback transfer function -dI_ref/dV_m of controller `kind` (Fig. 6, docs/MODEL.md §4.4),
+// A/V, K_p or K_dp at the outer slope; nothing for the sampled controllers at or above the Nyquist
 // frequency.
 template <std::floating_point S>
 [[nodiscard]] std::optional<std::complex<S>> feedback_response(ControllerKind kind,

@@ -1,5 +1,6 @@
-// One closed-loop experiment and its metrics (SPEC §5): the setup (plant valve, design valve,
-// reference, duration, seed), the run, the figures of a run and of a frequency sweep. Host-side.
+// One closed-loop experiment and its metrics (docs/MODEL.md §5): the setup (plant valve, design
+// valve, reference, duration, seed), the run, the figures of a run and of a frequency sweep.
+// Host-side.
 #pragma once
 #include <algorithm>
 #include <array>
@@ -70,8 +71,8 @@ template <std::floating_point S, class C>
   return simulate<S>(plant, controller, e.reference, e.ticks());
 }
 
-// The reference of a run: "p % stroke" of the valve (SPEC §1), the step delayed by 10 ms so that
-// its transition is inside the record (the slew rate needs the position before it).
+// The reference of a run: "p % stroke" of the valve (docs/MODEL.md §1), the step delayed by 10 ms
+// so that its transition is inside the record (the slew rate needs the position before it).
 template <std::floating_point S>
 [[nodiscard]] Reference<S> run_reference(Waveform waveform, S stroke, S frequency_hz,
                                          const ValveParams<S>& valve) {
@@ -113,8 +114,8 @@ template <std::floating_point S>
 }
 
 // ---------------------------------------------------------------------------------------------
-// Metrics of a run (SPEC §5), each a named optional figure: absent (null in JSON) where it does
-// not apply to the reference shape. A flag (true/false) is stored as 1/0.
+// Metrics of a run (docs/MODEL.md §5), each a named optional figure: absent (null in JSON) where it
+// does not apply to the reference shape. A flag (true/false) is stored as 1/0.
 
 struct Metric {
   std::string_view key;
@@ -142,7 +143,8 @@ inline constexpr std::array<std::string_view, 15> run_metric_keys = {
 // The least-squares delay is searched in [0, delay_search_max_s].
 inline constexpr double delay_search_max_s = 10e-3;
 
-// Which position the metrics are taken on: the true spool position (SPEC §5) or the measured one.
+// Which position the metrics are taken on: the true spool position (docs/MODEL.md §5) or the
+// measured one.
 enum class PositionSource : std::uint8_t { true_position, measured };
 
 template <std::floating_point S>
@@ -249,8 +251,8 @@ template <std::floating_point S>
 }
 
 // ---------------------------------------------------------------------------------------------
-// Frequency sweeps (SPEC §5): one closed-loop run per frequency, the fundamental of x over r
-// fitted over whole periods after max(0.1 s, 3 periods).
+// Frequency sweeps (docs/MODEL.md §5): one closed-loop run per frequency, the fundamental of x over
+// r fitted over whole periods after max(0.1 s, 3 periods).
 
 // `points` frequencies from fmin_hz to fmax_hz, equally spaced in log f (one point: fmin_hz).
 template <std::floating_point S>

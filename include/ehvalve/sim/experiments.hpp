@@ -1,4 +1,4 @@
-// The paper's Section 4 experiments in closed-loop simulation (SPEC.md §5-6): everything the
+// The paper's Section 4 experiments in closed-loop simulation (docs/MODEL.md §5-6): everything the
 // ehvalve-sim tool and the Monte Carlo study use, by role:
 //   sim/controllers.hpp  the controller catalogue (analog, tustin, digital) behind one seam;
 //   sim/experiment.hpp   one experiment (plant valve, design valve, reference) and its metrics;

@@ -66,7 +66,7 @@ struct FrequencyPoint {
   S phase_deg = S(0);  // arg(X/R) in (-180, 180]
 };
 
-// SPEC §5: the fundamental of x over r, fitted over the whole periods that fit between
+// docs/MODEL.md §5: the fundamental of x over r, fitted over the whole periods that fit between
 // max(0.1 s, 3 periods) and the end of the record.
 template <std::floating_point S>
 [[nodiscard]] FrequencyPoint<S> frequency_point(std::span<const S> reference_m,
@@ -149,8 +149,8 @@ template <std::floating_point S>
       sweep, [&](std::size_t i) { return phase[i]; }, S(-90));
 }
 
-// SPEC §5's "delay-like" phase: within ±tolerance_deg of -360° f tau_x at every sweep point up to
-// max_frequency_hz (compared modulo 360°).
+// docs/MODEL.md §5's "delay-like" phase: within ±tolerance_deg of -360° f tau_x at every sweep
+// point up to max_frequency_hz (compared modulo 360°).
 template <std::floating_point S>
 [[nodiscard]] bool delay_like(std::span<const FrequencyPoint<S>> sweep, S delay_s,
                               S max_frequency_hz = S(100), S tolerance_deg = S(10)) {

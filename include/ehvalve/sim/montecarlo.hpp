@@ -1,7 +1,7 @@
-// Monte Carlo robustness of a design as a user ships it: Table 3's requirements (SPEC §5) run on
-// valves drawn from a spread of any valve fields (key paths of sim/valve_fields.hpp) and a few
-// named factors, by default each with ONE controller designed from the design valve (which never
-// learns the sampled valve), optionally each with its own design. Per requirement: the pass
+// Monte Carlo robustness of a design as a user ships it: Table 3's requirements (docs/MODEL.md §5)
+// run on valves drawn from a spread of any valve fields (key paths of sim/valve_fields.hpp) and a
+// few named factors, by default each with ONE controller designed from the design valve (which
+// never learns the sampled valve), optionally each with its own design. Per requirement: the pass
 // count, rate, and the worst figure with the run that gave it. Host-side (allocates, threads).
 #pragma once
 #include <algorithm>

@@ -1,5 +1,5 @@
-// Reference signals of the paper's experiments (SPEC.md §1, §6): square, triangle, sine and step
-// positions around the hydraulic zero, as value types callable with the time in seconds.
+// Reference signals of the paper's experiments (docs/MODEL.md §1, §6): square, triangle, sine and
+// step positions around the hydraulic zero, as value types callable with the time in seconds.
 #pragma once
 #include <cmath>
 #include <concepts>
@@ -46,7 +46,8 @@ enum class Waveform : std::uint8_t { square, triangle, sine, step };
 template <std::floating_point S>
 struct Reference {
   Waveform waveform = Waveform::sine;
-  S amplitude_m = S(0);  // A = stroke * X_max (SPEC §1: 100 % stroke = 2 X_max peak to peak)
+  S amplitude_m =
+      S(0);  // A = stroke * X_max (docs/MODEL.md §1: 100 % stroke = 2 X_max peak to peak)
   S frequency_hz = S(10);
   S start_s = S(0);
 

@@ -1,5 +1,5 @@
-// The report's experiment set (SPEC §6) at each controller and pressure, the requirements of
-// Table 3 with their verdicts, and the report's tables and report.json. Host-side.
+// The report's experiment set (docs/MODEL.md §6) at each controller and pressure, the requirements
+// of Table 3 with their verdicts, and the report's tables and report.json. Host-side.
 #pragma once
 #include <algorithm>
 #include <array>
@@ -36,7 +36,7 @@
 namespace ehvalve {
 
 // ---------------------------------------------------------------------------------------------
-// The report's experiment set (SPEC §6) at each controller and pressure, and Table 3.
+// The report's experiment set (docs/MODEL.md §6) at each controller and pressure, and Table 3.
 
 // A time-domain experiment at 10 Hz; `spectrum` keeps the residual's Welch PSD (Fig. 13).
 struct ExperimentSpec {
@@ -98,8 +98,8 @@ struct Row {
 
 enum class Bound : std::uint8_t { at_most, at_least };
 
-// A line of Table 3 (SPEC §5): `metric` of `experiment` against `limit` (SI), shown times `scale`
-// in the label's unit.
+// A line of Table 3 (docs/MODEL.md §5): `metric` of `experiment` against `limit` (SI), shown times
+// `scale` in the label's unit.
 struct Requirement {
   std::string_view id;
   std::string_view label;

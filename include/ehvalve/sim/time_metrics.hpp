@@ -56,10 +56,10 @@ struct DelayFit {
   std::size_t first = 0;  // first sample of the window (at or after window_start_s and max_delay_s)
 };
 
-// SPEC §5's delay, with window_start_s the end of the reference's first period. With r linear
-// between samples, tau = (m + alpha)*dt makes every sample interpolate with the same alpha, so the
-// cost is an exact quadratic in alpha on each tick interval m: minimised in closed form on each,
-// the global least-squares minimum is found to sub-tick resolution without a search.
+// docs/MODEL.md §5's delay, with window_start_s the end of the reference's first period. With r
+// linear between samples, tau = (m + alpha)*dt makes every sample interpolate with the same alpha,
+// so the cost is an exact quadratic in alpha on each tick interval m: minimised in closed form on
+// each, the global least-squares minimum is found to sub-tick resolution without a search.
 template <std::floating_point S>
 [[nodiscard]] DelayFit<S> fit_delay(std::span<const S> reference_m, std::span<const S> position_m,
                                     S dt_s, S window_start_s, S max_delay_s = S(10e-3)) {
@@ -148,7 +148,7 @@ template <std::floating_point S>
   return e;
 }
 
-// RMS and maximum of |e| (mean and absolute accuracy, SPEC §5).
+// RMS and maximum of |e| (mean and absolute accuracy, docs/MODEL.md §5).
 template <std::floating_point S>
 struct Accuracy {
   S rms = S(0);
@@ -167,7 +167,7 @@ template <std::floating_point S>
           static_cast<S>(peak)};
 }
 
-// The delay, eq. 8's residual and eq. 9's beside it, as SPEC §5 reports them.
+// The delay, eq. 8's residual and eq. 9's beside it, as docs/MODEL.md §5 reports them.
 template <std::floating_point S>
 struct Tracking {
   DelayFit<S> delay;
@@ -190,11 +190,12 @@ template <std::floating_point S>
 // ---------------------------------------------------------------------------------------------
 // Slew rate
 
-// The 10-90 % transit of a square-wave response, SPEC §5. A transition is a jump between two
-// samples of more than 3/4 of the reference's range (a square's full transitions, a step; not the
-// half-size start of a square from rest, SPEC's "first"). With x_0 = x just before the jump,
-// t_10 and t_90 (from the jump's sample) are the first crossings of x_0 + 0.1 dr and x_0 + 0.9 dr
-// before the next jump, interpolated linearly; a transition that misses either is not counted.
+// The 10-90 % transit of a square-wave response, docs/MODEL.md §5. A transition is a jump between
+// two samples of more than 3/4 of the reference's range (a square's full transitions, a step; not
+// the half-size start of a square from rest, docs/MODEL.md §5's "first"). With x_0 = x just before
+// the jump, t_10 and t_90 (from the jump's sample) are the first crossings of x_0 + 0.1 dr and x_0
+// + 0.9 dr before the next jump, interpolated linearly; a transition that misses either is not
+// counted.
 template <std::floating_point S>
 struct SlewRate {
   Status status = Status::out_of_range;  // out_of_range: no transition reached 90 %
