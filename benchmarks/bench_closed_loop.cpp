@@ -1,4 +1,4 @@
-// One simulated second of closed loop (issue 3 item 5): the valve plant at N sub-steps per tick
+// One simulated second of closed loop: the valve plant at N sub-steps per tick
 // against the library's default digital controller (make_digital_controller, designed for the
 // nominal valve) and, for the plant's share of the cost, against a trivial proportional tick
 // controller; the counter realtime_factor is simulated seconds per wall-clock second (goal: at

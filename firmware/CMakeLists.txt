@@ -1,4 +1,4 @@
-# The firmware readiness build (issue 6): the ehvalve controller in a bare-metal Cortex-M4F image
+# The firmware readiness build: the ehvalve controller in a bare-metal Cortex-M4F image
 # run by qemu-system-arm under CTest, and the same scenario built for the host, to compare with.
 #   cmake --preset firmware && cmake --build build/firmware && ctest --test-dir build/firmware
 # Without the toolchain file this project builds only the host scenario (ehvalve-fw-host).

@@ -1,4 +1,4 @@
-// Self-test of the allocation counter (issue 11 item 6): every form of operator new is counted,
+// Self-test of the allocation counter: every form of operator new is counted,
 // and so is every C allocation function where malloc is counted (not under AddressSanitizer).
 #include <cerrno>
 #include <cstddef>

@@ -185,7 +185,8 @@ TEST_CASE("pressure-step to 50 bar is absorbed: no fault, the loop stays active"
 
 // The gains are designed at 20 bar: at 100 bar the 30 % sine is followed within ~110 µm, inside
 // the windows the spread's corners need (±250 µm, 200 µm RMS), so the loop rides on; the spool
-// keeps following (no warning). Before issue 13 the ±37.5 µm count latched control_deviation.
+// keeps following (no warning). With the earlier ±37.5 µm window the count latched
+// control_deviation.
 TEST_CASE("pressure-step to 100 bar is absorbed within the spread's windows: no fault, no warning",
           "[fault_injection]") {
   const Outcome o = run({FaultKind::pressure_step, 100, onset_s}, 0.4);
@@ -223,10 +224,11 @@ TEST_CASE(
   }
 }
 
-// Issue 13's acceptance: freezes of 2, 5 and 10 ms at eight phases of the 70 % triangle and the
-// 5 % sine at 10 Hz. Each is seen within 1 ms (the goal is 5 ms), the loop coasts on the delayed
-// reference and resumes, no fault latches, the spool stays within 70 µm of the undisturbed run
-// (the goal is 100 µm; measured worst 54 µm) and off the stops, I_ref in [0, I_max].
+// Sensor freezes (docs/SUPERVISION.md): freezes of 2, 5 and 10 ms at eight phases of the 70 %
+// triangle and the 5 % sine at 10 Hz. Each is seen within 1 ms (the goal is 5 ms), the loop coasts
+// on the delayed reference and resumes, no fault latches, the spool stays within 70 µm of the
+// undisturbed run (the goal is 100 µm; measured worst 54 µm) and off the stops, I_ref in [0,
+// I_max].
 TEST_CASE(
     "freezes of 2, 5, 10 ms during motion: seen within 1 ms, ridden through, the spool near the "
     "undisturbed run",
@@ -343,7 +345,7 @@ TEST_CASE(
     for (const Transition& t : o.transitions) REQUIRE(t.fault != Fault::sensor_frozen);
   }
   // Friction x10 on the 70 % triangle: within the goal's 50 ms (measured 45 ms; 11 ms with the
-  // ±37.5 µm window before issue 13's spread-wide windows).
+  // the earlier ±37.5 µm window, before the spread-wide windows).
   const Outcome o = run({FaultKind::friction_x10, 0, onset_s}, 0.4, std::nullopt, triangle70());
   require_safe(o);
   require_latched_and_at_rest(o, Fault::spool_not_following, 50e-3);

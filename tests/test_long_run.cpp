@@ -1,6 +1,7 @@
 // Ten minutes of simulated time in float (6·10⁶ ticks) with the plant's noise, the digital
-// controller under the supervisor (issue 7 item 5): no NaN, the states bounded, and the residual
-// statistics of the first and the last minute equal within their sampling spread. Tagged [long].
+// controller under the supervisor (docs/SUPERVISION.md): no NaN, the states bounded, and the
+// residual statistics of the first and the last minute equal within their sampling spread. Tagged
+// [long].
 #include <array>
 #include <cmath>
 #include <cstddef>

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Firmware readiness (issue 6): builds the Cortex-M4F image of firmware/ and the host build of the
+# Firmware readiness: builds the Cortex-M4F image of firmware/ and the host build of the
 # same scenario, runs their CTest tests (the image in qemu-system-arm, the comparison with the
 # host, the symbol check) and prints the size figures. Run as root on Debian to install what lacks.
 #   tools/firmware-test.sh            the CI job (well under 3 minutes once installed)

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Fuzzing (issue 7 item 6, tests/fuzz/README.md): builds the libFuzzer harnesses with Debian's
+# Fuzzing (tests/fuzz/README.md): builds the libFuzzer harnesses with Debian's
 # clang under ASan and UBSan, replays the kept regression inputs and the seed corpus, then fuzzes
 # each harness for SECONDS (default 25: both together stay under a minute) on a private copy of
 # its corpus. A crash fails the run and is copied into tests/fuzz/regressions/<harness>/.

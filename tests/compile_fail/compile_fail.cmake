@@ -1,4 +1,4 @@
-# Compile-time design checks (issue 7 item 3): a constexpr design with γ outside (0, 1] or an
+# Compile-time design checks (docs/MODEL.md §4.2): a constexpr design with γ outside (0, 1] or an
 # unstable predictor must not compile; the valid one must. Run at configure time by try_compile;
 # included from tests/CMakeLists.txt (needs the ehvalve target's include directory and Eigen).
 # Each failing case must fail with its own diagnostic (a failure for any other reason, say a
@@ -41,7 +41,7 @@ foreach(define RANGE 2)
   endif()
 endforeach()
 
-# A wrong block in a controller's composition (issue 10 item 1): one concept failure, named.
+# A wrong block in a controller's composition: one concept failure, named.
 set(ehvalve_composition_labels valid_composition wrong_compensation wrong_dead_band)
 set(ehvalve_composition_diagnostics "" "CurrentCompensation" "DeadBandCompensator")
 foreach(define RANGE 2)

@@ -1,4 +1,4 @@
-// A constexpr design is checked at compile time (issue 7 item 3). Built by try_compile with
+// A constexpr design is checked at compile time (docs/MODEL.md §4.2). Built by try_compile with
 // EHVALVE_DESIGN = 0 (valid: must compile), 1 (γ = 1.5, outside (0, 1]: must fail in the
 // consteval design) or 2 (gains taken unchecked from γ = {-0.2, 0.4, 0.04, 0.04}: β = c_3 = 0.28
 // passes the gains' own check 0 < β < 2, but the eigenvalue λ = 1 - γ = 1.2 lies outside the unit

@@ -1,5 +1,5 @@
-// libFuzzer harness for parameter validation (issue 7 item 6): every run-time Params struct filled
-// from fuzz bytes around its defaults; validate() must name a field or pass, and whatever it
+// libFuzzer harness for parameter validation (tests/fuzz/README.md): every run-time Params struct
+// filled from fuzz bytes around its defaults; validate() must name a field or pass, and whatever it
 // passes the dependent design or constructor must take: a design either reports a status or
 // returns finite gains, a block built from accepted parameters ticks without a sanitizer finding
 // and inside its promised range. Invariants: see tests/fuzz/README.md.

@@ -1,5 +1,5 @@
-// libFuzzer harness for the controller tick (issue 7 item 6): a Supervisor (float or double, the
-// default design, fuzzed supervisor parameters with its innovation monitor) driven by a
+// libFuzzer harness for the controller tick (tests/fuzz/README.md): a Supervisor (float or double,
+// the default design, fuzzed supervisor parameters with its innovation monitor) driven by a
 // fuzz-chosen sequence of ticks and commands, or a PositionController with fuzzed but validated
 // parameters stepped or coasted on arbitrary inputs. Invariants: see tests/fuzz/README.md.
 #include <cmath>

@@ -1,4 +1,4 @@
-// Control-deviation monitor (issue 7 item 2, issue 13 item 3): the measured position against the
+// Control-deviation monitor (docs/SUPERVISION.md): the measured position against the
 // filtered reference as the loop is expected to follow it (delayed by the loop's delay), tripping
 // when the deviation stays outside a window, and a run-time estimate of how much of the
 // reference's motion the spool follows. Firmware block: no heap, no libm.

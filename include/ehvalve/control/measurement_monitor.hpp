@@ -1,6 +1,7 @@
-// Validation of the LVDT reading, once per tick (issue 7 item 1): not finite, out of the sensor's
-// range, at a rail (an open or shorted LVDT drives the demodulator into saturation), or stuck (no
-// change beyond the noise while the commanded current moves). Firmware block: no heap, no libm.
+// Validation of the LVDT reading, once per tick (docs/SUPERVISION.md): not finite, out of the
+// sensor's range, at a rail (an open or shorted LVDT drives the demodulator into saturation), or
+// stuck (no change beyond the noise while the commanded current moves). Firmware block: no heap, no
+// libm.
 #pragma once
 #include <concepts>
 #include <cstdint>

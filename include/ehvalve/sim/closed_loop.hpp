@@ -1,4 +1,4 @@
-// The multi-rate closed loop (docs/MODEL.md §1, §2.5; issue 3 item 3): a controller at the tick T
+// The multi-rate closed loop (docs/MODEL.md §1, §2.5): a controller at the tick T
 // against a plant integrated at T/N, recording one TickSample per tick into a caller's sink.
 // Host-side: the loop itself neither allocates nor dispatches virtually; a sink may allocate.
 #pragma once

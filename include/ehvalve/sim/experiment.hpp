@@ -132,7 +132,7 @@ using Metrics = std::vector<Metric>;
   return std::nullopt;
 }
 
-// The keys of a run's metrics, in the order they are written (issue 5 item 2).
+// The keys of a run's metrics, in the order they are written.
 inline constexpr std::array<std::string_view, 15> run_metric_keys = {
     "delay_s",           "delay_at_search_bound", "residual_max_m",
     "residual_rms_m",    "residual_eq9_max_m",    "slew_rate_m_per_s",

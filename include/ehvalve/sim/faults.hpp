@@ -1,4 +1,4 @@
-// Fault injection for closed-loop runs (issue 7 item 4): a valve plant wrapper that breaks the
+// Fault injection for closed-loop runs (docs/SUPERVISION.md): a valve plant wrapper that breaks the
 // sensor, the supply pressure, the friction or the current driver at given times, and a recorder
 // of the supervisor's transitions. Host-side (allocates, libm).
 #pragma once

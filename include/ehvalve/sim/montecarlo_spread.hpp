@@ -85,9 +85,9 @@ template <std::floating_point S>
   return ResolvedSpread{SpreadAction::set, name, f->path};
 }
 
-// The spread of issue 7 (tau_a, dead band, dK_s, friction, mass, dp) and of issue 11 (Stribeck
-// velocity, phi, spring, current delay, bias current), in this order: a sample's first six
-// values are drawn as before the last five were added.
+// The default spread (README, Monte Carlo): tau_a, dead band, dK_s, friction, mass, dp, then
+// Stribeck velocity, phi, spring, current delay, bias current, in this order, so a sample's
+// first six values are drawn as before the last five were added.
 template <std::floating_point S>
 [[nodiscard]] std::vector<SpreadRange<S>> default_spread_ranges() {
   return {{"lag_time_constant_s", S(1e-3), S(2e-3)},

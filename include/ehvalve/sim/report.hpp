@@ -160,8 +160,8 @@ struct Verdict {
   return v;
 }
 
-// Issue 5's "better than the traditional conversion": `metric` of `experiment` lower for the
-// candidate than for the baseline.
+// The comparison with the traditional conversion (docs/MODEL.md §5): `metric` of `experiment` lower
+// for the candidate than for the baseline.
 struct Comparison {
   std::string_view id;
   std::string_view label;
