@@ -1,5 +1,5 @@
-// Tolerances that fit the scalar type (STYLE.md §6): relative 1e-12 for double algebra,
-// 1e-5 for float.
+// Tolerances that fit the scalar type (docs/ARCHITECTURE.md, Conventions): relative 1e-12 for
+// double algebra, 1e-5 for float.
 #pragma once
 #include <concepts>
 

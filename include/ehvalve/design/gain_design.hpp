@@ -66,9 +66,9 @@ enum class ReferenceFeedforward : std::uint8_t { integral_zero, model_inverse, f
 
 // The closed-loop target: a complex pair of natural frequency ω_n and damping ζ, a real pole at
 // real_pole_ratio·ω_n and the integral pole at integral_pole_ratio·ω_n. The defaults put the three
-// dynamic poles at a third-order Bessel set (ζ = 0.7236, ratio 0.9138); ω_n = 2π·45.7 Hz is what
-// design_for_margins() finds for the nominal valve with the default predictor (the fastest with
-// GM ≥ 6 dB, PM ≥ 35°).
+// dynamic poles at a third-order Bessel set (ζ = 0.7236, ratio 0.9138); ω_n = 2π·43.4 Hz is the
+// fastest with GM ≥ 6 dB and PM ≥ 35° at 20 and 100 bar for the nominal valve with the default
+// predictor (docs/MODEL.md §4.3; design_for_margins() finds it for another valve).
 template <std::floating_point S>
 struct DigitalGainTarget {
   S natural_frequency_hz = S(43.4);
@@ -251,7 +251,7 @@ template <std::floating_point S>
 
 // The predictor of the default design: γ = {0.15, 0.15, 0.015, 0.015}, slower than the paper's
 // Table 2 {0.4, 0.4, 0.04, 0.04} so that the sensor noise reaching I_ref through v̂ and â stays
-// well inside the coil's reach (noise_to_current_rms in digital_response.hpp; docs/MODEL.md gives
+// well inside the coil's reach (noise_to_current in digital_response.hpp; docs/MODEL.md gives
 // the figures); design_for_margins then settles ω_n for it.
 template <std::floating_point S>
 [[nodiscard]] constexpr std::array<S, 4> low_noise_complementary_eigenvalues() noexcept {
@@ -672,7 +672,7 @@ template <std::floating_point S>
 
 // THE DEFAULT DIGITAL CONTROLLER for a valve: gains by pole placement on its linearisation inside
 // the lap (the flow stiffness is fed forward, the rest left to the integral) with the default
-// target (ω_n = 45.7 Hz for the nominal valve; call design_for_margins() for another valve), the
+// target (ω_n = 43.4 Hz for the nominal valve; call design_for_margins() for another valve), the
 // fitted reference feedforward, and the blocks of DigitalController<S> (a dither for the dead
 // band, friction and flow-force feedforward); Controller designs another composition the same way,
 // e.g. DigitalController<S, PlayInverse<S>>.
