@@ -226,7 +226,8 @@ namespace experiments_detail {
 
 [[nodiscard]] inline std::string padded(std::string_view s, std::size_t width) {
   std::string out(s);
-  if (out.size() < width) out.append(width - out.size(), ' ');
+  // A cell wider than its column still ends in a space, so the next one stays apart.
+  out.append(out.size() < width ? width - out.size() : 1, ' ');
   return out;
 }
 
