@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <limits>
 #include <numbers>
 #include <string>
 
@@ -123,4 +124,22 @@ TEMPLATE_TEST_CASE("the input stage spreads a jump's jerk over ticks", "[referen
   ReferenceFilterParams<S> bad;
   bad.input_time_constant_s = S(-1e-3);
   REQUIRE(std::string(bad.validate().field) == "input_time_constant_s");
+}
+
+TEMPLATE_TEST_CASE("the damping ratio is bounded: a huge one would overflow the filter's step",
+                   "[reference_filter]", float, double) {
+  using S = TestType;
+  ReferenceFilterParams<S> p;
+  p.damping_ratio = S(100);
+  REQUIRE(p.validate().ok());
+  ReferenceFilter<S> filter(p);
+  filter.reset(S(0));
+  S last = S(0);
+  for (int k = 0; k < 100; ++k) last = filter.step(S(1e-3)).position_m;
+  REQUIRE(std::isfinite(static_cast<double>(last)));
+  p.damping_ratio = S(100.5);
+  REQUIRE(p.validate().status == ehvalve::Status::out_of_range);
+  REQUIRE(std::string(p.validate().field) == "damping_ratio");
+  p.damping_ratio = std::numeric_limits<S>::max();  // the fuzzer's case (tests/fuzz/regressions)
+  REQUIRE(std::string(p.validate().field) == "damping_ratio");
 }

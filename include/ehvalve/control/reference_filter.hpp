@@ -53,7 +53,10 @@ struct ReferenceFilterParams {
     if (!(tick_s > S(0))) return reject(Status::out_of_range, "tick_s");
     if (!(natural_frequency_hz > S(0) && natural_frequency_hz * tick_s < S(0.5)))
       return reject(Status::out_of_range, "natural_frequency_hz");
-    if (!(damping_ratio > S(0))) return reject(Status::out_of_range, "damping_ratio");
+    // ζ ≤ 100: beyond, its two real poles are more than 4·10⁴ apart (a first-order lag, no use as
+    // a reference filter), and a huge ζ overflows the trapezoidal step's coefficients.
+    if (!(damping_ratio > S(0) && damping_ratio <= S(100)))
+      return reject(Status::out_of_range, "damping_ratio");
     if (!is_finite(max_rate_m_per_s)) return reject(Status::not_finite, "max_rate_m_per_s");
     if (!(max_rate_m_per_s >= S(0))) return reject(Status::out_of_range, "max_rate_m_per_s");
     if (!is_finite(input_time_constant_s))
