@@ -31,13 +31,16 @@ if(NOT EHVALVE_FW_INNER_LOOP MATCHES "^(ideal|regulated_coil)$")
   message(FATAL_ERROR "EHVALVE_FW_INNER_LOOP must be ideal or regulated_coil")
 endif()
 
-# The controller tick and the regulator tick, each alone in an object library: their symbols and
-# disassembly are checked apart.
+# The controller tick, the regulator tick and the innovation monitor's tick, each alone in an
+# object library: their symbols and disassembly are checked apart.
 add_library(fw_tick OBJECT src/controller_tick.cpp)
 target_link_libraries(fw_tick PRIVATE fw_options)
 add_library(fw_regulator OBJECT src/regulator_tick.cpp)
 target_link_libraries(fw_regulator PRIVATE fw_options)
-set(scenario_sources src/scenario.cpp $<TARGET_OBJECTS:fw_tick> $<TARGET_OBJECTS:fw_regulator>)
+add_library(fw_innovation OBJECT src/innovation_tick.cpp)
+target_link_libraries(fw_innovation PRIVATE fw_options)
+set(scenario_sources src/scenario.cpp $<TARGET_OBJECTS:fw_tick> $<TARGET_OBJECTS:fw_regulator>
+  $<TARGET_OBJECTS:fw_innovation>)
 if(EHVALVE_FW_INNER_LOOP STREQUAL "ideal")
   set_source_files_properties(src/scenario.cpp PROPERTIES COMPILE_DEFINITIONS EHVALVE_FW_REGULATED_COIL=0)
 endif()
@@ -99,4 +102,9 @@ add_test(NAME firmware_symbols COMMAND ${CMAKE_COMMAND}
 add_test(NAME firmware_regulator_symbols COMMAND ${CMAKE_COMMAND}
   -DNM=${EHVALVE_FW_NM} -DOBJDUMP=${EHVALVE_FW_OBJDUMP} -DIMAGE=$<TARGET_FILE:ehvalve-fw>
   -DTICK_OBJECT=$<TARGET_OBJECTS:fw_regulator> -DTICK_SYMBOL=_ZN2fw14regulator_tickEfff
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_symbols.cmake)
+# The same for the innovation monitor's translation unit.
+add_test(NAME firmware_innovation_symbols COMMAND ${CMAKE_COMMAND}
+  -DNM=${EHVALVE_FW_NM} -DOBJDUMP=${EHVALVE_FW_OBJDUMP} -DIMAGE=$<TARGET_FILE:ehvalve-fw>
+  -DTICK_OBJECT=$<TARGET_OBJECTS:fw_innovation> -DTICK_SYMBOL=_ZN2fw15innovation_tickEff
   -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_symbols.cmake)

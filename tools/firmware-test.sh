@@ -24,29 +24,40 @@ cmake --build "$build" -j "$(nproc)" >/dev/null
 ctest --test-dir "$build" --output-on-failure -j "$(nproc)"
 
 # Sizes: the whole image, then the controller alone (the functions of its translation unit and
-# the statically allocated controller object, whose size is sizeof(DigitalController<float>)).
+# the statically allocated controller object, whose size is sizeof(DigitalController<float>)),
+# and the innovation monitor's translation unit the same way.
 echo
 echo "image ($image):"
 arm-none-eabi-size "$image"
-tick_object=$(find "$build/CMakeFiles/fw_tick.dir" -name 'controller_tick.cpp.obj')
-controller_symbols=$(arm-none-eabi-nm --defined-only "$tick_object" | awk '$2 ~ /[TtDdBb]/ {print $3}')
-echo "controller, as linked (arm-none-eabi-nm -S -t d -C $image):"
-arm-none-eabi-nm -S -t d "$image" | awk -v list="$controller_symbols" '
-  BEGIN { n = split(list, names, "\n"); for (i = 1; i <= n; i++) wanted[names[i]] = 1 }
-  ($4 in wanted) { section[$3] += $2; printf "%6d B  %s %s\n", $2, $3, $4 }
-  END {
-    text = section["T"] + section["t"]; data = section["D"] + section["d"]; bss = section["B"] + section["b"]
-    printf "controller: .text %d B, .data %d B, .bss %d B\n", text, data, bss
-  }' | arm-none-eabi-c++filt
+sizes() {  # object-library label
+  local object symbols
+  object=$(find "$build/CMakeFiles/$1.dir" -name '*.cpp.obj')
+  symbols=$(arm-none-eabi-nm --defined-only "$object" | awk '$2 ~ /[TtDdBb]/ {print $3}')
+  echo "$2, as linked (arm-none-eabi-nm -S -t d -C $image):"
+  arm-none-eabi-nm -S -t d "$image" | awk -v list="$symbols" -v label="$2" '
+    BEGIN { n = split(list, names, "\n"); for (i = 1; i <= n; i++) wanted[names[i]] = 1 }
+    ($4 in wanted) { section[$3] += $2; printf "%6d B  %s %s\n", $2, $3, $4 }
+    END {
+      text = section["T"] + section["t"]; data = section["D"] + section["d"]; bss = section["B"] + section["b"]
+      printf "%s: .text %d B, .data %d B, .bss %d B\n", label, text, data, bss
+    }' | arm-none-eabi-c++filt
+}
+code() {  # symbol label
+  echo "$2: $(arm-none-eabi-nm -S -t d "$image" | awk -v s="$1" '$4 == s {print $2 + 0}') B of code," \
+    "$(arm-none-eabi-objdump -d --no-show-raw-insn --disassemble="$1" "$image" | grep -cE '^ +[0-9a-f]+:') instructions"
+}
+sizes fw_tick controller
 echo "sizeof(fw::Controller) = sizeof(ehvalve::DigitalController<float>) =" \
   "$(arm-none-eabi-nm -S -t d "$image" | awk '$4 == "_ZN2fw12_GLOBAL__N_110controllerE" {print $2 + 0}') B"
-echo "tick: $(arm-none-eabi-nm -S -t d "$image" | awk -v s=$tick '$4 == s {print $2 + 0}') B of code," \
-  "$(arm-none-eabi-objdump -d --no-show-raw-insn --disassemble=$tick "$image" | grep -cE '^ +[0-9a-f]+:') instructions"
+code $tick tick
+innovation=_ZN2fw15innovation_tickEff
+sizes fw_innovation "innovation monitor"
+code $innovation "innovation tick"
 
 if $report; then
   # Every executed instruction of a tick, one per translation block (-singlestep), filtered to the
   # function's address range; the scenario's 3000 ticks take a few seconds.
-  trace() {  # image symbol name expected-calls period-s
+  trace() {  # image symbol name expected-calls period-s (each share appended to $dir/shares.txt)
     local image=$1 symbol=$2 start size end dir
     dir=$(dirname "$image")
     read -r start size < <(arm-none-eabi-nm -S "$image" | awk -v s="$symbol" '$4 == s {print $1, $2}')
@@ -57,10 +68,23 @@ if $report; then
       -singlestep -d exec,nochain -dfilter "0x$start..$end" -D "$dir/$3-exec.log" -kernel "$image" >/dev/null
     echo
     /usr/bin/python3 firmware/scripts/tick_cost.py "$dir/$3.dis" "$dir/$3-exec.log" --name "$3" \
-      --expect-ticks "$4" --tick-s "$5"
+      --expect-ticks "$4" --tick-s "$5" --shares "$dir/shares.txt"
   }
+  # The CPU share of all the traced ticks together: the sum of their mean shares, and of their
+  # worst ones (an upper bound: the worst ticks need not coincide).
+  total() {  # image
+    local shares
+    shares="$(dirname "$1")/shares.txt"
+    echo
+    awk '{ names = names (NR > 1 ? " + " : "") $1; mean += $2; worst += $3 }
+      END { printf "CPU share of %s at 168 MHz: mean %.2f %%, sum of the worst ticks %.2f %%\n",
+            names, mean, worst }' "$shares"
+  }
+  rm -f "$build/shares.txt"
   trace "$image" $tick controller_tick 3000 100e-6
+  trace "$image" $innovation innovation_tick 3000 100e-6
   trace "$image" _ZN2fw14regulator_tickEfff regulator_tick 6000 50e-6
+  total "$image"
   # The same scenario with the paper's ideal inner loop (eq. 1): the controller's tick alone.
   ideal=build/firmware-ideal
   cmake -S firmware --preset firmware -B "$ideal" -DEHVALVE_FW_INNER_LOOP=ideal >/dev/null
@@ -68,5 +92,8 @@ if $report; then
   ctest --test-dir "$ideal" --output-on-failure -j "$(nproc)"
   echo
   echo "scenario with the ideal inner loop ($ideal/ehvalve-fw.elf):"
+  rm -f "$ideal/shares.txt"
   trace "$ideal/ehvalve-fw.elf" $tick controller_tick 3000 100e-6
+  trace "$ideal/ehvalve-fw.elf" $innovation innovation_tick 3000 100e-6
+  total "$ideal/ehvalve-fw.elf"
 fi

@@ -3,11 +3,12 @@
 current regulator's), from QEMU's execution log.
 
 Usage: tick_cost.py DISASSEMBLY EXEC_LOG [--clock-hz 168e6] [--tick-s 100e-6] [--name NAME]
-                    [--expect-ticks N]
+                    [--expect-ticks N] [--shares FILE]
 
 --tick-s is the period at which the traced function runs (100 us for the controller, 50 us for
 the regulator at 20 kHz); its budget share is per that period. --expect-ticks fails unless exactly
-N calls were traced. A call or a branch whose target lies outside the function fails: the trace of
+N calls were traced. --shares appends "NAME MEAN_PERCENT WORST_PERCENT" to FILE, for a total
+over several traced functions. A call or a branch whose target lies outside the function fails: the trace of
 its own address range would miss the code it runs there.
 
 DISASSEMBLY: `arm-none-eabi-objdump -d --no-show-raw-insn --disassemble=SYMBOL IMAGE`.
@@ -94,6 +95,7 @@ def main():
     parser.add_argument("--tick-s", type=float, default=100e-6)
     parser.add_argument("--name", default="tick")
     parser.add_argument("--expect-ticks", type=int, default=None)
+    parser.add_argument("--shares", default=None)
     args = parser.parse_args()
 
     code = {}  # address -> (mnemonic, operands)
@@ -154,6 +156,9 @@ def main():
     print(f"share of the {args.tick_s * 1e6:.0f} us budget at {args.clock_hz / 1e6:.0f} MHz ({budget:.0f} cycles):"
           f" mean {100 * statistics.mean(costs) / budget:.2f} %, worst {100 * max(costs) / budget:.2f} %"
           f" ({max(costs) / args.clock_hz * 1e6:.2f} us)")
+    if args.shares:
+        with open(args.shares, "a") as f:
+            f.write(f"{args.name} {100 * statistics.mean(costs) / budget:.4f} {100 * max(costs) / budget:.4f}\n")
 
 
 if __name__ == "__main__":

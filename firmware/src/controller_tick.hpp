@@ -18,4 +18,9 @@ void controller_reset(float reference_m, float measurement_v, float current_a) n
 // into the caller, so the tick has two markers for the instruction count: its entry and return.
 [[gnu::noinline]] float controller_tick(float reference_m, float measurement_v) noexcept;
 
+// The controller's input stage alone, y_x = (V_m - b_0)/K_s (m), and its prediction x̂ of the next
+// reading (m): what the innovation monitor compares (Supervisor::step makes the same call).
+float controller_measured_position_m(float measurement_v) noexcept;
+float controller_predicted_position_m() noexcept;
+
 }  // namespace fw

@@ -8,6 +8,7 @@
 #include <ehvalve/sim/reference.hpp>
 
 #include "controller_tick.hpp"
+#include "innovation_tick.hpp"
 #include "regulator_tick.hpp"
 #include "text_line.hpp"
 
@@ -30,14 +31,28 @@ constexpr float frequency_hz = 30.0f;
 constexpr float nm = 1e9f;  // metres to printed nanometres
 constexpr float ua = 1e6f;  // amperes to printed microamperes
 
-// The harness's view of the measured tick (a BumplessController of sim/closed_loop.hpp).
-struct MeasuredController {
+// The harness's view of the measured ticks (a BumplessController of sim/closed_loop.hpp): each
+// tick the innovation monitor judges the reading y_x against the controller's prediction x̂, as
+// the supervisor does before the controller's step, then the controller runs on the reading. The
+// verdicts other than ok are counted (a nominal run has none; the summary prints the count and
+// firmware_matches_host compares it exactly); the loop does not act on them.
+class MeasuredController {
+ public:
   float step(float reference_m, float measurement_v) noexcept {
+    const auto verdict = innovation_tick(controller_measured_position_m(measurement_v),
+                                         controller_predicted_position_m());
+    if (verdict != ehvalve::InnovationStatus::ok) ++innovation_alarms_;
     return controller_tick(reference_m, measurement_v);
   }
   void reset_bumpless(float reference_m, float measurement_v, float current_a) noexcept {
     controller_reset(reference_m, measurement_v, current_a);
+    innovation_reset();
+    innovation_alarms_ = 0;
   }
+  [[nodiscard]] unsigned innovation_alarms() const noexcept { return innovation_alarms_; }
+
+ private:
+  unsigned innovation_alarms_ = 0;
 };
 
 // A TickSink: a few samples as text, and whole-run figures (the checksums of the trajectory).
@@ -70,13 +85,15 @@ class Report {
     }
   }
 
-  void summary() noexcept {
+  void summary(unsigned innovation_alarms) noexcept {
     const auto n = static_cast<float>(count_);
     write_(line_.text("summary ticks=")
                .integer(static_cast<std::int32_t>(count_))
                .field("rms_error_nm", std::sqrt(sum_square_error_ / n), nm)
                .field("mean_position_nm", sum_position_ / n, nm)
                .field("mean_current_reference_ua", sum_current_ / n, ua)
+               .text(" innovation_alarms=")
+               .integer(static_cast<std::int32_t>(innovation_alarms))
                .finish());
   }
 
@@ -127,7 +144,7 @@ int run_scenario(Write write) noexcept {
   ehvalve::ClosedLoop<float, Plant, MeasuredController> loop(plant, controller, reference);
   Report report(write);
   loop.run(reference, ticks, report);
-  report.summary();
+  report.summary(controller.innovation_alarms());
   return 0;
 }
 
