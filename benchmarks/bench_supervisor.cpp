@@ -28,41 +28,93 @@ struct Readings {
   }
 };
 
-// InnovationMonitor::update written out: the same tests, the same estimate (its steady state).
+// InnovationMonitor::update written out flat, the same arithmetic in the same order: the ring of
+// model errors over W ticks, the frozen and change tests with the acceleration allowance (κ·A)²,
+// the two quiet ticks after a verdict, the noise estimate (a running mean, then exponential) and
+// the held acceleration. Checked against the monitor before it is timed.
 template <class S>
 struct FlatInnovation {
-  S freeze2, sig2_third, allowance2, min_noise2, gain;
-  unsigned freeze_ticks, persist;
-  S noise2 = S(1e-12), last = S(0), last_d1 = S(0), last_e = S(0);
-  unsigned still = 0, far_count = 0;
+  S freeze2, sig2_third, allowance2, min_noise2, gain, lag, acc_gain, hold_decay;
+  unsigned noise_ticks, freeze_ticks, window, persist;
+  std::array<S, ehvalve::InnovationMonitorParams<S>::max_window> errors{};
+  S noise2 = S(0), last = S(0), last_d1 = S(0), acc = S(0), held = S(0);
+  unsigned learnt = 0, head = 0, history = 0, still = 0, far_count = 0, quiet = 0;
   explicit FlatInnovation(const ehvalve::InnovationMonitorParams<S>& p)
       : freeze2(p.freeze_ratio * p.freeze_ratio),
         sig2_third(p.sigmas * p.sigmas / S(3)),
         allowance2(p.model_change_m * p.model_change_m),
         min_noise2(S(6e-4) * p.noise_m * p.noise_m),
         gain(S(1) / static_cast<S>(p.noise_ticks)),
+        lag(p.acceleration_lag_ticks),
+        acc_gain(S(1) / static_cast<S>(p.acceleration_ticks)),
+        hold_decay(S(1) - S(1) / static_cast<S>(p.acceleration_hold_ticks)),
+        noise_ticks(p.noise_ticks),
         freeze_ticks(p.freeze_ticks),
+        window(p.window_ticks),
         persist(p.persist_ticks) {}
   int update(S y, S x) {
-    const S e = y - x, d1 = y - last, d2 = d1 - last_d1, change = e - last_e;
+    const S e = y - x;
+    if (history < 2) {  // the first two readings start the differences and fill the ring
+      last_d1 = history == 0 ? S(0) : y - last;
+      errors.fill(e);
+      last = y;
+      head = 0;
+      ++history;
+      return 0;
+    }
+    const S d1 = y - last, d2 = d1 - last_d1;
     last = y;
     last_d1 = d1;
-    last_e = e;
-    const bool st = noise2 > min_noise2 && d1 * d1 < freeze2 * noise2;
+    const S change = e - errors[head];
+    errors[head] = e;
+    head = head + 1 == window ? 0 : head + 1;
+    const bool st = freeze_ticks > 0 && noise2 > min_noise2 && d1 * d1 < freeze2 * noise2;
     still = st ? (still < freeze_ticks ? still + 1 : still) : 0U;
-    const bool fa = change * change > sig2_third * noise2 + allowance2;
+    const S lagged = lag * held;
+    const bool fa = change * change > sig2_third * noise2 + allowance2 + lagged * lagged;
     far_count = fa ? (far_count < persist ? far_count + 1 : far_count) : 0U;
-    const int status = still >= freeze_ticks ? 1 : (far_count >= persist ? 2 : 0);
-    if (status == 0 && !st && !fa) noise2 += gain * (d2 * d2 - noise2);
+    const int status =
+        freeze_ticks > 0 && still >= freeze_ticks ? 1 : (far_count >= persist ? 2 : 0);
+    if (status != 0) quiet = 2;
+    if (status == 0 && !st && !fa) {
+      if (quiet > 0) {
+        --quiet;
+      } else {
+        if (learnt < noise_ticks) {
+          ++learnt;
+          noise2 += (d2 * d2 - noise2) / static_cast<S>(learnt);
+        } else {
+          noise2 += gain * (d2 * d2 - noise2);
+        }
+        acc += acc_gain * (d2 - acc);
+        const S a = acc < S(0) ? -acc : acc;
+        held = a > hold_decay * held ? a : hold_decay * held;
+      }
+    }
     return status;
   }
 };
+
+// Warms both up on the same readings (past the running mean of the noise estimate) and checks
+// that they agree on every verdict and on the noise estimate: otherwise the ratio means nothing.
+template <class S>
+bool warm_up(const Readings<S>& in, ehvalve::InnovationMonitor<S>& m, FlatInnovation<S>& f) {
+  bool same = true;
+  for (std::size_t k = 0; k < 4096; ++k) {
+    const auto a = m.update(in.y[k & 1023], in.x[k & 1023]);
+    same = same && static_cast<int>(a) == f.update(in.y[k & 1023], in.x[k & 1023]);
+  }
+  const auto equal = [](S a, S b) { return !(a < b) && !(a > b); };  // bit for bit, same order
+  return same && equal(m.noise_variance_m2(), f.noise2 / S(6)) &&
+         equal(m.acceleration_m_per_tick2(), f.held);
+}
 
 template <class S>
 void BM_InnovationMonitorTick(benchmark::State& state) {
   const Readings<S> in;
   ehvalve::InnovationMonitor<S> m(ehvalve::InnovationMonitorParams<S>{});
-  for (std::size_t k = 0; k < 4096; ++k) (void)m.update(in.y[k & 1023], in.x[k & 1023]);  // learnt
+  FlatInnovation<S> f(ehvalve::InnovationMonitorParams<S>{});
+  if (!warm_up(in, m, f)) state.SkipWithError("the flat reference disagrees with the monitor");
   std::size_t i = 0;
   for (auto _ : state) {
     const auto s = m.update(in.y[i & 1023], in.x[i & 1023]);
@@ -75,10 +127,12 @@ void BM_InnovationMonitorTick(benchmark::State& state) {
 template <class S>
 void BM_InnovationMonitorFlatReference(benchmark::State& state) {
   const Readings<S> in;
-  FlatInnovation<S> m(ehvalve::InnovationMonitorParams<S>{});
+  ehvalve::InnovationMonitor<S> m(ehvalve::InnovationMonitorParams<S>{});
+  FlatInnovation<S> f(ehvalve::InnovationMonitorParams<S>{});
+  if (!warm_up(in, m, f)) state.SkipWithError("the flat reference disagrees with the monitor");
   std::size_t i = 0;
   for (auto _ : state) {
-    const int s = m.update(in.y[i & 1023], in.x[i & 1023]);
+    const int s = f.update(in.y[i & 1023], in.x[i & 1023]);
     ++i;
     benchmark::DoNotOptimize(s);
   }
