@@ -29,10 +29,12 @@ noise is the report's for its dp, so runs differ by their valve only.
 Default spread (NAME=LOW:HIGH): lag_time_constant_s=1e-3:2e-3, dead_band_width_a=0.2:0.4,
 sensor_gain_error=-0.05:0.05, friction_scale=0.5:2 (F_c, F_st, sigma2), mass_scale=0.8:1.2 (K
 kept), pressure_bar=20:100, friction.stribeck_velocity_m_per_s=2.5e-3:10e-3,
-spool.force_per_current_n_per_a=31.5:38.5, spring_scale=0.8:1.2 (K, mass kept),
-current.delay_s=0.1e-3:0.3e-3, spool.bias_current_a=1.35:1.65. --spread takes these names or any
-valve key path (ehvalve-design valve --json lists them; an array element as path[k]); NAME=V fixes
-one. --shard K/N runs samples [(K-1) n/N, K n/N) of the same study; `ehvalve-sim merge` joins the
+spool.force_per_current_n_per_a=31.5:38.5, spring_scale=0.8:1.2 (K, mass kept), then for the
+regulated coil coil.temperature_c=-20:100 (R 2.95-4.59 ohm), spool.bias_current_a=1.35:1.65,
+coil.inductance_h=16e-3:24e-3, coil.supply_v=20:30 (the regulator keeps the design valve's R, L,
+U_s), or with --current-loop ideal current.delay_s=0.1e-3:0.3e-3, spool.bias_current_a=1.35:1.65.
+--spread takes these names or any valve key path (ehvalve-design valve --json lists them; an
+array element as path[k]); NAME=V fixes one. --shard K/N runs samples [(K-1) n/N, K n/N) of the same study; `ehvalve-sim merge` joins the
 shards' montecarlo.json into the study's, identical to one run's.
 Writes DIR/montecarlo.json: plant_valve (the base), design_valve, spread {name: [low, high]},
 sweep_frequencies_hz, summary [{id, label, experiment, metric, bound, limit, met, runs, pass_rate,
@@ -140,7 +142,7 @@ struct MonteCarloCommand {
     std::string error;
     ValveParams<double> base, design;
     if (!valves.resolve(base, design, error, true)) return fail(sim_tool, error);
-    MonteCarloSpread<double> spread;
+    MonteCarloSpread<double> spread{default_spread_ranges<double>(base.inner_loop)};
     if (!read_spread(spread, error)) return fail(sim_tool, error);
     if (const Validation v = spread.valid_for(base); !v)
       return fail(sim_tool, std::string("--spread: at an end of the spread ") + v.field + " is " +

@@ -2,6 +2,7 @@
 // and drawn by index; corners; the sampled valve; the plan; aggregation on hand-made runs; runs
 // independent of the worker count with the nominal design; and a zero-width spread reproducing
 // the nominal experiments computed independently through experiments.hpp.
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <string>
@@ -61,7 +62,7 @@ TEMPLATE_TEST_CASE("samples stay inside the spread, cover it, and depend on (see
   using S = TestType;
   const MonteCarloSpread<S> spread;
   const std::size_t d = spread.ranges.size();
-  REQUIRE(d == 11);
+  REQUIRE(d == 13);
   const std::vector<ValveSample<S>> a = draw_samples(spread, 7, 200);
   REQUIRE(a.size() == 200);
   for (std::size_t k = 0; k < d; ++k) {
@@ -94,6 +95,87 @@ TEMPLATE_TEST_CASE("samples stay inside the spread, cover it, and depend on (see
   CHECK(differ == a.size() * d);
 }
 
+// The default spread acts on the inner loop the plant runs: the regulated coil's R (through its
+// temperature), L and supply, eq. 1's delay on the ideal loop; the other values are the same
+// names, ranges and draws in both.
+TEMPLATE_TEST_CASE(
+    "the default spread draws the coil's R, L and supply on the regulated coil, "
+    "the delay on the ideal loop",
+    "[montecarlo]", float, double) {
+  using S = TestType;
+  const MonteCarloSpread<S> coil;
+  const MonteCarloSpread<S> ideal{default_spread_ranges<S>(InnerLoop::ideal)};
+  REQUIRE(ideal.ranges.size() == 11);
+  // The first six in their order (the supervision tests' 64 corners), then the shared three.
+  const char* first[] = {"lag_time_constant_s",
+                         "dead_band_width_a",
+                         "sensor_gain_error",
+                         "friction_scale",
+                         "mass_scale",
+                         "pressure_bar",
+                         "friction.stribeck_velocity_m_per_s",
+                         "spool.force_per_current_n_per_a",
+                         "spring_scale"};
+  for (std::size_t k = 0; k < 9; ++k) {
+    CHECK(coil.ranges[k].name == first[k]);
+    CHECK(ideal.ranges[k].name == first[k]);
+    CHECK(!(coil.ranges[k].low < ideal.ranges[k].low || coil.ranges[k].low > ideal.ranges[k].low));
+    CHECK(!(coil.ranges[k].high < ideal.ranges[k].high ||
+            coil.ranges[k].high > ideal.ranges[k].high));
+  }
+  CHECK(coil.ranges[9].name == "coil.temperature_c");
+  CHECK(coil.ranges[10].name == "spool.bias_current_a");
+  CHECK(coil.ranges[11].name == "coil.inductance_h");
+  CHECK(coil.ranges[12].name == "coil.supply_v");
+  CHECK(coil.find("current.delay_s") == nullptr);
+  CHECK(ideal.ranges[9].name == "current.delay_s");
+  CHECK(ideal.ranges[10].name == "spool.bias_current_a");
+  for (const char* name : {"coil.temperature_c", "coil.inductance_h", "coil.supply_v"})
+    CHECK(ideal.find(name) == nullptr);
+  const ValveParams<S> nominal;
+  ValveParams<S> ideal_valve;
+  ideal_valve.inner_loop = InnerLoop::ideal;
+  CHECK(coil.valid_for(nominal).ok());
+  CHECK(ideal.valid_for(ideal_valve).ok());
+
+  // R(ϑ) = R_20·(1 + α·(ϑ - 20 °C)) over -20..100 °C: 2.954..4.592 Ω for the nominal 3.5 Ω.
+  const S r20 = nominal.coil.resistance_ohm, alpha = nominal.coil.temperature_coefficient_per_k;
+  const S r_low = r20 * (S(1) - S(40) * alpha), r_high = r20 * (S(1) + S(80) * alpha);
+  CHECK(r_low == Approx(S(2.954)).epsilon(1e-3));
+  CHECK(r_high == Approx(S(4.592)).epsilon(1e-3));
+  const S tol = test::relative_tolerance<S>();
+  S seen_r_low = r_high, seen_r_high = r_low;
+  for (std::size_t i = 0; i < 200; ++i) {
+    const ValveSample<S> a = draw_sample(coil, 3, i), b = draw_sample(ideal, 3, i);
+    // The shared values are the same draws: 0-8 and the bias current at 10.
+    for (const std::size_t k : {0U, 1U, 2U, 3U, 4U, 5U, 6U, 7U, 8U, 10U})
+      CHECK(!(a.values[k] < b.values[k] || a.values[k] > b.values[k]));
+    const ValveParams<S> v = sampled_valve(nominal, coil, a);
+    const S r = v.coil.resistance_at_temperature_ohm();
+    CHECK(r >= r_low * (S(1) - tol));
+    CHECK(r <= r_high * (S(1) + tol));
+    seen_r_low = std::min(seen_r_low, r);
+    seen_r_high = std::max(seen_r_high, r);
+    CHECK(v.coil.inductance_h >= S(16e-3));
+    CHECK(v.coil.inductance_h <= S(24e-3));
+    CHECK(v.coil.supply_v >= S(20));
+    CHECK(v.coil.supply_v <= S(30));
+    // Neither the delay nor the regulator's design values move on the coil.
+    CHECK(!(v.current.delay_s < nominal.current.delay_s ||
+            v.current.delay_s > nominal.current.delay_s));
+    CHECK(!(v.regulator.resistance_ohm < nominal.regulator.resistance_ohm ||
+            v.regulator.resistance_ohm > nominal.regulator.resistance_ohm));
+    const ValveParams<S> w = sampled_valve(ideal_valve, ideal, b);
+    CHECK(w.current.delay_s >= S(0.1e-3) * (S(1) - tol));
+    CHECK(w.current.delay_s <= S(0.3e-3) * (S(1) + tol));
+    CHECK(!(w.coil.temperature_c < nominal.coil.temperature_c ||
+            w.coil.temperature_c > nominal.coil.temperature_c));
+  }
+  // 200 draws reach within a tenth of each end of R's span (0.9^200 < 1e-9).
+  CHECK(seen_r_low < r_low + S(0.1) * (r_high - r_low));
+  CHECK(seen_r_high > r_high - S(0.1) * (r_high - r_low));
+}
+
 TEST_CASE("shards are disjoint contiguous slices covering the study", "[montecarlo]") {
   for (const std::size_t total : {1U, 7U, 100U}) {
     for (const std::size_t n : {1U, 2U, 3U, 7U}) {
@@ -112,7 +194,7 @@ TEMPLATE_TEST_CASE("the corners are the 2^d distinct ends of the values of non-z
                    "[montecarlo]", float, double) {
   using S = TestType;
   MonteCarloSpread<S> spread;
-  CHECK(corner_samples(spread).size() == 2048);
+  CHECK(corner_samples(spread).size() == 8192);
   spread.ranges.resize(6);
   REQUIRE(spread.set("pressure_bar", S(20), S(20)));  // dp fixed: 5 free values
   const std::vector<ValveSample<S>> c = corner_samples(spread);
@@ -193,7 +275,7 @@ TEST_CASE("the spread's validation names the bad value or the valve field it bre
   CHECK_FALSE(s.set("friction", 1.0, 1.0));
   CHECK_FALSE(s.set("substeps", 1.0, 2.0));  // a count, not a real number
   CHECK_FALSE(s.set("sensor.ripple_amplitude_v[3]", 0, 0));
-  CHECK(s.ranges.size() == 11);
+  CHECK(s.ranges.size() == 13);
   REQUIRE(s.set("lag_time_constant_s", -1e-3, 1e-3));
   CHECK(std::string(s.valid_for(nominal).field) == "hysteresis.lag_time_constant_s");
 }

@@ -85,22 +85,37 @@ template <std::floating_point S>
   return ResolvedSpread{SpreadAction::set, name, f->path};
 }
 
-// The default spread (README, Monte Carlo): tau_a, dead band, dK_s, friction, mass, dp, then
-// Stribeck velocity, phi, spring, current delay, bias current, in this order, so a sample's
-// first six values are drawn as before the last five were added.
+// The default spread (README, Monte Carlo) for the plant's inner loop: tau_a, dead band, dK_s,
+// friction, mass, dp, then Stribeck velocity, phi, spring, in this order, so a sample's first six
+// values are drawn as before the others were added. Then what acts on the inner loop the plant
+// runs: on the regulated coil (the default) the coil's temperature (R(ϑ) = R_20·(1 + α·(ϑ -
+// 20 °C)), docs/MODEL.md §2.1: -20 to 100 °C is R_20 -16 % to +31 %), the bias current, the coil's
+// inductance (L ±20 %) and its supply U_s; on eq. 1's ideal loop, whose only parameter is its
+// delay, the current delay and the bias current. The bias current keeps its place (its draws
+// are the same in both), the coil's R, L and U_s stay unknown to the regulator (designed at R̂,
+// L̂, U_s of the design valve).
 template <std::floating_point S>
-[[nodiscard]] std::vector<SpreadRange<S>> default_spread_ranges() {
-  return {{"lag_time_constant_s", S(1e-3), S(2e-3)},
-          {"dead_band_width_a", S(0.2), S(0.4)},
-          {"sensor_gain_error", S(-0.05), S(0.05)},
-          {"friction_scale", S(0.5), S(2)},
-          {"mass_scale", S(0.8), S(1.2)},
-          {"pressure_bar", S(20), S(100)},
-          {"friction.stribeck_velocity_m_per_s", S(2.5e-3), S(10e-3)},
-          {"spool.force_per_current_n_per_a", S(31.5), S(38.5)},
-          {"spring_scale", S(0.8), S(1.2)},
-          {"current.delay_s", S(0.1e-3), S(0.3e-3)},
-          {"spool.bias_current_a", S(1.35), S(1.65)}};
+[[nodiscard]] std::vector<SpreadRange<S>> default_spread_ranges(
+    InnerLoop inner_loop = InnerLoop::regulated_coil) {
+  std::vector<SpreadRange<S>> r = {{"lag_time_constant_s", S(1e-3), S(2e-3)},
+                                   {"dead_band_width_a", S(0.2), S(0.4)},
+                                   {"sensor_gain_error", S(-0.05), S(0.05)},
+                                   {"friction_scale", S(0.5), S(2)},
+                                   {"mass_scale", S(0.8), S(1.2)},
+                                   {"pressure_bar", S(20), S(100)},
+                                   {"friction.stribeck_velocity_m_per_s", S(2.5e-3), S(10e-3)},
+                                   {"spool.force_per_current_n_per_a", S(31.5), S(38.5)},
+                                   {"spring_scale", S(0.8), S(1.2)}};
+  if (inner_loop == InnerLoop::ideal) {
+    r.push_back({"current.delay_s", S(0.1e-3), S(0.3e-3)});
+    r.push_back({"spool.bias_current_a", S(1.35), S(1.65)});
+  } else {
+    r.push_back({"coil.temperature_c", S(-20), S(100)});
+    r.push_back({"spool.bias_current_a", S(1.35), S(1.65)});
+    r.push_back({"coil.inductance_h", S(16e-3), S(24e-3)});
+    r.push_back({"coil.supply_v", S(20), S(30)});
+  }
+  return r;
 }
 
 // One valve of the spread: a value per range of the spread, in its order.
@@ -111,6 +126,8 @@ struct ValveSample {
 
 template <std::floating_point S>
 struct MonteCarloSpread {
+  // The default spread for the regulated coil; for a given inner loop,
+  // MonteCarloSpread<S>{default_spread_ranges<S>(valve.inner_loop)}.
   std::vector<SpreadRange<S>> ranges = default_spread_ranges<S>();
 
   // The spread of zero width at `sample`'s values.
