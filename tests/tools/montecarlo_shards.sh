@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # A Monte Carlo study run whole and in three shards merged afterwards gives the same summary and
-# the same runs. Usage: montecarlo_shards.sh SIM
+# the same runs; the default spread follows the inner loop (the coil's R, L, U_s on the regulated
+# coil, eq. 1's delay on the ideal loop). Usage: montecarlo_shards.sh SIM
 set -euo pipefail
 sim=$1
 work=$(mktemp -d)
@@ -26,3 +27,17 @@ if "$sim" merge "$work/other" "$work/shard2" "$work/shard3" --out "$work/bad" 2>
   echo "merge accepted a shard of another study"; exit 1
 fi
 [[ ! -e $work/bad ]]
+# The default spread of each inner loop, as montecarlo.json states it.
+"$sim" montecarlo --runs 1 --points 2 --seed 3 --jobs 2 --current-loop ideal --out "$work/ideal" >/dev/null 2>&1
+python3 - "$work/whole/montecarlo.json" "$work/ideal/montecarlo.json" <<'PY'
+import json, sys
+coil, ideal = (json.load(open(p))["spread"] for p in sys.argv[1:3])
+assert list(coil)[:6] == list(ideal)[:6] == ["lag_time_constant_s", "dead_band_width_a",
+    "sensor_gain_error", "friction_scale", "mass_scale", "pressure_bar"], (list(coil), list(ideal))
+assert coil["coil.temperature_c"] == [-20, 100], coil
+assert coil["coil.inductance_h"] == [0.016, 0.024] and coil["coil.supply_v"] == [20, 30], coil
+assert "current.delay_s" not in coil, coil
+assert ideal["current.delay_s"] == [0.0001, 0.0003], ideal
+assert not any(k.startswith("coil.") for k in ideal), ideal
+print("1 passed, 0 failed: the default spread draws the coil on the regulated coil, the delay on the ideal loop")
+PY
