@@ -87,7 +87,8 @@ struct MonteCarloRun {
 // The plant of every run is `base` with the sample's values (sampled_valve). The controller is
 // designed once from `design` (a drive as shipped: it never learns the sampled valve, dp
 // included) or, with nullopt, from each sample's own plant valve (the per-sample design, for
-// comparison).
+// comparison). The default spread is the regulated coil's; a base on eq. 1's ideal loop takes
+// MonteCarloSpread<S>{default_spread_ranges<S>(InnerLoop::ideal)} (the spread of its inner loop).
 template <std::floating_point S>
 struct MonteCarloStudy {
   ControllerKind kind = ControllerKind::digital;
