@@ -57,7 +57,7 @@ struct FlatController {
     l_d = p.predictor.l_d[0];
     m_a = p.predictor.m_a;
     m_d = p.predictor.m_d[0];
-    const S h = S(0.5) * p.reference.tick_s, w = p.reference.angular_frequency_rad_per_s();
+    const S h = S(0.5) * p.tick_s, w = p.reference.angular_frequency_rad_per_s();
     zw = S(2) * p.reference.damping_ratio * w;
     const S det = S(1) + h * zw + h * h * w * w;
     f00 = (S(1) + h * zw - h * h * w * w) / det;
@@ -67,24 +67,24 @@ struct FlatController {
     fb0 = h * h * w * w / det;
     fb1 = h * w * w / det;
     w2 = w * w;
-    inv_t = S(1) / p.reference.tick_s;
-    max_step = p.reference.max_rate_m_per_s * p.reference.tick_s;
-    rgain = p.reference.tick_s / (p.reference.input_time_constant_s + p.reference.tick_s);
+    inv_t = S(1) / p.tick_s;
+    max_step = p.reference.max_rate_m_per_s * p.tick_s;
+    rgain = p.tick_s / (p.reference.input_time_constant_s + p.tick_s);
     const auto& l = p.law;
     // The block's folding: gains times b, K_dp in metres to amperes, powers of T and 1/v_s once.
-    const S b = l.length_to_current_a_per_m, ks = l.sensor_gain_v_per_m;
+    const S b = l.length_to_current_a_per_m, ks = p.input.sensor_gain_v_per_m;
     i0 = l.bias_current_a;
     imax = l.max_current_a;
     bkr = b * l.feedforward;
     bkrv = b * l.reference_rate;
     bkra = b * l.reference_acceleration;
     bkrj = b * l.reference_jerk;
-    dticks = l.error_delay_s / l.tick_s;
+    dticks = l.error_delay_s / p.tick_s;
     half_dticks2 = S(0.5) * dticks * dticks;
     bki = b * l.integral;
     bkv = b * l.rate;
     bka = b * l.acceleration;
-    t = l.tick_s;
+    t = p.tick_s;
     t2 = t * t;
     t3 = t2 * t;
     const auto kp =
@@ -209,7 +209,8 @@ void BM_PositionControllerFlatReference(benchmark::State& state) {
 template <class S>
 void BM_Pidd2LawTick(benchmark::State& state) {
   const Inputs<S> in;
-  typename ehvalve::DigitalController<S>::Law law(design<S>().law);
+  const auto& p = design<S>();
+  typename ehvalve::DigitalController<S>::Law law(p.law, p.tick_s, p.input.sensor_gain_v_per_m);
   std::size_t i = 0;
   for (auto _ : state) {
     const S r = in.r[i & 1023];
@@ -223,7 +224,7 @@ void BM_Pidd2LawTick(benchmark::State& state) {
 template <class S>
 void BM_ReferenceFilterTick(benchmark::State& state) {
   const Inputs<S> in;
-  ehvalve::ReferenceFilter<S> f(design<S>().reference);
+  ehvalve::ReferenceFilter<S> f(design<S>().reference, design<S>().tick_s);
   std::size_t i = 0;
   for (auto _ : state) {
     const auto out = f.step(in.r[i++ & 1023]);

@@ -52,6 +52,7 @@ inline void add_digital(Parameters& out, const DigitalControllerParams<double>& 
   const auto& g = p.predictor;
   const auto& l = p.law;
   const std::pair<const char*, double> fields[] = {
+      {"tick_s", p.tick_s},
       {"input.sensor_gain_v_per_m", p.input.sensor_gain_v_per_m},
       {"input.sensor_bias_v", p.input.sensor_bias_v},
       {"predictor.beta", g.beta},
@@ -61,13 +62,10 @@ inline void add_digital(Parameters& out, const DigitalControllerParams<double>& 
       {"predictor.m_d", g.m_d[0]},
       {"reference.natural_frequency_hz", p.reference.natural_frequency_hz},
       {"reference.damping_ratio", p.reference.damping_ratio},
-      {"reference.tick_s", p.reference.tick_s},
       {"reference.max_rate_m_per_s", p.reference.max_rate_m_per_s},
-      {"law.tick_s", l.tick_s},
       {"law.bias_current_a", l.bias_current_a},
       {"law.max_current_a", l.max_current_a},
       {"law.length_to_current_a_per_m", l.length_to_current_a_per_m},
-      {"law.sensor_gain_v_per_m", l.sensor_gain_v_per_m},
       {"law.feedforward", l.feedforward},
       {"law.reference_rate", l.reference_rate},
       {"law.reference_acceleration", l.reference_acceleration},

@@ -34,6 +34,7 @@ using Params = DigitalControllerParams<S>;  // the default composition: dither, 
 // Every field of the controller's parameters under the name the parameter file uses.
 template <class S, class F>
 void visit_fields(Params<S>& p, F&& f) {
+  f("tick_s", p.tick_s);
   f("input.sensor_gain_v_per_m", p.input.sensor_gain_v_per_m);
   f("input.sensor_bias_v", p.input.sensor_bias_v);
   f("predictor.beta", p.predictor.beta);
@@ -44,15 +45,12 @@ void visit_fields(Params<S>& p, F&& f) {
   auto& r = p.reference;
   f("reference.natural_frequency_hz", r.natural_frequency_hz);
   f("reference.damping_ratio", r.damping_ratio);
-  f("reference.tick_s", r.tick_s);
   f("reference.max_rate_m_per_s", r.max_rate_m_per_s);
   f("reference.input_time_constant_s", r.input_time_constant_s);
   auto& l = p.law;
-  f("law.tick_s", l.tick_s);
   f("law.bias_current_a", l.bias_current_a);
   f("law.max_current_a", l.max_current_a);
   f("law.length_to_current_a_per_m", l.length_to_current_a_per_m);
-  f("law.sensor_gain_v_per_m", l.sensor_gain_v_per_m);
   f("law.feedforward", l.feedforward);
   f("law.reference_rate", l.reference_rate);
   f("law.reference_acceleration", l.reference_acceleration);

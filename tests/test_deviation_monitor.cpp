@@ -11,18 +11,23 @@
 using ehvalve::DeviationMonitor;
 using ehvalve::DeviationMonitorParams;
 
+namespace {
+template <class S>
+constexpr S tick_s = S(100e-6);  // the supervised controller's T
+}  // namespace
+
 TEMPLATE_TEST_CASE("defaults: ±20 % of X_max for 30 ms against the reference 1.5 ms late",
                    "[deviation_monitor]", float, double) {
   using S = TestType;
   const DeviationMonitorParams<S> p;
-  REQUIRE(p.validate().ok());
+  REQUIRE(p.validate(tick_s<S>).ok());
   REQUIRE(p.window_m == Approx(250e-6));
   REQUIRE(p.following_window_m == Approx(200e-6));
-  REQUIRE(p.step_settle_ticks() == 300U);
-  REQUIRE(p.following_span_ticks() == 50U);
-  REQUIRE(p.following_ticks() == 200U);
-  REQUIRE(p.trip_ticks() == 300U);
-  REQUIRE(p.reference_delay_ticks() == 15U);
+  REQUIRE(p.step_settle_ticks(tick_s<S>) == 300U);
+  REQUIRE(p.following_span_ticks(tick_s<S>) == 50U);
+  REQUIRE(p.following_ticks(tick_s<S>) == 200U);
+  REQUIRE(p.trip_ticks(tick_s<S>) == 300U);
+  REQUIRE(p.reference_delay_ticks(tick_s<S>) == 15U);
 }
 
 // The persistence statistic alone (the mean square off) in the next three cases.
@@ -37,14 +42,14 @@ TEMPLATE_TEST_CASE("a deviation outside the window trips after exactly trip_tick
                    "[deviation_monitor]", float, double) {
   using S = TestType;
   const DeviationMonitorParams<S> p = persistence_only<S>();
-  DeviationMonitor<S> m(p);
+  DeviationMonitor<S> m(p, tick_s<S>);
   m.reset(S(0));
   REQUIRE(!m.update(S(0), S(0)));  // inside once: armed
   REQUIRE(m.armed());
   unsigned first = 0;
   for (unsigned k = 1; k <= 400 && first == 0; ++k)
     if (m.update(S(0), S(260e-6))) first = k;
-  REQUIRE(first == p.trip_ticks());
+  REQUIRE(first == p.trip_ticks(tick_s<S>));
   REQUIRE(m.tripped());
   REQUIRE(m.update(S(0), S(0)));  // latched until reset
   m.reset(S(0));
@@ -56,18 +61,19 @@ TEMPLATE_TEST_CASE(
     "[deviation_monitor]", float, double) {
   using S = TestType;
   const DeviationMonitorParams<S> p = persistence_only<S>();
-  DeviationMonitor<S> m(p);
+  DeviationMonitor<S> m(p, tick_s<S>);
   m.reset(S(0));
   unsigned first = 0;
   for (unsigned k = 1; k <= 2000 && first == 0; ++k)
-    if (m.update(S(0), S(-2.5e-3))) first = k;              // the spool left on its rest stop
-  REQUIRE(first == p.settle_ticks() + p.trip_ticks() - 1);  // the arming tick counts as outside
+    if (m.update(S(0), S(-2.5e-3))) first = k;  // the spool left on its rest stop
+  REQUIRE(first == p.settle_ticks(tick_s<S>) + p.trip_ticks(tick_s<S>) -
+                       1);  // the arming tick counts as outside
 }
 
 TEMPLATE_TEST_CASE("one tick back inside the window restarts the count", "[deviation_monitor]",
                    float, double) {
   using S = TestType;
-  DeviationMonitor<S> m(persistence_only<S>());
+  DeviationMonitor<S> m(persistence_only<S>(), tick_s<S>);
   m.reset(S(0));
   for (unsigned k = 0; k < 3000; ++k) REQUIRE(!m.update(S(0), k % 299 == 0 ? S(0) : S(-3e-4)));
   REQUIRE(m.trip() == ehvalve::DeviationTrip::none);
@@ -81,12 +87,12 @@ TEMPLATE_TEST_CASE(
     "[deviation_monitor]", float, double) {
   using S = TestType;
   const DeviationMonitorParams<S> p;
-  REQUIRE(p.mean_square_ticks() == 200U);
+  REQUIRE(p.mean_square_ticks(tick_s<S>) == 200U);
   REQUIRE(p.following_window_m == Approx(200e-6));
   const double d = 300e-6, w = double(p.following_window_m), g = 1.0 / 200;
   const auto expected =
       static_cast<unsigned>(std::ceil(std::log(1 - w * w / (d * d)) / std::log(1 - g)));
-  DeviationMonitor<S> m(p);
+  DeviationMonitor<S> m(p, tick_s<S>);
   m.reset(S(0));
   REQUIRE(!m.update(S(0), S(0)));  // armed
   unsigned first = 0;
@@ -97,7 +103,8 @@ TEMPLATE_TEST_CASE(
   REQUIRE(first <= expected + 1);
   REQUIRE(m.trip() == ehvalve::DeviationTrip::mean_square);
   REQUIRE(m.mean_square_m2() > p.following_window_m * p.following_window_m);
-  REQUIRE(m.outside_ticks() < p.trip_ticks());  // the persistence statistic had not tripped
+  REQUIRE(m.outside_ticks() <
+          p.trip_ticks(tick_s<S>));  // the persistence statistic had not tripped
 }
 
 TEMPLATE_TEST_CASE(
@@ -107,15 +114,15 @@ TEMPLATE_TEST_CASE(
   using S = TestType;
   DeviationMonitorParams<S> p;
   p.window_m = S(1);  // the persistence statistic out of the way
-  DeviationMonitor<S> m(p);
+  DeviationMonitor<S> m(p, tick_s<S>);
   m.reset(S(0));
   for (unsigned k = 0; k < 5000; ++k)
     REQUIRE(!m.update(S(0), S(199e-6) * (k % 2 == 0 ? S(1) : S(-1))));
   REQUIRE(m.mean_square_m2() <= S(199e-6) * S(199e-6) * S(1.0001));
   // A ramp skipped for 50 ticks, then judged: the delayed reference is the ramp's, not a stale one.
   const S slope = S(1e-7);
-  const auto d = static_cast<int>(p.reference_delay_ticks());
-  DeviationMonitor<S> n(p);
+  const auto d = static_cast<int>(p.reference_delay_ticks(tick_s<S>));
+  DeviationMonitor<S> n(p, tick_s<S>);
   n.reset(S(0));
   for (int k = 0; k < 200; ++k) {
     const S r = slope * static_cast<S>(k);
@@ -132,11 +139,11 @@ TEMPLATE_TEST_CASE("the measurement is compared with the reference as delayed by
                    "[deviation_monitor]", float, double) {
   using S = TestType;
   const DeviationMonitorParams<S> p;
-  DeviationMonitor<S> m(p);
+  DeviationMonitor<S> m(p, tick_s<S>);
   m.reset(S(0));
   // A ramp followed with exactly the reference delay: zero deviation, although r - y is 105 µm.
-  const S slope = S(35e-3) * p.tick_s;  // 35 mm/s: a 70 % triangle at 10 Hz
-  const auto d = static_cast<int>(p.reference_delay_ticks());
+  const S slope = S(35e-3) * tick_s<S>;  // 35 mm/s: a 70 % triangle at 10 Hz
+  const auto d = static_cast<int>(p.reference_delay_ticks(tick_s<S>));
   for (int k = 0; k < 1000; ++k) {
     const S r = slope * static_cast<S>(k);
     const S y = k >= d ? slope * static_cast<S>(k - d) : S(0);
@@ -151,18 +158,19 @@ TEMPLATE_TEST_CASE("a NaN deviation counts as outside; validate() names the bad 
   DeviationMonitorParams<S> p;
   p.trip_delay_s = S(0);  // trips on the first tick outside
   p.settle_s = S(0);      // armed at once
-  DeviationMonitor<S> m(p);
+  DeviationMonitor<S> m(p, tick_s<S>);
   m.reset(S(0));
   REQUIRE(!m.update(S(0), S(0)));
   REQUIRE(m.update(S(0), std::numeric_limits<S>::quiet_NaN()));
   using P = DeviationMonitorParams<S>;
-  auto field = [](auto edit) {
+  auto field = [](auto edit, S tick = tick_s<S>) {
     P q;
     edit(q);
-    return std::string(DeviationMonitor<S>::validate(q).field);
+    return std::string(DeviationMonitor<S>::validate(q, tick).field);
   };
   REQUIRE(field([](P& q) { q.window_m = S(0); }) == "window_m");
-  REQUIRE(field([](P& q) { q.tick_s = std::numeric_limits<S>::infinity(); }) == "tick_s");
+  REQUIRE(field([](P&) {}, std::numeric_limits<S>::infinity()) == "tick_s");
+  REQUIRE(field([](P&) {}, S(0)) == "tick_s");
   REQUIRE(field([](P& q) { q.trip_delay_s = S(-1); }) == "trip_delay_s");
   REQUIRE(field([](P& q) { q.reference_delay_s = S(0.1); }) == "reference_delay_s");  // > 128 ticks
   REQUIRE(field([](P& q) { q.settle_s = S(-1); }) == "settle_s");
@@ -177,7 +185,7 @@ TEMPLATE_TEST_CASE("a NaN deviation counts as outside; validate() names the bad 
   REQUIRE(field([](P& q) { q.following_error = S(0); }) == "following_error");
   REQUIRE(field([](P& q) { q.noise_m = S(0); }) == "noise_m");
   REQUIRE(ehvalve::test::allocations_during([] {
-            DeviationMonitor<S> n(DeviationMonitorParams<S>{});
+            DeviationMonitor<S> n(DeviationMonitorParams<S>{}, tick_s<S>);
             n.reset(S(0));
             for (int k = 0; k < 1000; ++k) (void)n.update(S(1e-6) * static_cast<S>(k), S(0));
           }) == 0);
@@ -190,11 +198,11 @@ TEMPLATE_TEST_CASE(
     "[deviation_monitor]", float, double) {
   using S = TestType;
   const DeviationMonitorParams<S> p;
-  DeviationMonitor<S> m(p);
+  DeviationMonitor<S> m(p, tick_s<S>);
   m.reset(S(0));
   const S h = S(1.25e-3);
-  const auto d = p.reference_delay_ticks();
-  const double decay = 1.0 - 1.0 / double(p.step_settle_ticks());
+  const auto d = p.reference_delay_ticks(tick_s<S>);
+  const double decay = 1.0 - 1.0 / double(p.step_settle_ticks(tick_s<S>));
   for (unsigned k = 0; k < 20; ++k) REQUIRE(!m.update(S(0), S(0)));
   REQUIRE(!(m.step_allowance_m() > S(0)));
   // An overshoot of 0.4·h 40 % decaying over the settle time, 1 ms after the step: inside.
@@ -208,7 +216,7 @@ TEMPLATE_TEST_CASE(
   // The same overshoot without the allowance trips the mean square (0.5 mm > 0.2 mm RMS).
   DeviationMonitorParams<S> q = p;
   q.step_allowance = S(0);
-  DeviationMonitor<S> n(q);
+  DeviationMonitor<S> n(q, tick_s<S>);
   n.reset(S(0));
   bool tripped = false;
   for (unsigned k = 0; k < 2000 && !tripped; ++k)
@@ -226,19 +234,19 @@ TEMPLATE_TEST_CASE("the following gain: c for a scaled spool, a warning for a he
                    "[deviation_monitor]", float, double) {
   using S = TestType;
   const DeviationMonitorParams<S> p;
-  const auto d = static_cast<int>(p.reference_delay_ticks());
-  const S amplitude = S(62.5e-6), w = S(2 * 3.14159265358979 * 10) * p.tick_s;  // 5 % at 10 Hz
+  const auto d = static_cast<int>(p.reference_delay_ticks(tick_s<S>));
+  const S amplitude = S(62.5e-6), w = S(2 * 3.14159265358979 * 10) * tick_s<S>;  // 5 % at 10 Hz
   const auto r_at = [&](int k) { return amplitude * std::sin(w * static_cast<S>(k)); };
   const S noise2 = S(0.5e-6) * S(0.5e-6);  // a run-time tick noise of 0.5 µm (measured: 0.42 µm)
   for (const S c : {S(1), S(0.3)}) {
-    DeviationMonitor<S> m(p);
+    DeviationMonitor<S> m(p, tick_s<S>);
     m.reset(S(0));
     for (int k = 0; k < 3000; ++k) (void)m.update(r_at(k), k >= d ? c * r_at(k - d) : S(0), noise2);
     REQUIRE(m.following_judged());
     REQUIRE(m.following_gain() == Approx(c).epsilon(0.02));
     REQUIRE(m.not_following() == (c < p.following_gain_min));
   }
-  DeviationMonitor<S> m(p);
+  DeviationMonitor<S> m(p, tick_s<S>);
   m.reset(S(0));
   for (int k = 0; k < 3000; ++k) (void)m.update(r_at(k), k >= d ? r_at(k - d) : S(0), noise2);
   REQUIRE(!m.not_following());
@@ -249,17 +257,17 @@ TEMPLATE_TEST_CASE("the following gain: c for a scaled spool, a warning for a he
     if (m.not_following()) first = k - 3000;
   }
   INFO("warning after " << first << " ticks");
-  REQUIRE(first >= static_cast<int>(p.following_span_ticks()));
+  REQUIRE(first >= static_cast<int>(p.following_span_ticks(tick_s<S>)));
   REQUIRE(first <= 189);
   REQUIRE(!m.tripped());  // 62.5 µm of motion: inside both windows, a warning only
   // With the datasheet's noise bound (2.8 µm) the 5 % sine is too small to judge.
-  DeviationMonitor<S> coarse(p);
+  DeviationMonitor<S> coarse(p, tick_s<S>);
   coarse.reset(S(0));
   for (int k = 0; k < 3000; ++k) (void)coarse.update(r_at(k), k >= d ? S(0.3) * r_at(k - d) : S(0));
   REQUIRE(!coarse.following_judged());
   REQUIRE(!coarse.not_following());
   // At rest: nothing to judge, ĝ reads 1.
-  DeviationMonitor<S> rest(p);
+  DeviationMonitor<S> rest(p, tick_s<S>);
   rest.reset(S(1e-4));
   for (int k = 0; k < 1000; ++k) (void)rest.update(S(1e-4), S(1e-4));
   REQUIRE(!rest.following_judged());

@@ -130,7 +130,7 @@ double worst_db(const ehvalve::LinearValve<S>& v, const ehvalve::DigitalControll
   for (int k = 0; k < 60; ++k) {
     const S f = S(std::pow(100.0, k / 59.0));
     const auto h = ehvalve::reference_to_position_response(v, p, f) /
-                   ehvalve::reference_filter_response(p.reference, f);
+                   ehvalve::reference_filter_response(p.reference, f, p.tick_s);
     worst = std::max(worst, std::abs(20 * std::log10(static_cast<double>(std::abs(h)))));
   }
   return worst;

@@ -15,6 +15,12 @@ using ehvalve::Pidd2Inputs;
 using ehvalve::Pidd2Law;
 
 namespace {
+// The loop's tick and sensor gain, which the law's owner (PositionControllerParams) holds.
+template <class S>
+constexpr S tick_s = S(100e-6);
+template <class S>
+constexpr S sensor_gain_v_per_m = S(3300);
+
 // A linear law: no compensation, K_dp a straight line, no delay on the error (or the given
 // blocks with their default parameters).
 template <class S, class DeadBand = ehvalve::NoDeadBandCompensation<S>, class... Compensations>
@@ -42,8 +48,8 @@ TEMPLATE_TEST_CASE("eq. 31 with the signs of docs/MODEL.md §4.3, tick by tick",
                    float, double) {
   using S = TestType;
   const auto p = linear_params<S>();
-  REQUIRE(p.validate().ok());
-  Pidd2Law<S> law(p);
+  REQUIRE(p.validate(tick_s<S>, sensor_gain_v_per_m<S>).ok());
+  Pidd2Law<S> law(p, tick_s<S>, sensor_gain_v_per_m<S>);
   const Pidd2Inputs<S> in{S(1e-4), S(2e-6), S(1e-8), S(3e-10), S(0.9e-4), S(1e-6), S(2e-9)};
   const S e = in.reference_m - in.position_m;
   for (int k = 0; k < 5; ++k) {
@@ -63,7 +69,7 @@ TEMPLATE_TEST_CASE("the integral does not wind up while the current is clamped",
                    float, double) {
   using S = TestType;
   const auto p = linear_params<S>();
-  Pidd2Law<S> law(p);
+  Pidd2Law<S> law(p, tick_s<S>, sensor_gain_v_per_m<S>);
   law.reset_bumpless({S(0), S(0), S(0), S(0), S(0), S(0), S(0)}, S(1.5));
   // A long demand far beyond I_max: 5 mm of error (5.4 A asked) for 1 s.
   for (int k = 0; k < 10000; ++k)
@@ -85,7 +91,8 @@ TEMPLATE_TEST_CASE("the clamp is never exceeded, also with NaN and infinite inpu
   using S = TestType;
   auto p = linear_params<S, ehvalve::PlayInverse<S>, ehvalve::FrictionCompensation<S>>();
   p.friction.current_a = S(0.0143);
-  Pidd2Law<S, ehvalve::PlayInverse<S>, ehvalve::FrictionCompensation<S>> law(p);
+  Pidd2Law<S, ehvalve::PlayInverse<S>, ehvalve::FrictionCompensation<S>> law(
+      p, tick_s<S>, sensor_gain_v_per_m<S>);
   const S nan = std::numeric_limits<S>::quiet_NaN();
   const S inf = std::numeric_limits<S>::infinity();
   const S values[] = {S(0), S(1e-3), S(-1e-3), S(1), nan, inf, -inf, S(1e30)};
@@ -107,7 +114,7 @@ TEMPLATE_TEST_CASE("bumpless preset: the first output equals the current at enab
   using S = TestType;
   const auto starts_at = [](auto dead_band) {
     using DeadBand = typename decltype(dead_band)::type;
-    Pidd2Law<S, DeadBand> law(linear_params<S, DeadBand>());
+    Pidd2Law<S, DeadBand> law(linear_params<S, DeadBand>(), tick_s<S>, sensor_gain_v_per_m<S>);
     const Pidd2Inputs<S> in{S(2e-4), S(0), S(0), S(0), S(1.5e-4), S(0), S(0)};
     law.reset_bumpless(in, S(1.83));
     return law.step(in);
@@ -121,8 +128,8 @@ TEMPLATE_TEST_CASE("bumpless preset: the first output equals the current at enab
   // after a rise, then stays where it was), and the dither starts at its rising zero.
   auto p = linear_params<S, ehvalve::DitherCompensation<S>>();
   p.dead_band.dither = {20, S(0.2625)};
-  REQUIRE(p.validate().ok());
-  Pidd2Law<S, ehvalve::DitherCompensation<S>> law(p);
+  REQUIRE(p.validate(tick_s<S>, sensor_gain_v_per_m<S>).ok());
+  Pidd2Law<S, ehvalve::DitherCompensation<S>> law(p, tick_s<S>, sensor_gain_v_per_m<S>);
   const Pidd2Inputs<S> in{S(2e-4), S(0), S(0), S(0), S(1.5e-4), S(0), S(0)};
   law.reset_bumpless(in, S(1.83));
   REQUIRE(law.step(in) == Approx(1.83 - 0.15).epsilon(1e-5));
@@ -131,11 +138,11 @@ TEMPLATE_TEST_CASE("bumpless preset: the first output equals the current at enab
           Approx(1.83 - 0.15).epsilon(5e-4));  // + one tick of integral
   REQUIRE(law.dither_a() == Approx(4 * 0.2625 / 20));
   p.dead_band.dither.amplitude_a = S(0.14);  // below w/2: the play would stick
-  REQUIRE(std::string(p.validate().field) == "dither.amplitude_a");
+  REQUIRE(std::string(p.validate(tick_s<S>, sensor_gain_v_per_m<S>).field) == "dither.amplitude_a");
   auto bad = linear_params<S>();
   bad.integral = S(0);
-  REQUIRE(std::string(bad.validate().field) == "integral");
+  REQUIRE(std::string(bad.validate(tick_s<S>, sensor_gain_v_per_m<S>).field) == "integral");
   bad = linear_params<S>();
   bad.bias_current_a = S(4);
-  REQUIRE(std::string(bad.validate().field) == "bias_current_a");
+  REQUIRE(std::string(bad.validate(tick_s<S>, sensor_gain_v_per_m<S>).field) == "bias_current_a");
 }

@@ -16,14 +16,19 @@
 using ehvalve::ReferenceFilter;
 using ehvalve::ReferenceFilterParams;
 
+namespace {
+template <class S>
+constexpr S tick_s = S(100e-6);  // the loop's T, which the filter's owner holds
+}  // namespace
+
 TEMPLATE_TEST_CASE("a sine through the reference filter matches its trapezoidal transfer function",
                    "[reference_filter]", float, double) {
   using S = TestType;
   ReferenceFilterParams<S> p;
   p.max_rate_m_per_s = S(0);  // linear
-  REQUIRE(p.validate().ok());
+  REQUIRE(p.validate(tick_s<S>).ok());
   for (const double f : {10.0, 100.0, 400.0, 1250.0}) {
-    ReferenceFilter<S> filter(p);
+    ReferenceFilter<S> filter(p, tick_s<S>);
     filter.reset(S(0));
     // Fit the steady-state fundamental over whole periods after the transient.
     const double T = 1e-4;
@@ -36,7 +41,7 @@ TEMPLATE_TEST_CASE("a sine through the reference filter matches its trapezoidal 
     }
     const std::complex<double> measured = acc * 2.0 / double(n) * std::complex<double>(0, 1);
     const std::complex<double> expected =
-        ehvalve::reference_filter_response(ReferenceFilterParams<double>{}, f);
+        ehvalve::reference_filter_response(ReferenceFilterParams<double>{}, f, 100e-6);
     REQUIRE(std::abs(measured - expected) < (sizeof(S) == 4 ? 2e-4 : 1e-6));
   }
 }
@@ -44,7 +49,7 @@ TEMPLATE_TEST_CASE("a sine through the reference filter matches its trapezoidal 
 TEMPLATE_TEST_CASE("reset(value) starts in steady state; DC gain is exactly one",
                    "[reference_filter]", float, double) {
   using S = TestType;
-  ReferenceFilter<S> filter(ReferenceFilterParams<S>{});
+  ReferenceFilter<S> filter(ReferenceFilterParams<S>{}, tick_s<S>);
   filter.reset(S(0.3e-3));
   for (int k = 0; k < 100; ++k) {
     const auto out = filter.step(S(0.3e-3));
@@ -61,7 +66,7 @@ TEMPLATE_TEST_CASE("the rate and acceleration outputs are the derivatives of the
                    "[reference_filter]", float, double) {
   using S = TestType;
   ReferenceFilterParams<S> p;
-  ReferenceFilter<S> filter(p);
+  ReferenceFilter<S> filter(p, tick_s<S>);
   filter.reset(S(0));
   const double T = 1e-4, f = 20.0, a = 1e-3;
   double previous_position = 0, previous_rate = 0;
@@ -84,7 +89,7 @@ TEMPLATE_TEST_CASE("the slew limit turns a jump into a ramp of the set rate", "[
   using S = TestType;
   ReferenceFilterParams<S> p;
   p.max_rate_m_per_s = S(0.5);
-  ReferenceFilter<S> filter(p);
+  ReferenceFilter<S> filter(p, tick_s<S>);
   filter.reset(S(0));
   S peak_rate = S(0);
   REQUIRE(ehvalve::test::allocations_during([&] {
@@ -95,7 +100,7 @@ TEMPLATE_TEST_CASE("the slew limit turns a jump into a ramp of the set rate", "[
   REQUIRE(peak_rate <= S(0.5) * S(1.02));
   REQUIRE(peak_rate >= S(0.5) * S(0.99));
   p.natural_frequency_hz = S(6000);
-  REQUIRE(p.validate().status == ehvalve::Status::out_of_range);
+  REQUIRE(p.validate(tick_s<S>).status == ehvalve::Status::out_of_range);
 }
 
 TEMPLATE_TEST_CASE("the input stage spreads a jump's jerk over ticks", "[reference_filter]", float,
@@ -106,7 +111,7 @@ TEMPLATE_TEST_CASE("the input stage spreads a jump's jerk over ticks", "[referen
   const auto peak_jerk = [](S input_time_constant_s) {
     ReferenceFilterParams<S> p;
     p.input_time_constant_s = input_time_constant_s;
-    ReferenceFilter<S> filter(p);
+    ReferenceFilter<S> filter(p, tick_s<S>);
     filter.reset(S(0));
     S peak = S(0);
     for (int k = 0; k < 100; ++k)
@@ -123,7 +128,7 @@ TEMPLATE_TEST_CASE("the input stage spreads a jump's jerk over ticks", "[referen
   REQUIRE(peak_jerk(p.input_time_constant_s) < 0.4 * peak_jerk(S(0)));
   ReferenceFilterParams<S> bad;
   bad.input_time_constant_s = S(-1e-3);
-  REQUIRE(std::string(bad.validate().field) == "input_time_constant_s");
+  REQUIRE(std::string(bad.validate(tick_s<S>).field) == "input_time_constant_s");
 }
 
 TEMPLATE_TEST_CASE("the damping ratio is bounded: a huge one would overflow the filter's step",
@@ -131,15 +136,15 @@ TEMPLATE_TEST_CASE("the damping ratio is bounded: a huge one would overflow the 
   using S = TestType;
   ReferenceFilterParams<S> p;
   p.damping_ratio = S(100);
-  REQUIRE(p.validate().ok());
-  ReferenceFilter<S> filter(p);
+  REQUIRE(p.validate(tick_s<S>).ok());
+  ReferenceFilter<S> filter(p, tick_s<S>);
   filter.reset(S(0));
   S last = S(0);
   for (int k = 0; k < 100; ++k) last = filter.step(S(1e-3)).position_m;
   REQUIRE(std::isfinite(static_cast<double>(last)));
   p.damping_ratio = S(100.5);
-  REQUIRE(p.validate().status == ehvalve::Status::out_of_range);
-  REQUIRE(std::string(p.validate().field) == "damping_ratio");
+  REQUIRE(p.validate(tick_s<S>).status == ehvalve::Status::out_of_range);
+  REQUIRE(std::string(p.validate(tick_s<S>).field) == "damping_ratio");
   p.damping_ratio = std::numeric_limits<S>::max();  // the fuzzer's case (tests/fuzz/regressions)
-  REQUIRE(std::string(p.validate().field) == "damping_ratio");
+  REQUIRE(std::string(p.validate(tick_s<S>).field) == "damping_ratio");
 }

@@ -179,7 +179,7 @@ TEMPLATE_TEST_CASE("a stuck sensor and a lasting deviation latch their faults", 
       ++ticks;
     }
     REQUIRE(t.fault() == Fault::control_deviation);
-    REQUIRE(ticks == 5 + static_cast<int>(q.deviation.trip_ticks()));
+    REQUIRE(ticks == 5 + static_cast<int>(q.deviation.trip_ticks(design<S>().tick_s)));
   }
 }
 
@@ -346,7 +346,7 @@ TEMPLATE_TEST_CASE("invalid parameters: validate() names the field and the devic
           "fail_safe_current_a");  // above I_max
   REQUIRE(field([](P& p) { p.fail_safe_current_a = S(-1); }) == "fail_safe_current_a");
   REQUIRE(field([](P& p) { p.max_position_m = p.min_position_m; }) == "min_position_m");
-  REQUIRE(field([](P& p) { p.deviation.tick_s = S(1e-3); }) == "deviation.tick_s");
+  REQUIRE(field([](P& p) { p.deviation.trip_delay_s = S(-1); }) == "trip_delay_s");
   REQUIRE(field([](P& p) { p.measurement.stuck_current_a = not_a_number<S>; }) ==
           "stuck_current_a");
   REQUIRE(field([](P& p) { p.coast_ticks = 1000000; }) == "coast_ticks");
@@ -355,6 +355,13 @@ TEMPLATE_TEST_CASE("invalid parameters: validate() names the field and the devic
   auto bad_design = design<S>();
   bad_design.predictor.beta = S(3);
   REQUIRE(std::string(Supervisor<S>::validate(P{}, bad_design).field) == "beta");
+  // The deviation monitor counts in the controller's one tick: a 20 ms tick makes its 5 ms
+  // following span zero ticks, which it rejects.
+  auto slow_design = design<S>();
+  slow_design.tick_s = S(20e-3);
+  slow_design.reference.natural_frequency_hz = S(20);
+  REQUIRE(slow_design.validate());
+  REQUIRE(std::string(Supervisor<S>::validate(P{}, slow_design).field) == "following_span_s");
 
   P p;
   p.fail_safe_current_a = S(7);

@@ -174,13 +174,15 @@ void fuzz_controller_params(FuzzedDataProvider& in) {
   p.reference.natural_frequency_hz = around(in, p.reference.natural_frequency_hz);
   p.reference.damping_ratio = around(in, p.reference.damping_ratio);
   p.reference.max_rate_m_per_s = around(in, p.reference.max_rate_m_per_s);
-  if (in.ConsumeBool()) p.reference.tick_s = around(in, p.reference.tick_s);
+  // T and K_s are read where the filter's and the law's own copies were read before the
+  // controller held them once, so that the kept inputs replay as they were found.
+  if (in.ConsumeBool()) p.tick_s = around(in, p.tick_s);
   auto& law = p.law;
-  if (in.ConsumeBool()) law.tick_s = around(in, law.tick_s);
+  if (in.ConsumeBool()) p.tick_s = around(in, p.tick_s);
   law.bias_current_a = around(in, law.bias_current_a);
   law.max_current_a = around(in, law.max_current_a);
   law.length_to_current_a_per_m = around(in, law.length_to_current_a_per_m);
-  law.sensor_gain_v_per_m = around(in, law.sensor_gain_v_per_m);
+  p.input.sensor_gain_v_per_m = around(in, p.input.sensor_gain_v_per_m);
   law.feedforward = around(in, law.feedforward);
   law.reference_rate = around(in, law.reference_rate);
   law.reference_acceleration = around(in, law.reference_acceleration);
@@ -216,15 +218,15 @@ void fuzz_monitor_params(FuzzedDataProvider& in) {
   m.stuck_band_v = around(in, m.stuck_band_v);
   m.stuck_ticks = in.ConsumeIntegral<unsigned>();
   m.stuck_current_a = around(in, m.stuck_current_a);
+  const S tick_s = around(in, S(100e-6));  // the supervised controller's T
   DeviationMonitorParams<S> d;
-  d.tick_s = around(in, d.tick_s);
   d.window_m = around(in, d.window_m);
   d.trip_delay_s = around(in, d.trip_delay_s);
   d.reference_delay_s = around(in, d.reference_delay_s);
   d.settle_s = around(in, d.settle_s);
   fuzz::check_verdict(m.validate());
-  fuzz::check_verdict(d.validate());
-  const Validation deviation = DeviationMonitor<S>::validate(d);
+  fuzz::check_verdict(d.validate(tick_s));
+  const Validation deviation = DeviationMonitor<S>::validate(d, tick_s);
   fuzz::check_verdict(deviation);
   if (m.validate()) {
     MeasurementMonitor<S> monitor(m);
@@ -234,7 +236,7 @@ void fuzz_monitor_params(FuzzedDataProvider& in) {
     }
   }
   if (deviation) {
-    DeviationMonitor<S> monitor(d);
+    DeviationMonitor<S> monitor(d, tick_s);
     monitor.reset(fuzz::any_bits<S>(in));
     for (int k = 0; k < ticks && in.remaining_bytes() > 0; ++k)
       (void)monitor.update(fuzz::any_bits<S>(in), fuzz::any_bits<S>(in));

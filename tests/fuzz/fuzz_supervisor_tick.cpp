@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 
 #include <ehvalve/control/supervisor.hpp>
 #include <ehvalve/design/gain_design.hpp>
@@ -59,8 +60,11 @@ S reference(FuzzedDataProvider& in) {
   }
 }
 
+// The supervisor's parameters, and in `tick_s` a fuzzed tick for the controller (read where the
+// deviation monitor's own tick was read before the controller's became the only one, so that the
+// kept inputs replay as they were found).
 template <class S>
-SupervisorParams<S> supervisor_params(FuzzedDataProvider& in) {
+SupervisorParams<S> supervisor_params(FuzzedDataProvider& in, std::optional<S>& tick_s) {
   SupervisorParams<S> p;
   if (!in.ConsumeBool()) return p;
   auto& m = p.measurement;
@@ -86,7 +90,7 @@ SupervisorParams<S> supervisor_params(FuzzedDataProvider& in) {
   d.settle_s = fuzz::around(in, d.settle_s);
   d.mean_square_s = fuzz::around(in, d.mean_square_s);
   d.following_window_m = fuzz::around(in, d.following_window_m);
-  if (in.ConsumeBool()) d.tick_s = fuzz::around(in, d.tick_s);
+  if (in.ConsumeBool()) tick_s = fuzz::around(in, S(100e-6));
   p.min_position_m = fuzz::around(in, p.min_position_m);
   p.max_position_m = fuzz::around(in, p.max_position_m);
   p.coast_ticks = in.ConsumeIntegralInRange<unsigned>(0, 200);
@@ -165,8 +169,10 @@ void check_supervisor(const Supervisor<S>& s, S out, S max_current_a, bool valid
 
 template <class S>
 void fuzz_supervisor(FuzzedDataProvider& in) {
-  const auto sp = supervisor_params<S>(in);
-  const auto cp = controller_params<S>(in);
+  std::optional<S> tick_s;
+  const auto sp = supervisor_params<S>(in, tick_s);
+  auto cp = controller_params<S>(in);
+  if (tick_s) cp.tick_s = *tick_s;
   const Validation verdict = Supervisor<S>::validate(sp, cp);
   fuzz::check_verdict(verdict);
   const bool valid = verdict.ok();

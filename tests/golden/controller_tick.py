@@ -46,8 +46,7 @@ class Controller:
     def __init__(self, p):
         # The default composition (DigitalController): the dither for the dead band.
         self.p = p
-        self.T = p["law.tick_s"]
-        assert p["reference.tick_s"] == self.T
+        self.T = p["tick_s"]  # the controller's one tick
         # Predictor, eqs. 13-17 (order 4): s = [x, v, d, q], e = y - x;
         # s+ = A s + L y, outputs (x, v, a) = C s + D y.
         beta, la, ld, ma, md = (p["predictor." + k] for k in ("beta", "l_a", "l_d", "m_a", "m_d"))
@@ -141,7 +140,7 @@ class Controller:
         self.s = self.A @ self.s + self.L * y
 
         b = p["law.length_to_current_a_per_m"]
-        ks = p["law.sensor_gain_v_per_m"]
+        ks = p["input.sensor_gain_v_per_m"]
         d = p["law.error_delay_s"]
         delayed = rx - d * rdot + 0.5 * d * d * rddot  # r_d, the reference as the loop delays it
         e = delayed - xhat
@@ -188,7 +187,7 @@ def inputs(p):
             r[k], tau[k] = -1.0e-3, 20e-3  # the spool lags far behind
         else:
             r[k], tau[k] = 0.1e-3, 0.5e-3
-    T = p["law.tick_s"]
+    T = p["tick_s"]
     for k in range(1, TICKS):
         g = T / (tau[k] + T)
         x[k] = x[k - 1] + g * (r[k - 1] - x[k - 1])

@@ -37,7 +37,6 @@ namespace ehvalve {
 // a spool that follows.
 template <std::floating_point S>
 struct DeviationMonitorParams {
-  S tick_s = ValveParams<S>{}.tick_s;
   S window_m = S(0.2) * SpoolParams<S>{}.max_position_m;
   S trip_delay_s = S(30e-3);
   S reference_delay_s = S(1.5e-3);
@@ -58,7 +57,8 @@ struct DeviationMonitorParams {
   // passes a run-time estimate to update().
   S noise_m = SensorParams<S>{}.noise_density_m_per_sqrt_hz * S(70.710678);
 
-  [[nodiscard]] constexpr Validation validate() const noexcept {
+  // tick_s: the loop's T (the supervised controller's), named as such when bad.
+  [[nodiscard]] constexpr Validation validate(S tick_s) const noexcept {
     if (!is_finite(tick_s)) return reject(Status::not_finite, "tick_s");
     if (!is_finite(window_m)) return reject(Status::not_finite, "window_m");
     if (!is_finite(trip_delay_s)) return reject(Status::not_finite, "trip_delay_s");
@@ -86,7 +86,7 @@ struct DeviationMonitorParams {
     if (!is_finite(following_time_s)) return reject(Status::not_finite, "following_time_s");
     if (!(following_time_s >= S(0) && following_time_s <= S(1e6) * tick_s))
       return reject(Status::out_of_range, "following_time_s");
-    if (following_time_s > S(0) && ticks_of(following_span_s) < 1)
+    if (following_time_s > S(0) && ticks_of(following_span_s, tick_s) < 1)
       return reject(Status::out_of_range, "following_span_s");
     if (!is_finite(following_gain_min)) return reject(Status::not_finite, "following_gain_min");
     if (!(following_gain_min > S(-10) && following_gain_min < S(10)))
@@ -98,29 +98,33 @@ struct DeviationMonitorParams {
     if (!(noise_m > S(0) && noise_m < S(1))) return reject(Status::out_of_range, "noise_m");
     return {};
   }
-  // The delays in ticks, rounded to the nearest.
-  [[nodiscard]] constexpr unsigned trip_ticks() const noexcept { return ticks_of(trip_delay_s); }
-  [[nodiscard]] constexpr unsigned settle_ticks() const noexcept { return ticks_of(settle_s); }
-  [[nodiscard]] constexpr unsigned mean_square_ticks() const noexcept {
-    return ticks_of(mean_square_s);
+  // The delays in ticks of T, rounded to the nearest.
+  [[nodiscard]] constexpr unsigned trip_ticks(S tick_s) const noexcept {
+    return ticks_of(trip_delay_s, tick_s);
   }
-  [[nodiscard]] constexpr unsigned reference_delay_ticks() const noexcept {
-    return ticks_of(reference_delay_s);
+  [[nodiscard]] constexpr unsigned settle_ticks(S tick_s) const noexcept {
+    return ticks_of(settle_s, tick_s);
   }
-  [[nodiscard]] constexpr unsigned step_settle_ticks() const noexcept {
-    return ticks_of(step_settle_s);
+  [[nodiscard]] constexpr unsigned mean_square_ticks(S tick_s) const noexcept {
+    return ticks_of(mean_square_s, tick_s);
   }
-  [[nodiscard]] constexpr unsigned following_span_ticks() const noexcept {
-    return ticks_of(following_span_s);
+  [[nodiscard]] constexpr unsigned reference_delay_ticks(S tick_s) const noexcept {
+    return ticks_of(reference_delay_s, tick_s);
   }
-  [[nodiscard]] constexpr unsigned following_ticks() const noexcept {
-    return ticks_of(following_time_s);
+  [[nodiscard]] constexpr unsigned step_settle_ticks(S tick_s) const noexcept {
+    return ticks_of(step_settle_s, tick_s);
+  }
+  [[nodiscard]] constexpr unsigned following_span_ticks(S tick_s) const noexcept {
+    return ticks_of(following_span_s, tick_s);
+  }
+  [[nodiscard]] constexpr unsigned following_ticks(S tick_s) const noexcept {
+    return ticks_of(following_time_s, tick_s);
   }
 
  private:
   // Saturating: a negative or NaN duration is 0 ticks, a huge one (or a tiny tick) the largest
   // count, so no parameter makes the conversion undefined (found by fuzzing).
-  [[nodiscard]] constexpr unsigned ticks_of(S seconds) const noexcept {
+  [[nodiscard]] static constexpr unsigned ticks_of(S seconds, S tick_s) noexcept {
     const S ticks = seconds / tick_s + S(0.5);
     if (!(ticks >= S(1))) return 0U;
     if (!(ticks < S(1e9))) return 1000000000U;
@@ -145,34 +149,41 @@ class DeviationMonitor {
  public:
   using Params = DeviationMonitorParams<S>;
 
-  constexpr explicit DeviationMonitor(const Params& p) noexcept
+  // tick_s: the loop's T (the supervised controller's tick_s()).
+  constexpr DeviationMonitor(const Params& p, S tick_s) noexcept
       : window_m_(p.window_m),
-        trip_ticks_(p.trip_ticks() > 0 ? p.trip_ticks() : 1U),  // at least the tick outside
-        settle_ticks_(p.settle_ticks()),
-        delay_(p.reference_delay_ticks() < Capacity ? p.reference_delay_ticks() : Capacity - 1),
-        span_(span_of(p, delay_)),
+        trip_ticks_(p.trip_ticks(tick_s) > 0 ? p.trip_ticks(tick_s)
+                                             : 1U),  // at least the tick outside
+        settle_ticks_(p.settle_ticks(tick_s)),
+        delay_(p.reference_delay_ticks(tick_s) < Capacity ? p.reference_delay_ticks(tick_s)
+                                                          : Capacity - 1),
+        span_(span_of(p, tick_s, delay_)),
         window2_(p.following_window_m * p.following_window_m),
-        mean_gain_(p.mean_square_ticks() > 0 ? S(1) / static_cast<S>(p.mean_square_ticks()) : S(0)),
+        mean_gain_(p.mean_square_ticks(tick_s) > 0
+                       ? S(1) / static_cast<S>(p.mean_square_ticks(tick_s))
+                       : S(0)),
         step_allowance_(p.step_allowance),
-        step_decay_(p.step_settle_ticks() > 0 ? S(1) - S(1) / static_cast<S>(p.step_settle_ticks())
-                                              : S(0)),
-        following_gain_(p.following_ticks() > 0 && span_ > 0
-                            ? S(1) / static_cast<S>(p.following_ticks())
+        step_decay_(p.step_settle_ticks(tick_s) > 0
+                        ? S(1) - S(1) / static_cast<S>(p.step_settle_ticks(tick_s))
+                        : S(0)),
+        following_gain_(p.following_ticks(tick_s) > 0 && span_ > 0
+                            ? S(1) / static_cast<S>(p.following_ticks(tick_s))
                             : S(0)),
         gain_min_(p.following_gain_min),
         // Q ≥ 2σ²·M/(N·ε²): ĝ's standard error below ε (the noise of Δy over N/M blocks).
-        judge_factor_(p.following_ticks() > 0 ? S(2) * static_cast<S>(span_) /
-                                                    (static_cast<S>(p.following_ticks()) *
-                                                     p.following_error * p.following_error)
-                                              : S(0)),
+        judge_factor_(p.following_ticks(tick_s) > 0
+                          ? S(2) * static_cast<S>(span_) /
+                                (static_cast<S>(p.following_ticks(tick_s)) * p.following_error *
+                                 p.following_error)
+                          : S(0)),
         noise2_(p.noise_m * p.noise_m) {}
 
-  [[nodiscard]] static constexpr Validation validate(const Params& p) noexcept {
-    if (const auto v = p.validate(); !v) return v;
-    if (p.reference_delay_ticks() >= Capacity)
+  [[nodiscard]] static constexpr Validation validate(const Params& p, S tick_s) noexcept {
+    if (const auto v = p.validate(tick_s); !v) return v;
+    if (p.reference_delay_ticks(tick_s) >= Capacity)
       return reject(Status::out_of_range, "reference_delay_s");
     if (p.following_time_s > S(0) &&
-        std::size_t{p.reference_delay_ticks()} + p.following_span_ticks() >= Capacity)
+        std::size_t{p.reference_delay_ticks(tick_s)} + p.following_span_ticks(tick_s) >= Capacity)
       return reject(Status::out_of_range, "following_span_s");
     return {};
   }
@@ -263,9 +274,10 @@ class DeviationMonitor {
   [[nodiscard]] static constexpr S quiet_nan() noexcept {
     return std::numeric_limits<S>::quiet_NaN();
   }
-  [[nodiscard]] static constexpr std::size_t span_of(const Params& p, std::size_t delay) noexcept {
+  [[nodiscard]] static constexpr std::size_t span_of(const Params& p, S tick_s,
+                                                     std::size_t delay) noexcept {
     if (!(p.following_time_s > S(0))) return 0;
-    const std::size_t m = p.following_span_ticks();
+    const std::size_t m = p.following_span_ticks(tick_s);
     return delay + m < Capacity ? m : Capacity - 1 - delay;
   }
   [[nodiscard]] constexpr std::size_t back(std::size_t ticks) const noexcept {

@@ -21,11 +21,9 @@ namespace ehvalve {
 // x̂ with the reference as delayed by the loop (current delay, hold, sensor): see Pidd2Law.
 template <std::floating_point S>
 struct Pidd2Params {
-  S tick_s = S(100e-6);                  // T
   S bias_current_a = S(1.5);             // I_0
   S max_current_a = S(3);                // I_max: I_ref is clamped to [0, I_max]
   S length_to_current_a_per_m = S(282);  // b
-  S sensor_gain_v_per_m = S(3300);       // K_s: K_dp acts on K_s·e_x in volts
   S feedforward = S(1);                  // K_dr, either sign
   S reference_rate = S(0);               // on ṙ_x in m/tick, either sign
   S reference_acceleration = S(0);       // on r̈_x in m/tick², either sign
@@ -37,16 +35,20 @@ struct Pidd2Params {
   TwoSlopeGainParams<S> proportional{S(1), S(1),
                                      S(0.01)};  // K_dp(·), V/V (before the policy's reshaping)
 
-  // Every gain finite, the feedback gains positive (each term stabilising), 0 ≤ I_0 ≤ I_max.
-  [[nodiscard]] constexpr Validation validate() const noexcept {
+  // Every gain finite, the feedback gains positive (each term stabilising), 0 ≤ I_0 ≤ I_max, the
+  // error's delay within 100 ticks; tick_s and sensor_gain_v_per_m are the loop's (the owner's
+  // T and K_s, handed to the law's constructor), named as such when bad.
+  [[nodiscard]] constexpr Validation validate(S tick_s, S sensor_gain_v_per_m) const noexcept {
+    if (!is_finite(tick_s)) return reject(Status::not_finite, "tick_s");
+    if (!(tick_s > S(0))) return reject(Status::out_of_range, "tick_s");
+    if (!is_finite(sensor_gain_v_per_m)) return reject(Status::not_finite, "sensor_gain_v_per_m");
+    if (!(sensor_gain_v_per_m > S(0))) return reject(Status::out_of_range, "sensor_gain_v_per_m");
     const struct {
       S value;
       const char* name;
-    } finite[] = {{tick_s, "tick_s"},
-                  {bias_current_a, "bias_current_a"},
+    } finite[] = {{bias_current_a, "bias_current_a"},
                   {max_current_a, "max_current_a"},
                   {length_to_current_a_per_m, "length_to_current_a_per_m"},
-                  {sensor_gain_v_per_m, "sensor_gain_v_per_m"},
                   {feedforward, "feedforward"},
                   {reference_rate, "reference_rate"},
                   {reference_acceleration, "reference_acceleration"},
@@ -57,13 +59,11 @@ struct Pidd2Params {
                   {acceleration, "acceleration"}};
     for (const auto& f : finite)
       if (!is_finite(f.value)) return reject(Status::not_finite, f.name);
-    if (!(tick_s > S(0))) return reject(Status::out_of_range, "tick_s");
     if (!(max_current_a > S(0))) return reject(Status::out_of_range, "max_current_a");
     if (!(bias_current_a >= S(0) && bias_current_a <= max_current_a))
       return reject(Status::out_of_range, "bias_current_a");
     if (!(length_to_current_a_per_m > S(0)))
       return reject(Status::out_of_range, "length_to_current_a_per_m");
-    if (!(sensor_gain_v_per_m > S(0))) return reject(Status::out_of_range, "sensor_gain_v_per_m");
     if (!(error_delay_s >= S(0) && error_delay_s <= S(100) * tick_s))
       return reject(Status::out_of_range, "error_delay_s");
     if (!(integral > S(0))) return reject(Status::out_of_range, "integral");
@@ -81,8 +81,8 @@ struct CompensatedPidd2Params : Pidd2Params<S>, Compensations::Slot... {
   typename DeadBand::Params dead_band = typename DeadBand::Params();
 
   // The gains, then each block's own check, in the order of the type.
-  [[nodiscard]] constexpr Validation validate() const noexcept {
-    if (const auto v = Pidd2Params<S>::validate(); !v) return v;
+  [[nodiscard]] constexpr Validation validate(S tick_s, S sensor_gain_v_per_m) const noexcept {
+    if (const auto v = Pidd2Params<S>::validate(tick_s, sensor_gain_v_per_m); !v) return v;
     if (const auto v = dead_band.validate(); !v) return v;
     Validation out{};
     (void)((out = static_cast<const typename Compensations::Slot&>(*this).params().validate(),
@@ -109,7 +109,10 @@ class Pidd2Law {
  public:
   using Params = CompensatedPidd2Params<S, DeadBand, Compensations...>;
 
-  constexpr explicit Pidd2Law(const Params& p) noexcept
+  // tick_s (T) and sensor_gain_v_per_m (K_s) are the loop's, stored once by its owner
+  // (PositionControllerParams) and handed in; validate with p.validate(tick_s,
+  // sensor_gain_v_per_m).
+  constexpr Pidd2Law(const Params& p, S tick_s, S sensor_gain_v_per_m) noexcept
       // Every gain is folded with b (and K_dp with b/K_s) here, so the tick does no unit changes.
       : bias_(p.bias_current_a),
         max_(p.max_current_a),
@@ -117,17 +120,17 @@ class Pidd2Law {
         bkrv_(p.length_to_current_a_per_m * p.reference_rate),
         bkra_(p.length_to_current_a_per_m * p.reference_acceleration),
         bkrj_(p.length_to_current_a_per_m * p.reference_jerk),
-        delay_ticks_(p.error_delay_s / p.tick_s),
+        delay_ticks_(p.error_delay_s / tick_s),
         half_delay_ticks2_(S(0.5) * delay_ticks_ * delay_ticks_),
         bki_(p.length_to_current_a_per_m * p.integral),
         bkv_(p.length_to_current_a_per_m * p.rate),
         bka_(p.length_to_current_a_per_m * p.acceleration),
         kp_(DeadBand::proportional_gain(p.dead_band, p.proportional, p.length_to_current_a_per_m,
-                                        p.sensor_gain_v_per_m),
-            p.length_to_current_a_per_m, p.sensor_gain_v_per_m),
-        dead_band_(p.dead_band, p.tick_s),
+                                        sensor_gain_v_per_m),
+            p.length_to_current_a_per_m, sensor_gain_v_per_m),
+        dead_band_(p.dead_band, tick_s),
         compensations_(Compensations(static_cast<const typename Compensations::Slot&>(p).params(),
-                                     p.tick_s)...) {}
+                                     tick_s)...) {}
 
   // One tick; returns I_ref in A.
   constexpr S step(const Pidd2Inputs<S>& in) noexcept {

@@ -38,10 +38,12 @@ struct InputStageParams {
 
 // Everything the controller needs, built from its blocks' parameters; a literal type, so a design
 // can be constexpr and checked with static_assert(params.validate().ok()) (design/gain_design.hpp
-// builds one from a valve).
+// builds one from a valve). The tick T and the sensor gain K_s (input) are stored here once and
+// handed to the blocks that need them.
 template <std::floating_point S, std::size_t Order, DeadBandCompensator<S> DeadBand,
           CurrentCompensation<S>... Compensations>
 struct PositionControllerParams {
+  S tick_s = S(100e-6);  // T, the tick of every part
   InputStageParams<S> input{};
   PredictorGains<S, Order> predictor = table2_predictor_gains<S, Order>();  // order 4 only
   ReferenceFilterParams<S> reference{};
@@ -49,12 +51,12 @@ struct PositionControllerParams {
 
   // The parts' own checks, then the predictor's stability (PredictorGains::is_stable).
   [[nodiscard]] constexpr Validation validate() const noexcept {
+    if (!is_finite(tick_s)) return reject(Status::not_finite, "tick_s");
+    if (!(tick_s > S(0))) return reject(Status::out_of_range, "tick_s");
     if (const auto v = input.validate(); !v) return v;
     if (const auto v = predictor.validate(); !v) return v;
-    if (const auto v = reference.validate(); !v) return v;
-    if (const auto v = law.validate(); !v) return v;
-    if (reference.tick_s > law.tick_s || reference.tick_s < law.tick_s)
-      return reject(Status::out_of_range, "reference.tick_s");  // one tick for every part
+    if (const auto v = reference.validate(tick_s); !v) return v;
+    if (const auto v = law.validate(tick_s, input.sensor_gain_v_per_m); !v) return v;
     if (!predictor.is_stable()) return reject(Status::unstable, "predictor");
     return {};
   }
@@ -73,17 +75,17 @@ class PositionController {
   using Law = Pidd2Law<S, DeadBand, Compensations...>;
 
   constexpr explicit PositionController(const Params& p) noexcept
-      : tick_s_(p.law.tick_s),
+      : tick_s_(p.tick_s),
         tick2_s2_(tick_s_ * tick_s_),  // T² and T³ once, not per tick
         tick3_s3_(tick2_s2_ * tick_s_),
         inverse_gain_(S(1) / p.input.sensor_gain_v_per_m),
         bias_v_(p.input.sensor_bias_v),
         max_current_a_(p.law.max_current_a),
-        delay_ticks_(p.law.error_delay_s / p.law.tick_s),
+        delay_ticks_(p.law.error_delay_s / p.tick_s),
         half_delay_ticks2_(S(0.5) * delay_ticks_ * delay_ticks_),
         predictor_(p.predictor),
-        reference_(p.reference),
-        law_(p.law) {}
+        reference_(p.reference, p.tick_s),
+        law_(p.law, p.tick_s, p.input.sensor_gain_v_per_m) {}
 
   // One tick: the reference position (m) and the tick-mean sensor voltage (V); returns I_ref (A).
   constexpr S step(S reference_m, S measurement_v) noexcept {

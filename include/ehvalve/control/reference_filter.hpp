@@ -16,21 +16,18 @@ namespace ehvalve {
 // the ~3 ms budget of docs/MODEL.md §5.
 template <std::floating_point S>
 struct ReferenceFilterParams {
-  // ω/2π. 250 Hz: the feedforward of a triangle's corner (r̈_x, its jerk) then has little left
-  // above 500 Hz, where the coil cannot follow and the chatter figure looks; 0.4 ms more delay
-  // than 400 Hz. Tustin warps it by less than 2 % below 700 Hz at 10 kHz.
+  // ω/2π: low enough that a triangle corner's feedforward (r̈_x, its jerk) asks little above the
+  // coil's reach, as little delay as that allows (docs/MODEL.md §4.3 has the measured choice).
+  // Tustin warps it by less than 2 % below 700 Hz at 10 kHz.
   S natural_frequency_hz = S(250);
   S damping_ratio = S(0.8);  // ζ; 0.8 keeps the overshoot of a step under 1.6 %
-  S tick_s = S(100e-6);      // T
   // A slew limit on the input before the filter, m/s (0: none): a jump becomes a ramp the filter
-  // then rounds, so that the feedforward of a big step asks less beyond the 0-3 A range. 0.5 m/s
-  // (twice docs/MODEL.md §5's slew target) was the best measured compromise on the nominal valve:
-  // at 0.8 m/s a 50 % square overshoots more, at 0.3 m/s a 100 % square's delay exceeds 5 ms.
+  // then rounds, so that the feedforward of a big step asks less beyond the 0-3 A range; twice
+  // docs/MODEL.md §5's slew target (§4.3: the measured trade between overshoot and delay).
   S max_rate_m_per_s = S(0.5);
   // A first-order stage after the slew limit, s: r̈_x is then continuous, so its difference (the
   // jerk the feedforward inverts the solenoid lag with) spreads over ticks instead of one tick's
-  // impulse that the current clamp would cut to a net push the wrong way (a 5 % step went -54 µm
-  // first). 0.2 ms (0.2 ms more delay) was the smallest that removed it on the nominal valve;
+  // impulse that the current clamp would cut to a net push the wrong way (docs/MODEL.md §4.3);
   // 0: none.
   S input_time_constant_s = S(0.2e-3);
 
@@ -40,13 +37,15 @@ struct ReferenceFilterParams {
   [[nodiscard]] constexpr S delay_s() const noexcept {
     return S(2) * damping_ratio / angular_frequency_rad_per_s() + input_time_constant_s;
   }
-  // The input stage's gain g of r_s ← r_s + g·(r - r_s) (backward Euler: exact DC, no libm).
-  [[nodiscard]] constexpr S input_gain() const noexcept {
+  // The input stage's gain g of r_s ← r_s + g·(r - r_s) at tick T (backward Euler: exact DC, no
+  // libm).
+  [[nodiscard]] constexpr S input_gain(S tick_s) const noexcept {
     return tick_s / (input_time_constant_s + tick_s);
   }
 
-  // A positive frequency below Nyquist, a positive damping ratio and tick.
-  [[nodiscard]] constexpr Validation validate() const noexcept {
+  // A positive frequency below the Nyquist frequency of the loop's tick T (its owner's, named
+  // tick_s when bad), a damping ratio in (0, 100].
+  [[nodiscard]] constexpr Validation validate(S tick_s) const noexcept {
     if (!is_finite(natural_frequency_hz)) return reject(Status::not_finite, "natural_frequency_hz");
     if (!is_finite(damping_ratio)) return reject(Status::not_finite, "damping_ratio");
     if (!is_finite(tick_s)) return reject(Status::not_finite, "tick_s");
@@ -79,8 +78,9 @@ class ReferenceFilter {
     S jerk_m_per_s3;          // the backward difference of r̈_x over the tick
   };
 
-  constexpr explicit ReferenceFilter(const ReferenceFilterParams<S>& p) noexcept {
-    const S h = S(0.5) * p.tick_s;
+  // tick_s: the loop's T, stored once by the filter's owner (validate with p.validate(tick_s)).
+  constexpr ReferenceFilter(const ReferenceFilterParams<S>& p, S tick_s) noexcept {
+    const S h = S(0.5) * tick_s;
     const S w = p.angular_frequency_rad_per_s();
     const S zw = S(2) * p.damping_ratio * w;
     const S det = S(1) + h * zw + h * h * w * w;
@@ -93,10 +93,10 @@ class ReferenceFilter {
     b1_ = h * w * w / det;
     w2_ = w * w;
     zw_ = zw;
-    inverse_tick_ = S(1) / p.tick_s;
-    input_gain_ = p.input_gain();
+    inverse_tick_ = S(1) / tick_s;
+    input_gain_ = p.input_gain(tick_s);
     // No limit (0) as an infinite step, which never binds: the tick needs no test for it.
-    max_step_m_ = p.max_rate_m_per_s > S(0) ? p.max_rate_m_per_s * p.tick_s
+    max_step_m_ = p.max_rate_m_per_s > S(0) ? p.max_rate_m_per_s * tick_s
                                             : std::numeric_limits<S>::infinity();
   }
 

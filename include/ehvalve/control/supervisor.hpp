@@ -111,10 +111,11 @@ struct SupervisorParams {
   bool monitor_deviation = true;
   bool monitor_innovation = true;
 
-  [[nodiscard]] constexpr Validation validate() const noexcept {
+  // tick_s: the supervised controller's T, which the deviation monitor counts its delays in.
+  [[nodiscard]] constexpr Validation validate(S tick_s) const noexcept {
     if (const auto v = measurement.validate(); !v) return v;
     if (const auto v = innovation.validate(); !v) return v;
-    if (const auto v = DeviationMonitor<S>::validate(deviation); !v) return v;
+    if (const auto v = DeviationMonitor<S>::validate(deviation, tick_s); !v) return v;
     if (!is_finite(min_position_m)) return reject(Status::not_finite, "min_position_m");
     if (!is_finite(max_position_m)) return reject(Status::not_finite, "max_position_m");
     if (!is_finite(fail_safe_current_a)) return reject(Status::not_finite, "fail_safe_current_a");
@@ -168,21 +169,20 @@ class Supervisor {
                                  : S(0)),
         measurement_(params.measurement),
         innovation_(params.innovation),
-        deviation_(params.deviation),
+        deviation_(params.deviation, controller_.tick_s()),
         output_a_(fail_safe_a_) {
     if (!validation_) latch(Fault::invalid_parameters);
   }
 
-  // Both parameter sets and how they fit together (one tick, a fail-safe current below I_max).
+  // Both parameter sets and how they fit together (the controller's tick, a fail-safe current
+  // below I_max).
   [[nodiscard]] static constexpr Validation validate(const SupervisorParams<S>& params,
                                                      const ControllerParams& controller) noexcept {
-    if (const auto v = params.validate(); !v) return v;
     if (const auto v = controller.validate(); !v) return v;
     const C c(controller);
+    if (const auto v = params.validate(c.tick_s()); !v) return v;
     if (params.fail_safe_current_a > c.max_current_a())
       return reject(Status::out_of_range, "fail_safe_current_a");
-    if (params.deviation.tick_s > c.tick_s() || params.deviation.tick_s < c.tick_s())
-      return reject(Status::out_of_range, "deviation.tick_s");
     return {};
   }
 

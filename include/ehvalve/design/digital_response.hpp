@@ -18,13 +18,15 @@ namespace ehvalve {
 // 0.
 enum class ProportionalSlope : std::uint8_t { outer, inner };
 
-// The slope of the law's K_dp (after the dead-band policy's reshaping), V/V.
-template <std::floating_point S, class DeadBand, class... Compensations>
+// The slope of the law's K_dp (after the dead-band policy's reshaping at the input stage's K_s),
+// V/V.
+template <std::floating_point S, std::size_t Order, class DeadBand, class... Compensations>
 [[nodiscard]] constexpr S proportional_slope(
-    const CompensatedPidd2Params<S, DeadBand, Compensations...>& law,
+    const PositionControllerParams<S, Order, DeadBand, Compensations...>& p,
     ProportionalSlope at = ProportionalSlope::outer) noexcept {
+  const auto& law = p.law;
   const auto kp = DeadBand::proportional_gain(
-      law.dead_band, law.proportional, law.length_to_current_a_per_m, law.sensor_gain_v_per_m);
+      law.dead_band, law.proportional, law.length_to_current_a_per_m, p.input.sensor_gain_v_per_m);
   return at == ProportionalSlope::outer ? kp.outer_slope : kp.inner_slope;
 }
 
@@ -37,9 +39,9 @@ template <std::floating_point S, std::size_t Order, class... Blocks>
 [[nodiscard]] std::complex<S> digital_feedback_response(
     const PositionControllerParams<S, Order, Blocks...>& p, S frequency_hz,
     ProportionalSlope at = ProportionalSlope::outer) noexcept {
-  const auto v = predictor_response(p.predictor, frequency_hz, p.law.tick_s);
-  const std::complex<S> delta = delta_at(frequency_hz, p.law.tick_s);
-  const S kp = proportional_slope(p.law, at);
+  const auto v = predictor_response(p.predictor, frequency_hz, p.tick_s);
+  const std::complex<S> delta = delta_at(frequency_hz, p.tick_s);
+  const S kp = proportional_slope(p, at);
   const std::complex<S> k = (kp + p.law.integral / delta) * v.position + p.law.rate * v.rate +
                             p.law.acceleration * v.acceleration;
   return p.law.length_to_current_a_per_m / p.input.sensor_gain_v_per_m * k;
@@ -60,7 +62,7 @@ template <std::floating_point S, std::size_t Order, class... Blocks>
 [[nodiscard]] NoiseCurrent<S> noise_to_current(
     const PositionControllerParams<S, Order, Blocks...>& p, S noise_density_m_per_sqrt_hz,
     S sensor_bandwidth_hz, unsigned window_ticks = 10) noexcept {
-  const S t = p.law.tick_s;
+  const S t = p.tick_s;
   const S nyquist = S(0.5) / t;
   const S density_v = noise_density_m_per_sqrt_hz * p.input.sensor_gain_v_per_m;
   constexpr int points = 1000, images = 12;

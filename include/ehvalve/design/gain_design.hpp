@@ -302,16 +302,14 @@ template <class Controller = void, std::floating_point S>
     const ValveParams<S>& valve, const DigitalGains<S>& g,
     const ReferenceFilterParams<S>& reference = {}) noexcept {
   typename DesignedController<Controller, S>::Params p;
+  p.tick_s = valve.tick_s;
   p.input = {valve.sensor.gain_v_per_m, valve.sensor.bias_v};
   p.predictor = low_noise_predictor_gains<S>();
   p.reference = reference;
-  p.reference.tick_s = valve.tick_s;
   auto& law = p.law;
-  law.tick_s = valve.tick_s;
   law.bias_current_a = valve.spool.bias_current_a;
   law.max_current_a = valve.current.max_current_a;
   law.length_to_current_a_per_m = g.length_to_current_a_per_m;
-  law.sensor_gain_v_per_m = valve.sensor.gain_v_per_m;
   law.feedforward = g.feedforward;
   law.reference_rate = g.reference_rate;
   law.reference_acceleration = g.reference_acceleration;
@@ -377,7 +375,7 @@ template <std::floating_point S, std::size_t Order, class... Blocks>
   const S kin = S(1) / p.input.sensor_gain_v_per_m;
   // u = F·[x̂ v̂ â]ᵀ + b·K_di·x_i, [x̂ v̂ â] = C s + D·kin·y.
   Eigen::Matrix<S, 1, 3> f;
-  f << -b * proportional_slope(p.law, at), -b * p.law.rate, -b * p.law.acceleration;
+  f << -b * proportional_slope(p, at), -b * p.law.rate, -b * p.law.acceleration;
   const DesignRow<S> u_plant = (f * pred.D) * kin * plant.C;
   const Eigen::Matrix<S, 1, int(Order)> u_pred = f * pred.C;
   const S u_int = b * p.law.integral;
@@ -398,12 +396,11 @@ template <std::floating_point S, std::size_t Order, class... Blocks>
 // stage).
 template <std::floating_point S>
 [[nodiscard]] std::complex<S> reference_filter_response(const ReferenceFilterParams<S>& f,
-                                                        S frequency_hz) noexcept {
-  const std::complex<S> z =
-      std::polar(S(1), S(2) * std::numbers::pi_v<S> * frequency_hz * f.tick_s);
-  const std::complex<S> s = S(2) / f.tick_s * (z - S(1)) / (z + S(1));
+                                                        S frequency_hz, S tick_s) noexcept {
+  const std::complex<S> z = std::polar(S(1), S(2) * std::numbers::pi_v<S> * frequency_hz * tick_s);
+  const std::complex<S> s = S(2) / tick_s * (z - S(1)) / (z + S(1));
   const S w = f.angular_frequency_rad_per_s();
-  const S g = f.input_gain();  // the input stage r_s(k) = r_s(k-1) + g·(r(k) - r_s(k-1))
+  const S g = f.input_gain(tick_s);  // the input stage r_s(k) = r_s(k-1) + g·(r(k) - r_s(k-1))
   return g * z / (z - (S(1) - g)) * w * w / (s * s + S(2) * f.damping_ratio * w * s + w * w);
 }
 
@@ -455,9 +452,9 @@ template <std::floating_point S, std::size_t Order, class... Blocks>
   const auto& l = p.law;
   const std::complex<S> to_u = l.feedforward + l.reference_rate * q.rate +
                                l.reference_acceleration * q.acceleration +
-                               l.reference_jerk * q.jerk + proportional_slope(l, at) * q.shift;
+                               l.reference_jerk * q.jerk + proportional_slope(p, at) * q.shift;
   return (to_u * q.per_current + q.shift * q.per_integral) *
-         reference_filter_response(p.reference, frequency_hz);
+         reference_filter_response(p.reference, frequency_hz, p.tick_s);
 }
 
 // The band and delay range of fit_reference_feedforward.
@@ -496,7 +493,7 @@ FeedforwardFit<S> fit_reference_feedforward(const LinearValve<S>& v,
   }
   const auto loop = closed_loop_matrix(v, p, ProportionalSlope::outer);
   const auto plant = sample(v);
-  const S kp = proportional_slope(p.law, ProportionalSlope::outer);
+  const S kp = proportional_slope(p, ProportionalSlope::outer);
   // Columns scaled to comparable size (T·s_T is ~ωT, its powers spread by orders of magnitude).
   const S w_max = S(2) * std::numbers::pi_v<S> * band.max_frequency_hz * v.tick_s;
   const S scale[3] = {S(1) / w_max, S(1) / (w_max * w_max), S(1) / (w_max * w_max * w_max)};
