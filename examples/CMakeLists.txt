@@ -7,6 +7,8 @@ foreach(tool ehvalve-design ehvalve-sim)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${source}.cpp)
     add_executable(${tool} ${source}.cpp)
     target_link_libraries(${tool} PRIVATE ehvalve::ehvalve ehvalve_warnings nlohmann_json::nlohmann_json CLI11::CLI11)
+    # Absolute, whatever the working directory (__FILE__ is relative under ccache's base_dir).
+    target_compile_definitions(${tool} PRIVATE EHVALVE_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot_report.py")
     install(TARGETS ${tool} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   endif()
 endforeach()

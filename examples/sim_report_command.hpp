@@ -110,7 +110,8 @@ struct ReportCommand {
         ->check(whole(1, 256));
     c->add_flag("--no-plots", no_plots, "skip the plots");
     c->add_option("--plot-script", plot_script,
-                  "the plotting script, default plot_report.py beside this tool's source")
+                  "the plotting script, default examples/plot_report.py of the source tree it was "
+                  "built from")
         ->check(CLI::ExistingFile);
     valves.add(*c);
     c->callback([this] { result = run(); });
@@ -259,9 +260,7 @@ struct ReportCommand {
     if (no_plots) {
       std::printf("plots: skipped (--no-plots); data in %s\n", dir.final_path().string().c_str());
     } else {
-      const std::string script =
-          !plot_script.empty() ? plot_script
-                               : (fs::path(__FILE__).parent_path() / "plot_report.py").string();
+      const std::string script = !plot_script.empty() ? plot_script : EHVALVE_PLOT_SCRIPT;
       const int status = run_plot_script("/usr/bin/python3", script, dir.final_path().string());
       if (status == 0)
         std::printf("plots: %s\n", (dir.final_path() / "plots").string().c_str());
