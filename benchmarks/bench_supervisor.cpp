@@ -2,8 +2,11 @@
 // version of the same arithmetic (frozen and change tests, the noise estimate), and the whole
 // supervised tick beside the bare PositionController tick, in float and double.
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
+#include <type_traits>
 
 #include <benchmark/benchmark.h>
 
@@ -104,7 +107,10 @@ bool warm_up(const Readings<S>& in, ehvalve::InnovationMonitor<S>& m, FlatInnova
     const auto a = m.update(in.y[k & 1023], in.x[k & 1023]);
     same = same && static_cast<int>(a) == f.update(in.y[k & 1023], in.x[k & 1023]);
   }
-  const auto equal = [](S a, S b) { return !(a < b) && !(a > b); };  // bit for bit, same order
+  const auto equal = [](S a, S b) {  // bit for bit: a NaN in either fails
+    using Bits = std::conditional_t<sizeof(S) == 4, std::uint32_t, std::uint64_t>;
+    return std::bit_cast<Bits>(a) == std::bit_cast<Bits>(b);
+  };
   return same && equal(m.noise_variance_m2(), f.noise2 / S(6)) &&
          equal(m.acceleration_m_per_tick2(), f.held);
 }

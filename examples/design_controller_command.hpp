@@ -63,6 +63,7 @@ inline void add_digital(Parameters& out, const DigitalControllerParams<double>& 
       {"reference.natural_frequency_hz", p.reference.natural_frequency_hz},
       {"reference.damping_ratio", p.reference.damping_ratio},
       {"reference.max_rate_m_per_s", p.reference.max_rate_m_per_s},
+      {"reference.input_time_constant_s", p.reference.input_time_constant_s},
       {"law.bias_current_a", l.bias_current_a},
       {"law.max_current_a", l.max_current_a},
       {"law.length_to_current_a_per_m", l.length_to_current_a_per_m},

@@ -83,7 +83,8 @@ ExternalProject_Add(fw_host
 enable_testing()
 # The image runs in the emulator (CMAKE_CROSSCOMPILING_EMULATOR) and exits 0 through SYS_EXIT.
 add_test(NAME firmware_runs COMMAND ehvalve-fw)
-set_tests_properties(firmware_runs PROPERTIES TIMEOUT 120)
+# The innovation monitor judges every tick of the nominal valve's scenario: any verdict but ok fails.
+set_tests_properties(firmware_runs PROPERTIES TIMEOUT 120 FAIL_REGULAR_EXPRESSION "innovation_alarms=[1-9]")
 
 # Its output against the host float build's, field by field, within a tolerance per unit
 # (justified in cmake/compare_outputs.cmake).

@@ -3,6 +3,7 @@
 #include <limits>
 #include <numbers>
 #include <random>
+#include <string>
 #include <type_traits>
 
 #include <catch2/catch.hpp>
@@ -52,6 +53,26 @@ TEMPLATE_TEST_CASE("the default predictor gains are Table 2's, as the design der
   REQUIRE(table2.l_d[0] == Approx(derived.l_d[0]).margin(tol));
   REQUIRE(table2.m_d[0] == Approx(derived.m_d[0]).margin(tol));
   REQUIRE(table2.is_stable());
+}
+
+TEMPLATE_TEST_CASE("the one tick T and the one K_s are validated where they are stored",
+                   "[position_controller]", float, double) {
+  using S = TestType;
+  auto field = [](auto edit) {
+    auto p = frozen_design<S>();
+    edit(p);
+    const auto v = p.validate();
+    return v.ok() ? std::string() : std::string(v.field);
+  };
+  REQUIRE(field([](auto& p) { p.tick_s = std::numeric_limits<S>::quiet_NaN(); }) == "tick_s");
+  REQUIRE(field([](auto& p) { p.tick_s = S(0); }) == "tick_s");
+  REQUIRE(field([](auto& p) { p.tick_s = S(-1e-4); }) == "tick_s");
+  REQUIRE(field([](auto& p) { p.input.sensor_gain_v_per_m = S(0); }) == "sensor_gain_v_per_m");
+  // The blocks judge their own parameters against the owner's T: a 250 Hz reference filter needs
+  // T < 2 ms (Nyquist), the law's error delay at most 100 ticks.
+  REQUIRE(field([](auto& p) { p.tick_s = S(2e-3); }) == "natural_frequency_hz");
+  REQUIRE(field([](auto& p) { p.law.error_delay_s = S(101) * p.tick_s; }) == "error_delay_s");
+  REQUIRE(field([](auto&) {}).empty());
 }
 
 TEMPLATE_TEST_CASE(

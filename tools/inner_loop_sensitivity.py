@@ -5,7 +5,7 @@ Runs `ehvalve-sim report` on the nominal valve and on valves whose coil has R +2
 L -20 % / +20 %, alone and together, the controller and the current regulator always designed
 from the nominal valve (what the drive knows). Prints, for the digital controller at each
 pressure, every numeric Table-3 figure on the nominal valve and its largest relative change
-over those coils, against the +-10 % the inner-loop issue asks (docs/MODEL.md §9).
+over those coils, against a +-10 % bound (docs/MODEL.md §9).
 
     tools/inner_loop_sensitivity.py [--build build/release] [--out out/sensitivity] [--limit 10]
 """

@@ -174,15 +174,16 @@ void fuzz_controller_params(FuzzedDataProvider& in) {
   p.reference.natural_frequency_hz = around(in, p.reference.natural_frequency_hz);
   p.reference.damping_ratio = around(in, p.reference.damping_ratio);
   p.reference.max_rate_m_per_s = around(in, p.reference.max_rate_m_per_s);
-  // T and K_s are read where the filter's and the law's own copies were read before the
-  // controller held them once, so that the kept inputs replay as they were found.
+  // T is read where the filter's copy was; the slots of the law's copies of T and K_s (gone now
+  // that the controller holds each once) are read and dropped, so the bytes of a kept input still
+  // reach the fields they reached when it was found.
   if (in.ConsumeBool()) p.tick_s = around(in, p.tick_s);
   auto& law = p.law;
-  if (in.ConsumeBool()) p.tick_s = around(in, p.tick_s);
+  if (in.ConsumeBool()) (void)around(in, p.tick_s);
   law.bias_current_a = around(in, law.bias_current_a);
   law.max_current_a = around(in, law.max_current_a);
   law.length_to_current_a_per_m = around(in, law.length_to_current_a_per_m);
-  p.input.sensor_gain_v_per_m = around(in, p.input.sensor_gain_v_per_m);
+  (void)around(in, p.input.sensor_gain_v_per_m);
   law.feedforward = around(in, law.feedforward);
   law.reference_rate = around(in, law.reference_rate);
   law.reference_acceleration = around(in, law.reference_acceleration);

@@ -60,9 +60,9 @@ S reference(FuzzedDataProvider& in) {
   }
 }
 
-// The supervisor's parameters, and in `tick_s` a fuzzed tick for the controller (read where the
-// deviation monitor's own tick was read before the controller's became the only one, so that the
-// kept inputs replay as they were found).
+// The supervisor's parameters, and in `tick_s` a fuzzed tick for the controller, read from the
+// slot of the deviation monitor's own tick (gone now that the controller's is the only one): the
+// other bytes of a kept input reach the fields they reached when it was found.
 template <class S>
 SupervisorParams<S> supervisor_params(FuzzedDataProvider& in, std::optional<S>& tick_s) {
   SupervisorParams<S> p;

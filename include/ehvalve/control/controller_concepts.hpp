@@ -10,7 +10,8 @@
 namespace ehvalve {
 
 // What the law reads each tick: the filtered reference and its derivatives (reference_filter.hpp)
-// and the predictor's estimates (emc_predictor.hpp), all per tick (T = the law's tick).
+// and the predictor's estimates (emc_predictor.hpp), all per tick (T: the controller's
+// PositionControllerParams::tick_s).
 template <std::floating_point S>
 struct Pidd2Inputs {
   S reference_m;                         // r_x
