@@ -14,84 +14,12 @@
 #include <ehvalve/control/innovation_monitor.hpp>
 #include <ehvalve/control/measurement_monitor.hpp>
 #include <ehvalve/control/position_controller.hpp>
+#include <ehvalve/control/supervisor_status.hpp>
 #include <ehvalve/numeric.hpp>
 #include <ehvalve/plant/valve_params.hpp>
 #include <ehvalve/status.hpp>
 
 namespace ehvalve {
-
-enum class DeviceState : std::uint8_t { init, disabled, hold, active, fault };
-
-// Why the supervisor latched its fault (none while it has not).
-enum class Fault : std::uint8_t {
-  none = 0,
-  invalid_parameters,  // validation() failed at construction: never leaves the fault state
-  sensor_not_finite,   // the measurement stayed invalid for longer than coast_ticks
-  sensor_at_rail,
-  sensor_out_of_range,
-  sensor_stuck,         // MeasurementMonitor's stuck verdict
-  control_deviation,    // DeviationMonitor: outside its window for its trip time
-  sensor_frozen,        // InnovationMonitor: the reading held still, distrusted past distrust_ticks
-  sensor_inconsistent,  // InnovationMonitor: a step of the model error that did not come back
-  spool_not_following,  // DeviationMonitor: the mean square deviation above the window's square
-};
-
-// How the reference of the last tick was taken.
-enum class ReferenceStatus : std::uint8_t { ok = 0, clamped, not_finite };
-
-[[nodiscard]] constexpr const char* to_string(DeviceState s) noexcept {
-  switch (s) {
-    case DeviceState::init:
-      return "init";
-    case DeviceState::disabled:
-      return "disabled";
-    case DeviceState::hold:
-      return "hold";
-    case DeviceState::active:
-      return "active";
-    case DeviceState::fault:
-      return "fault";
-  }
-  return "unknown";
-}
-
-[[nodiscard]] constexpr const char* to_string(Fault f) noexcept {
-  switch (f) {
-    case Fault::none:
-      return "none";
-    case Fault::invalid_parameters:
-      return "invalid_parameters";
-    case Fault::sensor_not_finite:
-      return "sensor_not_finite";
-    case Fault::sensor_at_rail:
-      return "sensor_at_rail";
-    case Fault::sensor_out_of_range:
-      return "sensor_out_of_range";
-    case Fault::sensor_stuck:
-      return "sensor_stuck";
-    case Fault::control_deviation:
-      return "control_deviation";
-    case Fault::sensor_frozen:
-      return "sensor_frozen";
-    case Fault::sensor_inconsistent:
-      return "sensor_inconsistent";
-    case Fault::spool_not_following:
-      return "spool_not_following";
-  }
-  return "unknown";
-}
-
-[[nodiscard]] constexpr const char* to_string(ReferenceStatus s) noexcept {
-  switch (s) {
-    case ReferenceStatus::ok:
-      return "ok";
-    case ReferenceStatus::clamped:
-      return "clamped";
-    case ReferenceStatus::not_finite:
-      return "not_finite";
-  }
-  return "unknown";
-}
 
 // The fault reaction and the admissible reference. Defaults: the nominal valve's stroke; coast
 // 5 ms over an invalid reading and 20 ms over a distrusted one (longer than the 10 ms freezes the

@@ -10,7 +10,7 @@
 #include <numbers>
 
 #include <ehvalve/control/position_controller.hpp>
-#include <ehvalve/design/predictor_design.hpp>
+#include <ehvalve/design/predictor_response.hpp>
 
 namespace ehvalve {
 

@@ -1,0 +1,130 @@
+// A digital controller's parameters from a valve and its eq. 31 gains (docs/MODEL.md §4.3,
+// §4.4): the valve as the drive knows it, the default design's low-noise predictor and dither, and
+// the blocks of any composition (dead band, friction and flow-force feedforward) sized from the
+// valve's parameters. Host-side design maths (libm).
+#pragma once
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <concepts>
+#include <numbers>
+#include <type_traits>
+
+#include <ehvalve/control/current_regulator.hpp>
+#include <ehvalve/control/position_controller.hpp>
+#include <ehvalve/control/reference_filter.hpp>
+#include <ehvalve/control/triangle_dither.hpp>
+#include <ehvalve/design/digital_gains.hpp>
+#include <ehvalve/design/linear_valve.hpp>
+#include <ehvalve/design/predictor_matching.hpp>
+#include <ehvalve/plant/valve_params.hpp>
+
+namespace ehvalve {
+
+// What a drive knows of a design valve: everything but the LVDT's gain error, which only a
+// calibration measures (the controller's input stage takes the nominal K_s and b_0); the design
+// functions below see the valve through it.
+template <std::floating_point S>
+[[nodiscard]] constexpr ValveParams<S> drive_view(ValveParams<S> valve) noexcept {
+  valve.sensor.gain_error = S(0);
+  return valve;
+}
+
+// The predictor of the default design: γ = {0.15, 0.15, 0.015, 0.015}, slower than the paper's
+// Table 2 {0.4, 0.4, 0.04, 0.04} so that the sensor noise reaching I_ref through v̂ and â stays
+// well inside the coil's reach (noise_to_current in digital_response.hpp; docs/MODEL.md gives
+// the figures); design_for_margins then settles ω_n for it.
+template <std::floating_point S>
+[[nodiscard]] constexpr std::array<S, 4> low_noise_complementary_eigenvalues() noexcept {
+  return {S(0.15), S(0.15), S(0.015), S(0.015)};
+}
+template <std::floating_point S>
+[[nodiscard]] constexpr PredictorGains<S, 4> low_noise_predictor_gains() noexcept {
+  return compile_time_predictor_gains(low_noise_complementary_eigenvalues<S>());
+}
+
+// The dither of the default design (triangle_dither.hpp): about 500 Hz (a period of a multiple of
+// 4 ticks), an amplitude of 1.75·w/2 in the coil, divided by the inner loop's gain at f_d so that
+// the coil current, not only I_ref, reaches it. 1.75 was the best measured on the nominal valve:
+// below about 1.5 the play follows only at the dither's peaks (a staircase), above 2 the ripple
+// grows and the coil runs out of voltage.
+template <std::floating_point S>
+[[nodiscard]] TriangleDitherParams<S> default_dither(const ValveParams<S>& valve) noexcept {
+  TriangleDitherParams<S> d;
+  const S ticks = S(1) / (S(500) * valve.tick_s);
+  const long quarters = std::lround(ticks / S(4));
+  d.period_ticks = static_cast<unsigned>(std::clamp(quarters, 1L, 1000L)) * 4U;
+  S gain = S(1);  // the ideal loop passes it whole
+  if (valve.inner_loop == InnerLoop::regulated_coil) {
+    const S wt = S(2) * std::numbers::pi_v<S> * d.frequency_hz(valve.tick_s) *
+                 inner_loop_model(valve.regulator).time_constant_s;
+    gain = S(1) / std::sqrt(S(1) + wt * wt);
+  }
+  d.amplitude_a = S(1.75) * S(0.5) * valve.hysteresis.dead_band_width_a / gain;
+  return d;
+}
+
+// The controller a design builds: Controller when given, else DigitalController<S>.
+template <class Controller, std::floating_point S>
+using DesignedController =
+    std::conditional_t<std::is_void_v<Controller>, DigitalController<S>, Controller>;
+
+// The controller's parameters from a valve and gains, for any composition (Controller, the
+// default DigitalController<S>): the input stage takes the nominal K_s and b_0, the predictor
+// low_noise_predictor_gains(), K_dp the designed slope as its outer slope (its inner slope equal
+// unless the policy reshapes it), I_0 and I_max the valve's; then each block the type holds: the
+// dead band's width the valve's, a dither default_dither(), a steep K_dp's knee the analogue one
+// scaled; the friction feedforward on the valve's Stribeck curve (F_c, F_st, v_st over φ) led by
+// τ_a - τ - T/2; the flow-force feedforward k_f/φ at the valve's pressure drop (it needs Δp
+// known; a composition without it leaves the flow force to the integral). Blocks it does not
+// know keep their Params' defaults.
+template <class Controller = void, std::floating_point S>
+[[nodiscard]] typename DesignedController<Controller, S>::Params digital_controller_params(
+    const ValveParams<S>& valve, const DigitalGains<S>& g,
+    const ReferenceFilterParams<S>& reference = {}) noexcept {
+  typename DesignedController<Controller, S>::Params p;
+  p.input = {valve.sensor.gain_v_per_m, valve.sensor.bias_v};
+  p.predictor = low_noise_predictor_gains<S>();
+  p.reference = reference;
+  p.reference.tick_s = valve.tick_s;
+  auto& law = p.law;
+  law.tick_s = valve.tick_s;
+  law.bias_current_a = valve.spool.bias_current_a;
+  law.max_current_a = valve.current.max_current_a;
+  law.length_to_current_a_per_m = g.length_to_current_a_per_m;
+  law.sensor_gain_v_per_m = valve.sensor.gain_v_per_m;
+  law.feedforward = g.feedforward;
+  law.reference_rate = g.reference_rate;
+  law.reference_acceleration = g.reference_acceleration;
+  law.reference_jerk = g.reference_jerk;
+  law.error_delay_s = g.error_delay_s;
+  law.integral = g.integral;
+  law.rate = g.rate;
+  law.acceleration = g.acceleration;
+  law.proportional = {g.proportional_slope, g.proportional_slope, S(0.01)};
+  auto& dead_band = law.dead_band;
+  if constexpr (requires { dead_band.dead_band_width_a; })
+    dead_band.dead_band_width_a = valve.hysteresis.dead_band_width_a;
+  if constexpr (requires { dead_band.dither; }) dead_band.dither = default_dither(valve);
+  // The analogue knee (16.7 mV) scaled like the slopes, by G = K_s/(R·b) with R = 4 Ω (Table 1).
+  if constexpr (requires { dead_band.knee_v; })
+    dead_band.knee_v =
+        S(16.7e-3) * valve.sensor.gain_v_per_m / (S(4) * g.length_to_current_a_per_m);
+  const S phi = valve.spool.force_per_current_n_per_a;
+  if constexpr (requires { law.friction; }) {
+    law.friction.current_a = valve.friction.coulomb_n / phi;
+    law.friction.breakaway_current_a = valve.friction.stiction_n / phi;
+    law.friction.stribeck_velocity_m_per_s = valve.friction.stribeck_velocity_m_per_s;
+    const S lead =
+        valve.hysteresis.lag_time_constant_s - inner_loop_delay_s(valve) - S(0.5) * valve.tick_s;
+    law.friction.lead_s = lead > S(0) ? lead : S(0);
+  }
+  if constexpr (requires { law.flow_force; }) {
+    law.flow_force.current_per_position_a_per_m = valve.flow.steady_stiffness_n_per_m() / phi;
+    law.flow_force.lap_m = valve.flow.lap_m;
+    law.flow_force.max_opening_m = valve.spool.max_position_m;
+  }
+  return p;
+}
+
+}  // namespace ehvalve
