@@ -18,7 +18,7 @@ inline constexpr bool is_supported_predictor_order = Order >= 3 && Order <= 8;
 
 // Gains of eq. 16, generalised to a chain of Order - 3 drift states:
 //   v̂ += d̂_1 + l_a·e_m + m_a·q,  d̂_k += d̂_(k+1) + l_d[k-1]·e_m + m_d[k-1]·q,  q' = (1-β)q + e_m.
-// Usually built by design_predictor() (design/predictor_design.hpp) from eigenvalues.
+// Usually built by design_predictor() (design/predictor_matching.hpp) from eigenvalues.
 template <std::floating_point S, std::size_t Order = 4>
 struct PredictorGains {
   static_assert(is_supported_predictor_order<Order>, "EmcPredictor supports orders 3..8");
@@ -119,7 +119,7 @@ struct PredictorGains {
   }
 };
 
-// The paper's Table 2 gains (γ = {0.4, 0.4, 0.04, 0.04}, l_d = 0; design/predictor_design.hpp's
+// The paper's Table 2 gains (γ = {0.4, 0.4, 0.04, 0.04}, l_d = 0; design/predictor_matching.hpp's
 // paper_predictor_gains() derives them), the default of a controller's parameters so that
 // PositionControllerParams<S, 4, …>{} validates. Other orders have no default: their Params must
 // be given gains (the static_assert fires when a default would be used).
