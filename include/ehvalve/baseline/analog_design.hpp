@@ -6,14 +6,14 @@
 //
 // The time constants the paper omits (AnalogPidd2Params defaults), chosen by a numerical search
 // that maximised the margins and then lowered the noise, then rounded: τ_i = 20 ms,
-// τ_d = τ_d1 = τ_d2 = τ_m = 50 µs (3.2 kHz), τ_z1 = 0.75 ms, τ_z2 = 2.65 ms. With the nominal valve
-// (20 bar, beyond the lap) at the outer slope k_p = 4 the analogue loop has PM 40.8° at 144.5 Hz
-// and GM 7.1 dB at 393 Hz (37.8° inside the lap, 44.7° at 100 bar). Near the 50 Hz resonance the
+// τ_d = τ_d1 = τ_d2 = τ_m = 50 µs (3.2 kHz), τ_z1 = 0.75 ms, τ_z2 = 2.65 ms, for PM ≥ 35° and
+// GM ≥ 6 dB with the nominal valve at the outer slope k_p = 4 (docs/MODEL.md §3 gives the margins,
+// the Tustin loop's and the current noise these functions compute). Near the 50 Hz resonance the
 // phase crosses -180° with |L| > 1 (conditionally stable), so the gain margin is the smaller of
-// the down- and up-side ones. The Tustin loop with the sampled valve keeps PM 35.5° but GM 5.5 dB:
-// the hold and the tick mean add a tick of delay. The sensor noise gives 0.28 A RMS of current
-// (nearly all above the crossover, where the loop cannot act; the derivative filters set it).
-// tests/test_analog_design.cpp holds these figures to their requirements.
+// the down- and up-side ones. The Tustin loop with the sampled valve has less gain margin: the
+// hold and the tick mean add a tick of delay. The sensor noise's current lies nearly all above
+// the crossover, where the loop cannot act; the derivative filters set it.
+// tests/test_analog_design.cpp holds the margins to their requirements.
 #pragma once
 #include <algorithm>
 #include <cmath>

@@ -185,7 +185,7 @@ template <std::floating_point S>
 // design's linear model): I(s)/I_ref(s) ≈ e^{-s·D}/(1 + s·τ_c), I_ref the tick-held reference.
 // From the closed loop k/(z² - α·z + g), k = 1 - α + g, at the PWM samples, which lead the
 // tick-held reference by T/2: matching 1 + m1·s + m2·s² gives τ_c + D = m1 = T·((2 - α)/k - 1/2),
-// τ_c·D + D²/2 = m2 = T²·(1/k + 1/8). Nominal (1 kHz, 20 kHz): τ_c ≈ 155 µs, D ≈ 68 µs.
+// τ_c·D + D²/2 = m2 = T²·(1/k + 1/8). The nominal τ_c and D: docs/MODEL.md §2.1.
 template <std::floating_point S>
 struct InnerLoopModel {
   S time_constant_s{};  // τ_c

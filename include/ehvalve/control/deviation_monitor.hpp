@@ -26,12 +26,12 @@ namespace ehvalve {
 //                it is a warning, not a latch.
 // The step allowance: step_allowance·E, E = |r_x(i) - r_x(i - D)| held and decaying with
 // step_settle_s. The design's linear model does not hold through a step that saturates the coil
-// (the nominal valve overshoots a 50 % square's 1.25 mm step by 250 µm, 40 ms to settle): the
-// window widens in proportion to the step and narrows as the loop settles.
+// (the nominal valve's overshoot and settling: docs/SUPERVISION.md, "The deviation monitor's
+// windows"): the window widens in proportion to the step and narrows as the loop settles.
 // Why these defaults (figures in docs/SUPERVISION.md): the fixed design on the Monte Carlo
 // spread's corners leaves uncompensated up to 0.05 A of dead band (0.4 A against 0.3 A) and up to
 // 0.8 N of friction (F_st × 2), 2.55 N over K = 9870 N/m: 258 µm before the integral removes it.
-// window_m = 0.2·X_max = 250 µm (measured at most 165 µm on the corners' 70 % triangle);
+// window_m = 0.2·X_max = 250 µm (half as much again as the corners' largest measured deviation);
 // following_window_m 0.16·X_max = 200 µm RMS. ĝ's standard error with tick noise σ is about
 // √(2σ²·M/(N·E[Δr²])); it is judged where that is below 0.1, so 0.5 is 5 standard errors from
 // a spool that follows.
@@ -42,7 +42,8 @@ struct DeviationMonitorParams {
   S trip_delay_s = S(30e-3);
   S reference_delay_s = S(1.5e-3);
   // After reset the count starts once the deviation has first been inside the window, or after
-  // settle_s: a start from the rest stop (2.5 mm away) takes ~25 ms to arrive.
+  // settle_s, longer than a start from the rest stop (2.5 mm away) takes to arrive
+  // (docs/SUPERVISION.md).
   S settle_s = S(0.1);
   // The mean square over mean_square_s (an exponential average); 0 turns it off.
   S mean_square_s = S(20e-3);

@@ -41,8 +41,7 @@ enum class InnovationStatus : std::uint8_t { ok = 0, frozen, inconsistent };
 // reading moves less than ε·n with probability erf(ε·√6/2) ≈ 1.4ε per tick: ε = 1e-3 on 4 ticks
 // is ~4e-12 per tick, 2e-5 in ten minutes. The change test adds to k = 7 noise sigmas what the
 // design's model error does in one tick on normal motion (the predictor lags a change of
-// acceleration), a few µm on a triangle and up to ~30 µm at a 50 % square's step: a one-tick step
-// beyond a = 50 µm is a jump.
+// acceleration; largest at a 50 % square's step): a one-tick step beyond a = 50 µm is a jump.
 template <std::floating_point S>
 struct InnovationMonitorParams {
   // The datasheet's tick-mean noise σ, m (A_n·√(1/(2T))); the frozen test is off while the
@@ -60,7 +59,7 @@ struct InnovationMonitorParams {
   // ticks (from its gains: 9.1 for the default design, test_innovation_monitor.cpp). The change
   // test allows κ·A more, A the reading's recent acceleration |Δ²y| (low-passed over
   // acceleration_ticks, its peak held over acceleration_hold_ticks, learnt on trusted ticks only):
-  // a spool that brakes hard (a 50 % square's steps on the corner valves, 5 µm/tick²) is motion
+  // a spool that brakes hard (a 50 % square's steps on the corner valves) is motion
   // the predictor lags, not a jump. 0 turns it off.
   S acceleration_lag_ticks = S(10);
   unsigned acceleration_ticks = 4;

@@ -41,7 +41,7 @@ struct MeasurementMonitorParams {
   // Stuck: the reading stays within ±stuck_band_v of where it was for stuck_ticks ticks while the
   // commanded current moved by more than stuck_current_a (above the dead band's width w = 0.3 A,
   // inside which the current may move without moving the spool). stuck_ticks = 0 turns it off.
-  S stuck_band_v = S(0.5e-3);  // 0.15 µm; the healthy tick-mean noise is ~9 mV RMS
+  S stuck_band_v = S(0.5e-3);  // 0.15 µm; the datasheet's tick-mean noise A_n·K_s/√(2T): 9.3 mV
   unsigned stuck_ticks = 100;  // 10 ms at T = 100 µs
   S stuck_current_a = S(0.5);
 

@@ -47,7 +47,7 @@ template <std::floating_point S>
 // 4 ticks), an amplitude of 1.75·w/2 in the coil, divided by the inner loop's gain at f_d so that
 // the coil current, not only I_ref, reaches it. 1.75 was the best measured on the nominal valve:
 // below about 1.5 the play follows only at the dither's peaks (a staircase), above 2 the ripple
-// grows and the coil runs out of voltage.
+// grows and the coil runs out of voltage (docs/MODEL.md §4.3).
 template <std::floating_point S>
 [[nodiscard]] TriangleDitherParams<S> default_dither(const ValveParams<S>& valve) noexcept {
   TriangleDitherParams<S> d;

@@ -35,8 +35,8 @@ enum class FlowRegion { inside_lap, beyond_lap };
 
 // The delay the position loop sees from I_ref to the coil current: eq. 1's τ for the ideal loop;
 // for the regulated coil its closed loop (current_regulator.hpp's inner_loop_model: a first-order
-// τ_c behind a pure delay D) taken as the delay D + τ_c, which matches its phase within 0.1° and
-// its gain within 0.5 % up to 100 Hz (the position loop's band).
+// τ_c behind a pure delay D) taken as the delay D + τ_c, close to it in phase and gain up to
+// 100 Hz, the position loop's band (docs/MODEL.md §2.1 gives how close).
 template <std::floating_point S>
 [[nodiscard]] constexpr S inner_loop_delay_s(const ValveParams<S>& p) noexcept {
   if (p.inner_loop == InnerLoop::ideal) return p.current.delay_s;
