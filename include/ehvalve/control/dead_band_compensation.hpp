@@ -163,7 +163,7 @@ class PlayInverse {
 template <std::floating_point S>
 struct DitherCompensationParams {
   S dead_band_width_a = S(0.3);  // w of the valve's play operator (total width)
-  // Its period and amplitude: 500 Hz at 10 kHz and 1.75·w/2 (design/gain_design.hpp's
+  // Its period and amplitude: 500 Hz at 10 kHz and 1.75·w/2 (design/controller_params.hpp's
   // default_dither() sets them for a valve and its coil).
   TriangleDitherParams<S> dither{20, S(0.2625)};
 
