@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <string>
 #include <vector>
 
 #include <Eigen/Eigenvalues>
@@ -182,6 +183,16 @@ TEMPLATE_TEST_CASE(
                                              p, bad)
               .validation.status == ehvalve::Status::out_of_range);
   REQUIRE(static_cast<double>(p.law.reference_jerk) == Approx(static_cast<double>(jerk)).margin(0));
+  // A sampled valve at another tick than the loop's is refused, and its loop reported unstable.
+  auto other_tick = p;
+  other_tick.tick_s = S(50e-6);
+  const auto v = ehvalve::linearise(valves[0], FlowRegion::inside_lap);
+  REQUIRE(ehvalve::check_digital_loop(v, p).stable());
+  REQUIRE(!ehvalve::check_digital_loop(v, other_tick).stable());
+  REQUIRE(std::string(ehvalve::fit_reference_feedforward(v, other_tick).validation.field) ==
+          "tick_s");
+  REQUIRE(static_cast<double>(other_tick.law.reference_jerk) ==
+          Approx(static_cast<double>(jerk)).margin(0));
 }
 
 TEST_CASE("the float fit agrees with the double one", "[gain_design]") {

@@ -119,6 +119,10 @@ FeedforwardFit<S> fit_reference_feedforward(const LinearValve<S>& v,
   using C = std::complex<S>;
   constexpr int points = 40;
   FeedforwardFit<S> out;
+  if (v.tick_s < p.tick_s || v.tick_s > p.tick_s) {  // the sampled valve's hold is the loop's tick
+    out.validation = reject(Status::out_of_range, "tick_s");
+    return out;
+  }
   if (!(band.min_frequency_hz > S(0) && band.max_frequency_hz > band.min_frequency_hz &&
         band.max_frequency_hz * v.tick_s < S(0.5) && band.max_delay_s >= S(0))) {
     out.validation = reject(Status::out_of_range, "band");

@@ -73,7 +73,9 @@ template <std::floating_point S, std::size_t Order, class... Blocks>
     const LinearValve<S>& v, const PositionControllerParams<S, Order, Blocks...>& p,
     ProportionalSlope at = ProportionalSlope::outer) {
   const auto poles = eigenvalues(closed_loop_matrix(v, p, at));
-  S radius = poles.validation ? S(0) : std::numeric_limits<S>::infinity();  // unsolved: unstable
+  // Unsolved, or a sampled valve at another tick than the loop's: reported unstable.
+  const bool same_tick = !(v.tick_s < p.tick_s || v.tick_s > p.tick_s);
+  S radius = poles.validation && same_tick ? S(0) : std::numeric_limits<S>::infinity();
   for (const auto& z : poles.values) radius = std::max(radius, std::abs(z));
 
   const auto plant = sample(v);
