@@ -10,6 +10,7 @@ ehvalve::InnovationStatus innovation_tick(float measured_m, float predicted_m) n
   return innovation.update(measured_m, predicted_m);
 }
 
+// The scenario starts as a newly built Supervisor does: the noise estimate is learnt anew too.
 void innovation_reset() noexcept { innovation.reset_noise(); }
 
 }  // namespace fw
