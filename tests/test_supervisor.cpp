@@ -237,6 +237,10 @@ static_assert(
 static_assert(ehvalve::PredictiveControl<CountingController<float>, float>);
 static_assert(
     !ehvalve::PredictiveControl<ehvalve::Pidd2Law<float>, float>);  // no input stage, no model
+// The drift monitor watches a controller that reports its integral current; one without (the
+// user's own above) is supervised without it.
+static_assert(ehvalve::IntegralCurrentControl<ehvalve::DigitalController<float>, float>);
+static_assert(!ehvalve::IntegralCurrentControl<CountingController<float>, float>);
 
 TEMPLATE_TEST_CASE(
     "over any controller of the concept: an invalid reading is coasted over by coast(), never a "
@@ -352,6 +356,8 @@ TEMPLATE_TEST_CASE("invalid parameters: validate() names the field and the devic
   REQUIRE(field([](P& p) { p.coast_ticks = 1000000; }) == "coast_ticks");
   REQUIRE(field([](P& p) { p.resume_ticks = 0; }) == "resume_ticks");
   REQUIRE(field([](P& p) { p.innovation.window_ticks = 0; }) == "window_ticks");
+  REQUIRE(field([](P& p) { p.drift.window_s = S(0); }) == "window_s");
+  REQUIRE(field([](P& p) { p.drift.min_rate_a_per_s = not_a_number<S>; }) == "min_rate_a_per_s");
   auto bad_design = design<S>();
   bad_design.predictor.beta = S(3);
   REQUIRE(std::string(Supervisor<S>::validate(P{}, bad_design).field) == "beta");
@@ -470,4 +476,37 @@ TEMPLATE_TEST_CASE("the spool warning: a held spool is warned of, not latched, a
   REQUIRE(cleared >= 0);
   REQUIRE(cleared <= 400);
   REQUIRE(!s.spool_warning());
+}
+
+// A reading that creeps at 0.1 mm/s with no plant behind it, the reference at rest: the error
+// grows, the law's integral ramps and the drift monitor latches sensor_drift (a sensor fault)
+// before the deviation monitor's 250 µm window is reached; with monitor_drift off the deviation
+// monitor latches instead, later. The CountingController (no integral) never latches it.
+TEMPLATE_TEST_CASE("a creeping reading latches sensor_drift before any deviation", "[supervisor]",
+                   float, double) {
+  using S = TestType;
+  const auto creep = [](auto& s, int max_ticks) {
+    NoisyReading<S> reading;
+    s.reset_bumpless(S(0), volts(S(0)), S(1.5));
+    int ticks = 0;
+    while (s.state() == DeviceState::active && ticks < max_ticks) {
+      (void)s.step(S(0), reading(0.1e-3 * 1e-4 * ticks));
+      ++ticks;
+    }
+    return ticks;
+  };
+  Supervisor<S> s(SupervisorParams<S>{}, design<S>());
+  const int ticks = creep(s, 40000);
+  INFO("latched after " << ticks << " ticks");
+  REQUIRE(s.fault() == Fault::sensor_drift);
+  REQUIRE(ticks >= 5000);   // five windows at least
+  REQUIRE(ticks <= 10000);  // the reading 100 µm off: inside every deviation window
+  REQUIRE(s.drift().tripped());
+  SupervisorParams<S> off;
+  off.monitor_drift = false;
+  Supervisor<S> t(off, design<S>());
+  const int later = creep(t, 40000);
+  REQUIRE(t.fault() != Fault::sensor_drift);
+  REQUIRE(later > ticks);
+  REQUIRE(std::string(ehvalve::to_string(Fault::sensor_drift)) == "sensor_drift");
 }

@@ -7,6 +7,7 @@
 #include <ehvalve/control/current_regulator.hpp>
 #include <ehvalve/control/dead_band_compensation.hpp>
 #include <ehvalve/control/deviation_monitor.hpp>
+#include <ehvalve/control/drift_monitor.hpp>
 #include <ehvalve/control/emc_predictor.hpp>
 #include <ehvalve/control/flow_force_compensation.hpp>
 #include <ehvalve/control/friction_compensation.hpp>

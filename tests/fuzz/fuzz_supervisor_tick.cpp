@@ -144,7 +144,7 @@ DigitalControllerParams<S> controller_params(FuzzedDataProvider& in) {
 template <class S>
 void check_supervisor(const Supervisor<S>& s, S out, S max_current_a, bool valid) {
   check(static_cast<unsigned>(s.state()) <= static_cast<unsigned>(DeviceState::fault));
-  check(static_cast<unsigned>(s.fault()) <= static_cast<unsigned>(Fault::spool_not_following));
+  check(static_cast<unsigned>(s.fault()) <= static_cast<unsigned>(Fault::sensor_drift));
   check(static_cast<unsigned>(s.innovation_status()) <=
         static_cast<unsigned>(InnovationStatus::inconsistent));
   check(!s.distrusted() || s.state() == DeviceState::active || s.state() == DeviceState::hold);

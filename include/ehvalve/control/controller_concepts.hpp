@@ -81,4 +81,11 @@ concept PredictiveControl = PositionControl<C, S> && ParameterisedControl<C> &&
   { c.coast(r) } -> std::same_as<S>;
 };
 
+// A predictive controller whose law integrates its error: the integral's current (A) after the
+// last step, which the supervisor's drift monitor watches (control/drift_monitor.hpp).
+template <class C, class S>
+concept IntegralCurrentControl = PredictiveControl<C, S> && requires(const C cc) {
+  { cc.integral_current_a() } -> std::same_as<S>;
+};
+
 }  // namespace ehvalve

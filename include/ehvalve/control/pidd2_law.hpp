@@ -167,6 +167,8 @@ class Pidd2Law {
   }
 
   [[nodiscard]] constexpr S integral_m() const noexcept { return integral_; }
+  // The integral's share of u, b·K_di·x_i (eq. 31), A.
+  [[nodiscard]] constexpr S integral_current_a() const noexcept { return bki_ * integral_; }
   // The deliberate dither in the last I_ref, A (the policy's dither_a(): 0 without a dither).
   [[nodiscard]] constexpr S dither_a() const noexcept { return dead_band_.dither_a(); }
 

@@ -156,6 +156,10 @@ class PositionController {
   }
 
   [[nodiscard]] constexpr const Law& law() const noexcept { return law_; }
+  // The law's integral current b·K_di·x_i after the last step (eq. 31), A.
+  [[nodiscard]] constexpr S integral_current_a() const noexcept {
+    return law_.integral_current_a();
+  }
   // The deliberate dither in the last I_ref, A (0 unless the dead-band policy is dither).
   [[nodiscard]] constexpr S dither_a() const noexcept { return law_.dither_a(); }
 

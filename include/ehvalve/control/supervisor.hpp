@@ -11,6 +11,7 @@
 
 #include <ehvalve/control/controller_concepts.hpp>
 #include <ehvalve/control/deviation_monitor.hpp>
+#include <ehvalve/control/drift_monitor.hpp>
 #include <ehvalve/control/innovation_monitor.hpp>
 #include <ehvalve/control/measurement_monitor.hpp>
 #include <ehvalve/control/position_controller.hpp>
@@ -34,6 +35,7 @@ enum class Fault : std::uint8_t {
   sensor_frozen,        // InnovationMonitor: the reading held still, distrusted past distrust_ticks
   sensor_inconsistent,  // InnovationMonitor: a step of the model error that did not come back
   spool_not_following,  // DeviationMonitor: the mean square deviation above the window's square
+  sensor_drift,         // DriftMonitor: the law's integral current ramping (a creeping reading)
 };
 
 // How the reference of the last tick was taken.
@@ -77,6 +79,8 @@ enum class ReferenceStatus : std::uint8_t { ok = 0, clamped, not_finite };
       return "sensor_inconsistent";
     case Fault::spool_not_following:
       return "spool_not_following";
+    case Fault::sensor_drift:
+      return "sensor_drift";
   }
   return "unknown";
 }
@@ -102,6 +106,7 @@ struct SupervisorParams {
   MeasurementMonitorParams<S> measurement{};
   InnovationMonitorParams<S> innovation{};
   DeviationMonitorParams<S> deviation{};
+  DriftMonitorParams<S> drift{};
   S min_position_m = SpoolParams<S>{}.min_position_m;  // the reference is clamped to the stroke
   S max_position_m = SpoolParams<S>{}.max_position_m;
   unsigned coast_ticks = 50;      // invalid readings tolerated in a row (0: none)
@@ -110,12 +115,14 @@ struct SupervisorParams {
   S fail_safe_current_a = S(0);   // in [0, I_max]
   bool monitor_deviation = true;
   bool monitor_innovation = true;
+  bool monitor_drift = true;  // with a controller that reports its integral current
 
   // tick_s: the supervised controller's T, which the deviation monitor counts its delays in.
   [[nodiscard]] constexpr Validation validate(S tick_s) const noexcept {
     if (const auto v = measurement.validate(); !v) return v;
     if (const auto v = innovation.validate(); !v) return v;
     if (const auto v = DeviationMonitor<S>::validate(deviation, tick_s); !v) return v;
+    if (const auto v = drift.validate(tick_s); !v) return v;
     if (!is_finite(min_position_m)) return reject(Status::not_finite, "min_position_m");
     if (!is_finite(max_position_m)) return reject(Status::not_finite, "max_position_m");
     if (!is_finite(fail_safe_current_a)) return reject(Status::not_finite, "fail_safe_current_a");
@@ -143,7 +150,8 @@ struct SupervisorParams {
 //                          distrusted one (InnovationMonitor: frozen or inconsistent) for more
 //                          than distrust_ticks (the controller coasts meanwhile, C::coast, and
 //                          resumes when the reading is trusted again in time), or
-//                          the deviation monitor (control_deviation or spool_not_following); a
+//                          the deviation monitor (control_deviation or spool_not_following), or
+//                          the drift monitor (sensor_drift, a controller with an integral); a
 //                          stuck sensor (MeasurementMonitor) latches at once only without the
 //                          innovation monitor, and is a frozen reading with it
 //   fault    -> init       clear_fault() (refused with invalid parameters)
@@ -170,6 +178,7 @@ class Supervisor {
         measurement_(params.measurement),
         innovation_(params.innovation),
         deviation_(params.deviation, controller_.tick_s()),
+        drift_(params.drift, controller_.tick_s()),
         output_a_(fail_safe_a_) {
     if (!validation_) latch(Fault::invalid_parameters);
   }
@@ -305,6 +314,7 @@ class Supervisor {
   [[nodiscard]] constexpr const InnovationMonitor<S>& innovation() const noexcept {
     return innovation_;
   }
+  [[nodiscard]] constexpr const DriftMonitor<S>& drift() const noexcept { return drift_; }
   [[nodiscard]] constexpr const C& controller() const noexcept { return controller_; }
 
  private:
@@ -353,6 +363,7 @@ class Supervisor {
     controller_.reset_bumpless(reference_m, measurement_v, output_a_);
     deviation_.reset(reference_m);
     innovation_.reset();
+    drift_.reset();
     coasted_ = 0;
     distrust_ = InnovationStatus::ok;
     distrusted_ = 0;
@@ -438,6 +449,13 @@ class Supervisor {
                                                             : Fault::control_deviation);
       return fail_safe_a_;
     }
+    if constexpr (IntegralCurrentControl<C, S>) {
+      if (p_.monitor_drift &&
+          drift_.update(controller_.integral_current_a(), controller_.filtered_reference_m())) {
+        latch(Fault::sensor_drift);
+        return fail_safe_a_;
+      }
+    }
     return out;
   }
 
@@ -449,6 +467,7 @@ class Supervisor {
   MeasurementMonitor<S> measurement_;
   InnovationMonitor<S> innovation_;
   DeviationMonitor<S> deviation_;
+  DriftMonitor<S> drift_;
   S output_a_;
   S last_reference_m_ = S(0);
   S held_reference_m_ = S(0);
