@@ -158,6 +158,20 @@ void BM_SupervisedTick(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 
+// The drift monitor's tick alone, on a slow ramp of the integral current below its threshold.
+template <class S>
+void BM_DriftMonitorTick(benchmark::State& state) {
+  const Readings<S> in;
+  ehvalve::DriftMonitor<S> m(ehvalve::DriftMonitorParams<S>{}, S(100e-6));
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const bool tripped = m.update(S(1.5) + S(1e-6) * static_cast<S>(i & 1023), in.r[i & 1023]);
+    ++i;
+    benchmark::DoNotOptimize(tripped);
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+
 template <class S>
 void BM_UnsupervisedControllerTick(benchmark::State& state) {
   const Readings<S> in;
@@ -181,5 +195,7 @@ BENCHMARK_TEMPLATE(BM_InnovationMonitorFlatReference, float);
 BENCHMARK_TEMPLATE(BM_InnovationMonitorFlatReference, double);
 BENCHMARK_TEMPLATE(BM_SupervisedTick, float);
 BENCHMARK_TEMPLATE(BM_SupervisedTick, double);
+BENCHMARK_TEMPLATE(BM_DriftMonitorTick, float);
+BENCHMARK_TEMPLATE(BM_DriftMonitorTick, double);
 BENCHMARK_TEMPLATE(BM_UnsupervisedControllerTick, float);
 BENCHMARK_TEMPLATE(BM_UnsupervisedControllerTick, double);

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <optional>
 #include <string>
 #include <utility>
@@ -83,16 +84,41 @@ Outcome run(const FaultSpec& fault, double duration_s,
   return run(std::span<const FaultSpec>(&fault, 1), duration_s, clear_at_s, reference);
 }
 
-// Counts the spool warning's ticks and the deviation monitor's largest statistics.
+// Counts the spool warning's ticks and the deviation monitor's largest statistics, and the drift
+// monitor's: its longest run and the largest smallest |change| over four same-sign judged changes
+// in a row (what its threshold, min_change_a(), must exceed).
 struct WarningCounter {
   Supervisor<S>& s;
   long warned = 0, distrusted = 0;
   double worst_ratio = 0;
+  unsigned longest_drift_run = 0;
+  double worst_drift_a = 0;
+  std::uint32_t windows_seen = 0;
+  double changes[4] = {};
+  int judged_in_row = 0;
   S step(S r, S v) {
     const S i = s.step(r, v);
     warned += s.spool_warning() ? 1 : 0;
     distrusted += s.distrusted() ? 1 : 0;
     worst_ratio = std::max(worst_ratio, double(s.deviation().mean_square_ratio()));
+    const DriftMonitor<S>& d = s.drift();
+    longest_drift_run = std::max(longest_drift_run, d.run_windows());
+    if (d.completed_windows() != windows_seen) {
+      windows_seen = d.completed_windows();
+      if (!d.judged()) {
+        judged_in_row = 0;
+      } else {
+        for (int k = 0; k < 3; ++k) changes[k] = changes[k + 1];
+        changes[3] = d.last_change_a();
+        if (++judged_in_row >= 4) {
+          const bool up = changes[0] > 0, same = (changes[1] > 0) == up && (changes[2] > 0) == up &&
+                                                 (changes[3] > 0) == up;
+          double least = 1e9;
+          for (const double c : changes) least = std::min(least, std::abs(c));
+          if (same) worst_drift_a = std::max(worst_drift_a, least);
+        }
+      }
+    }
     return i;
   }
   void reset_bumpless(S r, S v, S i) { s.reset_bumpless(r, v, i); }
@@ -503,6 +529,7 @@ TEST_CASE("no false alarm of the innovation monitor in 10 minutes, nominal valve
 // latched on the nominal valve or on any of the 64 corners, and no spool warning on the nominal
 // valve. On corners the warning is counted: the fixed nominal design does not move some corners
 // (dead band 0.4 A, friction × 2) along the 5 % sine or the 2 Hz triangle (docs/SUPERVISION.md).
+// The drift monitor's statistic stays below half its threshold.
 // Hidden: run with [long] (~6 min).
 TEST_CASE("no fault latched in 10 minutes with every monitor on, nominal valve and every corner",
           "[.][long]") {
@@ -511,7 +538,8 @@ TEST_CASE("no fault latched in 10 minutes with every monitor on, nominal valve a
   spread.ranges.resize(6);
   const auto corners = corner_samples(spread);
   int warned_corners = 0;
-  double worst_ratio = 0;
+  double worst_ratio = 0, worst_drift_a = 0;
+  unsigned longest_drift_run = 0;
   for (int c = -1; c < static_cast<int>(corners.size()); ++c) {
     const bool corner = c >= 0;
     const ValveSample<S> sample = corner ? corners[static_cast<std::size_t>(c)] : ValveSample<S>{};
@@ -533,12 +561,18 @@ TEST_CASE("no fault latched in 10 minutes with every monitor on, nominal valve a
     if (c < 0) REQUIRE(counter.warned == 0);
     warned_corners += counter.warned > 0 ? 1 : 0;
     worst_ratio = std::max(worst_ratio, counter.worst_ratio);
+    worst_drift_a = std::max(worst_drift_a, counter.worst_drift_a);
+    longest_drift_run = std::max(longest_drift_run, counter.longest_drift_run);
     if (counter.warned > 0 || counter.distrusted > 0)
       WARN("valve " << c << ": " << counter.warned << " warned, " << counter.distrusted
                     << " distrusted ticks; largest mean-square ratio " << counter.worst_ratio);
   }
-  WARN(warned_corners << " corners warned; largest mean-square ratio " << worst_ratio);
+  WARN(warned_corners << " corners warned; largest mean-square ratio " << worst_ratio
+                      << "; drift monitor: longest run " << longest_drift_run
+                      << ", largest |change| over four same-sign windows " << worst_drift_a * 1e3
+                      << " mA");
   REQUIRE(worst_ratio < 1.0);
+  REQUIRE(worst_drift_a < 0.5 * DriftMonitor<S>(DriftMonitorParams<S>{}, tick_s).min_change_a());
 }
 
 // The figures of docs/SUPERVISION.md, printed: per freeze length and phase the first sign and the
@@ -578,6 +612,197 @@ TEST_CASE("supervision figures", "[.][figures]") {
       const Outcome o = run(f, 0.4, std::nullopt, reference);
       std::printf("  %-26s %+6.1f %+6.1f %s\n", spec, ms(o.timing.first_sign_s, f.time_s),
                   ms(o.timing.latch_s, f.time_s), to_string(o.fault));
+    }
+  }
+}
+
+namespace {
+// The law's integral current watched at several windows: per window the worst (largest) of the
+// smallest |change| over n same-sign changes in a row, n = 1..4 (what the drift monitor's
+// threshold must exceed).
+struct DriftProbe {
+  static constexpr std::size_t kWindows = 4;
+  static constexpr double windows_s[kWindows] = {0.1, 0.2, 0.5, 1.0};
+  Supervisor<S>& s;
+  std::vector<DriftMonitor<S>> monitors;
+  std::uint32_t seen[kWindows] = {};
+  std::vector<double> changes[kWindows];
+  double worst[kWindows][4] = {};
+  explicit DriftProbe(Supervisor<S>& sup) : s(sup) {
+    for (const double w : windows_s) {
+      DriftMonitorParams<S> p;
+      p.window_s = w;
+      p.min_rate_a_per_s = 1e-9;
+      p.windows = 1000;
+      monitors.emplace_back(p, tick_s);
+    }
+  }
+  S step(S r, S v) {
+    const S i = s.step(r, v);
+    for (std::size_t k = 0; k < kWindows; ++k) {
+      monitors[k].update(s.controller().integral_current_a(),
+                         s.controller().filtered_reference_m());
+      if (monitors[k].completed_windows() > seen[k]) {
+        seen[k] = monitors[k].completed_windows();
+        if (seen[k] < 2) continue;
+        if (!monitors[k].judged()) {
+          changes[k].clear();
+          continue;
+        }
+        changes[k].push_back(monitors[k].last_change_a());
+        const auto& c = changes[k];
+        for (std::size_t n = 1; n <= 4 && n <= c.size(); ++n) {
+          double least = 1e9;
+          bool same = true;
+          for (std::size_t j = c.size() - n; j < c.size(); ++j) {
+            same = same && ((c[j] > 0) == (c.back() > 0));
+            least = std::min(least, std::abs(c[j]));
+          }
+          if (same) worst[k][n - 1] = std::max(worst[k][n - 1], least);
+        }
+      }
+    }
+    return i;
+  }
+  void reset_bumpless(S r, S v, S i) { s.reset_bumpless(r, v, i); }
+};
+}  // namespace
+
+// Exploration of the drift monitor's threshold: the mixed motion with 2 s segments (harsher: five
+// times the changes of motion) for EHVALVE_DRIFT_EXPLORE_S (default 60) s on the nominal valve
+// and the 64 corners. Hidden: run with [drift-explore].
+TEST_CASE("drift monitor exploration", "[.][drift-explore]") {
+  const char* env = std::getenv("EHVALVE_DRIFT_EXPLORE_S");
+  const double duration_s = env ? std::atof(env) : 60.0;
+  const char* seg_env = std::getenv("EHVALVE_DRIFT_SEGMENT_S");
+  const double segment_s = seg_env ? std::atof(seg_env) : 2.0;
+  const ValveParams<S> nominal;
+  MonteCarloSpread<S> spread;
+  spread.ranges.resize(6);
+  const auto corners = corner_samples(spread);
+  double all[DriftProbe::kWindows][4] = {};
+  for (int c = -1; c < static_cast<int>(corners.size()); ++c) {
+    const bool corner = c >= 0;
+    const ValveSample<S> sample = corner ? corners[static_cast<std::size_t>(c)] : ValveSample<S>{};
+    const ValveParams<S> valve = corner ? sampled_valve(nominal, spread, sample) : nominal;
+    const S bar = corner ? sample_pressure_bar(spread, sample, nominal)
+                         : nominal.flow.pressure_drop_pa / S(1e5);
+    FaultyValve<S> plant(valve, 100 + static_cast<std::uint64_t>(c + 1),
+                         std::span<const FaultSpec>());
+    plant.reset_at(0);
+    SupervisorParams<S> sp;
+    sp.monitor_drift = false;
+    Supervisor<S> supervisor(sp, make_digital_controller_params(nominal.at_pressure_bar(bar)));
+    DriftProbe probe(supervisor);
+    const MixedMotion base{valve.spool.max_position_m};
+    // Each segment of MixedMotion for segment_s instead of 10 s, its own time at full speed.
+    const auto mixed = [&](S t) {
+      const double k = std::floor(t / segment_s);
+      return base(S(10 * k) + (t - S(k * segment_s)));
+    };
+    ClosedLoop<S, FaultyValve<S>, DriftProbe> loop(plant, probe, mixed);
+    Discard sink;
+    loop.run(mixed, static_cast<std::size_t>(duration_s / tick_s + 0.5), sink);
+    std::printf("valve %3d %-10s", c, to_string(supervisor.fault()));
+    for (std::size_t k = 0; k < DriftProbe::kWindows; ++k) {
+      std::printf(" |");
+      for (int n = 0; n < 4; ++n) {
+        std::printf(" %6.1f", probe.worst[k][n] * 1e3);
+        all[k][n] = std::max(all[k][n], probe.worst[k][n]);
+      }
+    }
+    std::printf("\n");
+    std::fflush(stdout);
+  }
+  std::printf("worst (mA), windows 0.1/0.2/0.5/1 s, n = 1..4 same-sign changes:\n         ");
+  for (std::size_t k = 0; k < DriftProbe::kWindows; ++k) {
+    std::printf(" |");
+    for (int n = 0; n < 4; ++n) std::printf(" %6.1f", all[k][n] * 1e3);
+  }
+  std::printf("\n");
+}
+
+namespace {
+Reference<S> rest() {
+  return Reference<S>::from_stroke(Waveform::sine, 0, 10, ValveParams<S>{}.spool.max_position_m);
+}
+struct CreepResult {
+  Outcome o;
+  double latch_after_s = -1;  // the latch's delay after the onset, -1 when none
+  double excursion_m = 0;     // |x - x_undisturbed| at the latch (or the end)
+};
+CreepResult creep(double v_per_s, const Reference<S>& reference, const Outcome& undisturbed,
+                  double duration_s) {
+  CreepResult c{run(FaultSpec{FaultKind::sensor_drift, v_per_s, onset_s}, duration_s, std::nullopt,
+                    reference)};
+  std::size_t at = c.o.trace.size() - 1;
+  if (c.o.timing.latch_s) {
+    c.latch_after_s = *c.o.timing.latch_s - onset_s;
+    at = static_cast<std::size_t>(*c.o.timing.latch_s / tick_s + 0.5);
+  }
+  c.excursion_m = std::abs(c.o.trace.x_m[at] - undisturbed.trace.x_m[at]);
+  return c;
+}
+}  // namespace
+
+// A creeping reading: the loop keeps the reading on the reference, so the spool moves off by the
+// creep (0.3 mm/s at 1 V/s) and the law's integral ramps (85 mA/s at 1 V/s); the drift monitor
+// latches sensor_drift (a sensor fault, not spool_not_following) on the 70 % triangle and the
+// 5 % sine at 10 Hz and at rest, before the spool reaches a stop.
+TEST_CASE("sensor-drift of 1 V/s: sensor_drift latched within 0.55 s, the spool off the stops",
+          "[fault_injection]") {
+  const std::pair<const char*, Reference<S>> motions[] = {
+      {"triangle 70 %", triangle70()}, {"sine 5 %", sine5()}, {"rest", rest()}};
+  for (const auto& [name, reference] : motions)
+    for (const double rate : {1.0, -1.0}) {
+      const Outcome undisturbed = run(std::span<const FaultSpec>(), 1.0, std::nullopt, reference);
+      const CreepResult c = creep(rate, reference, undisturbed, 1.0);
+      INFO(name << " at " << rate << " V/s: " << to_string(c.o.fault) << " after "
+                << c.latch_after_s << " s, " << c.excursion_m * 1e6 << " µm");
+      require_safe(c.o);
+      REQUIRE(c.o.fault == Fault::sensor_drift);
+      // Off the stops until the latch (then the fail-safe 0 A returns it to its rest stop).
+      const ValveParams<S> v;
+      const auto latch = static_cast<std::size_t>((onset_s + c.latch_after_s) / tick_s);
+      for (std::size_t k = 0; k < latch; ++k) {
+        REQUIRE(c.o.trace.x_m[k] > v.spool.min_position_m + 1e-6);
+        REQUIRE(c.o.trace.x_m[k] < v.spool.max_position_m - 1e-6);
+      }
+      REQUIRE(c.o.trace.x_m.back() <= v.spool.min_position_m + 1e-6);
+      REQUIRE(c.latch_after_s > 0.35);  // measured 0.4-0.5 s (five windows of 0.1 s)
+      REQUIRE(c.latch_after_s < 0.55);
+      REQUIRE(c.excursion_m < 170e-6);  // measured 116-155 µm
+      for (const Transition& t : c.o.transitions) REQUIRE(t.fault != Fault::spool_not_following);
+    }
+}
+
+// The creep figures of docs/SUPERVISION.md: per motion and creep rate, the latch, its delay after
+// the onset and the spool's distance from the undisturbed run then. Hidden: run with [figures].
+TEST_CASE("creep figures", "[.][figures]") {
+  const std::pair<const char*, Reference<S>> motions[] = {
+      {"triangle 70 % 10 Hz", triangle70()}, {"sine 5 % 10 Hz", sine5()}, {"rest", rest()}};
+  for (const auto& [name, reference] : motions) {
+    const Outcome undisturbed = run(std::span<const FaultSpec>(), 3.0, std::nullopt, reference);
+    std::printf(
+        "%s: creep (V/s), fault, latch after onset (s), excursion at latch (µm), extra I_ref "
+        "rate (A/s)\n",
+        name);
+    for (const double rate : {1.0, -1.0, 3.0, 10.0, -10.0, 0.5, 0.3}) {
+      const CreepResult c = creep(rate, reference, undisturbed, 3.0);
+      // The extra current's rate: the mean of I_ref - I_ref,undisturbed over the 0.1 s before the
+      // latch against the 0.1 s after the onset.
+      const auto mean_extra = [&](double from_s) {
+        const auto k0 = static_cast<std::size_t>(from_s / tick_s);
+        double sum = 0;
+        for (std::size_t k = k0; k < k0 + 1000; ++k)
+          sum += c.o.trace.i_ref_a[k] - undisturbed.trace.i_ref_a[k];
+        return sum / 1000;
+      };
+      const double end_s = c.latch_after_s > 0.2 ? onset_s + c.latch_after_s - 0.1 : 0;
+      const double extra_rate =
+          end_s > 0 ? (mean_extra(end_s) - mean_extra(onset_s)) / (end_s - onset_s) : 0;
+      std::printf("  %+5.1f %-20s %6.3f %7.1f %+7.3f\n", rate, to_string(c.o.fault),
+                  c.latch_after_s, c.excursion_m * 1e6, extra_rate);
     }
   }
 }
