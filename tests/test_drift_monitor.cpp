@@ -18,16 +18,16 @@ constexpr S tick_s = S(100e-6);  // the supervised controller's T
 
 // Feeds i(k) for k = 0..ticks-1; returns the 1-based update at which it tripped (0: never).
 template <class S, class F, class R = S (*)(long)>
-long first_trip(DriftMonitor<S>& m, long ticks, F current_a,
-                R reference_m = [](long) { return S(0.2e-3); }) {
+long first_trip(
+    DriftMonitor<S>& m, long ticks, F current_a, R reference_m = [](long) { return S(0.2e-3); }) {
   for (long k = 0; k < ticks; ++k)
     if (m.update(current_a(k), reference_m(k))) return k + 1;
   return 0;
 }
 }  // namespace
 
-TEMPLATE_TEST_CASE("defaults: 0.1 s windows, 40 mA/s, four changes of one sign",
-                   "[drift_monitor]", float, double) {
+TEMPLATE_TEST_CASE("defaults: 0.1 s windows, 40 mA/s, four changes of one sign", "[drift_monitor]",
+                   float, double) {
   using S = TestType;
   const DriftMonitorParams<S> p;
   REQUIRE(p.validate(tick_s<S>).ok());
@@ -59,8 +59,8 @@ TEMPLATE_TEST_CASE("a ramp above the rate trips at the end of the fifth window, 
   }
 }
 
-TEMPLATE_TEST_CASE("a ramp just below the rate never trips; just above it does",
-                   "[drift_monitor]", float, double) {
+TEMPLATE_TEST_CASE("a ramp just below the rate never trips; just above it does", "[drift_monitor]",
+                   float, double) {
   using S = TestType;
   DriftMonitor<S> below(DriftMonitorParams<S>{}, tick_s<S>);
   REQUIRE(first_trip(below, 100 * 1000, [](long k) {
@@ -89,8 +89,8 @@ TEMPLATE_TEST_CASE("steps and a periodic current never trip", "[drift_monitor]",
     }
   DriftMonitor<S> m(DriftMonitorParams<S>{}, tick_s<S>);
   REQUIRE(first_trip(m, 40 * 1000, [](long k) {
-            return static_cast<S>(0.3 + 0.5 * std::sin(2 * 3.14159265358979 * 10 * 1e-4 *
-                                                       static_cast<double>(k)));
+            return static_cast<S>(
+                0.3 + 0.5 * std::sin(2 * 3.14159265358979 * 10 * 1e-4 * static_cast<double>(k)));
           }) == 0);
   REQUIRE(std::abs(m.last_change_a()) < S(1e-4));
 }
@@ -127,8 +127,8 @@ TEMPLATE_TEST_CASE("a change is judged only while the reference's window mean st
   const auto ramp = [](long k) { return static_cast<S>(0.085e-4 * static_cast<double>(k)); };
   DriftMonitor<S> periodic(DriftMonitorParams<S>{}, tick_s<S>);
   REQUIRE(first_trip(periodic, 20 * 1000, ramp, [](long k) {
-            return static_cast<S>(1e-3 * std::sin(2 * 3.14159265358979 * 10 * 1e-4 *
-                                                  static_cast<double>(k)));
+            return static_cast<S>(
+                1e-3 * std::sin(2 * 3.14159265358979 * 10 * 1e-4 * static_cast<double>(k)));
           }) == 5 * 1000);
   DriftMonitor<S> moving(DriftMonitorParams<S>{}, tick_s<S>);
   REQUIRE(first_trip(moving, 40 * 1000, ramp, [](long k) {
@@ -161,10 +161,14 @@ TEMPLATE_TEST_CASE("validate() names the bad field; no allocation", "[drift_moni
   REQUIRE(field([](P& q) { q.min_rate_a_per_s = S(0); }) == "min_rate_a_per_s");
   REQUIRE(field([](P& q) { q.windows = 0; }) == "windows");
   REQUIRE(field([](P& q) { q.windows = 1001; }) == "windows");
-  REQUIRE(field([&](P& q) { q.max_reference_rate_m_per_s = nan; }) ==
-          "max_reference_rate_m_per_s");
+  REQUIRE(field([&](P& q) { q.max_reference_rate_m_per_s = nan; }) == "max_reference_rate_m_per_s");
   REQUIRE(field([](P& q) { q.max_reference_rate_m_per_s = S(-1e-3); }) ==
           "max_reference_rate_m_per_s");
+  // The longest window, 10⁶ ticks, is counted as such (not as one tick).
+  P longest;
+  longest.window_s = S(100);
+  REQUIRE(longest.validate(tick_s<S>).ok());
+  REQUIRE(DriftMonitor<S>(longest, tick_s<S>).min_change_a() == Approx(0.04 * 100).epsilon(1e-3));
   REQUIRE(ehvalve::test::allocations_during([] {
             DriftMonitor<S> m(DriftMonitorParams<S>{}, tick_s<S>);
             for (int k = 0; k < 20000; ++k) (void)m.update(S(1e-5) * static_cast<S>(k), S(0));

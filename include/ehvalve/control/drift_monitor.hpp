@@ -78,10 +78,9 @@ class DriftMonitor {
       change_a_ = mean - mean_a_;
       const S moved = mean_m - mean_m_;
       judged_ = moved <= max_reference_change_m_ && moved >= -max_reference_change_m_;
-      const std::int8_t sign = !judged_ ? 0
-                               : change_a_ > min_change_a_
-                                   ? 1
-                                   : (change_a_ < -min_change_a_ ? -1 : 0);
+      const std::int8_t sign = !judged_                    ? 0
+                               : change_a_ > min_change_a_ ? 1
+                                                           : (change_a_ < -min_change_a_ ? -1 : 0);
       run_ = sign != 0 && sign == sign_ ? run_ + 1 : (sign != 0 ? 1U : 0U);
       sign_ = sign;
       tripped_ = run_ >= windows_;
@@ -119,7 +118,7 @@ class DriftMonitor {
  private:
   [[nodiscard]] static constexpr std::uint32_t window_ticks(const Params& p, S tick_s) noexcept {
     const S n = p.window_s / tick_s + S(0.5);
-    return n >= S(1) && n <= S(1e6) ? static_cast<std::uint32_t>(n) : 1U;
+    return n >= S(1) && n < S(1e6) + S(1) ? static_cast<std::uint32_t>(n) : 1U;
   }
 
   std::uint32_t window_ticks_;
