@@ -668,18 +668,24 @@ struct DriftProbe {
 };
 }  // namespace
 
-// Exploration of the drift monitor's threshold: the mixed motion with 2 s segments (harsher: five
-// times the changes of motion) for EHVALVE_DRIFT_EXPLORE_S (default 60) s on the nominal valve
-// and the 64 corners. Hidden: run with [drift-explore].
+// Exploration of the drift monitor's threshold: the mixed motion with EHVALVE_DRIFT_SEGMENT_S
+// (default 2) s segments (harsher than 10 s: five times the changes of motion) for
+// EHVALVE_DRIFT_EXPLORE_S (default 60) s on the nominal valve and the 64 corners. Hidden: run
+// with [drift-explore].
 TEST_CASE("drift monitor exploration", "[.][drift-explore]") {
   const char* env = std::getenv("EHVALVE_DRIFT_EXPLORE_S");
   const double duration_s = env ? std::atof(env) : 60.0;
   const char* seg_env = std::getenv("EHVALVE_DRIFT_SEGMENT_S");
   const double segment_s = seg_env ? std::atof(seg_env) : 2.0;
+  // EHVALVE_DRIFT_SAMPLES=N: N valves drawn (seed 1) from the whole default spread instead of
+  // the six-value corners.
+  const char* samples_env = std::getenv("EHVALVE_DRIFT_SAMPLES");
   const ValveParams<S> nominal;
   MonteCarloSpread<S> spread;
-  spread.ranges.resize(6);
-  const auto corners = corner_samples(spread);
+  if (!samples_env) spread.ranges.resize(6);
+  const auto corners =
+      samples_env ? draw_samples(spread, 1, static_cast<std::size_t>(std::atoi(samples_env)))
+                  : corner_samples(spread);
   double all[DriftProbe::kWindows][4] = {};
   for (int c = -1; c < static_cast<int>(corners.size()); ++c) {
     const bool corner = c >= 0;
@@ -805,4 +811,47 @@ TEST_CASE("creep figures", "[.][figures]") {
                   c.latch_after_s, c.excursion_m * 1e6, extra_rate);
     }
   }
+  // On the 64 corners (the controller designed for the nominal valve at the corner's dp): ±1 V/s
+  // from 0.2 s, 1.5 s runs; how many latched sensor_drift, the latch's range after the onset, the
+  // other faults latched.
+  const ValveParams<S> nominal;
+  MonteCarloSpread<S> spread;
+  spread.ranges.resize(6);
+  const auto corners = corner_samples(spread);
+  for (const auto& [name, reference] : motions)
+    for (const double rate : {1.0, -1.0}) {
+      int drift = 0, other = 0, none = 0;
+      double first = 1e9, last = 0;
+      for (const ValveSample<S>& sample : corners) {
+        const ValveParams<S> valve = sampled_valve(nominal, spread, sample);
+        const S bar = sample_pressure_bar(spread, sample, nominal);
+        const FaultSpec f{FaultKind::sensor_drift, rate, onset_s};
+        FaultyValve<S> plant(valve, 11, std::span<const FaultSpec>(&f, 1));
+        plant.reset_at(0);
+        Supervisor<S> supervisor(SupervisorParams<S>{},
+                                 make_digital_controller_params(nominal.at_pressure_bar(bar)));
+        ClosedLoop<S, FaultyValve<S>, Supervisor<S>> loop(plant, supervisor, reference);
+        Discard sink;
+        long k = 0;
+        while (k < 15000 && supervisor.state() != DeviceState::fault) {
+          loop.run(reference, 1, sink);
+          ++k;
+        }
+        const double t = static_cast<double>(k) * tick_s - onset_s;
+        if (supervisor.fault() == Fault::sensor_drift) {
+          ++drift;
+          first = std::min(first, t);
+          last = std::max(last, t);
+        } else if (supervisor.fault() == Fault::none) {
+          ++none;
+        } else {
+          ++other;
+          std::printf("    corner fault %s at %.3f s\n", to_string(supervisor.fault()), t);
+        }
+      }
+      std::printf(
+          "%s, %+4.1f V/s on the 64 corners: sensor_drift %d (%.3f-%.3f s), other %d, "
+          "none %d\n",
+          name, rate, drift, first, last, other, none);
+    }
 }
