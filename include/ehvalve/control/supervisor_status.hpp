@@ -21,6 +21,7 @@ enum class Fault : std::uint8_t {
   sensor_frozen,        // InnovationMonitor: the reading held still, distrusted past distrust_ticks
   sensor_inconsistent,  // InnovationMonitor: a step of the model error that did not come back
   spool_not_following,  // DeviationMonitor: the mean square deviation above the window's square
+  sensor_drift,         // DriftMonitor: the law's integral current ramping (a creeping reading)
 };
 
 // How the reference of the last tick was taken.
@@ -64,6 +65,8 @@ enum class ReferenceStatus : std::uint8_t { ok = 0, clamped, not_finite };
       return "sensor_inconsistent";
     case Fault::spool_not_following:
       return "spool_not_following";
+    case Fault::sensor_drift:
+      return "sensor_drift";
   }
   return "unknown";
 }
