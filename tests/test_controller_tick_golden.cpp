@@ -47,6 +47,7 @@ void visit_fields(Params<S>& p, F&& f) {
   f("reference.tick_s", r.tick_s);
   f("reference.max_rate_m_per_s", r.max_rate_m_per_s);
   f("reference.input_time_constant_s", r.input_time_constant_s);
+  f("reference.max_acceleration_m_per_s2", r.max_acceleration_m_per_s2);
   auto& l = p.law;
   f("law.tick_s", l.tick_s);
   f("law.bias_current_a", l.bias_current_a);
@@ -300,8 +301,10 @@ TEST_CASE("float: the tick equals the golden data within 1e-5 of full scale", "[
   CHECK(w.current <= 1e-5);
   CHECK(w.predicted <= 1e-5);
   CHECK(w.rate <= 1e-5);
-  CHECK(w.filtered <= 1e-5);
-  CHECK(w.integral <= 1e-5);
+  // r_x and x_i 2e-5: the acceleration limit carries the shaped input's per-tick step, a
+  // difference of nearby positions that float resolves to its 6e-8 of the position.
+  CHECK(w.filtered <= 2e-5);
+  CHECK(w.integral <= 2e-5);
 }
 
 TEMPLATE_TEST_CASE("two passes with the state carried equal one pass", "[controller_tick]", float,

@@ -120,27 +120,33 @@ TEST_CASE("70 % triangle at 10 Hz, 20 bar, regulated coil: the figures the READM
   INFO("delay " << tr.delay.delay_s << " s, max " << tr.residual.max_abs << " m, RMS "
                 << tr.residual.rms << " m, chatter " << chatter_a(t) << " A, saturated "
                 << saturated_share(t));
-  REQUIRE(tr.delay.delay_s <= 1.8e-3);
-  REQUIRE(tr.residual.max_abs <= 50e-6);
-  REQUIRE(tr.residual.rms <= 20e-6);
-  REQUIRE(chatter_a(t) <= 8.5e-3);  // the coil can follow it: below the 10 mA bound
+  // The coil-shaped reference (docs/MODEL.md §4.3) adds 0.8 ms of delay to the 1.6 ms of the
+  // slew-limited one; with the 1-55 Hz feedforward fit the loop no longer rings after a corner.
+  REQUIRE(tr.delay.delay_s <= 2.55e-3);
+  REQUIRE(tr.residual.max_abs <= 35e-6);
+  REQUIRE(tr.residual.rms <= 11e-6);
+  REQUIRE(chatter_a(t) <= 6e-3);  // the coil can follow it: below the 10 mA bound
   REQUIRE(saturated_share(t) <= 0.005);
   // 100 % stroke: Table 3's delay (on the triangle) within 5 ms; a full-stroke square's fitted
-  // delay, which the 0.5 m/s slew limit of the reference and the coil's voltage set, is 5.35 ms
-  // (not a Table 3 figure).
+  // delay, which the reference's acceleration limit and the coil's voltage set, is 6.45 ms (not a
+  // Table 3 figure).
   const auto triangle = run<double>(DeadBandPolicy::dither, Waveform::triangle, 1.0, 10, 0.5);
   REQUIRE(ehvalve::tracking(view(triangle.r_m), view(triangle.x_m), T, 0.1).delay.delay_s <=
-          1.9e-3);
+          2.55e-3);
   const auto full = run<double>(DeadBandPolicy::dither, Waveform::square, 1.0, 10, 0.5);
-  REQUIRE(ehvalve::tracking(view(full.r_m), view(full.x_m), T, 0.1).delay.delay_s <= 5.6e-3);
+  REQUIRE(ehvalve::tracking(view(full.r_m), view(full.x_m), T, 0.1).delay.delay_s <= 6.7e-3);
 }
 
-TEST_CASE("50 % square: slew rate at least the 0.25 m/s requirement", "[closed_loop]") {
+TEST_CASE("50 % square: slew rate at least the 0.25 m/s requirement, from a current a coil follows",
+          "[closed_loop]") {
   const auto t = run<double>(DeadBandPolicy::dither, Waveform::square, 0.5, 10, 0.5);
   const auto s = ehvalve::slew_rate(view(t.r_m), view(t.x_m), view(t.v_m_per_s), 1e-4);
-  INFO("slew " << s.slew_rate_m_per_s << " m/s");
+  INFO("slew " << s.slew_rate_m_per_s << " m/s, chatter " << chatter_a(t) << " A");
   REQUIRE(s.status == ehvalve::Status::ok);
-  REQUIRE(s.slew_rate_m_per_s >= 0.33);
+  REQUIRE(s.slew_rate_m_per_s >= 0.29);
+  // The coil-shaped reference: each step a move the coil can follow (60 mA with the slew limit
+  // alone, docs/MODEL.md §9).
+  REQUIRE(chatter_a(t) <= 9.5e-3);
 }
 
 TEST_CASE("5 % sine, 1-100 Hz, closed loop on the regulated coil: the magnitude the README reports",
@@ -162,5 +168,5 @@ TEST_CASE("5 % sine, 1-100 Hz, closed loop on the regulated coil: the magnitude 
     worst_db = std::max(worst_db, std::abs(20 * std::log10(fp.magnitude)));
   }
   INFO("worst " << worst_db << " dB");
-  REQUIRE(worst_db <= 3.7);  // NOT the ±1 dB requirement: docs/MODEL.md says what limits it
+  REQUIRE(worst_db <= 3.6);  // NOT the ±1 dB requirement: docs/MODEL.md says what limits it
 }

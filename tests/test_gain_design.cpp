@@ -123,12 +123,13 @@ TEST_CASE(
 }
 
 namespace {
-// The largest |dB| of r_x → x (the reference filter divided out) over 1-100 Hz, 60 log points.
+// The largest |dB| of r_x → x (the reference filter divided out) over 1-f_max Hz, 60 log points.
 template <class S>
-double worst_db(const ehvalve::LinearValve<S>& v, const ehvalve::DigitalControllerParams<S>& p) {
+double worst_db(const ehvalve::LinearValve<S>& v, const ehvalve::DigitalControllerParams<S>& p,
+                double max_frequency_hz = 100) {
   double worst = 0;
   for (int k = 0; k < 60; ++k) {
-    const S f = S(std::pow(100.0, k / 59.0));
+    const S f = S(std::pow(max_frequency_hz, k / 59.0));
     const auto h = ehvalve::reference_to_position_response(v, p, f) /
                    ehvalve::reference_filter_response(p.reference, f);
     worst = std::max(worst, std::abs(20 * std::log10(static_cast<double>(std::abs(h)))));
@@ -168,10 +169,18 @@ TEMPLATE_TEST_CASE(
     REQUIRE(static_cast<double>(fit.max_error_db) <= after + 0.05);
     REQUIRE(fit.delay_s > S(0));
     REQUIRE(fit.delay_s < S(2e-3));
-    // The default design is this fit.
+    // The default design is the same fit over 1-55 Hz (docs/MODEL.md §9): flatter there, where
+    // a 10 Hz triangle's first harmonics are, than the 1-100 Hz fit, and less flat up to 100 Hz.
     const auto q = ehvalve::make_digital_controller_params(valve);
+    auto p55 = p;
+    ehvalve::FeedforwardFitBand<S> band;
+    band.max_frequency_hz = S(55);
+    REQUIRE(ehvalve::fit_reference_feedforward(v, p55, band).validation.ok());
     REQUIRE(static_cast<double>(q.law.reference_jerk) ==
-            Approx(static_cast<double>(p.law.reference_jerk)).epsilon(1e-6));
+            Approx(static_cast<double>(p55.law.reference_jerk)).epsilon(1e-6));
+    CAPTURE(worst_db(v, q, 55), worst_db(v, p, 55), worst_db(v, q));
+    REQUIRE(worst_db(v, q, 55) < worst_db(v, p, 55));
+    REQUIRE(worst_db(v, q) > after);
   }
   // A band beyond Nyquist or upside down is refused and leaves the gains as they were.
   auto p = ehvalve::make_digital_controller_params(valves[0]);

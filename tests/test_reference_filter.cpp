@@ -143,3 +143,60 @@ TEMPLATE_TEST_CASE("the damping ratio is bounded: a huge one would overflow the 
   p.damping_ratio = std::numeric_limits<S>::max();  // the fuzzer's case (tests/fuzz/regressions)
   REQUIRE(std::string(p.validate().field) == "damping_ratio");
 }
+
+TEMPLATE_TEST_CASE("the acceleration limit makes a jump a move that never asks more acceleration",
+                   "[reference_filter]", float, double) {
+  using S = TestType;
+  ReferenceFilterParams<S> p;
+  p.max_rate_m_per_s = S(0.5);
+  p.max_acceleration_m_per_s2 = S(200);
+  p.input_time_constant_s = S(0);
+  REQUIRE(p.validate().ok());
+  ReferenceFilter<S> filter(p);
+  filter.reset(S(0));
+  S peak_acceleration = S(0), highest = S(0);
+  int at_90 = -1;
+  REQUIRE(ehvalve::test::allocations_during([&] {
+            for (int k = 0; k < 300; ++k) {
+              const auto out = filter.step(S(1.25e-3));
+              peak_acceleration = std::max(peak_acceleration, std::abs(out.acceleration_m_per_s2));
+              highest = std::max(highest, out.position_m);
+              if (at_90 < 0 && out.position_m >= S(0.9 * 1.25e-3)) at_90 = k;
+            }
+          }) == 0);
+  // The filter's own response overshoots its input's acceleration by a few per cent at ζ = 0.8;
+  // the slew limit alone would have asked ω²·T·0.5 m/s ≈ 123 km/s² in its first tick.
+  REQUIRE(peak_acceleration <= S(200) * S(1.05));
+  REQUIRE(peak_acceleration >= S(200) * S(0.9));
+  // No overshoot of the shaped input: the filter's own step overshoot (1.6 %) at most.
+  REQUIRE(highest <= S(1.25e-3) * S(1.017));
+  // The time-optimal move of 1.25 mm at 200 m/s² reaches 90 % after 3.9 ms (peak rate 0.5 m/s
+  // not reached), plus the filter's 1 ms delay.
+  REQUIRE(at_90 >= 45);
+  REQUIRE(at_90 <= 52);
+  p.max_acceleration_m_per_s2 = S(-1);
+  REQUIRE(std::string(p.validate().field) == "max_acceleration_m_per_s2");
+  p.max_acceleration_m_per_s2 = std::numeric_limits<S>::infinity();
+  REQUIRE(p.validate().status == ehvalve::Status::not_finite);
+}
+
+TEMPLATE_TEST_CASE("a reference inside the acceleration limit passes it unchanged",
+                   "[reference_filter]", float, double) {
+  using S = TestType;
+  // The Table-3 shapes (a 5 % sine up to 100 Hz: 25 m/s²; a 70 % triangle's ramps) stay below
+  // the limit, so the linear filter alone shapes them; a triangle's corner is bounded instead.
+  ReferenceFilterParams<S> linear;
+  ReferenceFilterParams<S> limited = linear;
+  limited.max_acceleration_m_per_s2 = S(200);
+  ReferenceFilter<S> a(linear), b(limited);
+  a.reset(S(0));
+  b.reset(S(0));
+  S worst = S(0);
+  for (int k = 0; k < 2000; ++k) {
+    // From rest (1 - cos): a sine's start at full rate would be a step of the rate, which the
+    // limit does shape.
+    const S r = S(62.5e-6 * (1 - std::cos(2 * std::numbers::pi * 100 * k * 1e-4)));
+    worst = std::max(worst, std::abs(a.step(r).position_m - b.step(r).position_m));
+  }
+  REQUIRE(worst <= S(sizeof(S) == 4 ? 1e-10 : 1e-18));
+}

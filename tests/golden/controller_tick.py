@@ -59,7 +59,8 @@ class Controller:
         self.C = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [-la, 0.0, 1.0, ma]])
         self.D = np.array([0.0, 0.0, la])
         self.s = None  # started by the first reading
-        # Reference filter: slew limit, first-order stage, omega^2/(s^2 + 2 zeta omega s + omega^2).
+        # Reference filter: slew limit, acceleration limit, first-order stage,
+        # omega^2/(s^2 + 2 zeta omega s + omega^2).
         w = 2.0 * math.pi * p["reference.natural_frequency_hz"]
         z = p["reference.damping_ratio"]
         self.w2, self.zw = w * w, 2.0 * z * w
@@ -71,6 +72,9 @@ class Controller:
         rate = p["reference.max_rate_m_per_s"]
         self.max_step = rate * self.T if rate > 0 else math.inf
         self.tau_in = p["reference.input_time_constant_s"]
+        self.max_step_change = p["reference.max_acceleration_m_per_s2"] * self.T * self.T
+        self.shaped_step = 0.0  # the shaped input's last step, m/tick
+        self.last_input = 0.0
         self.slewed = 0.0
         self.smoothed = 0.0
         self.filter = np.zeros(2)  # r_x, r_x'
@@ -80,9 +84,28 @@ class Controller:
         self.integral = 0.0  # x_i, m*tick
         self.tick = 0
 
+    def shape(self, r):
+        # Rate limit V, acceleration limit A per tick: land on r when r is within reach of both;
+        # else accelerate towards it, or brake at A once the distance beyond r's own step is
+        # within the braking distance w^2/(2A) + 1.5 w of the closing step w.
+        V, A = self.max_step, self.max_step_change
+        if A <= 0:
+            return self.slewed + min(max(r - self.slewed, -V), V)
+        distance = r - self.slewed
+        own = min(max(r - self.last_input, -V), V)
+        self.last_input = r
+        want = min(max(distance, -V), V)
+        if abs(want - self.shaped_step) > A or want != distance:
+            ahead = distance - own
+            direction = 1.0 if ahead > 0 else -1.0
+            closing = direction * (self.shaped_step - own)
+            if closing > 0 and closing * closing / (2.0 * A) + 1.5 * closing >= abs(ahead):
+                want = self.shaped_step - direction * A
+        self.shaped_step += min(max(want - self.shaped_step, -A), A)
+        return self.slewed + self.shaped_step
+
     def reference_filter(self, r):
-        step = min(max(r - self.slewed, -self.max_step), self.max_step)
-        self.slewed = self.slewed + step
+        self.slewed = self.shape(r)
         previous = self.smoothed
         # Backward Euler of tau r_s' = r - r_s: (tau + T) r_s = tau r_s(previous) + T r.
         self.smoothed = (self.tau_in * previous + self.T * self.slewed) / (self.tau_in + self.T)

@@ -9,8 +9,9 @@
 
 namespace ehvalve {
 
-// r_x = ω²/(s² + 2ζω s + ω²)·r_s, r_s = r slew-limited (max_rate_m_per_s > 0) then smoothed by a
-// first-order stage (input_time_constant_s); the second-order part by the trapezoidal rule
+// r_x = ω²/(s² + 2ζω s + ω²)·r_s, r_s = r slew-limited (max_rate_m_per_s > 0), optionally
+// acceleration-limited (max_acceleration_m_per_s2 > 0), then smoothed by a first-order stage
+// (input_time_constant_s); the second-order part by the trapezoidal rule
 // (Tustin), the first-order by backward Euler: DC gain exactly 1, coefficients by arithmetic
 // only, so a design can be constexpr. Its low-frequency delay is 2ζ/ω + τ_in (delay_s()), part of
 // the ~3 ms budget of docs/MODEL.md §5.
@@ -33,6 +34,11 @@ struct ReferenceFilterParams {
   // first). 0.2 ms (0.2 ms more delay) was the smallest that removed it on the nominal valve;
   // 0: none.
   S input_time_constant_s = S(0.2e-3);
+  // An acceleration limit on the slewed input, m/s² (0: none): a jump becomes a time-optimal
+  // accelerate-coast-brake move (docs/MODEL.md §4.3) instead of a ramp whose two corners ask the
+  // feedforward for current pulses. A reference whose own acceleration stays below it passes
+  // unchanged (tick by tick), so small signals see the linear filter alone.
+  S max_acceleration_m_per_s2 = S(0);
 
   [[nodiscard]] constexpr S angular_frequency_rad_per_s() const noexcept {
     return S(6.283185307179586) * natural_frequency_hz;
@@ -63,6 +69,10 @@ struct ReferenceFilterParams {
       return reject(Status::not_finite, "input_time_constant_s");
     if (!(input_time_constant_s >= S(0)))
       return reject(Status::out_of_range, "input_time_constant_s");
+    if (!is_finite(max_acceleration_m_per_s2))
+      return reject(Status::not_finite, "max_acceleration_m_per_s2");
+    if (!(max_acceleration_m_per_s2 >= S(0)))
+      return reject(Status::out_of_range, "max_acceleration_m_per_s2");
     return {};
   }
 };
@@ -98,15 +108,12 @@ class ReferenceFilter {
     // No limit (0) as an infinite step, which never binds: the tick needs no test for it.
     max_step_m_ = p.max_rate_m_per_s > S(0) ? p.max_rate_m_per_s * p.tick_s
                                             : std::numeric_limits<S>::infinity();
+    max_step_change_m_ = p.max_acceleration_m_per_s2 * p.tick_s * p.tick_s;
   }
 
   // One tick: the filtered reference and its rate at this tick (the input enters at once).
   constexpr Output step(S reference_m) noexcept {
-    const S change = reference_m - slewed_;
-    if (change > max_step_m_) [[unlikely]]
-      reference_m = slewed_ + max_step_m_;  // layout:
-    else if (change < -max_step_m_) [[unlikely]]
-      reference_m = slewed_ - max_step_m_;  // no jump
+    reference_m = max_step_change_m_ > S(0) ? shaped(reference_m) : slewed(reference_m);
     slewed_ = reference_m;
     reference_m = previous_input_ + input_gain_ * (reference_m - previous_input_);
     const S drive = previous_input_ + reference_m;
@@ -127,12 +134,59 @@ class ReferenceFilter {
     acceleration_ = S(0);
     previous_input_ = value_m;
     slewed_ = value_m;
+    last_input_ = value_m;
+    step_m_ = S(0);
   }
   constexpr void reset() noexcept { reset(S(0)); }
 
  private:
+  // The slew limit alone: the input moved by at most max_step_m_ per tick.
+  [[nodiscard]] constexpr S slewed(S reference_m) const noexcept {
+    const S change = reference_m - slewed_;
+    if (change > max_step_m_) [[unlikely]]
+      return slewed_ + max_step_m_;  // layout:
+    if (change < -max_step_m_) [[unlikely]]
+      return slewed_ - max_step_m_;  // no jump
+    return reference_m;
+  }
+
+  // Slew and acceleration limit: the per-tick step s (m/tick) moves by at most A = a_max·T² per
+  // tick. It takes the step that lands on the input when that is within A of the last one (an
+  // input inside the limits passes unchanged); otherwise it accelerates towards the input, or
+  // brakes at A once the distance left to it, relative to the input's own step, is within the
+  // braking distance s_r²/(2A) + 1.5·s_r of the relative step s_r (the discrete sum of a braking
+  // ramp, plus a tick's margin), so that it arrives without overshoot.
+  constexpr S shaped(S reference_m) noexcept {
+    const S a = max_step_change_m_;
+    const S distance = reference_m - slewed_;
+    S target_step = reference_m - last_input_;
+    last_input_ = reference_m;
+    target_step = target_step > max_step_m_    ? max_step_m_
+                  : target_step < -max_step_m_ ? -max_step_m_
+                                               : target_step;
+    S want = distance > max_step_m_    ? max_step_m_
+             : distance < -max_step_m_ ? -max_step_m_
+                                       : distance;
+    const S gap = want - step_m_;
+    // Not landing this tick (the input beyond reach of either limit): brake once it is due.
+    if (gap > a || gap < -a || want < distance || want > distance) {
+      const S ahead = distance - target_step;  // the distance left beyond the input's own step
+      const S closing = ahead > S(0) ? step_m_ - target_step : target_step - step_m_;
+      const S left = ahead > S(0) ? ahead : -ahead;
+      if (closing > S(0) && closing * closing / (S(2) * a) + S(1.5) * closing >= left)
+        want = step_m_ - (ahead > S(0) ? a : -a);
+    }
+    S change = want - step_m_;
+    change = change > a ? a : change < -a ? -a : change;
+    step_m_ += change;
+    return slewed_ + step_m_;
+  }
+
   S a00_, a01_, a10_, a11_, b0_, b1_, w2_, zw_, inverse_tick_, max_step_m_, input_gain_;
+  S max_step_change_m_;
   S slewed_ = S(0);
+  S last_input_ = S(0);  // the raw input of the last tick (its step is the input's own rate)
+  S step_m_ = S(0);      // the shaped input's step of the last tick, m/tick
   S position_ = S(0);
   S rate_ = S(0);
   S acceleration_ = S(0);

@@ -24,8 +24,8 @@
 //   the reference filter times e^(-sτ) up to what the model misses (-0.8 dB at 68 Hz nominally,
 //   from the predictor's lag on v̂ and â, which the feedforward then no longer cancels);
 // - fitted (the default): the same three feedforward gains fitted by least squares on the exact
-//   sampled loop so that r → x is the reference filter times a pure delay over 1-100 Hz
-//   (fit_reference_feedforward: ±0.3 dB over 1-100 Hz for the nominal valve).
+//   sampled loop so that r → x is the reference filter times a pure delay over a band
+//   (fit_reference_feedforward; the default design fits 1-55 Hz, docs/MODEL.md §4.3).
 // check_digital_loop() closes the exact sampled loop (linear_valve.hpp) with the predictor and
 // the law and reports the spectral radius and the gain and phase margins; design_for_margins()
 // picks the fastest ω_n that keeps GM ≥ 6 dB and PM ≥ 35° inside and beyond the lap.
@@ -670,6 +670,41 @@ template <std::floating_point S>
   return best;
 }
 
+// The reference filter of the default design, shaped to what the coil can deliver (docs/MODEL.md
+// §4.3), from what a drive knows: the regulator's R̂, L̂, U_s, the current range and the spool's
+// φ and m. The acceleration limit is a share of what the current range can accelerate the spool
+// by, a_max = acceleration_share·φ·min(I_max - I_0, I_0)/m (the rest is left to the spring, the
+// dither, the dead band and the lag inverse's overshoot); the input stage's time constant is
+// τ_in = a_max/j_max, so that a change of the acceleration by a_max takes a share of the jerk the
+// coil's current slew allows at the bias current, j_max = jerk_share·φ·(U_s - R̂·I_0)/(L̂·m). Both
+// shares were measured (docs/MODEL.md §9): chatter grows with j_max, the square's slew with
+// a_max, and the delay with τ_in.
+template <std::floating_point S>
+struct CoilShapedReference {
+  S acceleration_share = S(0.343);
+  S jerk_share = S(0.55);
+};
+
+template <std::floating_point S>
+[[nodiscard]] constexpr ReferenceFilterParams<S> coil_shaped_reference(
+    const ValveParams<S>& valve, const CoilShapedReference<S>& shape = {}) noexcept {
+  ReferenceFilterParams<S> f;
+  f.tick_s = valve.tick_s;
+  const S phi_per_kg = valve.spool.force_per_current_n_per_a / valve.spool.mass_kg;
+  const S i_max = valve.regulator.max_current_a;
+  const S i_0 = valve.spool.bias_current_a;
+  const S reach_a = i_max - i_0 < i_0 ? i_max - i_0 : i_0;
+  const S max_acceleration = shape.acceleration_share * phi_per_kg * reach_a;
+  const S current_slew_a_per_s = (valve.regulator.supply_v - valve.regulator.resistance_ohm * i_0) /
+                                 valve.regulator.inductance_h;
+  const S max_jerk = shape.jerk_share * phi_per_kg * current_slew_a_per_s;
+  // No current range or no voltage headroom at I_0 (U_s ≤ R̂·I_0): the plain filter.
+  if (!(max_acceleration > S(0) && max_jerk > S(0))) return f;
+  f.max_acceleration_m_per_s2 = max_acceleration;
+  f.input_time_constant_s = max_acceleration / max_jerk;
+  return f;
+}
+
 // THE DEFAULT DIGITAL CONTROLLER for a valve: gains by pole placement on its linearisation inside
 // the lap (the flow stiffness is fed forward, the rest left to the integral) with the default
 // target (ω_n = 43.4 Hz for the nominal valve; call design_for_margins() for another valve), the
@@ -681,10 +716,18 @@ template <class Controller = void, std::floating_point S>
     const ValveParams<S>& design_valve, const DigitalGainTarget<S>& target = {}) noexcept {
   const ValveParams<S> valve = drive_view(design_valve);
   const auto inside = linearise(valve, FlowRegion::inside_lap);
-  auto p = digital_controller_params<Controller>(valve, design_digital_gains(inside, target));
+  auto p = digital_controller_params<Controller>(valve, design_digital_gains(inside, target),
+                                                 coil_shaped_reference(valve));
   // A failed fit leaves the model inverse's gains (they are the fit's starting point anyway).
-  if (target.feedforward == ReferenceFeedforward::fitted)
-    (void)fit_reference_feedforward(inside, p);
+  // The fit's band is 1-55 Hz, not the whole small-signal band of docs/MODEL.md §5: the first
+  // harmonics of a 10 Hz triangle (10, 30, 50 Hz) carry its residual, and a fit up to 100 Hz
+  // trades flatness there for flatness at 70-100 Hz, so that the loop rings after each corner
+  // (docs/MODEL.md §9 has the figures of both).
+  if (target.feedforward == ReferenceFeedforward::fitted) {
+    FeedforwardFitBand<S> band;
+    band.max_frequency_hz = S(55);
+    (void)fit_reference_feedforward(inside, p, band);
+  }
   return p;
 }
 
