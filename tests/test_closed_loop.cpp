@@ -264,13 +264,15 @@ std::vector<double> square_wave_metrics(unsigned substeps) {
   REQUIRE(x.delay.status == ehvalve::Status::ok);
   REQUIRE(s.status == ehvalve::Status::ok);
   CHECK(s.transitions == 9);
-  // settled: the last 10 ms of a half period within 6 % of the stroke amplitude (about 30 µm
-  // remain: friction after the step, which the integral works off slowly)
+  // settled: the last 10 ms of a half period within 8 % of the stroke amplitude (41 µm remain in
+  // double, 47 µm in float: friction after the step, which the integral works off slowly; 30 µm
+  // before the coil-shaped reference of docs/MODEL.md §4.3, whose slower step leaves the spool
+  // less push)
   S worst = S(0);
   for (std::size_t k = 4400; k < 4500; ++k)
     worst = std::max(worst, std::abs(tr.x_m[k] - tr.r_m[k]));
-  CAPTURE(worst);
-  CHECK(worst < S(0.06) * ref.amplitude_m);
+  CAPTURE(static_cast<double>(worst) * 1e6);  // µm
+  CHECK(worst < S(0.08) * ref.amplitude_m);
   return {
       x.delay.delay_s, x.residual.rms,      x.residual.max_abs,  x.eq9.max_abs,     y.delay.delay_s,
       y.residual.rms,  y.residual.max_abs,  s.slew_rate_m_per_s, s.transit_10_90_s, s.t10_s,

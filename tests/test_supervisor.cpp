@@ -146,13 +146,20 @@ TEMPLATE_TEST_CASE("a stuck sensor and a lasting deviation latch their faults", 
   Supervisor<S> s(sp, design<S>());
   s.reset_bumpless(S(0), volts(S(0)), S(1.5));
   SECTION("stuck: the reading frozen while the reference (and so the current) moves") {
+    // The plain reference filter: the coil-shaped one (docs/MODEL.md §4.3) turns a 5 kHz toggle
+    // into a current that hardly moves, which is no stuck sensor's sign.
+    auto plain = design<S>();
+    plain.reference = ehvalve::ReferenceFilterParams<S>{};
+    plain.reference.tick_s = plain.law.tick_s;
+    Supervisor<S> u(sp, plain);
+    u.reset_bumpless(S(0), volts(S(0)), S(1.5));
     int ticks = 0;
-    while (s.state() == DeviceState::active && ticks < 1000) {
-      (void)s.step(S(5e-4) * static_cast<S>(ticks % 2 == 0),
+    while (u.state() == DeviceState::active && ticks < 1000) {
+      (void)u.step(S(5e-4) * static_cast<S>(ticks % 2 == 0),
                    volts(S(0)));  // a 0.5 mm square at 5 kHz
       ++ticks;
     }
-    REQUIRE(s.fault() == Fault::sensor_stuck);
+    REQUIRE(u.fault() == Fault::sensor_stuck);
     REQUIRE(ticks <= static_cast<int>(sp.measurement.stuck_ticks) + 5);
   }
   SECTION("deviation: the measurement 0.3 mm off (after 5 ticks on target), noise moving it") {
