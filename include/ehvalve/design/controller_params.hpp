@@ -65,6 +65,40 @@ template <std::floating_point S>
 }
 
 // The controller a design builds: Controller when given, else DigitalController<S>.
+// The reference filter of the default design, shaped to what the coil can deliver (docs/MODEL.md
+// §4.3), from what a drive knows: the regulator's R̂, L̂, U_s, the current range and the spool's
+// φ and m. The acceleration limit is a share of what the current range can accelerate the spool
+// by, a_max = acceleration_share·φ·min(I_max - I_0, I_0)/m (the rest is left to the spring, the
+// dither, the dead band and the lag inverse's overshoot); the input stage's time constant is
+// τ_in = a_max/j_max, so that a change of the acceleration by a_max takes a share of the jerk the
+// coil's current slew allows at the bias current, j_max = jerk_share·φ·(U_s - R̂·I_0)/(L̂·m). Both
+// shares were measured (docs/MODEL.md §9): chatter grows with j_max, the square's slew with
+// a_max, and the delay with τ_in.
+template <std::floating_point S>
+struct CoilShapedReference {
+  S acceleration_share = S(0.343);
+  S jerk_share = S(0.55);
+};
+
+template <std::floating_point S>
+[[nodiscard]] constexpr ReferenceFilterParams<S> coil_shaped_reference(
+    const ValveParams<S>& valve, const CoilShapedReference<S>& shape = {}) noexcept {
+  ReferenceFilterParams<S> f;
+  const S phi_per_kg = valve.spool.force_per_current_n_per_a / valve.spool.mass_kg;
+  const S i_max = valve.regulator.max_current_a;
+  const S i_0 = valve.spool.bias_current_a;
+  const S reach_a = i_max - i_0 < i_0 ? i_max - i_0 : i_0;
+  const S max_acceleration = shape.acceleration_share * phi_per_kg * reach_a;
+  const S current_slew_a_per_s = (valve.regulator.supply_v - valve.regulator.resistance_ohm * i_0) /
+                                 valve.regulator.inductance_h;
+  const S max_jerk = shape.jerk_share * phi_per_kg * current_slew_a_per_s;
+  // No current range or no voltage headroom at I_0 (U_s ≤ R̂·I_0): the plain filter.
+  if (!(max_acceleration > S(0) && max_jerk > S(0))) return f;
+  f.max_acceleration_m_per_s2 = max_acceleration;
+  f.input_time_constant_s = max_acceleration / max_jerk;
+  return f;
+}
+
 template <class Controller, std::floating_point S>
 using DesignedController =
     std::conditional_t<std::is_void_v<Controller>, DigitalController<S>, Controller>;

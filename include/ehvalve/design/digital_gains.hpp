@@ -24,9 +24,9 @@
 //   the reference filter times e^(-sτ) up to what the model misses (the predictor's lag on v̂
 //   and â, which the feedforward then no longer cancels);
 // - fitted (the default): the same three feedforward gains fitted by least squares on the exact
-//   sampled loop so that r → x is the reference filter times a pure delay over 1-100 Hz
-//   (fit_reference_feedforward in design/feedforward_fit.hpp; how flat it gets: docs/MODEL.md
-//   §4.3).
+//   sampled loop so that r → x is the reference filter times a pure delay over a band
+//   (fit_reference_feedforward in design/feedforward_fit.hpp; the default design fits 1-55 Hz;
+//   how flat it gets: docs/MODEL.md §4.3).
 #pragma once
 #include <array>
 #include <cmath>

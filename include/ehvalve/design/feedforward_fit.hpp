@@ -1,6 +1,7 @@
 // The reference response of the digital controller's sampled linear loop and the fit of its
 // reference feedforward (docs/MODEL.md §4.3, §5): r → x with the reference filter, by terms, and
-// the least-squares fit of K_rv, K_ra, K_rj that makes r_x → x a pure delay over 1-100 Hz.
+// the least-squares fit of K_rv, K_ra, K_rj that makes r_x → x a pure delay over a band
+// (FeedforwardFitBand, 1-100 Hz unless given).
 // Host-side design maths (libm, Eigen fixed-size; nothing allocates).
 #pragma once
 #include <algorithm>

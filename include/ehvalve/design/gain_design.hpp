@@ -33,10 +33,18 @@ template <class Controller = void, std::floating_point S>
     const ValveParams<S>& design_valve, const DigitalGainTarget<S>& target = {}) noexcept {
   const ValveParams<S> valve = drive_view(design_valve);
   const auto inside = linearise(valve, FlowRegion::inside_lap);
-  auto p = digital_controller_params<Controller>(valve, design_digital_gains(inside, target));
-  // A failed fit leaves the model inverse's gains (they are the fit's starting point anyway).
-  if (target.feedforward == ReferenceFeedforward::fitted)
-    (void)fit_reference_feedforward(inside, p);
+  auto p = digital_controller_params<Controller>(valve, design_digital_gains(inside, target),
+                                                 coil_shaped_reference(valve));
+  // The fit's band is 1-55 Hz, not the whole small-signal band of docs/MODEL.md §5: the first
+  // harmonics of a 10 Hz triangle (10, 30, 50 Hz) carry its residual, and a fit up to 100 Hz
+  // trades flatness there for flatness at 70-100 Hz, so that the loop rings after each corner
+  // (docs/MODEL.md §9 has the figures of both). A failed fit leaves the model inverse's gains
+  // (they are the fit's starting point anyway).
+  if (target.feedforward == ReferenceFeedforward::fitted) {
+    FeedforwardFitBand<S> band;
+    band.max_frequency_hz = S(55);
+    (void)fit_reference_feedforward(inside, p, band);
+  }
   return p;
 }
 
