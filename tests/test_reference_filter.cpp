@@ -156,8 +156,8 @@ TEMPLATE_TEST_CASE("the acceleration limit makes a jump a move that never asks m
   p.max_rate_m_per_s = S(0.5);
   p.max_acceleration_m_per_s2 = S(200);
   p.input_time_constant_s = S(0);
-  REQUIRE(p.validate().ok());
-  ReferenceFilter<S> filter(p);
+  REQUIRE(p.validate(tick_s<S>).ok());
+  ReferenceFilter<S> filter(p, tick_s<S>);
   filter.reset(S(0));
   S peak_acceleration = S(0), highest = S(0);
   int at_90 = -1;
@@ -180,9 +180,9 @@ TEMPLATE_TEST_CASE("the acceleration limit makes a jump a move that never asks m
   REQUIRE(at_90 >= 45);
   REQUIRE(at_90 <= 52);
   p.max_acceleration_m_per_s2 = S(-1);
-  REQUIRE(std::string(p.validate().field) == "max_acceleration_m_per_s2");
+  REQUIRE(std::string(p.validate(tick_s<S>).field) == "max_acceleration_m_per_s2");
   p.max_acceleration_m_per_s2 = std::numeric_limits<S>::infinity();
-  REQUIRE(p.validate().status == ehvalve::Status::not_finite);
+  REQUIRE(p.validate(tick_s<S>).status == ehvalve::Status::not_finite);
 }
 
 TEMPLATE_TEST_CASE("a reference inside the acceleration limit passes it unchanged",
@@ -193,7 +193,7 @@ TEMPLATE_TEST_CASE("a reference inside the acceleration limit passes it unchange
   ReferenceFilterParams<S> linear;
   ReferenceFilterParams<S> limited = linear;
   limited.max_acceleration_m_per_s2 = S(200);
-  ReferenceFilter<S> a(linear), b(limited);
+  ReferenceFilter<S> a(linear, tick_s<S>), b(limited, tick_s<S>);
   a.reset(S(0));
   b.reset(S(0));
   S worst = S(0);
