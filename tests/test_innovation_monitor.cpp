@@ -56,6 +56,30 @@ TEMPLATE_TEST_CASE("the noise estimate is the variance of white tick noise (seco
   REQUIRE(m.noise_variance_m2() == Approx(0.25e-12).epsilon(0.12));
 }
 
+TEMPLATE_TEST_CASE("readings whose differences overflow teach nothing: the estimates stay finite",
+                   "[innovation_monitor]", float, double) {
+  using S = TestType;
+  InnovationMonitor<S> m(InnovationMonitorParams<S>{});
+  const S huge = std::numeric_limits<S>::max() / S(2);
+  // Alternating ±max/2: d1 = ∓max, d2 = ∓2·max overflows (what a wide-open range check passes).
+  for (int k = 0; k < 50; ++k) {
+    const S y = k % 2 == 0 ? huge : -huge;
+    (void)m.update(y, y);
+    REQUIRE(std::isfinite(m.noise_variance_m2()));
+    REQUIRE(m.noise_variance_m2() >= S(0));
+    REQUIRE(std::isfinite(m.acceleration_m_per_tick2()));
+  }
+  // Back to a quiet reading, it learns its noise again and calls it ok.
+  Ramp<S> y(0.5e-6, 3e-6);
+  InnovationStatus last = InnovationStatus::inconsistent;
+  for (int k = 0; k < 3000; ++k) {
+    const S v = y.next();
+    last = m.update(v, static_cast<S>(y.truth()));
+  }
+  REQUIRE(last == InnovationStatus::ok);
+  REQUIRE(m.noise_variance_m2() > S(0));
+}
+
 TEMPLATE_TEST_CASE("a reading that freezes while the spool moves is frozen at exactly freeze_ticks",
                    "[innovation_monitor]", float, double) {
   using S = TestType;

@@ -153,9 +153,12 @@ class InnovationMonitor {
     // two ticks after a verdict other than ok (a jump would teach its own size as noise and
     // acceleration, and the threshold would then let it pass).
     if (status_ != InnovationStatus::ok) quiet_ = 2;
-    if (status_ == InnovationStatus::ok && !still && !far && quiet_ > 0) {
+    // Readings beyond any stroke (a range check configured wide open) can overflow d2²: nothing
+    // is learnt from them, so the estimates stay finite (found by fuzzing).
+    const bool learnable = status_ == InnovationStatus::ok && !still && !far && is_finite(d2 * d2);
+    if (learnable && quiet_ > 0) {
       --quiet_;
-    } else if (status_ == InnovationStatus::ok && !still && !far) {
+    } else if (learnable) {
       learn(d2 * d2);
       acceleration_m_ += acceleration_gain_ * (d2 - acceleration_m_);
       const S a = acceleration_m_ < S(0) ? -acceleration_m_ : acceleration_m_;
