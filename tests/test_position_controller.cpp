@@ -68,6 +68,7 @@ TEMPLATE_TEST_CASE("the one tick T and the one K_s are validated where they are 
   REQUIRE(field([](auto& p) { p.tick_s = S(0); }) == "tick_s");
   REQUIRE(field([](auto& p) { p.tick_s = S(-1e-4); }) == "tick_s");
   REQUIRE(field([](auto& p) { p.input.sensor_gain_v_per_m = S(0); }) == "sensor_gain_v_per_m");
+  REQUIRE(field([](auto& p) { p.input.sensor_bias_v = S(-2e3); }) == "sensor_bias_v");
   // The blocks judge their own parameters against the owner's T: a 250 Hz reference filter needs
   // T < 2 ms (Nyquist), the law's error delay at most 100 ticks.
   REQUIRE(field([](auto& p) { p.tick_s = S(2e-3); }) == "natural_frequency_hz");

@@ -32,6 +32,9 @@ struct InputStageParams {
     // A physical LVDT gain (the nominal is 3300 V/m): 1/K_s must not overflow the integral.
     if (!(sensor_gain_v_per_m > S(1e-3) && sensor_gain_v_per_m < S(1e9)))
       return reject(Status::out_of_range, "sensor_gain_v_per_m");
+    // An analogue input's offset (the nominal 5 mV): a huge one makes y_x, and so x̂ and the
+    // integral, overflow even from valid readings (found by fuzzing).
+    if (!(abs_of(sensor_bias_v) <= S(1e3))) return reject(Status::out_of_range, "sensor_bias_v");
     return {};
   }
 };
