@@ -151,7 +151,7 @@ TEST_CASE("50 % square: slew rate at least the 0.25 m/s requirement, from a curr
 
 TEST_CASE("5 % sine, 1-100 Hz, closed loop on the regulated coil: the magnitude the README reports",
           "[closed_loop]") {
-  double worst_db = 0;
+  double worst_low_db = 0, worst_db = 0;
   for (const double f : {1.0, 3.0, 5.0, 10.0, 20.0, 40.0, 70.0, 100.0}) {
     const auto valve = ValveParams<double>{};
     auto controller = ehvalve::make_digital_controller(valve);
@@ -164,9 +164,15 @@ TEST_CASE("5 % sine, 1-100 Hz, closed loop on the regulated coil: the magnitude 
         ehvalve::simulate<double>(plant, controller, r, static_cast<std::size_t>(seconds / 1e-4));
     const auto fp = ehvalve::frequency_point(view(t.r_m), view(t.x_m), 1e-4, f);
     REQUIRE(fp.status == ehvalve::Status::ok);
-    INFO(f << " Hz: " << 20 * std::log10(fp.magnitude) << " dB");
-    worst_db = std::max(worst_db, std::abs(20 * std::log10(fp.magnitude)));
+    const double db = std::abs(20 * std::log10(fp.magnitude));
+    INFO(f << " Hz: " << db << " dB");
+    worst_db = std::max(worst_db, db);
+    if (f <= 10) worst_low_db = std::max(worst_low_db, db);
   }
-  INFO("worst " << worst_db << " dB");
-  REQUIRE(worst_db <= 3.6);  // NOT the ±1 dB requirement: docs/MODEL.md says what limits it
+  INFO("worst " << worst_db << " dB, up to 10 Hz " << worst_low_db << " dB");
+  // Up to 10 Hz the spool never leaves the Stribeck region: the friction feedforward smoothed
+  // over the dither's ripple keeps it flat (3.7 dB at 4 Hz with the block's 0.1 mm/s).
+  CHECK(worst_low_db <= 0.4);
+  // NOT the ±1 dB requirement at 70-100 Hz: docs/MODEL.md §9 says what limits it.
+  CHECK(worst_db <= 3.2);
 }

@@ -43,6 +43,16 @@ template <std::floating_point S>
   return compile_time_predictor_gains(low_noise_complementary_eigenvalues<S>());
 }
 
+// The inner loop's gain at f, from I_ref to the coil current: 1 for the ideal loop (eq. 1's
+// delay), the regulated coil's first-order τ_c otherwise (current_regulator.hpp).
+template <std::floating_point S>
+[[nodiscard]] S inner_loop_gain(const ValveParams<S>& valve, S frequency_hz) noexcept {
+  if (valve.inner_loop != InnerLoop::regulated_coil) return S(1);
+  const S wt = S(2) * std::numbers::pi_v<S> * frequency_hz *
+               inner_loop_model(valve.regulator).time_constant_s;
+  return S(1) / std::sqrt(S(1) + wt * wt);
+}
+
 // The dither of the default design (triangle_dither.hpp): about 500 Hz (a period of a multiple of
 // 4 ticks), an amplitude of 1.75·w/2 in the coil, divided by the inner loop's gain at f_d so that
 // the coil current, not only I_ref, reaches it. 1.75 was the best measured on the nominal valve:
@@ -54,14 +64,54 @@ template <std::floating_point S>
   const S ticks = S(1) / (S(500) * valve.tick_s);
   const long quarters = std::lround(ticks / S(4));
   d.period_ticks = static_cast<unsigned>(std::clamp(quarters, 1L, 1000L)) * 4U;
-  S gain = S(1);  // the ideal loop passes it whole
-  if (valve.inner_loop == InnerLoop::regulated_coil) {
-    const S wt = S(2) * std::numbers::pi_v<S> * d.frequency_hz(valve.tick_s) *
-                 inner_loop_model(valve.regulator).time_constant_s;
-    gain = S(1) / std::sqrt(S(1) + wt * wt);
-  }
-  d.amplitude_a = S(1.75) * S(0.5) * valve.hysteresis.dead_band_width_a / gain;
+  d.amplitude_a = S(1.75) * S(0.5) * valve.hysteresis.dead_band_width_a /
+                  inner_loop_gain(valve, d.frequency_hz(valve.tick_s));
   return d;
+}
+
+// The spool's velocity ripple under a dither, m/s: the peak of its fundamental at f_d, with the
+// coil current a triangle of the dither's amplitude times the inner loop's gain, through the play
+// of width w (its output the triangle moved by w/2 towards the centre and held at the turns), the
+// lag τ_a, and the spool's mass, spring and damping inside the lap. 0 when the play does not move.
+template <std::floating_point S>
+[[nodiscard]] S dither_velocity_ripple_m_per_s(const ValveParams<S>& valve,
+                                               const TriangleDitherParams<S>& dither) noexcept {
+  const S f = dither.frequency_hz(valve.tick_s);
+  const S a = dither.amplitude_a * inner_loop_gain(valve, f);
+  const S half_w = S(0.5) * valve.hysteresis.dead_band_width_a;
+  if (!(a > half_w)) return S(0);
+  // The play's settled output over one period from the triangle's top (phase 0): on the fall
+  // min(a - w/2, input + w/2), on the rise max(-a + w/2, input - w/2). Its first harmonic by a
+  // midpoint sum (the waveform is piecewise linear; 400 points are within 1e-5 of the integral).
+  constexpr int n = 400;
+  S cos_sum = S(0), sin_sum = S(0);
+  for (int k = 0; k < n; ++k) {
+    const S phase = (static_cast<S>(k) + S(0.5)) / static_cast<S>(n);  // of a period
+    const S input = phase < S(0.5) ? a * (S(1) - S(4) * phase) : a * (S(4) * phase - S(3));
+    const S out = phase < S(0.5) ? std::min(a - half_w, input + half_w)
+                                 : std::max(half_w - a, input - half_w);
+    const S angle = S(2) * std::numbers::pi_v<S> * phase;
+    cos_sum += out * std::cos(angle);
+    sin_sum += out * std::sin(angle);
+  }
+  const S current_a = S(2) / static_cast<S>(n) * std::hypot(cos_sum, sin_sum);
+  const auto lin = linearise(valve, FlowRegion::inside_lap);
+  const S w = S(2) * std::numbers::pi_v<S> * f;
+  const S force_n =
+      lin.force_per_current_n_per_a * current_a / std::hypot(S(1), w * lin.lag_time_constant_s);
+  return force_n / std::hypot(lin.damping_n_s_per_m, w * lin.mass_kg - lin.stiffness_n_per_m / w);
+}
+
+// The friction feedforward's smoothing velocity v_s under a dither (friction_compensation.hpp):
+// averaged over a velocity ripple v_d, Coulomb friction is a smooth sign of the mean velocity
+// about v_d wide (2/π·asin(v/v_d), which sat(v/v_s) fits best near v_s = 0.95·v_d). The share is
+// below that because the LuGre bristles take part of the ripple without sliding; it was measured
+// on the 5 % sine's response (docs/MODEL.md §4.3, §9).
+template <std::floating_point S>
+[[nodiscard]] S dithered_friction_velocity_scale_m_per_s(const ValveParams<S>& valve,
+                                                         const TriangleDitherParams<S>& dither,
+                                                         S share = S(0.7)) noexcept {
+  return share * dither_velocity_ripple_m_per_s(valve, dither);
 }
 
 // The controller a design builds: Controller when given, else DigitalController<S>.
@@ -150,6 +200,10 @@ template <class Controller = void, std::floating_point S>
     const S lead =
         valve.hysteresis.lag_time_constant_s - inner_loop_delay_s(valve) - S(0.5) * valve.tick_s;
     law.friction.lead_s = lead > S(0) ? lead : S(0);
+    if constexpr (requires { dead_band.dither; }) {
+      const S scale = dithered_friction_velocity_scale_m_per_s(valve, dead_band.dither);
+      if (scale > law.friction.velocity_scale_m_per_s) law.friction.velocity_scale_m_per_s = scale;
+    }
   }
   if constexpr (requires { law.flow_force; }) {
     law.flow_force.current_per_position_a_per_m = valve.flow.steady_stiffness_n_per_m() / phi;
