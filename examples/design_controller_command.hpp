@@ -5,9 +5,11 @@
 #include <complex>
 #include <cstdio>
 #include <numbers>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include <ehvalve/design/digital_response.hpp>
 #include <ehvalve/sim/experiments.hpp>
 #include <ehvalve/sim/json.hpp>
 
@@ -117,7 +119,10 @@ K_p / K_dp linearised at their outer slope, for the nominal valve (plant/valve_p
   digital   the EMC digital controller (predictor + eq. 31 law), as designed by
             make_digital_controller for the valve at the given pressure.
 --json keys: controller, parameters (every value used, SI units, names as in the library's
-Params structs), response [{frequency_hz, magnitude (A/V), phase_deg}].
+Params structs), response [{frequency_hz, magnitude (A/V), phase_deg}]; for digital also
+sensor_noise {density_m_per_sqrt_hz (the valve's LVDT), current_rms_a and chatter_rms_a (what
+that noise puts on I_ref through K, whole and less its 1 ms mean), a_rms_per_um_per_sqrt_hz
+(the noise-to-current gain: current_rms_a per µm/√Hz)}.
 )");
     add_controller(*c, kind);
     freq_option = c->add_option("--freq", frequencies,
@@ -160,6 +165,8 @@ Params structs), response [{frequency_hz, magnitude (A/V), phase_deg}].
                               " Hz of a sampled controller");
 
     detail::Parameters parameters;
+    std::optional<NoiseCurrent<double>> noise;
+    double noise_gain = 0;  // A RMS per µm/√Hz
     if (kind == ControllerKind::analog) {
       detail::add_analog(parameters, analog_params_for(valve), "");
     } else if (kind == ControllerKind::tustin) {
@@ -168,8 +175,12 @@ Params structs), response [{frequency_hz, magnitude (A/V), phase_deg}].
       parameters.emplace_back("tick_s", p.tick_s);
       parameters.emplace_back("prewarp_hz", p.prewarp_hz);
     } else {
-      detail::add_digital(parameters, make_digital_controller_params(valve));
+      const auto p = make_digital_controller_params(valve);
+      detail::add_digital(parameters, p);
       parameters.emplace_back("pressure_drop_pa", valve.flow.pressure_drop_pa);
+      noise =
+          noise_to_current(p, valve.sensor.noise_density_m_per_sqrt_hz, valve.sensor.bandwidth_hz);
+      noise_gain = noise_to_current(p, 1e-6, valve.sensor.bandwidth_hz).rms_a;
     }
 
     for (const auto& [key, value] : parameters)
@@ -199,7 +210,22 @@ Params structs), response [{frequency_hz, magnitude (A/V), phase_deg}].
             .key("phase_deg")
             .value(p.phase_deg)
             .end_object();
-      j.end_array().end_object();
+      j.end_array();
+      if (noise) {
+        const double density = valve.sensor.noise_density_m_per_sqrt_hz;
+        j.key("sensor_noise")
+            .begin_object()
+            .key("density_m_per_sqrt_hz")
+            .value(density)
+            .key("current_rms_a")
+            .value(noise->rms_a)
+            .key("chatter_rms_a")
+            .value(noise->chatter_rms_a)
+            .key("a_rms_per_um_per_sqrt_hz")
+            .value(noise_gain)
+            .end_object();
+      }
+      j.end_object();
       std::printf("%s\n", j.str().c_str());
       return 0;
     }
@@ -209,6 +235,14 @@ Params structs), response [{frequency_hz, magnitude (A/V), phase_deg}].
     for (const auto& p : response)
       std::printf("  %-12s %14s %12s\n", format(p.f, 5).c_str(), format(p.magnitude, 5).c_str(),
                   format(p.phase_deg, 4).c_str());
+    if (noise) {
+      const double density = valve.sensor.noise_density_m_per_sqrt_hz;
+      std::printf(
+          "\nSensor noise %s m/sqrt(Hz) on I_ref: %s A RMS (%s A RMS less its 1 ms mean), "
+          "%s A RMS per um/sqrt(Hz)\n",
+          format(density).c_str(), format(noise->rms_a, 4).c_str(),
+          format(noise->chatter_rms_a, 4).c_str(), format(noise_gain, 4).c_str());
+    }
     std::printf("\nParameters (SI):\n");
     for (const auto& [key, value] : parameters)
       std::printf("  %-44s %s\n", key.c_str(), format(value).c_str());

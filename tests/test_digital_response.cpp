@@ -45,3 +45,20 @@ TEST_CASE("the design's noise-to-current figure matches the controller driven by
   REQUIRE(louder.chatter_rms_a > S(4) * predicted.chatter_rms_a);
   REQUIRE(predicted.rms_a >= predicted.chatter_rms_a);
 }
+
+// The bound the default design keeps on its noise-to-current gain (ehvalve-design controller
+// reports it): A RMS on I_ref per µm/√Hz of white LVDT noise, with the dither and the feedforward
+// (which the reference drives) outside the feedback path.
+TEMPLATE_TEST_CASE("the default design's noise-to-current gain", "[digital_response]", float,
+                   double) {
+  using S = TestType;
+  const ehvalve::ValveParams<S> valve{};
+  const auto p = ehvalve::make_digital_controller_params(valve);
+  const auto per_um = ehvalve::noise_to_current(p, S(1e-6), valve.sensor.bandwidth_hz);
+  CHECK(per_um.rms_a == Approx(0.1319).epsilon(0.005));
+  // Linear in the density: the datasheet's 0.04 µm/√Hz gives 5.3 mA, 4.3 mA less its 1 ms mean.
+  const auto at_datasheet = ehvalve::noise_to_current(p, valve.sensor.noise_density_m_per_sqrt_hz,
+                                                      valve.sensor.bandwidth_hz);
+  CHECK(at_datasheet.rms_a == Approx(per_um.rms_a * S(0.04)).epsilon(1e-4));
+  CHECK(at_datasheet.chatter_rms_a == Approx(4.28e-3).epsilon(0.01));
+}
