@@ -176,6 +176,40 @@ TEMPLATE_TEST_CASE(
   CHECK(seen_r_high > r_high - S(0.1) * (r_high - r_low));
 }
 
+// A library user's study gets the spread `ehvalve-sim montecarlo` builds for the base's inner
+// loop (default_spread): the coil's R, L and U_s on the regulated coil, the delay on the ideal.
+TEMPLATE_TEST_CASE("a study's default spread follows its base's inner loop", "[montecarlo]", float,
+                   double) {
+  using S = TestType;
+  const auto names = [](const MonteCarloSpread<S>& s) {
+    std::vector<std::string> out;
+    for (const SpreadRange<S>& r : s.ranges) out.push_back(r.name);
+    return out;
+  };
+  ValveParams<S> ideal_valve;
+  ideal_valve.inner_loop = InnerLoop::ideal;
+  const MonteCarloStudy<S> coil;
+  const MonteCarloStudy<S> ideal{.base = ideal_valve};
+  const MonteCarloStudy<S> ideal_by_position{ControllerKind::tustin, ideal_valve};
+  CHECK(names(coil.spread) == names(default_spread<S>(InnerLoop::regulated_coil)));
+  CHECK(names(ideal.spread) == names(default_spread<S>(InnerLoop::ideal)));
+  CHECK(names(ideal_by_position.spread) == names(ideal.spread));
+  CHECK(coil.spread.find("coil.temperature_c") != nullptr);
+  CHECK(coil.spread.find("current.delay_s") == nullptr);
+  REQUIRE(ideal.spread.find("current.delay_s") != nullptr);
+  CHECK(ideal.spread.find("coil.temperature_c") == nullptr);
+  CHECK(ideal.spread.valid_for(ideal.base).ok());
+  // The ideal study's plants move eq. 1's delay over 0.1-0.3 ms; a coil spread left on the
+  // ideal base would keep it at 0.2 ms.
+  const ValveParams<S> lows = sampled_valve(ideal.base, ideal.spread, ideal.spread.lows());
+  const ValveParams<S> highs = sampled_valve(ideal.base, ideal.spread, ideal.spread.highs());
+  CHECK(!(lows.current.delay_s < S(0.1e-3) || lows.current.delay_s > S(0.1e-3)));
+  CHECK(!(highs.current.delay_s < S(0.3e-3) || highs.current.delay_s > S(0.3e-3)));
+  // A spread given explicitly is kept.
+  const MonteCarloStudy<S> given{.base = ideal_valve, .spread = MonteCarloSpread<S>{}};
+  CHECK(names(given.spread) == names(coil.spread));
+}
+
 TEST_CASE("shards are disjoint contiguous slices covering the study", "[montecarlo]") {
   for (const std::size_t total : {1U, 7U, 100U}) {
     for (const std::size_t n : {1U, 2U, 3U, 7U}) {

@@ -87,13 +87,16 @@ struct MonteCarloRun {
 // The plant of every run is `base` with the sample's values (sampled_valve). The controller is
 // designed once from `design` (a drive as shipped: it never learns the sampled valve, dp
 // included) or, with nullopt, from each sample's own plant valve (the per-sample design, for
-// comparison). The default spread is the regulated coil's; a base on eq. 1's ideal loop takes
-// MonteCarloSpread<S>{default_spread_ranges<S>(InnerLoop::ideal)} (the spread of its inner loop).
+// comparison). The default spread is that of the base's inner loop, default_spread(base.inner_loop)
+// (as `ehvalve-sim montecarlo` builds it): the coil's R, L and U_s on the regulated coil, eq. 1's
+// delay on the ideal loop. It follows the base the study is initialised with
+// (MonteCarloStudy<S>{.base = v}); a base assigned afterwards leaves it as it was (assign
+// default_spread<S>(base.inner_loop) with it).
 template <std::floating_point S>
 struct MonteCarloStudy {
   ControllerKind kind = ControllerKind::digital;
   ValveParams<S> base{};
-  MonteCarloSpread<S> spread{};
+  MonteCarloSpread<S> spread = default_spread<S>(base.inner_loop);
   std::optional<ValveParams<S>> design = ValveParams<S>{};
 };
 

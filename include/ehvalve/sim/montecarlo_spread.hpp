@@ -127,7 +127,7 @@ struct ValveSample {
 template <std::floating_point S>
 struct MonteCarloSpread {
   // The default spread for the regulated coil; for a given inner loop,
-  // MonteCarloSpread<S>{default_spread_ranges<S>(valve.inner_loop)}.
+  // default_spread<S>(valve.inner_loop).
   std::vector<SpreadRange<S>> ranges = default_spread_ranges<S>();
 
   // The spread of zero width at `sample`'s values.
@@ -186,6 +186,13 @@ struct MonteCarloSpread {
     return s;
   }
 };
+
+// The default spread for a plant on `inner_loop` (default_spread_ranges): what MonteCarloStudy's
+// spread and `ehvalve-sim montecarlo` start from.
+template <std::floating_point S>
+[[nodiscard]] MonteCarloSpread<S> default_spread(InnerLoop inner_loop) {
+  return MonteCarloSpread<S>{default_spread_ranges<S>(inner_loop)};
+}
 
 // The sample's value of `name`, or nothing.
 template <std::floating_point S>
