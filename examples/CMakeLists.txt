@@ -7,11 +7,26 @@ foreach(tool ehvalve-design ehvalve-sim)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${source}.cpp)
     add_executable(${tool} ${source}.cpp)
     target_link_libraries(${tool} PRIVATE ehvalve::ehvalve ehvalve_warnings nlohmann_json::nlohmann_json CLI11::CLI11)
-    # Absolute, whatever the working directory (__FILE__ is relative under ccache's base_dir).
-    target_compile_definitions(${tool} PRIVATE EHVALVE_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot_report.py")
     install(TARGETS ${tool} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   endif()
 endforeach()
+
+# `ehvalve-sim report` draws its plots with plot_report.py, installed to share/ehvalve and found at
+# run time relative to the executable (bin/../share/ehvalve), so an installed prefix can move.
+# The build tree's binary uses the source tree's script (absolute, whatever the working directory:
+# __FILE__ is relative under ccache's base_dir).
+if(TARGET ehvalve-sim)
+  set(plot_script_destination ${CMAKE_INSTALL_DATADIR}/ehvalve)
+  # From the installed executable's directory to the script (../share/ehvalve/plot_report.py);
+  # the same under any prefix while both directories are relative to it (GNUInstallDirs' default).
+  file(RELATIVE_PATH plot_script_from_bin "${CMAKE_INSTALL_FULL_BINDIR}"
+    "${CMAKE_INSTALL_FULL_DATADIR}/ehvalve/plot_report.py")
+  target_compile_definitions(ehvalve-sim PRIVATE
+    EHVALVE_PLOT_SCRIPT_FROM_BIN="${plot_script_from_bin}"
+    EHVALVE_SOURCE_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot_report.py"
+    EHVALVE_BUILD_BIN_DIR="$<TARGET_FILE_DIR:ehvalve-sim>")
+  install(PROGRAMS plot_report.py DESTINATION ${plot_script_destination})
+endif()
 
 # A user's own block plugged into the controller (a short program; not installed).
 add_executable(custom_friction_compensation custom_friction_compensation.cpp)

@@ -5,10 +5,12 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <numbers>
 #include <spawn.h>
 #include <string>
 #include <sys/wait.h>
+#include <system_error>
 #include <vector>
 
 #include <ehvalve/sim/experiments.hpp>
@@ -33,7 +35,9 @@ figures, and writes (DIR replaced only when complete)
   DIR/psd/*.csv       Welch PSD of the residual eta (eq. 8), true and measured position
   DIR/bode/*.json     every sweep (as `bode`)
   DIR/feedback.csv    the controllers' feedback K = -dI_ref/dV_m (Fig. 6)
-  DIR/plots/*.png     Figs. 6 and 9-13 (matplotlib, by examples/plot_report.py and /usr/bin/python3)
+  DIR/plots/*.png     Figs. 6 and 9-13 (matplotlib, by plot_report.py and /usr/bin/python3; the
+                      script installed in share/ehvalve beside the tool's bin/, or the source
+                      tree's examples/plot_report.py for the build tree's binary)
 )";
 
 struct PointJob {
@@ -88,6 +92,28 @@ struct TimeJob {
   return WIFEXITED(status) ? WEXITSTATUS(status) : 127;
 }
 
+// Where plot_report.py is when --plot-script is not given: for the build tree's binary the source
+// tree's examples/plot_report.py (edits apply without a rebuild); otherwise the one installed with
+// the tool, EHVALVE_PLOT_SCRIPT_FROM_BIN from the executable's directory (bin/../share/ehvalve),
+// found through /proc/self/exe so that the prefix can move. `script` is empty when that file is
+// absent, and `missing` then says what is.
+struct PlotScriptLookup {
+  std::string script, missing;
+};
+
+[[nodiscard]] inline PlotScriptLookup default_plot_script() {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (ec) return {{}, "/proc/self/exe is unreadable: " + ec.message()};
+  const fs::path bin = exe.parent_path();
+  const fs::path source = EHVALVE_SOURCE_PLOT_SCRIPT;
+  const bool build_tree = fs::equivalent(bin, fs::path(EHVALVE_BUILD_BIN_DIR), ec);
+  const fs::path candidate =
+      build_tree ? source : (bin / EHVALVE_PLOT_SCRIPT_FROM_BIN).lexically_normal();
+  if (fs::is_regular_file(candidate, ec)) return {candidate.string(), {}};
+  return {{}, candidate.string() + " is missing"};
+}
+
 struct ReportCommand {
   std::uint64_t points = 30, seed = 1;
   unsigned workers = default_workers();
@@ -109,9 +135,12 @@ struct ReportCommand {
                   "worker threads, default the cores (results do not depend on it)")
         ->check(whole(1, 256));
     c->add_flag("--no-plots", no_plots, "skip the plots");
+    const PlotScriptLookup found = default_plot_script();
     c->add_option("--plot-script", plot_script,
-                  "the plotting script, default examples/plot_report.py of the source tree it was "
-                  "built from")
+                  "the plotting script, default " +
+                      (found.script.empty() ? "none (" + found.missing + ")" : found.script) +
+                      " (the one installed with the tool, or the source tree's for the build "
+                      "tree's binary)")
         ->check(CLI::ExistingFile);
     valves.add(*c);
     c->callback([this] { result = run(); });
@@ -260,9 +289,18 @@ struct ReportCommand {
     if (no_plots) {
       std::printf("plots: skipped (--no-plots); data in %s\n", dir.final_path().string().c_str());
     } else {
-      const std::string script = !plot_script.empty() ? plot_script : EHVALVE_PLOT_SCRIPT;
-      const int status = run_plot_script("/usr/bin/python3", script, dir.final_path().string());
-      if (status == 0)
+      const PlotScriptLookup found =
+          plot_script.empty() ? default_plot_script() : PlotScriptLookup{plot_script, {}};
+      const std::string& script = found.script;
+      const int status =
+          script.empty() ? -1
+                         : run_plot_script("/usr/bin/python3", script, dir.final_path().string());
+      if (status < 0)
+        std::printf(
+            "plots: not drawn, no plotting script (%s; give --plot-script FILE); the data are in "
+            "%s\n",
+            found.missing.c_str(), dir.final_path().string().c_str());
+      else if (status == 0)
         std::printf("plots: %s\n", (dir.final_path() / "plots").string().c_str());
       else if (status == 3)
         std::printf(
