@@ -43,4 +43,11 @@ if(EHVALVE_BUILD_TESTS)
     COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/cli_errors.sh $<TARGET_FILE:ehvalve-sim> $<TARGET_FILE:ehvalve-design>)
   add_test(NAME "tools: montecarlo shards merge to the whole study's result"
     COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/montecarlo_shards.sh $<TARGET_FILE:ehvalve-sim>)
+  # The build tree's binary plots with the source tree's script (the installed one: tools/test.sh).
+  string(REGEX REPLACE "([][+.*?()^$|\\])" "\\\\\\1" source_script_regex
+    "${CMAKE_CURRENT_SOURCE_DIR}/plot_report.py")
+  add_test(NAME "tools: the build tree's ehvalve-sim report plots with the source tree's script"
+    COMMAND ehvalve-sim report --help)
+  set_tests_properties("tools: the build tree's ehvalve-sim report plots with the source tree's script"
+    PROPERTIES PASS_REGULAR_EXPRESSION "default ${source_script_regex} ")
 endif()

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The whole test suite: Release and sanitizer builds (warnings as errors), the firmware-flags
-# translation unit (built as part of each), and a consumer built through find_package(ehvalve).
+# translation unit (built as part of each), a consumer built through find_package(ehvalve) and the
+# installed ehvalve-sim's plotting script.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/install-deps.sh
@@ -26,6 +27,8 @@ cmake -S tests/consumer -B "$prefix/consumer" -G Ninja -DCMAKE_PREFIX_PATH="$pre
 cmake --build "$prefix/consumer"
 "$prefix/consumer/consumer"
 echo "consumer: find_package(ehvalve) from an install prefix works"
+# The installed ehvalve-sim plots with the script installed beside it, from a moved prefix.
+bash tests/tools/installed_plot_script.sh "$prefix/usr"
 
 # The Cortex-M4F image in QEMU, its agreement with the host build, and its symbol table.
 bash tools/firmware-test.sh
