@@ -33,7 +33,6 @@ except ImportError as missing:
 
 CONTROLLERS = ("analog", "tustin", "digital")
 COLOURS = {"analog": "tab:blue", "tustin": "tab:orange", "digital": "tab:green"}
-PRESSURES = (20, 100)
 WINDOW_S = 0.1  # the metrics start after the first period of the 10 Hz references
 SHAPES = (("square_50", "50 % square"), ("triangle_70", "70 % triangle"), ("sine_70", "70 % sine"))
 
@@ -44,6 +43,7 @@ class Report:
         with open(os.path.join(directory, "report.json")) as f:
             rows = json.load(f)["rows"]
         self.rows = {(r["controller"], r["pressure_bar"], r["experiment"]): r for r in rows}
+        self.pressures = sorted({r["pressure_bar"] for r in rows})  # 20 and 100, or --pressure-bar's
         self.traces = {}
 
     def path(self, *parts):
@@ -102,8 +102,8 @@ def fig06(rep):
 
 def time_figure(rep, experiment, title, name):
     """Figs. 9 and 10: reference and position, and the residual eta_x, per pressure."""
-    fig, axes = plt.subplots(2, 2, figsize=(13, 7.5), sharex=True)
-    for col, bar in enumerate(PRESSURES):
+    fig, axes = plt.subplots(2, len(rep.pressures), figsize=(13, 7.5), sharex=True, squeeze=False)
+    for col, bar in enumerate(rep.pressures):
         top, bottom = axes[0, col], axes[1, col]
         t, r, _ = rep.trace(CONTROLLERS[0], bar, experiment)
         view = (t >= 0.1) & (t <= 0.3)
@@ -127,16 +127,18 @@ def time_figure(rep, experiment, title, name):
 
 def coil(rep):
     """The current a coil must follow: I_ref, the coil current and the bridge voltage of the digital
-    controller on the 70 % triangle at 20 bar (the realistic inner loop; zero for the ideal one)."""
-    data = np.loadtxt(rep.path("traces", "digital_20bar_triangle_70.csv"), delimiter=",", skiprows=1,
-                      usecols=(0, 4, 5, 9))
+    controller on the 70 % triangle at the lowest pressure of the report (the realistic inner loop;
+    zero for the ideal one)."""
+    bar = rep.pressures[0]
+    data = np.loadtxt(rep.path("traces", f"digital_{bar:g}bar_triangle_70.csv"), delimiter=",",
+                      skiprows=1, usecols=(0, 4, 5, 9))
     t, i_ref, i, u = data[:, 0], data[:, 1], data[:, 2], data[:, 3]
     view = (t >= 0.2) & (t <= 0.26)
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(13, 7), sharex=True)
     top.plot(t[view], i_ref[view], color="tab:blue", lw=0.8, label="I_ref (with the 500 Hz dither)")
     top.plot(t[view], i[view], color="tab:red", lw=0.8, label="coil current")
     top.set_ylabel("current [A]")
-    top.set_title("digital controller, 70 % triangle 10 Hz, 20 bar: current and coil voltage")
+    top.set_title(f"digital controller, 70 % triangle 10 Hz, {bar:g} bar: current and coil voltage")
     bottom.plot(t[view], u[view], color="tab:green", lw=0.8, label="bridge voltage (tick mean)")
     bottom.set_ylabel("voltage [V]")
     bottom.set_xlabel("time [s]")
@@ -155,9 +157,9 @@ def fig10(rep):
 
 
 def fig11(rep):
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5), sharey=True)
-    for col, bar in enumerate(PRESSURES):
-        a = axes[col]
+    fig, axes = plt.subplots(1, len(rep.pressures), figsize=(13, 5), sharey=True, squeeze=False)
+    for col, bar in enumerate(rep.pressures):
+        a = axes[0, col]
         a.axhspan(-1, 1, color="grey", alpha=0.15, label="+-1 dB")
         for c in CONTROLLERS:
             for name, ls, stroke in (("sweep_5", "-", "5 %"), ("sweep_90", "--", "90 %")):
@@ -168,14 +170,14 @@ def fig11(rep):
         a.set_xlabel("frequency [Hz]")
         a.grid(True, which="both", alpha=0.3)
         a.legend(fontsize=8, ncol=2, loc="lower left")
-    axes[0].set_ylabel("magnitude [dB]")
+    axes[0, 0].set_ylabel("magnitude [dB]")
     rep.save(fig, "fig11_bode_magnitude.png")
 
 
 def fig12(rep):
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5), sharey=True)
-    for col, bar in enumerate(PRESSURES):
-        a = axes[col]
+    fig, axes = plt.subplots(1, len(rep.pressures), figsize=(13, 5), sharey=True, squeeze=False)
+    for col, bar in enumerate(rep.pressures):
+        a = axes[0, col]
         for c in CONTROLLERS:
             f, _, phase, delay = rep.sweep(c, bar, "sweep_5")
             a.semilogx(f, phase, color=COLOURS[c], marker=".", label=c)
@@ -187,14 +189,15 @@ def fig12(rep):
         a.set_xlabel("frequency [Hz]")
         a.grid(True, which="both", alpha=0.3)
         a.legend(fontsize=8, loc="lower left")
-    axes[0].set_ylabel("phase of X/R [deg]")
+    axes[0, 0].set_ylabel("phase of X/R [deg]")
     rep.save(fig, "fig12_bode_phase_5.png")
 
 
 def fig13(rep):
-    fig, axes = plt.subplots(len(SHAPES), 2, figsize=(13, 9.5), sharex=True)
+    fig, axes = plt.subplots(len(SHAPES), len(rep.pressures), figsize=(13, 9.5), sharex=True,
+                             squeeze=False)
     for row, (experiment, label) in enumerate(SHAPES):
-        for col, bar in enumerate(PRESSURES):
+        for col, bar in enumerate(rep.pressures):
             a = axes[row, col]
             for c in CONTROLLERS:
                 te, eta = rep.residual(c, bar, experiment)
@@ -210,9 +213,10 @@ def fig13(rep):
 
 
 def fig13_psd(rep):
-    fig, axes = plt.subplots(len(SHAPES), 2, figsize=(13, 9.5), sharex=True, sharey=True)
+    fig, axes = plt.subplots(len(SHAPES), len(rep.pressures), figsize=(13, 9.5), sharex=True,
+                             sharey=True, squeeze=False)
     for row, (experiment, label) in enumerate(SHAPES):
-        for col, bar in enumerate(PRESSURES):
+        for col, bar in enumerate(rep.pressures):
             a = axes[row, col]
             for c in CONTROLLERS:
                 f, psd = np.loadtxt(rep.path("psd", f"{c}_{bar:g}bar_{experiment}.csv"), delimiter=",",
