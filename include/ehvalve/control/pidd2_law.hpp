@@ -167,6 +167,13 @@ class Pidd2Law {
   }
 
   [[nodiscard]] constexpr S integral_m() const noexcept { return integral_; }
+  // r_d = r_x - D·ṙ_x + (D²/2)·r̈_x, the reference delayed by the loop's D = d/T ticks (a Taylor
+  // shift), from r_x (m), ṙ_x·T (m/tick) and r̈_x·T² (m/tick²): what eq. 31's error compares x̂ with.
+  [[nodiscard]] constexpr S delayed_reference_m(S reference_m, S rate_m_per_tick,
+                                                S acceleration_m_per_tick2) const noexcept {
+    return reference_m - delay_ticks_ * rate_m_per_tick +
+           half_delay_ticks2_ * acceleration_m_per_tick2;
+  }
   // The integral's share of u, b·K_di·x_i (eq. 31), A.
   [[nodiscard]] constexpr S integral_current_a() const noexcept { return bki_ * integral_; }
   // The deliberate dither in the last I_ref, A (the policy's dither_a(): 0 without a dither).
@@ -174,8 +181,8 @@ class Pidd2Law {
 
  private:
   constexpr S delayed_reference(const Pidd2Inputs<S>& in) const noexcept {
-    return in.reference_m - delay_ticks_ * in.reference_rate_m_per_tick +
-           half_delay_ticks2_ * in.reference_acceleration_m_per_tick2;
+    return delayed_reference_m(in.reference_m, in.reference_rate_m_per_tick,
+                               in.reference_acceleration_m_per_tick2);
   }
 
   constexpr S control_current(const Pidd2Inputs<S>& in, S error) const noexcept {

@@ -84,8 +84,6 @@ class PositionController {
         inverse_gain_(S(1) / p.input.sensor_gain_v_per_m),
         bias_v_(p.input.sensor_bias_v),
         max_current_a_(p.law.max_current_a),
-        delay_ticks_(p.law.error_delay_s / p.tick_s),
-        half_delay_ticks2_(S(0.5) * delay_ticks_ * delay_ticks_),
         predictor_(p.predictor),
         reference_(p.reference, p.tick_s),
         law_(p.law, p.tick_s, p.input.sensor_gain_v_per_m) {}
@@ -118,7 +116,7 @@ class PositionController {
     filtered_m_ = r.position_m;
     const S rate = r.rate_m_per_s * tick_s_;
     const S acceleration = r.acceleration_m_per_s2 * tick2_s2_;
-    const S delayed = r.position_m - delay_ticks_ * rate + half_delay_ticks2_ * acceleration;
+    const S delayed = law_.delayed_reference_m(r.position_m, rate, acceleration);
     model_error_m_ = S(0);
     const auto e = predictor_.update(delayed);
     return law_.step({r.position_m, rate, acceleration, r.jerk_m_per_s3 * tick3_s3_, e.position_m,
@@ -173,8 +171,6 @@ class PositionController {
   S inverse_gain_;
   S bias_v_;
   S max_current_a_;
-  S delay_ticks_;  // D = d/T of the law's delayed reference, for coast()
-  S half_delay_ticks2_;
   EmcPredictor<S, Order> predictor_;
   ReferenceFilter<S> reference_;
   Law law_;
