@@ -28,8 +28,8 @@ double simulated_ripple_m_per_s(const ValveParams<double>& valve, double coil_am
   for (long k = 0; k < settle + n; ++k) {
     const double t = static_cast<double>(k) * dt;
     const double phase = std::fmod(t / period + 0.25, 1.0);  // 0 at the top of the triangle
-    const double i = phase < 0.5 ? coil_amplitude_a * (1 - 4 * phase)
-                                 : coil_amplitude_a * (4 * phase - 3);
+    const double i =
+        phase < 0.5 ? coil_amplitude_a * (1 - 4 * phase) : coil_amplitude_a * (4 * phase - 3);
     const double force = lin.force_per_current_n_per_a * lag.step(play.step(i));
     v += dt * (force - lin.stiffness_n_per_m * x - lin.damping_n_s_per_m * v) / lin.mass_kg;
     x += dt * v;
@@ -76,12 +76,12 @@ TEMPLATE_TEST_CASE("the default design smooths its friction feedforward over the
   const ValveParams<S> valve{};
   const auto p = ehvalve::make_digital_controller_params(valve);
   const S ripple = ehvalve::dither_velocity_ripple_m_per_s(valve, p.law.dead_band.dither);
-  CHECK(double(p.law.friction.velocity_scale_m_per_s) == Approx(0.7 * double(ripple)).epsilon(1e-6));
+  CHECK(double(p.law.friction.velocity_scale_m_per_s) ==
+        Approx(0.7 * double(ripple)).epsilon(1e-6));
   // float and double designs agree.
   const ValveParams<double> valve_d{};
   CHECK(double(ripple) ==
-        Approx(ehvalve::dither_velocity_ripple_m_per_s(
-                   valve_d, ehvalve::default_dither(valve_d)))
+        Approx(ehvalve::dither_velocity_ripple_m_per_s(valve_d, ehvalve::default_dither(valve_d)))
             .epsilon(1e-5));
   // Without a dead band there is no dither to smooth over: the block's own default stays.
   ValveParams<S> no_dead_band{};

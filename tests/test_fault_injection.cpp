@@ -494,20 +494,37 @@ struct InnovationCounter {
 // fires on any valve (the change test allows the predictor's lag of the reading's acceleration,
 // κ·A, which a corner braking at a 50 % square's step needs; docs/SUPERVISION.md). The deviation
 // monitors are off here. Hidden: run with [long] (~15 min).
+namespace {
+// The valves the long runs cover: the nominal one (index -1) and each corner of the first six
+// values of the Monte Carlo spread (64), each with the dp its design assumes and its plant seed.
+struct TestValve {
+  int index;
+  ValveParams<S> valve;
+  S pressure_bar;
+  std::uint64_t seed;
+};
+std::vector<TestValve> nominal_and(const MonteCarloSpread<S>& spread,
+                                   const std::vector<ValveSample<S>>& corners) {
+  const ValveParams<S> nominal;
+  std::vector<TestValve> out{{-1, nominal, nominal.flow.pressure_drop_pa / S(1e5), 100}};
+  for (std::size_t c = 0; c < corners.size(); ++c)
+    out.push_back({static_cast<int>(c), sampled_valve(nominal, spread, corners[c]),
+                   sample_pressure_bar(spread, corners[c], nominal), 101 + c});
+  return out;
+}
+MonteCarloSpread<S> corner_spread() {
+  MonteCarloSpread<S> spread;
+  spread.ranges.resize(6);  // the six values of the first Monte Carlo spread: 64 corners
+  return spread;
+}
+}  // namespace
+
 TEST_CASE("no false alarm of the innovation monitor in 10 minutes, nominal valve and every corner",
           "[.][long]") {
   const ValveParams<S> nominal;
-  MonteCarloSpread<S> spread;
-  spread.ranges.resize(6);  // the six values of the first Monte Carlo spread: 64 corners
-  const auto corners = corner_samples(spread);
-  for (int c = -1; c < static_cast<int>(corners.size()); ++c) {
-    const bool corner = c >= 0;
-    const ValveSample<S> sample = corner ? corners[static_cast<std::size_t>(c)] : ValveSample<S>{};
-    const ValveParams<S> valve = corner ? sampled_valve(nominal, spread, sample) : nominal;
-    const S bar = corner ? sample_pressure_bar(spread, sample, nominal)
-                         : nominal.flow.pressure_drop_pa / S(1e5);
-    FaultyValve<S> plant(valve, 100 + static_cast<std::uint64_t>(c + 1),
-                         std::span<const FaultSpec>());
+  const auto spread = corner_spread();
+  for (const auto& [c, valve, bar, seed] : nominal_and(spread, corner_samples(spread))) {
+    FaultyValve<S> plant(valve, seed, std::span<const FaultSpec>());
     plant.reset_at(0);
     SupervisorParams<S> sp;
     sp.monitor_deviation = false;
@@ -536,20 +553,12 @@ TEST_CASE("no false alarm of the innovation monitor in 10 minutes, nominal valve
 TEST_CASE("no fault latched in 10 minutes with every monitor on, nominal valve and every corner",
           "[.][long]") {
   const ValveParams<S> nominal;
-  MonteCarloSpread<S> spread;
-  spread.ranges.resize(6);
-  const auto corners = corner_samples(spread);
+  const auto spread = corner_spread();
   int warned_corners = 0;
   double worst_ratio = 0, worst_drift_a = 0;
   unsigned longest_drift_run = 0;
-  for (int c = -1; c < static_cast<int>(corners.size()); ++c) {
-    const bool corner = c >= 0;
-    const ValveSample<S> sample = corner ? corners[static_cast<std::size_t>(c)] : ValveSample<S>{};
-    const ValveParams<S> valve = corner ? sampled_valve(nominal, spread, sample) : nominal;
-    const S bar = corner ? sample_pressure_bar(spread, sample, nominal)
-                         : nominal.flow.pressure_drop_pa / S(1e5);
-    FaultyValve<S> plant(valve, 100 + static_cast<std::uint64_t>(c + 1),
-                         std::span<const FaultSpec>());
+  for (const auto& [c, valve, bar, seed] : nominal_and(spread, corner_samples(spread))) {
+    FaultyValve<S> plant(valve, seed, std::span<const FaultSpec>());
     plant.reset_at(0);
     Supervisor<S> supervisor(SupervisorParams<S>{},
                              make_digital_controller_params(nominal.at_pressure_bar(bar)));
@@ -683,20 +692,13 @@ TEST_CASE("drift monitor exploration", "[.][drift-explore]") {
   // the six-value corners.
   const char* samples_env = std::getenv("EHVALVE_DRIFT_SAMPLES");
   const ValveParams<S> nominal;
-  MonteCarloSpread<S> spread;
-  if (!samples_env) spread.ranges.resize(6);
+  const auto spread = samples_env ? MonteCarloSpread<S>{} : corner_spread();
   const auto corners =
       samples_env ? draw_samples(spread, 1, static_cast<std::size_t>(std::atoi(samples_env)))
                   : corner_samples(spread);
   double all[DriftProbe::kWindows][4] = {};
-  for (int c = -1; c < static_cast<int>(corners.size()); ++c) {
-    const bool corner = c >= 0;
-    const ValveSample<S> sample = corner ? corners[static_cast<std::size_t>(c)] : ValveSample<S>{};
-    const ValveParams<S> valve = corner ? sampled_valve(nominal, spread, sample) : nominal;
-    const S bar = corner ? sample_pressure_bar(spread, sample, nominal)
-                         : nominal.flow.pressure_drop_pa / S(1e5);
-    FaultyValve<S> plant(valve, 100 + static_cast<std::uint64_t>(c + 1),
-                         std::span<const FaultSpec>());
+  for (const auto& [c, valve, bar, seed] : nominal_and(spread, corners)) {
+    FaultyValve<S> plant(valve, seed, std::span<const FaultSpec>());
     plant.reset_at(0);
     SupervisorParams<S> sp;
     sp.monitor_drift = false;
@@ -817,8 +819,7 @@ TEST_CASE("creep figures", "[.][figures]") {
   // from 0.2 s, 1.5 s runs; how many latched sensor_drift, the latch's range after the onset, the
   // other faults latched.
   const ValveParams<S> nominal;
-  MonteCarloSpread<S> spread;
-  spread.ranges.resize(6);
+  const auto spread = corner_spread();
   const auto corners = corner_samples(spread);
   for (const auto& [name, reference] : motions)
     for (const double rate : {1.0, -1.0}) {
