@@ -5,6 +5,7 @@
 #include <concepts>
 #include <cstdint>
 
+#include <ehvalve/control/coil_identification.hpp>
 #include <ehvalve/control/current_regulator.hpp>
 #include <ehvalve/numeric.hpp>
 #include <ehvalve/plant/noise.hpp>
@@ -83,6 +84,26 @@ class Coil {
   S current_a_ = S(0);
   Noise<S> noise_;
 };
+
+// What a drive measures of this coil at commissioning (control/coil_identification.hpp): the
+// test run on the coil model with its sense noise and offset, timed as RegulatedCoil times the
+// regulator (the voltage of one period's step applied over the next), the spool held on its rest
+// stop (no back-EMF). `drive` is the regulator's datasheet setting the test starts from.
+template <std::floating_point S>
+[[nodiscard]] CoilEstimate<S> measure_coil(const CoilParams<S>& coil,
+                                           const CurrentRegulatorParams<S>& drive, S step_s,
+                                           unsigned steps_per_period, std::uint64_t seed,
+                                           const CoilIdentificationParams<S>& test = {}) noexcept {
+  Coil<S> model(coil, S(0), step_s, seed);
+  CoilIdentification<S> id(test, drive);
+  S applied_v = S(0);
+  while (!id.done()) {
+    const S next_v = id.step(model.sense());
+    for (unsigned k = 0; k < steps_per_period; ++k) model.step(applied_v, S(0));
+    applied_v = next_v;
+  }
+  return id.estimate();
+}
 
 // The coil under a current regulator, timed as a drive runs it: at the first plant step of every
 // PWM period the current is sensed and the regulator ticks once (10 plant steps per period at the

@@ -27,6 +27,10 @@ struct PlantOptions {
   bool sensor_noise = true;
   bool sensor_ripple = true;
   bool current_sense_noise = true;  // the regulated coil's current-sense noise (CoilParams)
+  // The drive commissions its current regulator: it measures the coil's L at power-up
+  // (measure_coil) and runs valve.regulator with that L̂ (commissioned_regulator); false: the
+  // datasheet's L̂ as given.
+  bool commission_coil = true;
 
   // Every physical effect, no random or periodic disturbance.
   [[nodiscard]] static constexpr PlantOptions noiseless() noexcept {
@@ -65,9 +69,9 @@ class ValvePlant {
       : params_(params),
         options_(options),
         current_(jitter_params(params, options), params.step_s(), stream_seed(seed, 1)),
-        coil_(params.coil, params.regulator, params.spool.force_per_current_n_per_a,
-              params.step_s(), steps_per_period(params), stream_seed(seed, 3),
-              options.current_sense_noise),
+        coil_(params.coil, drive_regulator(params, options, seed),
+              params.spool.force_per_current_n_per_a, params.step_s(), steps_per_period(params),
+              stream_seed(seed, 3), options.current_sense_noise),
         play_(params.hysteresis.dead_band_width_a, -S(0.5) * params.hysteresis.dead_band_width_a),
         lag_(params.hysteresis.lag_time_constant_s, params.step_s()),
         spool_(params.spool, params.friction, flow_params(params, options), params.step_s(),
@@ -174,6 +178,18 @@ class ValvePlant {
     CurrentLoopParams<S> c = p.current;
     if (!o.current_jitter) c.jitter_a = S(0);
     return c;
+  }
+  // The regulator the drive runs: valve.regulator, with the L̂ its commissioning test measured on
+  // this coil (its own noise stream) unless options.commission_coil is false.
+  static CurrentRegulatorParams<S> drive_regulator(const ValveParams<S>& p, const PlantOptions& o,
+                                                   std::uint64_t seed) noexcept {
+    if (!o.commission_coil || p.inner_loop != InnerLoop::regulated_coil || !p.validate().ok())
+      return p.regulator;
+    CoilParams<S> coil = p.coil;
+    if (!o.current_sense_noise) coil.sense_noise_a = S(0);
+    return commissioned_regulator(
+        p.regulator,
+        measure_coil(coil, p.regulator, p.step_s(), steps_per_period(p), stream_seed(seed, 4)));
   }
   // Plant steps per PWM period (validate() checks it is whole when the coil is regulated).
   static unsigned steps_per_period(const ValveParams<S>& p) noexcept {
