@@ -71,13 +71,13 @@ TEST_CASE("a test the bridge cannot apply, or a coil that does not answer, is na
   CHECK(idle.estimate().inductance_h == Approx(drive.inductance_h).epsilon(0));  // the datasheet's
   auto freewheeling = drive;
   freewheeling.fast_decay = false;  // R̂·I_t - ΔU < 0 needs the bridge's negative voltage
-  CHECK(CoilIdentificationParams<double>{}.validate(freewheeling).field ==
-        std::string("square_v"));
+  CHECK(CoilIdentificationParams<double>{}.validate(freewheeling).field == std::string("square_v"));
   p = {};
   p.test_current_a = std::nan("");
   CHECK(p.validate(drive).field == std::string("test_current_a"));
   // An open coil (1 MΩ): no current reaches the sense.
-  const auto open = ehvalve::measure_coil(coil<double>(3e5, 1, 1e-3, 0), drive, 5e-6, per_period, 1);
+  const auto open =
+      ehvalve::measure_coil(coil<double>(3e5, 1, 1e-3, 0), drive, 5e-6, per_period, 1);
   CHECK(open.validation.field == std::string("resistance_ohm"));
   CHECK(ehvalve::commissioned_regulator(drive, open).inductance_h ==
         Approx(drive.inductance_h).epsilon(0));
@@ -95,8 +95,7 @@ TEST_CASE("the commissioned regulator takes the measured L and keeps the datashe
   ehvalve::PlantOptions datasheet;
   datasheet.commission_coil = false;
   const ehvalve::ValvePlant<double> as_given(valve, datasheet, 3);
-  CHECK(as_given.regulated_coil().regulator().params().inductance_h ==
-        Approx(20e-3).epsilon(0));
+  CHECK(as_given.regulated_coil().regulator().params().inductance_h == Approx(20e-3).epsilon(0));
 }
 
 TEST_CASE("the test allocates nothing and its steps are bounded", "[coil_identification]") {
@@ -112,6 +111,7 @@ TEST_CASE("the test allocates nothing and its steps are bounded", "[coil_identif
   });
   CHECK(allocations == 0);
   // The bridge off, the settling time and the measured squares, plus the one to align on a square.
-  CHECK(steps <= p.offset_periods + p.settle_periods + 2 + (p.measured_squares + 1) * 2 * p.half_period);
+  CHECK(steps <=
+        p.offset_periods + p.settle_periods + 2 + (p.measured_squares + 1) * 2 * p.half_period);
   CHECK(id.done());
 }

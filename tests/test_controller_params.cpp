@@ -77,7 +77,7 @@ TEMPLATE_TEST_CASE("the default design smooths its friction feedforward over the
   const auto p = ehvalve::make_digital_controller_params(valve);
   const S ripple = ehvalve::dither_velocity_ripple_m_per_s(valve, p.law.dead_band.dither);
   CHECK(double(p.law.friction.velocity_scale_m_per_s) ==
-        Approx(0.7 * double(ripple)).epsilon(1e-6));
+        Approx(0.6 * double(ripple)).epsilon(1e-6));
   // float and double designs agree.
   const ValveParams<double> valve_d{};
   CHECK(double(ripple) ==

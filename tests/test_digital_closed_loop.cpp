@@ -172,7 +172,7 @@ TEST_CASE("5 % sine, 1-100 Hz, closed loop on the regulated coil: the magnitude 
   INFO("worst " << worst_db << " dB, up to 10 Hz " << worst_low_db << " dB");
   // Up to 10 Hz the spool never leaves the Stribeck region: the friction feedforward smoothed
   // over the dither's ripple keeps it flat (3.7 dB at 4 Hz with the block's 0.1 mm/s).
-  CHECK(worst_low_db <= 0.4);
+  CHECK(worst_low_db <= 0.2);
   // NOT the ±1 dB requirement at 70-100 Hz: docs/MODEL.md §9 says what limits it.
   CHECK(worst_db <= 3.2);
 }

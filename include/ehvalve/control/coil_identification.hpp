@@ -29,7 +29,8 @@ struct CoilIdentificationParams {
   unsigned measured_squares = 100;
 
   // Names the first bad field; `drive` is the regulator the result is for (its R̂, U_s, T).
-  [[nodiscard]] constexpr Validation validate(const CurrentRegulatorParams<S>& drive) const noexcept {
+  [[nodiscard]] constexpr Validation validate(
+      const CurrentRegulatorParams<S>& drive) const noexcept {
     if (!is_finite(test_current_a)) return reject(Status::not_finite, "test_current_a");
     if (!is_finite(square_v)) return reject(Status::not_finite, "square_v");
     if (!(test_current_a > S(0) && test_current_a <= drive.max_current_a))
@@ -123,8 +124,7 @@ class CoilIdentification {
   }
 
   [[nodiscard]] constexpr bool done() const noexcept {
-    return !validation_.ok() ||
-           measured_count_ >= p_.measured_squares * 2 * p_.half_period;
+    return !validation_.ok() || measured_count_ >= p_.measured_squares * 2 * p_.half_period;
   }
   [[nodiscard]] constexpr Validation validation() const noexcept { return validation_; }
 

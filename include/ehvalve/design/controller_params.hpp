@@ -110,7 +110,7 @@ template <std::floating_point S>
 template <std::floating_point S>
 [[nodiscard]] S dithered_friction_velocity_scale_m_per_s(const ValveParams<S>& valve,
                                                          const TriangleDitherParams<S>& dither,
-                                                         S share = S(0.7)) noexcept {
+                                                         S share = S(0.6)) noexcept {
   return share * dither_velocity_ripple_m_per_s(valve, dither);
 }
 
