@@ -3,7 +3,8 @@
 
 Runs `ehvalve-sim report` on the nominal valve and on valves whose coil has R +25 % (hot) and
 L -20 % / +20 %, alone and together, the controller and the current regulator always designed
-from the nominal valve (what the drive knows). Prints, for the digital controller at each
+from the nominal valve (what the drive knows; the regulator takes the L it measures at power-up,
+docs/MODEL.md §2.1, and keeps the datasheet's R). Prints, for the digital controller at each
 pressure, every numeric Table-3 figure on the nominal valve and its largest relative change
 over those coils, against a +-10 % bound (docs/MODEL.md §9).
 
@@ -84,7 +85,8 @@ def main():
             if base != 0:
                 changes[key].append((100.0 * (value - base) / abs(base), value - base, name))
 
-    print(f"digital controller; coil R and L off the design's, regulator and controller nominal;"
+    print(f"digital controller; coil R and L off the design's, the controller nominal, the regulator"
+          f" at the datasheet's R with the L it measures;"
           f" limit +-{a.limit:g} %")
     print(f"{'figure (Table 3)':48}{'bar':>5}{'nominal':>9} {'unit':5}{'lowest':>9}{'highest':>9}"
           f"{'worst':>10}  verdict  worst case")
