@@ -48,6 +48,8 @@ void visit_fields(Params<S>& p, F&& f) {
   f("reference.max_rate_m_per_s", r.max_rate_m_per_s);
   f("reference.input_time_constant_s", r.input_time_constant_s);
   f("reference.max_acceleration_m_per_s2", r.max_acceleration_m_per_s2);
+  f("reference.jerk_lead_s", r.jerk_lead_s);
+  f("reference.max_jerk_lead_m_per_s3", r.max_jerk_lead_m_per_s3);
   auto& l = p.law;
   f("law.bias_current_a", l.bias_current_a);
   f("law.max_current_a", l.max_current_a);

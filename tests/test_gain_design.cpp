@@ -1,7 +1,9 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <numbers>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Eigenvalues>
@@ -245,4 +247,140 @@ TEST_CASE("K(z) has the integral's 1/δ at low frequency and matches V_px, V_pv,
        p.law.rate * v.rate + p.law.acceleration * v.acceleration);
   REQUIRE(std::abs(ehvalve::digital_feedback_response(p, 2000.0) - expected) <
           2e-3 * std::abs(expected));
+}
+
+namespace {
+// The worst |dB| and phase excess (against the 10 Hz phase's delay) of r → x over 1-100 Hz on
+// the linear loop with the back-EMF load.
+template <class S, class P>
+std::pair<double, double> loaded_worst(const ehvalve::LinearValve<S>& v, const P& p,
+                                       const ehvalve::BackEmfLoad<S>& e) {
+  const auto h = [&](double f) {
+    return ehvalve::reference_to_position_response(v, p, S(f), ehvalve::ProportionalSlope::outer,
+                                                   e);
+  };
+  const double delay = -static_cast<double>(std::arg(h(10.0))) / (2 * std::numbers::pi * 10);
+  double db = 0, phase = 0;
+  for (int k = 0; k < 40; ++k) {
+    const double f = std::pow(100.0, k / 39.0);
+    const auto x = h(f);
+    double deg = static_cast<double>(std::arg(x)) * 180 / std::numbers::pi;
+    if (deg > 10) deg -= 360;
+    db = std::max(db, std::abs(20 * std::log10(static_cast<double>(std::abs(x)))));
+    phase = std::max(phase, std::abs(deg + 360 * f * delay));
+  }
+  return {db, phase};
+}
+}  // namespace
+
+TEMPLATE_TEST_CASE(
+    "the coil's back-EMF through the regulator loads the spool: the fit can take it in",
+    "[gain_design]", float, double) {
+  using S = TestType;
+  const ValveParams<S> valve{};
+  const auto v = ehvalve::linearise(ehvalve::drive_view(valve), FlowRegion::inside_lap);
+  const auto e = ehvalve::back_emf_load(ehvalve::drive_view(valve));
+  REQUIRE(!e.none());
+  auto ideal = valve;
+  ideal.inner_loop = ehvalve::InnerLoop::ideal;
+  REQUIRE(ehvalve::back_emf_load(ideal).none());
+  // loaded_valve folds Z(f) into the spring and damping: the spool's response at f is the loaded
+  // one, φ/(m s² + β s + K + Z).
+  const S f = S(70);
+  const auto l = ehvalve::loaded_valve(v, e, f);
+  const std::complex<S> s(S(0), S(2) * std::numbers::pi_v<S> * f);
+  const auto direct =
+      S(1) / (v.mass_kg * s * s + v.damping_n_s_per_m * s + v.stiffness_n_per_m + e.stiffness(f));
+  const auto folded = S(1) / (l.mass_kg * s * s + l.damping_n_s_per_m * s + l.stiffness_n_per_m);
+  REQUIRE(std::abs(direct - folded) <= S(1e-4) * std::abs(direct));
+  // The default design's r → x: the load takes 1.2 dB off at 100 Hz (3.65 → 2.49 dB; the
+  // simulated regulated coil gives 2.45, 3.74 with its back-EMF removed: docs/MODEL.md §9) and
+  // nearly nothing at 10 Hz.
+  const auto p = ehvalve::make_digital_controller_params(valve);
+  const auto db = [&](double hz, const ehvalve::BackEmfLoad<S>& load) {
+    return 20 * std::log10(static_cast<double>(std::abs(ehvalve::reference_to_position_response(
+                    v, p, S(hz), ehvalve::ProportionalSlope::outer, load))));
+  };
+  CAPTURE(db(100, {}), db(100, e), db(10, {}), db(10, e));
+  REQUIRE(db(100, {}) - db(100, e) > 1.0);
+  REQUIRE(db(100, {}) - db(100, e) < 1.35);
+  REQUIRE(std::abs(db(10, {}) - db(10, e)) < 0.05);
+  // Fitted on the loaded loop, 1-55 Hz: the fit sees the load (its grid's error is the loaded
+  // response's, 0.54 dB) and asks 8 % more acceleration feedforward (the load's added mass).
+  auto q = p;
+  ehvalve::FeedforwardFitBand<S> band;
+  band.max_frequency_hz = S(55);
+  const auto fit = ehvalve::fit_reference_feedforward(v, q, band, e);
+  REQUIRE(fit.validation.ok());
+  double worst_q = 0;
+  for (int k = 0; k < 40; ++k) {
+    const double hz = std::pow(55.0, k / 39.0);
+    const auto h =
+        ehvalve::reference_to_position_response(v, q, S(hz), ehvalve::ProportionalSlope::outer, e) /
+        ehvalve::reference_filter_response(q.reference, S(hz), q.tick_s);
+    worst_q = std::max(worst_q, std::abs(20 * std::log10(static_cast<double>(std::abs(h)))));
+  }
+  const double ratio =
+      static_cast<double>(q.law.reference_acceleration / p.law.reference_acceleration);
+  CAPTURE(worst_q, fit.max_error_db, ratio);
+  REQUIRE(static_cast<double>(fit.max_error_db) == Approx(worst_q).margin(0.02));
+  REQUIRE(ratio > 1.05);
+  REQUIRE(ratio < 1.11);
+}
+
+TEMPLATE_TEST_CASE("a fourth feedforward term, the filter's jerk lead, flattens r → x to 100 Hz",
+                   "[gain_design]", float, double) {
+  using S = TestType;
+  const ValveParams<S> valve{};
+  const auto v = ehvalve::linearise(ehvalve::drive_view(valve), FlowRegion::inside_lap);
+  const auto e = ehvalve::back_emf_load(ehvalve::drive_view(valve));
+  const auto p = ehvalve::make_digital_controller_params(valve);
+  // The default (1-55 Hz, three terms): 2.5 dB off at 100 Hz on the loaded loop.
+  const auto base = loaded_worst(v, p, e);
+  CAPTURE(base.first, base.second);
+  REQUIRE(base.first > 2.3);
+  // Three terms over 1-100 Hz, the filter in the target, leave 1.8 dB; four leave 0.51 dB, 7.5°.
+  ehvalve::FeedforwardFitBand<S> band;
+  band.through_filter = true;
+  auto three = p, four = p;
+  REQUIRE(ehvalve::fit_reference_feedforward(v, three, band, e).validation.ok());
+  band.jerk_lead = true;
+  REQUIRE(ehvalve::fit_reference_feedforward(v, four, band, e).validation.ok());
+  const auto w3 = loaded_worst(v, three, e), w4 = loaded_worst(v, four, e);
+  CAPTURE(w3.first, w3.second, w4.first, w4.second, four.reference.jerk_lead_s);
+  REQUIRE(w3.first > 1.5);
+  REQUIRE(w4.first < 0.6);
+  REQUIRE(w4.second < 8.0);
+  REQUIRE(four.reference.jerk_lead_s > S(1e-3));
+  REQUIRE(four.reference.validate(four.tick_s).ok());
+  // A weight of one anywhere is no weight.
+  auto weighted = p, unweighted = p;
+  ehvalve::FeedforwardFitBand<S> w1;
+  w1.full_weight_max_hz = S(55);
+  REQUIRE(ehvalve::fit_reference_feedforward(v, weighted, w1, e).validation.ok());
+  REQUIRE(ehvalve::fit_reference_feedforward(v, unweighted, ehvalve::FeedforwardFitBand<S>{}, e)
+              .validation.ok());
+  REQUIRE(static_cast<double>(weighted.law.reference_jerk) ==
+          Approx(static_cast<double>(unweighted.law.reference_jerk)).margin(0));
+  w1.upper_weight = S(0);
+  REQUIRE(ehvalve::fit_reference_feedforward(v, weighted, w1, e).validation.status ==
+          ehvalve::Status::out_of_range);
+  // The second stage keeps the default's three gains (a triangle's corner sees them, the lead
+  // bounded) and fits the lead alone: 1.06 dB and 5° on the loaded loop (on the simulated valve,
+  // friction and dead band in it, 1.5 dB: docs/MODEL.md §9).
+  auto s = p;
+  REQUIRE(ehvalve::fit_small_signal_lead(valve, s).validation.ok());
+  REQUIRE(static_cast<double>(s.law.reference_rate) ==
+          Approx(static_cast<double>(p.law.reference_rate)).margin(0));
+  REQUIRE(static_cast<double>(s.law.reference_acceleration) ==
+          Approx(static_cast<double>(p.law.reference_acceleration)).margin(0));
+  REQUIRE(static_cast<double>(s.law.reference_jerk) ==
+          Approx(static_cast<double>(p.law.reference_jerk)).margin(0));
+  const auto w2 = loaded_worst(v, s, e);
+  CAPTURE(w2.first, w2.second, s.reference.jerk_lead_s, s.reference.max_jerk_lead_m_per_s3);
+  REQUIRE(w2.first < 1.15);
+  REQUIRE(w2.second < 6.0);
+  REQUIRE(s.reference.jerk_lead_s > S(1e-3));
+  REQUIRE(s.reference.max_jerk_lead_m_per_s3 > S(0));
+  REQUIRE(s.reference.validate(s.tick_s).ok());
 }

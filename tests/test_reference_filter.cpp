@@ -205,3 +205,49 @@ TEMPLATE_TEST_CASE("a reference inside the acceleration limit passes it unchange
   }
   REQUIRE(worst <= S(sizeof(S) == 4 ? 1e-10 : 1e-18));
 }
+
+TEMPLATE_TEST_CASE("the jerk lead adds t_j times the jerk's difference, within its bound",
+                   "[reference_filter]", float, double) {
+  using S = TestType;
+  ReferenceFilterParams<S> plain;
+  plain.max_rate_m_per_s = S(0);  // linear
+  auto led = plain;
+  led.jerk_lead_s = S(2e-3);  // 20 ticks
+  auto bounded = led;
+  bounded.max_jerk_lead_m_per_s3 = S(20);
+  REQUIRE(led.validate(tick_s<S>).ok());
+  REQUIRE(bounded.validate(tick_s<S>).ok());
+  ReferenceFilter<S> a(plain, tick_s<S>), b(led, tick_s<S>), c(bounded, tick_s<S>);
+  S last = S(0), widest = S(0), widest_bounded = S(0);
+  for (int k = 0; k < 2000; ++k) {
+    const S r = S(62.5e-6) * static_cast<S>(std::sin(2 * std::numbers::pi * 100.0 * k * 1e-4));
+    const auto x = a.step(r), y = b.step(r), z = c.step(r);
+    // The other outputs are the plain filter's; the jerk is led by t_j·(j - j⁻)/T.
+    REQUIRE(double(y.position_m) == Approx(double(x.position_m)).margin(0));
+    REQUIRE(double(y.acceleration_m_per_s2) == Approx(double(x.acceleration_m_per_s2)).margin(0));
+    const S lead = S(20) * (x.jerk_m_per_s3 - last);
+    REQUIRE(double(y.jerk_m_per_s3) ==
+            Approx(double(x.jerk_m_per_s3 + lead)).margin(1e-4 * double(std::abs(lead)) + 1e-3));
+    widest = std::max(widest, std::abs(y.jerk_m_per_s3 - x.jerk_m_per_s3));
+    widest_bounded = std::max(widest_bounded, std::abs(z.jerk_m_per_s3 - x.jerk_m_per_s3));
+    last = x.jerk_m_per_s3;
+  }
+  // A 62.5 µm sine at 100 Hz asks about t_j·A·ω⁴ = 19.5 m/s³ of the lead; the bound cuts it at 20
+  // no more than it asks, and a tenth of that bound caps it.
+  REQUIRE(double(widest) > 15.0);
+  REQUIRE(double(widest_bounded) <= 20.0 * (1 + 1e-5));
+  bounded.max_jerk_lead_m_per_s3 = S(2);
+  ReferenceFilter<S> d(bounded, tick_s<S>), e(plain, tick_s<S>);
+  for (int k = 0; k < 2000; ++k) {
+    const S r = S(62.5e-6) * static_cast<S>(std::sin(2 * std::numbers::pi * 100.0 * k * 1e-4));
+    REQUIRE(std::abs(d.step(r).jerk_m_per_s3 - e.step(r).jerk_m_per_s3) <= S(2) * S(1.0001));
+  }
+  // Either sign of lead; the bound is not negative, both finite.
+  led.jerk_lead_s = S(-1e-3);
+  REQUIRE(led.validate(tick_s<S>).ok());
+  led.jerk_lead_s = std::numeric_limits<S>::quiet_NaN();
+  REQUIRE(std::string(led.validate(tick_s<S>).field) == "jerk_lead_s");
+  bounded.max_jerk_lead_m_per_s3 = S(-1);
+  REQUIRE(bounded.validate(tick_s<S>).status == ehvalve::Status::out_of_range);
+  REQUIRE(std::string(bounded.validate(tick_s<S>).field) == "max_jerk_lead_m_per_s3");
+}

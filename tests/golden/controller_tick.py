@@ -72,6 +72,11 @@ class Controller:
         self.max_step = rate * self.T if rate > 0 else math.inf
         self.tau_in = p["reference.input_time_constant_s"]
         self.max_step_change = p["reference.max_acceleration_m_per_s2"] * self.T * self.T
+        # The jerk output's lead t_j (j + t_j (j - j_prev)/T, its share bounded; 0: none).
+        self.jerk_lead = p["reference.jerk_lead_s"]
+        bound = p["reference.max_jerk_lead_m_per_s3"]
+        self.max_jerk_lead = bound if bound > 0 else math.inf
+        self.jerk = 0.0
         self.shaped_step = 0.0  # the shaped input's last step, m/tick
         self.last_input = 0.0
         self.slewed = 0.0
@@ -114,7 +119,10 @@ class Controller:
         rddot = self.w2 * (self.smoothed - rx) - self.zw * rdot
         jerk = (rddot - self.acceleration) / self.T
         self.acceleration = rddot
-        return rx, rdot, rddot, jerk
+        lead = min(max(self.jerk_lead * (jerk - self.jerk) / self.T, -self.max_jerk_lead),
+                   self.max_jerk_lead)
+        self.jerk = jerk
+        return rx, rdot, rddot, jerk + lead
 
     def dither(self):
         n = int(self.p["law.dead_band.dither.period_ticks"])

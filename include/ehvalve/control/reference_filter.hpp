@@ -36,6 +36,13 @@ struct ReferenceFilterParams {
   // feedforward for current pulses. A reference whose own acceleration stays below it passes
   // unchanged (tick by tick), so small signals see the linear filter alone.
   S max_acceleration_m_per_s2 = S(0);
+  // A lead on the jerk output, s (0: none): j + t_j·(j - j⁻)/T, so that the one jerk gain of the
+  // law also carries a fourth feedforward term, on the jerk's own difference (the fitted design
+  // sets it, docs/MODEL.md §4.3).
+  S jerk_lead_s = S(0);
+  // A bound on the lead's share of the jerk output, m/s³ (0: none): the small signals the lead is
+  // fitted for pass it whole, a triangle's corner or a step asks it no more than they do.
+  S max_jerk_lead_m_per_s3 = S(0);
 
   [[nodiscard]] constexpr S angular_frequency_rad_per_s() const noexcept {
     return S(6.283185307179586) * natural_frequency_hz;
@@ -72,6 +79,11 @@ struct ReferenceFilterParams {
       return reject(Status::not_finite, "max_acceleration_m_per_s2");
     if (!(max_acceleration_m_per_s2 >= S(0)))
       return reject(Status::out_of_range, "max_acceleration_m_per_s2");
+    if (!is_finite(jerk_lead_s)) return reject(Status::not_finite, "jerk_lead_s");
+    if (!is_finite(max_jerk_lead_m_per_s3))
+      return reject(Status::not_finite, "max_jerk_lead_m_per_s3");
+    if (!(max_jerk_lead_m_per_s3 >= S(0)))
+      return reject(Status::out_of_range, "max_jerk_lead_m_per_s3");
     return {};
   }
 };
@@ -85,7 +97,7 @@ class ReferenceFilter {
     S position_m;             // r_x
     S rate_m_per_s;           // ṙ_x
     S acceleration_m_per_s2;  // r̈_x = ω²(r - r_x) - 2ζω·ṙ_x, from the model with this tick's r
-    S jerk_m_per_s3;          // the backward difference of r̈_x over the tick
+    S jerk_m_per_s3;          // the backward difference of r̈_x over the tick, led by t_j
   };
 
   // tick_s: the loop's T, stored once by the filter's owner (validate with p.validate(tick_s)).
@@ -109,6 +121,9 @@ class ReferenceFilter {
     max_step_m_ = p.max_rate_m_per_s > S(0) ? p.max_rate_m_per_s * tick_s
                                             : std::numeric_limits<S>::infinity();
     max_step_change_m_ = p.max_acceleration_m_per_s2 * tick_s * tick_s;
+    jerk_lead_ticks_ = p.jerk_lead_s / tick_s;
+    max_lead_ = p.max_jerk_lead_m_per_s3 > S(0) ? p.max_jerk_lead_m_per_s3
+                                                : std::numeric_limits<S>::infinity();
   }
 
   // One tick: the filtered reference and its rate at this tick (the input enters at once).
@@ -124,7 +139,11 @@ class ReferenceFilter {
     const S acceleration = w2_ * (reference_m - position_) - zw_ * rate_;
     const S jerk = (acceleration - acceleration_) * inverse_tick_;
     acceleration_ = acceleration;
-    return {position_, rate_, acceleration, jerk};
+    S lead = jerk_lead_ticks_ * (jerk - jerk_);
+    lead = lead > max_lead_ ? max_lead_ : lead < -max_lead_ ? -max_lead_ : lead;
+    const S led = jerk + lead;
+    jerk_ = jerk;
+    return {position_, rate_, acceleration, led};
   }
 
   // Steady state at value: r_x = value, ṙ_x = 0 (so a constant input leaves it there).
@@ -132,6 +151,7 @@ class ReferenceFilter {
     position_ = value_m;
     rate_ = S(0);
     acceleration_ = S(0);
+    jerk_ = S(0);
     previous_input_ = value_m;
     slewed_ = value_m;
     last_input_ = value_m;
@@ -183,13 +203,14 @@ class ReferenceFilter {
   }
 
   S a00_, a01_, a10_, a11_, b0_, b1_, w2_, zw_, inverse_tick_, max_step_m_, input_gain_;
-  S max_step_change_m_;
+  S max_step_change_m_, jerk_lead_ticks_, max_lead_;
   S slewed_ = S(0);
   S last_input_ = S(0);  // the raw input of the last tick (its step is the input's own rate)
   S step_m_ = S(0);      // the shaped input's step of the last tick, m/tick
   S position_ = S(0);
   S rate_ = S(0);
   S acceleration_ = S(0);
+  S jerk_ = S(0);  // the last tick's jerk (before the lead)
   S previous_input_ = S(0);
 };
 

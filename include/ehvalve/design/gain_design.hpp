@@ -11,6 +11,8 @@
 // Host-side design maths (libm, Eigen fixed-size).
 #pragma once
 #include <concepts>
+#include <cstddef>
+#include <numbers>
 
 #include <ehvalve/design/controller_params.hpp>
 #include <ehvalve/design/digital_gains.hpp>
@@ -21,6 +23,36 @@
 #include <ehvalve/plant/valve_params.hpp>
 
 namespace ehvalve {
+
+// An option, not the default (docs/MODEL.md §9 has what it does to Table 3): a second stage after
+// the default fit, the reference filter's jerk lead fitted alone over 1-100 Hz (55-100 Hz at twice
+// the weight) so that r → x, the filter in it, is a delay there, on the linear loop with the
+// coil's back-EMF (back_emf_load); the lead is bounded by bound_ratio times what a sine of
+// `stroke`·X_max asks at 100 Hz, so that a triangle's corner or a step sees the three gains of the
+// default fit. Returns the fit (p untouched when it failed).
+template <std::size_t Order, class... Blocks, std::floating_point S>
+FeedforwardFit<S> fit_small_signal_lead(const ValveParams<S>& design_valve,
+                                        PositionControllerParams<S, Order, Blocks...>& p,
+                                        S stroke = S(0.05), S bound_ratio = S(2)) {
+  const ValveParams<S> valve = drive_view(design_valve);
+  FeedforwardFitBand<S> band;
+  band.full_weight_max_hz = S(55);
+  band.upper_weight = S(2);
+  band.through_filter = true;
+  band.jerk_lead = true;
+  band.lead_only = true;
+  auto q = p;
+  const auto fit = fit_reference_feedforward(linearise(valve, FlowRegion::inside_lap), q, band,
+                                             back_emf_load(valve));
+  if (!fit.validation) return fit;
+  const S w = S(2) * std::numbers::pi_v<S> * band.max_frequency_hz;
+  const S lead =
+      q.reference.jerk_lead_s < S(0) ? -q.reference.jerk_lead_s : q.reference.jerk_lead_s;
+  q.reference.max_jerk_lead_m_per_s3 =
+      bound_ratio * lead * stroke * valve.spool.max_position_m * w * w * w * w;
+  p = q;
+  return fit;
+}
 
 // THE DEFAULT DIGITAL CONTROLLER for a valve: gains by pole placement on its linearisation inside
 // the lap (the flow stiffness is fed forward, the rest left to the integral) with the default
