@@ -289,7 +289,7 @@ TEST_CASE("double: the tick equals the golden data within 1e-12", "[controller_t
   CHECK(at_limit >= 20);  // the sequence saturates both ways
 }
 
-TEST_CASE("float: the tick equals the golden data within 1e-5 of full scale", "[controller_tick]") {
+TEST_CASE("float: the tick equals the golden data within 2e-5 of full scale", "[controller_tick]") {
   const auto golden = read_golden();
   DigitalController<float> c(read_params<float>());
   const auto got = run(c, golden, 0, golden.size());
@@ -298,7 +298,9 @@ TEST_CASE("float: the tick equals the golden data within 1e-5 of full scale", "[
       "float: max relative error (to full scale) I_ref %.3g (pointwise %.3g), x̂ %.3g, v̂ %.3g, "
       "e_m %.3g, r_x %.3g, x_i %.3g\n",
       w.current, w.current_pointwise, w.predicted, w.rate, w.model_error, w.filtered, w.integral);
-  CHECK(w.current <= 1e-5);
+  // I_ref 2e-5 (1.5e-5 measured, 1e-5 before): the jerk lead's difference of jerks, a fourth
+  // difference of the shaped reference, which float resolves coarsely.
+  CHECK(w.current <= 2e-5);
   CHECK(w.predicted <= 1e-5);
   CHECK(w.rate <= 1e-5);
   // r_x and x_i 2e-5: the acceleration limit carries the shaped input's per-tick step, a

@@ -121,10 +121,11 @@ TEST_CASE("70 % triangle at 10 Hz, 20 bar, regulated coil: the figures the READM
                 << tr.residual.rms << " m, chatter " << chatter_a(t) << " A, saturated "
                 << saturated_share(t));
   // The coil-shaped reference (docs/MODEL.md §4.3) adds 0.8 ms of delay to the 1.6 ms of the
-  // slew-limited one; with the 1-55 Hz feedforward fit the loop no longer rings after a corner.
+  // slew-limited one; with the 1-55 Hz feedforward fit the loop no longer rings after a corner,
+  // and the small-signal jerk lead took max |η| from 33 to 27.5 µm here.
   REQUIRE(tr.delay.delay_s <= 2.55e-3);
-  REQUIRE(tr.residual.max_abs <= 35e-6);
-  REQUIRE(tr.residual.rms <= 11e-6);
+  REQUIRE(tr.residual.max_abs <= 30e-6);
+  REQUIRE(tr.residual.rms <= 9.5e-6);
   REQUIRE(chatter_a(t) <= 6e-3);  // the coil can follow it: below the 10 mA bound
   REQUIRE(saturated_share(t) <= 0.005);
   // 100 % stroke: Table 3's delay (on the triangle) within 5 ms; a full-stroke square's fitted
@@ -173,6 +174,7 @@ TEST_CASE("5 % sine, 1-100 Hz, closed loop on the regulated coil: the magnitude 
   // Up to 10 Hz the spool never leaves the Stribeck region: the friction feedforward smoothed
   // over the dither's ripple keeps it flat (3.7 dB at 4 Hz with the block's 0.1 mm/s).
   CHECK(worst_low_db <= 0.2);
-  // NOT the ±1 dB requirement at 70-100 Hz: docs/MODEL.md §9 says what limits it.
-  CHECK(worst_db <= 3.2);
+  // NOT the ±1 dB requirement (1.5 dB, 3.1 before the jerk lead): docs/MODEL.md §9 says what
+  // limits it.
+  CHECK(worst_db <= 1.7);
 }

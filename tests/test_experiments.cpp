@@ -352,10 +352,10 @@ TEST_CASE(
     "the nominal digital loop keeps the report's figures (bounds near them, not at the limits)",
     "[experiments]") {
   // The report's 70 % triangle and 50 % square at 20 bar, seeded as the report seeds them
-  // (README, the regulated coil: delay 2.43 ms, max |eta| 33.3 um, RMS 9.87 um, slew 0.311 m/s,
-  // chatter 5.3 mA on the triangle and 9.0 mA on the square: the coil-shaped reference and the
-  // 1-55 Hz feedforward fit of docs/MODEL.md §4.3 moved them from 1.68 ms, 47.7 um, 18.0 um,
-  // 0.343 m/s, 7.8 and 60.7 mA).
+  // (README, the regulated coil: delay 2.43 ms, max |eta| 29.4 um, RMS 8.92 um, slew 0.303 m/s,
+  // chatter 5.4 mA on the triangle and 8.8 mA on the square: the coil-shaped reference, the
+  // 1-55 Hz feedforward fit and the small-signal jerk lead of docs/MODEL.md §4.3 moved them from
+  // 1.68 ms, 47.7 um, 18.0 um, 0.343 m/s, 7.8 and 60.7 mA).
   const ValveParams<double> valve;
   const auto run = [&](const ExperimentSpec& spec) {
     const ExperimentSetup<double> e{
@@ -371,12 +371,12 @@ TEST_CASE(
   REQUIRE(report_experiments[1].name == "triangle_70");
   REQUIRE(report_experiments[0].name == "square_50");
   CHECK(*find_metric(triangle, "delay_s") == Approx(2.43e-3).epsilon(0.05));
-  CHECK(*find_metric(triangle, "residual_max_m") == Approx(33.3e-6).epsilon(0.08));
-  CHECK(*find_metric(triangle, "residual_rms_m") == Approx(9.87e-6).epsilon(0.08));
+  CHECK(*find_metric(triangle, "residual_max_m") == Approx(29.4e-6).epsilon(0.08));
+  CHECK(*find_metric(triangle, "residual_rms_m") == Approx(8.92e-6).epsilon(0.08));
   CHECK(*find_metric(triangle, "delay_at_search_bound") < 0.5);
   CHECK(*find_metric(triangle, "current_chatter_a") < 6e-3);
   CHECK(*find_metric(triangle, "voltage_saturated_share") < 1e-3);
-  CHECK(*find_metric(square, "slew_rate_m_per_s") == Approx(0.311).epsilon(0.05));
+  CHECK(*find_metric(square, "slew_rate_m_per_s") == Approx(0.303).epsilon(0.05));
   CHECK(*find_metric(square, "current_chatter_a") < 9.6e-3);  // a coil follows the steps too
   CHECK(*find_metric(square, "current_chatter_a") > 8.2e-3);
 }

@@ -273,6 +273,17 @@ std::pair<double, double> loaded_worst(const ehvalve::LinearValve<S>& v, const P
 }
 }  // namespace
 
+namespace {
+// The default design's first stage: its three fitted gains without the second stage's jerk lead.
+template <class S>
+auto three_gain_default(const ValveParams<S>& valve) {
+  auto p = ehvalve::make_digital_controller_params(valve);
+  p.reference.jerk_lead_s = S(0);
+  p.reference.max_jerk_lead_m_per_s3 = S(0);
+  return p;
+}
+}  // namespace
+
 TEMPLATE_TEST_CASE(
     "the coil's back-EMF through the regulator loads the spool: the fit can take it in",
     "[gain_design]", float, double) {
@@ -293,10 +304,10 @@ TEMPLATE_TEST_CASE(
       S(1) / (v.mass_kg * s * s + v.damping_n_s_per_m * s + v.stiffness_n_per_m + e.stiffness(f));
   const auto folded = S(1) / (l.mass_kg * s * s + l.damping_n_s_per_m * s + l.stiffness_n_per_m);
   REQUIRE(std::abs(direct - folded) <= S(1e-4) * std::abs(direct));
-  // The default design's r → x: the load takes 1.2 dB off at 100 Hz (3.65 → 2.49 dB; the
-  // simulated regulated coil gives 2.45, 3.74 with its back-EMF removed: docs/MODEL.md §9) and
-  // nearly nothing at 10 Hz.
-  const auto p = ehvalve::make_digital_controller_params(valve);
+  // The default design's r → x (its three gains): the load takes 1.2 dB off at 100 Hz (3.65 →
+  // 2.49 dB; the simulated regulated coil gives 2.45, 3.74 with its back-EMF removed:
+  // docs/MODEL.md §9) and nearly nothing at 10 Hz.
+  const auto p = three_gain_default(valve);
   const auto db = [&](double hz, const ehvalve::BackEmfLoad<S>& load) {
     return 20 * std::log10(static_cast<double>(std::abs(ehvalve::reference_to_position_response(
                     v, p, S(hz), ehvalve::ProportionalSlope::outer, load))));
@@ -334,8 +345,8 @@ TEMPLATE_TEST_CASE("a fourth feedforward term, the filter's jerk lead, flattens 
   const ValveParams<S> valve{};
   const auto v = ehvalve::linearise(ehvalve::drive_view(valve), FlowRegion::inside_lap);
   const auto e = ehvalve::back_emf_load(ehvalve::drive_view(valve));
-  const auto p = ehvalve::make_digital_controller_params(valve);
-  // The default (1-55 Hz, three terms): 2.5 dB off at 100 Hz on the loaded loop.
+  const auto p = three_gain_default(valve);
+  // The default's first stage (1-55 Hz, three terms): 2.5 dB off at 100 Hz on the loaded loop.
   const auto base = loaded_worst(v, p, e);
   CAPTURE(base.first, base.second);
   REQUIRE(base.first > 2.3);
@@ -383,4 +394,10 @@ TEMPLATE_TEST_CASE("a fourth feedforward term, the filter's jerk lead, flattens 
   REQUIRE(s.reference.jerk_lead_s > S(1e-3));
   REQUIRE(s.reference.max_jerk_lead_m_per_s3 > S(0));
   REQUIRE(s.reference.validate(s.tick_s).ok());
+  // The default design is that second stage on its three gains.
+  const auto d = ehvalve::make_digital_controller_params(valve);
+  REQUIRE(static_cast<double>(d.reference.jerk_lead_s) ==
+          Approx(static_cast<double>(s.reference.jerk_lead_s)).epsilon(1e-6));
+  REQUIRE(static_cast<double>(d.reference.max_jerk_lead_m_per_s3) ==
+          Approx(static_cast<double>(s.reference.max_jerk_lead_m_per_s3)).epsilon(1e-6));
 }

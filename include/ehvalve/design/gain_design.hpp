@@ -24,12 +24,12 @@
 
 namespace ehvalve {
 
-// An option, not the default (docs/MODEL.md §9 has what it does to Table 3): a second stage after
-// the default fit, the reference filter's jerk lead fitted alone over 1-100 Hz (55-100 Hz at twice
-// the weight) so that r → x, the filter in it, is a delay there, on the linear loop with the
+// The default design's second stage (docs/MODEL.md §4.3, §9 have what it does to Table 3): after
+// the three gains' fit, the reference filter's jerk lead fitted alone over 1-100 Hz (55-100 Hz at
+// twice the weight) so that r → x, the filter in it, is a delay there, on the linear loop with the
 // coil's back-EMF (back_emf_load); the lead is bounded by bound_ratio times what a sine of
 // `stroke`·X_max asks at 100 Hz, so that a triangle's corner or a step sees the three gains of the
-// default fit. Returns the fit (p untouched when it failed).
+// first fit. Returns the fit (p untouched when it failed).
 template <std::size_t Order, class... Blocks, std::floating_point S>
 FeedforwardFit<S> fit_small_signal_lead(const ValveParams<S>& design_valve,
                                         PositionControllerParams<S, Order, Blocks...>& p,
@@ -70,12 +70,14 @@ template <class Controller = void, std::floating_point S>
   // The fit's band is 1-55 Hz, not the whole small-signal band of docs/MODEL.md §5: the first
   // harmonics of a 10 Hz triangle (10, 30, 50 Hz) carry its residual, and a fit up to 100 Hz
   // trades flatness there for flatness at 70-100 Hz, so that the loop rings after each corner
-  // (docs/MODEL.md §9 has the figures of both). A failed fit leaves the model inverse's gains
-  // (they are the fit's starting point anyway).
+  // (docs/MODEL.md §9 has the figures of both). The bounded jerk lead then takes 55-100 Hz for
+  // small signals. A failed fit leaves the model inverse's gains (they are the fit's starting
+  // point anyway) and no lead.
   if (target.feedforward == ReferenceFeedforward::fitted) {
     FeedforwardFitBand<S> band;
     band.max_frequency_hz = S(55);
-    (void)fit_reference_feedforward(inside, p, band);
+    if (fit_reference_feedforward(inside, p, band).validation)
+      (void)fit_small_signal_lead(valve, p);
   }
   return p;
 }
