@@ -89,12 +89,12 @@ class CoilIdentification {
         offset_sum_ += measured;
         ++offset_count_;
       }
-    } else {
+    } else if (period_ > p_.offset_periods) {
       // This period's sample i[k] and the voltage applied over it, u[k] (the last output), k
       // counted from the test voltage's first period; measured over whole squares from a start.
       const unsigned k = period_ - p_.offset_periods - 1;
       const unsigned j = k % square;
-      if (period_ > p_.offset_periods && k >= p_.settle_periods && (measuring_ || j == 0)) {
+      if (k >= p_.settle_periods && (measuring_ || j == 0)) {
         measuring_ = true;
         if (j == 0) {  // e^{jθk} restarts each square: no drift of the recurrence
           cos_ = S(1);

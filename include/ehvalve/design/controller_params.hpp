@@ -106,7 +106,7 @@ template <std::floating_point S>
 // averaged over a velocity ripple v_d, Coulomb friction is a smooth sign of the mean velocity
 // about v_d wide (2/π·asin(v/v_d), which sat(v/v_s) fits best near v_s = 0.95·v_d). The share is
 // below that because the LuGre bristles take part of the ripple without sliding; it was measured
-// on the 5 % sine's response (docs/MODEL.md §4.3, §9).
+// on the 5 % sine's response and on the drift monitor's false-alarm margin (docs/MODEL.md §4.3).
 template <std::floating_point S>
 [[nodiscard]] S dithered_friction_velocity_scale_m_per_s(const ValveParams<S>& valve,
                                                          const TriangleDitherParams<S>& dither,
