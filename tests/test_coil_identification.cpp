@@ -2,6 +2,8 @@
 // coil model (plant/coil.hpp's measure_coil): exact on a noiseless coil, within a fraction of a
 // percent with the sense noise and offset, and a status naming what it could not measure.
 #include <cstdint>
+#include <limits>
+#include <string>
 #include <support/allocation_counter.hpp>
 
 #include <catch2/catch.hpp>
@@ -110,8 +112,80 @@ TEST_CASE("the test allocates nothing and its steps are bounded", "[coil_identif
     }
   });
   CHECK(allocations == 0);
-  // The bridge off, the settling time and the measured squares, plus the one to align on a square.
-  CHECK(steps <=
-        p.offset_periods + p.settle_periods + 2 + (p.measured_squares + 1) * 2 * p.half_period);
+  CHECK(steps <= p.max_periods());
+  CHECK(p.max_periods() - steps <= 2 * p.half_period + 1);  // tight within the aligning square
   CHECK(id.done());
+}
+
+// The plant runs the drive's test on a copy of the whole valve (plant/valve.hpp), spool free. On
+// the nominal valve the test's current (0.4 A and its ripple, against a lift-off near 0.8 A at
+// 20 bar and 0.58 A at 100 bar) leaves the spool on its rest stop, so the back-EMF is exactly 0
+// and the full plant must measure what the coil alone does, to the bit (the same noise stream).
+TEST_CASE("on the full plant the test leaves the nominal spool on its stop and measures the coil",
+          "[coil_identification]") {
+  for (const double bar : {20.0, 100.0}) {
+    ehvalve::ValveParams<double> valve{};
+    valve.flow.pressure_drop_pa = bar * 1e5;
+    valve.coil.inductance_h = 23e-3;  // away from the datasheet's 20 mH, so the L̂ is a measurement
+    const std::uint64_t seed = 7;
+    const ehvalve::ValvePlant<double> plant(valve, seed);
+    CHECK(plant.commissioning_travel_m() == Approx(0.0).margin(0));
+    const auto coil_only = ehvalve::measure_coil(valve.coil, valve.regulator, valve.step_s(),
+                                                 per_period, ehvalve::stream_seed(seed, 4));
+    REQUIRE(coil_only.validation.ok());
+    CHECK(plant.regulated_coil().regulator().params().inductance_h ==
+          Approx(coil_only.inductance_h).epsilon(0));
+    CHECK(coil_only.inductance_h == Approx(23e-3).epsilon(3e-3));
+  }
+}
+
+// A valve whose spring holds the spool on its stop with less than the test's current (I_0 0.9 A:
+// a lift-off near 0.3 A): the test lifts the spool, which the plant shows, and the drive, reading
+// its LVDT through the test, rejects the measurement and keeps the datasheet's L̂. Without that
+// check the moving spool's back-EMF biases L̂ (by +8 % here, a scratch run).
+TEST_CASE("a test current that lifts the spool off its stop fails the test in the full plant",
+          "[coil_identification]") {
+  ehvalve::ValveParams<double> valve{};
+  valve.spool.bias_current_a = 0.9;
+  valve.coil.inductance_h = 23e-3;
+  const ehvalve::ValvePlant<double> plant(valve, 7);
+  // The DC current 0.4 A, less w/2 through the play, holds the spring at -2.3 mm.
+  const double k = valve.spool.spring_stiffness_n_per_m();
+  const double floating_m = (valve.spool.force_per_current_n_per_a * (0.4 - 0.15)) / k -
+                            valve.spool.preload_deflection_m();
+  CHECK(plant.commissioning_travel_m() > 0.5 * (floating_m - valve.spool.min_position_m));
+  CHECK(plant.regulated_coil().regulator().params().inductance_h ==
+        Approx(valve.regulator.inductance_h).epsilon(0));
+  ehvalve::PlantOptions without{};
+  without.commission_coil = false;
+  CHECK(ehvalve::ValvePlant<double>(valve, without, 7).commissioning_travel_m() ==
+        Approx(0.0).margin(0));
+}
+
+TEMPLATE_TEST_CASE("a position reading beyond the travel allowed, or not finite, fails the test",
+                   "[coil_identification]", float, double) {
+  using S = TestType;
+  const CurrentRegulatorParams<S> drive{};
+  const auto run = [&](S second_reading_m) {
+    ehvalve::Coil<S> model(coil<S>(1, 1, 0, 0), S(0), S(5e-6), 1);
+    CoilIdentification<S> id({}, drive);
+    S applied_v = S(0);
+    for (unsigned k = 0; !id.done(); ++k) {
+      id.note_position_m(k == 3000 ? second_reading_m : S(-2.5e-3));
+      const S next_v = id.step(model.sense());
+      for (unsigned j = 0; j < per_period; ++j) model.step(applied_v, S(0));
+      applied_v = next_v;
+    }
+    return id.estimate();
+  };
+  CHECK(run(S(-2.5e-3 + 49e-6)).validation.ok());
+  CHECK(run(S(-2.5e-3 - 49e-6)).validation.ok());
+  CHECK(run(S(-2.5e-3 + 51e-6)).validation.field == std::string("test_current_a"));
+  CHECK(run(S(-2.5e-3 - 51e-6)).validation.field == std::string("test_current_a"));
+  CHECK(run(std::numeric_limits<S>::quiet_NaN()).validation.field == std::string("test_current_a"));
+  const auto moved = run(S(0));
+  CHECK(moved.inductance_h == Approx(drive.inductance_h).epsilon(0));
+  CoilIdentificationParams<S> bad{};
+  bad.max_travel_m = S(0);
+  CHECK(bad.validate(drive).field == std::string("max_travel_m"));
 }

@@ -27,12 +27,24 @@ struct CoilIdentificationParams {
   unsigned offset_periods = 400;   // the bridge off; the second half's mean is the sense offset
   unsigned settle_periods = 2000;  // the test voltage on before measuring (≈ 17 L/R nominal)
   unsigned measured_squares = 100;
+  // The farthest the spool may leave its rest position during the test, m, where the drive
+  // reports its position (note_position_m): a spool that moves adds its back-EMF to the coil's
+  // response, and a valve whose spring holds less than the test current must not open.
+  S max_travel_m = S(50e-6);
+
+  // The PWM periods the test takes at most: the bridge off, the settling time and the measured
+  // squares, plus the one to align on a square.
+  [[nodiscard]] constexpr unsigned max_periods() const noexcept {
+    return offset_periods + settle_periods + 2 + (measured_squares + 1) * 2 * half_period;
+  }
 
   // Names the first bad field; `drive` is the regulator the result is for (its R̂, U_s, T).
   [[nodiscard]] constexpr Validation validate(
       const CurrentRegulatorParams<S>& drive) const noexcept {
     if (!is_finite(test_current_a)) return reject(Status::not_finite, "test_current_a");
     if (!is_finite(square_v)) return reject(Status::not_finite, "square_v");
+    if (!is_finite(max_travel_m)) return reject(Status::not_finite, "max_travel_m");
+    if (!(max_travel_m > S(0))) return reject(Status::out_of_range, "max_travel_m");
     if (!(test_current_a > S(0) && test_current_a <= drive.max_current_a))
       return reject(Status::out_of_range, "test_current_a");
     const S dc_v = drive.resistance_ohm * test_current_a;
@@ -123,6 +135,21 @@ class CoilIdentification {
     return out;
   }
 
+  // The spool's measured position, m, as often as the drive has it (once per period at most; a
+  // drive without a position sensor does not call it): the first reading is the rest position,
+  // and one farther than max_travel_m from it (or not finite) fails the test at test_current_a.
+  constexpr void note_position_m(S position_m) noexcept {
+    if (done()) return;
+    if (!rest_known_) {
+      rest_m_ = position_m;
+      rest_known_ = is_finite(position_m);
+      moved_ = moved_ || !rest_known_;
+      return;
+    }
+    const S travel = position_m - rest_m_;
+    if (!(travel <= p_.max_travel_m && travel >= -p_.max_travel_m)) moved_ = true;
+  }
+
   [[nodiscard]] constexpr bool done() const noexcept {
     return !validation_.ok() || measured_count_ >= p_.measured_squares * 2 * p_.half_period;
   }
@@ -134,6 +161,11 @@ class CoilIdentification {
     if (!validation_.ok()) return e;
     if (!done()) {
       e.validation = reject(Status::out_of_range, "measured_squares");
+      return e;
+    }
+    // The spool left its rest: its back-EMF is in the response (and the valve opened).
+    if (moved_) {
+      e.validation = reject(Status::out_of_range, "test_current_a");
       return e;
     }
     const S n = static_cast<S>(measured_count_);
@@ -183,7 +215,10 @@ class CoilIdentification {
   S offset_sum_ = S(0), current_sum_ = S(0), voltage_sum_ = S(0);
   S current_cos_ = S(0), current_sin_ = S(0), voltage_cos_ = S(0), voltage_sin_ = S(0);
   S last_v_ = S(0);  // the last output: the voltage applied over the present period
+  S rest_m_ = S(0);
   bool measuring_ = false;
+  bool rest_known_ = false;
+  bool moved_ = false;
 };
 
 // The regulator the drive runs after commissioning: its datasheet parameters with the measured

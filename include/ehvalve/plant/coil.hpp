@@ -159,6 +159,7 @@ class RegulatedCoil {
   [[nodiscard]] constexpr bool voltage_saturated() const noexcept { return applied_saturated_; }
   [[nodiscard]] constexpr const Coil<S>& coil() const noexcept { return coil_; }
   [[nodiscard]] constexpr const Regulator& regulator() const noexcept { return regulator_; }
+  [[nodiscard]] constexpr Regulator& regulator() noexcept { return regulator_; }
 
  private:
   static constexpr CoilParams<S> without_noise(CoilParams<S> c, bool sense_noise) noexcept {

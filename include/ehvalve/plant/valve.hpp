@@ -2,11 +2,13 @@
 // current regulator), dead band and lag (eq. 6), spool (eq. 2) and LVDT (eq. 7), advanced
 // together one plant step h = T/N at a time.
 #pragma once
+#include <algorithm>
 #include <cmath>
 #include <concepts>
 #include <cstddef>
 #include <cstdint>
 
+#include <ehvalve/control/coil_identification.hpp>
 #include <ehvalve/control/current_regulator.hpp>
 #include <ehvalve/plant/coil.hpp>
 #include <ehvalve/plant/current_loop.hpp>
@@ -41,6 +43,28 @@ struct PlantOptions {
   }
 };
 
+// The drive's commissioning test (control/coil_identification.hpp, its default parameters) in the
+// place of the current regulator: it ignores the reference and returns the test's bridge voltage.
+// ValvePlant runs it on a copy of itself before the loops, so the spool is free: should the test's
+// current lift it off its rest stop, the back-EMF of its motion enters the response, and the
+// drive, which reads its LVDT through the test, rejects the measurement.
+template <std::floating_point S>
+class CoilCommissioningBridge {
+ public:
+  explicit constexpr CoilCommissioningBridge(const CurrentRegulatorParams<S>& drive) noexcept
+      : test_(CoilIdentificationParams<S>{}, drive) {}
+  constexpr S step(S /*reference_a*/, S measured_a, S /*velocity*/) noexcept {
+    return test_.step(measured_a);
+  }
+  constexpr void reset(S /*reference_a*/, S /*voltage_v*/) noexcept {}
+  [[nodiscard]] constexpr bool saturated() const noexcept { return false; }
+  [[nodiscard]] constexpr const CoilIdentification<S>& test() const noexcept { return test_; }
+  constexpr void note_position_m(S position_m) noexcept { test_.note_position_m(position_m); }
+
+ private:
+  CoilIdentification<S> test_;
+};
+
 // One sub-step [t_n, t_n+1): the spool, kicked by the lagged current at t_n (the staggered
 // reading of semi-implicit Euler, x at t_n and v at t_n+1/2, keeps it second order where the
 // forces are smooth); the inner loop -> play operator -> exact lag; the LVDT, driven by the
@@ -66,19 +90,7 @@ class ValvePlant {
 
   ValvePlant(const ValveParams<S>& params, const PlantOptions& options,
              std::uint64_t seed = 1) noexcept
-      : params_(params),
-        options_(options),
-        current_(jitter_params(params, options), params.step_s(), stream_seed(seed, 1)),
-        coil_(params.coil, drive_regulator(params, options, seed),
-              params.spool.force_per_current_n_per_a, params.step_s(), steps_per_period(params),
-              stream_seed(seed, 3), options.current_sense_noise),
-        play_(params.hysteresis.dead_band_width_a, -S(0.5) * params.hysteresis.dead_band_width_a),
-        lag_(params.hysteresis.lag_time_constant_s, params.step_s()),
-        spool_(params.spool, params.friction, flow_params(params, options), params.step_s(),
-               options.friction),
-        sensor_(sensor_params(params, options), params.step_s(), stream_seed(seed, 2)) {
-    sensor_.reset(spool_.position_m());
-  }
+      : ValvePlant(params, options, seed, stream_seed(seed, 3)) {}
 
   // The parameters' verdict, or (ideal loop) current.delay_s when tau/h needs more than
   // delay_capacity steps.
@@ -165,6 +177,11 @@ class ValvePlant {
   [[nodiscard]] constexpr bool regulated() const noexcept {
     return params_.inner_loop == InnerLoop::regulated_coil;
   }
+  // How far the commissioning test moved the spool off its rest stop, m (0 without the test;
+  // the test assumes 0, control/coil_identification.hpp).
+  [[nodiscard]] constexpr S commissioning_travel_m() const noexcept {
+    return commissioning_.travel_m;
+  }
   [[nodiscard]] constexpr const RegulatedCoil<S, Regulator>& regulated_coil() const noexcept {
     return coil_;
   }
@@ -173,23 +190,64 @@ class ValvePlant {
   [[nodiscard]] constexpr const ValveParams<S>& params() const noexcept { return params_; }
 
  private:
+  template <std::floating_point T, CurrentRegulatorBlock<T> R>
+  friend class ValvePlant;
+
+  // The coil's sense noise from `coil_seed` (stream 3 of the plant's seed; the commissioning
+  // run's, stream 4).
+  ValvePlant(const ValveParams<S>& params, const PlantOptions& options, std::uint64_t seed,
+             std::uint64_t coil_seed) noexcept
+      : params_(params),
+        options_(options),
+        commissioning_(commission(params, options, seed)),
+        current_(jitter_params(params, options), params.step_s(), stream_seed(seed, 1)),
+        coil_(params.coil, commissioning_.regulator, params.spool.force_per_current_n_per_a,
+              params.step_s(), steps_per_period(params), coil_seed, options.current_sense_noise),
+        play_(params.hysteresis.dead_band_width_a, -S(0.5) * params.hysteresis.dead_band_width_a),
+        lag_(params.hysteresis.lag_time_constant_s, params.step_s()),
+        spool_(params.spool, params.friction, flow_params(params, options), params.step_s(),
+               options.friction),
+        sensor_(sensor_params(params, options), params.step_s(), stream_seed(seed, 2)) {
+    sensor_.reset(spool_.position_m());
+  }
+
   static constexpr CurrentLoopParams<S> jitter_params(const ValveParams<S>& p,
                                                       const PlantOptions& o) noexcept {
     CurrentLoopParams<S> c = p.current;
     if (!o.current_jitter) c.jitter_a = S(0);
     return c;
   }
-  // The regulator the drive runs: valve.regulator, with the L̂ its commissioning test measured on
-  // this coil (its own noise stream) unless options.commission_coil is false.
-  static CurrentRegulatorParams<S> drive_regulator(const ValveParams<S>& p, const PlantOptions& o,
-                                                   std::uint64_t seed) noexcept {
+  // What the drive's commissioning found: the regulator it runs (valve.regulator with the L̂ its
+  // test measured, unless options.commission_coil is false) and how far the test moved the spool.
+  struct Commissioning {
+    CurrentRegulatorParams<S> regulator;
+    S travel_m = S(0);
+  };
+  // The test runs on a copy of this plant (same physics, the coil's sense on its own noise
+  // stream) powered off and resting on X_min, for the test's bounded number of PWM periods; the
+  // drive reads its position through it (a moved spool fails the test: the datasheet's L̂).
+  static Commissioning commission(const ValveParams<S>& p, const PlantOptions& o,
+                                  std::uint64_t seed) noexcept {
     if (!o.commission_coil || p.inner_loop != InnerLoop::regulated_coil || !p.validate().ok())
-      return p.regulator;
-    CoilParams<S> coil = p.coil;
-    if (!o.current_sense_noise) coil.sense_noise_a = S(0);
-    return commissioned_regulator(
-        p.regulator,
-        measure_coil(coil, p.regulator, p.step_s(), steps_per_period(p), stream_seed(seed, 4)));
+      return {p.regulator};
+    PlantOptions bench_options = o;
+    bench_options.commission_coil = false;
+    ValvePlant<S, CoilCommissioningBridge<S>> bench(p, bench_options, seed, stream_seed(seed, 4));
+    const auto& test = bench.regulated_coil().regulator().test();
+    const std::size_t steps =
+        std::size_t(CoilIdentificationParams<S>{}.max_periods()) * steps_per_period(p);
+    const S rest_m = bench.position_m();
+    const unsigned per_period = steps_per_period(p);
+    S travel_m = S(0);
+    for (std::size_t k = 0; k < steps && !test.done(); ++k) {
+      // The drive's position reading, once per PWM period: the LVDT at its nominal gain and bias.
+      if (k % per_period == 0)
+        bench.coil_.regulator().note_position_m((bench.sensor_voltage_v() - p.sensor.bias_v) /
+                                                p.sensor.gain_v_per_m);
+      (void)bench.substep(S(0));
+      travel_m = std::max(travel_m, std::abs(bench.position_m() - rest_m));
+    }
+    return {commissioned_regulator(p.regulator, test.estimate()), travel_m};
   }
   // Plant steps per PWM period (validate() checks it is whole when the coil is regulated).
   static unsigned steps_per_period(const ValveParams<S>& p) noexcept {
@@ -212,6 +270,7 @@ class ValvePlant {
 
   ValveParams<S> params_;
   PlantOptions options_;
+  Commissioning commissioning_;
   CurrentLoop<S, delay_capacity> current_;
   RegulatedCoil<S, Regulator> coil_;
   PlayOperator<S> play_;
