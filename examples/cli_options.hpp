@@ -117,7 +117,7 @@ template <class Range>
 // The plant valve and the design valve.
 
 struct ValveOptions {
-  std::string valve_file, design_file, current_loop;
+  std::string valve_file, design_file, current_loop, coil_commissioning;
   double pressure_bar = 20, design_pressure_bar = 20;
   unsigned substeps = 20;
   CLI::Option* pressure = nullptr;
@@ -150,6 +150,11 @@ struct ValveOptions {
                    "the inner loop: regulated_coil (default: the coil under the drive's current "
                    "regulator) or ideal (eq. 1's 0.2 ms delay, the paper's comparison)")
         ->check(CLI::IsMember({"regulated_coil", "ideal"}));
+    app.add_option("--coil-commissioning", coil_commissioning,
+                   "where the drive's current regulator takes its L from: measured (default: its "
+                   "commissioning test at power-up) or datasheet (the design valve's "
+                   "regulator.inductance_h)")
+        ->check(CLI::IsMember({"measured", "datasheet"}));
     substeps_option = app.add_option("--substeps", substeps,
                                      "plant steps per control tick, default the valve's (20: 5 us)")
                           ->check(whole(1, 1000));
@@ -173,14 +178,19 @@ struct ValveOptions {
       design.flow.pressure_drop_pa = design_pressure_bar * 1e5;
     else if (!monte_carlo && !design_file_sets_dp)
       design.flow.pressure_drop_pa = plant.flow.pressure_drop_pa;
-    // The loop timing is the plant's (the drive knows its own tick); the current regulator and
-    // the kind of inner loop are the drive's, so the plant runs the design valve's regulator.
+    // The loop timing is the plant's (the drive knows its own tick); the current regulator, its
+    // commissioning and the kind of inner loop are the drive's, so the plant runs the design
+    // valve's regulator.
     design.tick_s = plant.tick_s;
     design.substeps = plant.substeps;
     if (!current_loop.empty())
       plant.inner_loop = current_loop == "ideal" ? InnerLoop::ideal : InnerLoop::regulated_coil;
     design.inner_loop = plant.inner_loop;
+    if (!coil_commissioning.empty())
+      design.coil_commissioning = coil_commissioning == "datasheet" ? CoilCommissioning::datasheet
+                                                                    : CoilCommissioning::measured;
     plant.regulator = design.regulator;
+    plant.coil_commissioning = design.coil_commissioning;
     if (const Validation v = plant.validate(); !v) {
       error = "plant valve: " + validation_text(plant, v);
       return false;

@@ -29,6 +29,11 @@ inline CLI::Option* add_controller(CLI::App& app, ControllerKind& kind, bool req
 inline void write_valves(JsonWriter& json, const ValveParams<double>& plant,
                          const ValveParams<double>* design) {
   json.key("current_loop").value(plant.inner_loop == InnerLoop::ideal ? "ideal" : "regulated_coil");
+  json.key("coil_commissioning");
+  if (plant.inner_loop == InnerLoop::ideal)
+    json.null();
+  else
+    json.value(plant.coil_commissioning == CoilCommissioning::datasheet ? "datasheet" : "measured");
   json.key("plant_valve").raw(valve_json(plant).dump());
   json.key("design_valve");
   if (design != nullptr)

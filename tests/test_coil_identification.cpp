@@ -94,9 +94,8 @@ TEST_CASE("the commissioned regulator takes the measured L and keeps the datashe
   const auto& used = plant.regulated_coil().regulator().params();
   CHECK(used.inductance_h == Approx(24e-3).epsilon(3e-3));
   CHECK(used.resistance_ohm == Approx(valve.regulator.resistance_ohm).epsilon(0));
-  ehvalve::PlantOptions datasheet;
-  datasheet.commission_coil = false;
-  const ehvalve::ValvePlant<double> as_given(valve, datasheet, 3);
+  valve.coil_commissioning = ehvalve::CoilCommissioning::datasheet;
+  const ehvalve::ValvePlant<double> as_given(valve, 3);
   CHECK(as_given.regulated_coil().regulator().params().inductance_h == Approx(20e-3).epsilon(0));
 }
 
@@ -156,10 +155,8 @@ TEST_CASE("a test current that lifts the spool off its stop fails the test in th
   CHECK(plant.commissioning_travel_m() > 0.5 * (floating_m - valve.spool.min_position_m));
   CHECK(plant.regulated_coil().regulator().params().inductance_h ==
         Approx(valve.regulator.inductance_h).epsilon(0));
-  ehvalve::PlantOptions without{};
-  without.commission_coil = false;
-  CHECK(ehvalve::ValvePlant<double>(valve, without, 7).commissioning_travel_m() ==
-        Approx(0.0).margin(0));
+  valve.coil_commissioning = ehvalve::CoilCommissioning::datasheet;
+  CHECK(ehvalve::ValvePlant<double>(valve, 7).commissioning_travel_m() == Approx(0.0).margin(0));
 }
 
 TEMPLATE_TEST_CASE("a position reading beyond the travel allowed, or not finite, fails the test",

@@ -29,10 +29,6 @@ struct PlantOptions {
   bool sensor_noise = true;
   bool sensor_ripple = true;
   bool current_sense_noise = true;  // the regulated coil's current-sense noise (CoilParams)
-  // The drive commissions its current regulator: it measures the coil's L at power-up
-  // (measure_coil) and runs valve.regulator with that L̂ (commissioned_regulator); false: the
-  // datasheet's L̂ as given.
-  bool commission_coil = true;
 
   // Every physical effect, no random or periodic disturbance.
   [[nodiscard]] static constexpr PlantOptions noiseless() noexcept {
@@ -218,7 +214,8 @@ class ValvePlant {
     return c;
   }
   // What the drive's commissioning found: the regulator it runs (valve.regulator with the L̂ its
-  // test measured, unless options.commission_coil is false) and how far the test moved the spool.
+  // test measured, or as given with CoilCommissioning::datasheet) and how far the test moved the
+  // spool.
   struct Commissioning {
     CurrentRegulatorParams<S> regulator;
     S travel_m = S(0);
@@ -228,11 +225,12 @@ class ValvePlant {
   // drive reads its position through it (a moved spool fails the test: the datasheet's L̂).
   static Commissioning commission(const ValveParams<S>& p, const PlantOptions& o,
                                   std::uint64_t seed) noexcept {
-    if (!o.commission_coil || p.inner_loop != InnerLoop::regulated_coil || !p.validate().ok())
+    if (p.coil_commissioning != CoilCommissioning::measured ||
+        p.inner_loop != InnerLoop::regulated_coil || !p.validate().ok())
       return {p.regulator};
-    PlantOptions bench_options = o;
-    bench_options.commission_coil = false;
-    ValvePlant<S, CoilCommissioningBridge<S>> bench(p, bench_options, seed, stream_seed(seed, 4));
+    ValveParams<S> bench_valve = p;
+    bench_valve.coil_commissioning = CoilCommissioning::datasheet;  // the bench runs the test
+    ValvePlant<S, CoilCommissioningBridge<S>> bench(bench_valve, o, seed, stream_seed(seed, 4));
     const auto& test = bench.regulated_coil().regulator().test();
     const std::size_t steps =
         std::size_t(CoilIdentificationParams<S>{}.max_periods()) * steps_per_period(p);

@@ -73,6 +73,12 @@ enum class InnerLoop : unsigned char {
   regulated_coil,  // the coil (CoilParams) under the drive's CurrentRegulator at the PWM rate
 };
 
+// Where the drive's current regulator takes its L̂ from (regulated_coil).
+enum class CoilCommissioning : unsigned char {
+  measured,   // the drive's commissioning test at power-up (control/coil_identification.hpp)
+  datasheet,  // regulator.inductance_h as given
+};
+
 // Magnetic hysteresis (eq. 6): play operator of total width w, then a first-order lag.
 template <std::floating_point S>
 struct HysteresisParams {
@@ -174,6 +180,7 @@ struct ValveParams {
   InnerLoop inner_loop = InnerLoop::regulated_coil;
   CoilParams<S> coil{};                   // the true coil and bridge (regulated_coil)
   CurrentRegulatorParams<S> regulator{};  // the drive's regulator settings (R̂, L̂, bandwidth, U_s)
+  CoilCommissioning coil_commissioning = CoilCommissioning::measured;  // the drive's L̂
   SpoolParams<S> spool{};
   FrictionParams<S> friction{};
   FlowForceParams<S> flow{};
@@ -251,6 +258,9 @@ constexpr Validation ValveParams<S>::validate() const noexcept {
     return reject(Status::out_of_range, "spool.min_position_m");
   if (inner_loop != InnerLoop::ideal && inner_loop != InnerLoop::regulated_coil)
     return reject(Status::out_of_range, "inner_loop");
+  if (coil_commissioning != CoilCommissioning::measured &&
+      coil_commissioning != CoilCommissioning::datasheet)
+    return reject(Status::out_of_range, "coil_commissioning");
   if (const Validation c = coil.validate(); !c.ok()) return c;
   if (const Validation r = regulator.validate(); !r.ok()) {
     // The regulator's own field names, under "regulator.": a static table, no string building.
