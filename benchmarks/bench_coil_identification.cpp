@@ -1,7 +1,7 @@
 // The coil's commissioning test (CoilIdentification, one step per PWM period, run once at
 // power-up) in float and double: one whole test per iteration on a recorded current, beside a
-// flat hand-written version of the same arithmetic (checked to give the same voltages, bit for bit).
-// Items are PWM periods, so a step's cost reads from one run.
+// flat hand-written version of the same arithmetic (checked to give the same voltages, bit for
+// bit). Items are PWM periods, so a step's cost reads from one run.
 #include <array>
 #include <cmath>
 #include <cstddef>

@@ -31,16 +31,18 @@ if(NOT EHVALVE_FW_INNER_LOOP MATCHES "^(ideal|regulated_coil)$")
   message(FATAL_ERROR "EHVALVE_FW_INNER_LOOP must be ideal or regulated_coil")
 endif()
 
-# The controller tick, the regulator tick and the innovation monitor's tick, each alone in an
-# object library: their symbols and disassembly are checked apart.
+# The controller tick, the regulator tick and the innovation and drift monitors' ticks, each alone
+# in an object library: their symbols and disassembly are checked apart.
 add_library(fw_tick OBJECT src/controller_tick.cpp)
 target_link_libraries(fw_tick PRIVATE fw_options)
 add_library(fw_regulator OBJECT src/regulator_tick.cpp)
 target_link_libraries(fw_regulator PRIVATE fw_options)
 add_library(fw_innovation OBJECT src/innovation_tick.cpp)
 target_link_libraries(fw_innovation PRIVATE fw_options)
+add_library(fw_drift OBJECT src/drift_tick.cpp)
+target_link_libraries(fw_drift PRIVATE fw_options)
 set(scenario_sources src/scenario.cpp $<TARGET_OBJECTS:fw_tick> $<TARGET_OBJECTS:fw_regulator>
-  $<TARGET_OBJECTS:fw_innovation>)
+  $<TARGET_OBJECTS:fw_innovation> $<TARGET_OBJECTS:fw_drift>)
 if(EHVALVE_FW_INNER_LOOP STREQUAL "ideal")
   set_source_files_properties(src/scenario.cpp PROPERTIES COMPILE_DEFINITIONS EHVALVE_FW_REGULATED_COIL=0)
 endif()
@@ -83,8 +85,10 @@ ExternalProject_Add(fw_host
 enable_testing()
 # The image runs in the emulator (CMAKE_CROSSCOMPILING_EMULATOR) and exits 0 through SYS_EXIT.
 add_test(NAME firmware_runs COMMAND ehvalve-fw)
-# The innovation monitor judges every tick of the nominal valve's scenario: any verdict but ok fails.
-set_tests_properties(firmware_runs PROPERTIES TIMEOUT 120 FAIL_REGULAR_EXPRESSION "innovation_alarms=[1-9]")
+# The innovation and drift monitors judge every tick of the nominal valve's scenario: any verdict
+# but ok fails.
+set_tests_properties(firmware_runs PROPERTIES TIMEOUT 120
+  FAIL_REGULAR_EXPRESSION "innovation_alarms=[1-9];drift_alarms=[1-9]")
 
 # Its output against the host float build's, field by field, within a tolerance per unit
 # (justified in cmake/compare_outputs.cmake).
@@ -108,4 +112,9 @@ add_test(NAME firmware_regulator_symbols COMMAND ${CMAKE_COMMAND}
 add_test(NAME firmware_innovation_symbols COMMAND ${CMAKE_COMMAND}
   -DNM=${EHVALVE_FW_NM} -DOBJDUMP=${EHVALVE_FW_OBJDUMP} -DIMAGE=$<TARGET_FILE:ehvalve-fw>
   -DTICK_OBJECT=$<TARGET_OBJECTS:fw_innovation> -DTICK_SYMBOL=_ZN2fw15innovation_tickEff
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_symbols.cmake)
+# The same for the drift monitor's translation unit.
+add_test(NAME firmware_drift_symbols COMMAND ${CMAKE_COMMAND}
+  -DNM=${EHVALVE_FW_NM} -DOBJDUMP=${EHVALVE_FW_OBJDUMP} -DIMAGE=$<TARGET_FILE:ehvalve-fw>
+  -DTICK_OBJECT=$<TARGET_OBJECTS:fw_drift> -DTICK_SYMBOL=_ZN2fw10drift_tickEff
   -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_symbols.cmake)

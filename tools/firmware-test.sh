@@ -53,6 +53,9 @@ code $tick tick
 innovation=_ZN2fw15innovation_tickEff
 sizes fw_innovation "innovation monitor"
 code $innovation "innovation tick"
+drift=_ZN2fw10drift_tickEff
+sizes fw_drift "drift monitor"
+code $drift "drift tick"
 
 if $report; then
   # Every executed instruction of a tick, one per translation block (-singlestep), filtered to the
@@ -83,6 +86,7 @@ if $report; then
   rm -f "$build/shares.txt"
   trace "$image" $tick controller_tick 3000 100e-6
   trace "$image" $innovation innovation_tick 3000 100e-6
+  trace "$image" $drift drift_tick 3000 100e-6
   trace "$image" _ZN2fw14regulator_tickEfff regulator_tick 6000 50e-6
   total "$image"
   # The same scenario with the paper's ideal inner loop (eq. 1): the controller's tick alone.
@@ -95,5 +99,6 @@ if $report; then
   rm -f "$ideal/shares.txt"
   trace "$ideal/ehvalve-fw.elf" $tick controller_tick 3000 100e-6
   trace "$ideal/ehvalve-fw.elf" $innovation innovation_tick 3000 100e-6
+  trace "$ideal/ehvalve-fw.elf" $drift drift_tick 3000 100e-6
   total "$ideal/ehvalve-fw.elf"
 fi

@@ -24,4 +24,8 @@ float controller_measured_position_m(float measurement_v) noexcept {
 
 float controller_predicted_position_m() noexcept { return controller.predicted_position_m(); }
 
+float controller_integral_current_a() noexcept { return controller.integral_current_a(); }
+
+float controller_filtered_reference_m() noexcept { return controller.filtered_reference_m(); }
+
 }  // namespace fw

@@ -22,5 +22,9 @@ void controller_reset(float reference_m, float measurement_v, float current_a) n
 // reading (m): what the innovation monitor compares (Supervisor::step makes the same call).
 float controller_measured_position_m(float measurement_v) noexcept;
 float controller_predicted_position_m() noexcept;
+// The law's integral current b·K_di·x_i (A) and the filtered reference r_x (m) of the last tick:
+// what the drift monitor judges (Supervisor::step makes the same calls).
+float controller_integral_current_a() noexcept;
+float controller_filtered_reference_m() noexcept;
 
 }  // namespace fw

@@ -8,6 +8,7 @@
 #include <ehvalve/sim/reference.hpp>
 
 #include "controller_tick.hpp"
+#include "drift_tick.hpp"
 #include "innovation_tick.hpp"
 #include "regulator_tick.hpp"
 #include "text_line.hpp"
@@ -33,26 +34,35 @@ constexpr float ua = 1e6f;  // amperes to printed microamperes
 
 // The harness's view of the measured ticks (a BumplessController of sim/closed_loop.hpp): each
 // tick the innovation monitor judges the reading y_x against the controller's prediction x̂, as
-// the supervisor does before the controller's step, then the controller runs on the reading. The
-// verdicts other than ok are counted (a nominal run has none; the summary prints the count and
-// firmware_matches_host compares it exactly); the loop does not act on them.
+// the supervisor does before the controller's step, then the controller runs on the reading and
+// the drift monitor takes its integral current and filtered reference, as the supervisor does
+// after it. The innovation verdicts other than ok and the ticks the drift monitor is tripped are
+// counted (a nominal run has none; the summary prints the counts and firmware_matches_host
+// compares them exactly); the loop does not act on them.
 class MeasuredController {
  public:
   float step(float reference_m, float measurement_v) noexcept {
     const auto verdict = innovation_tick(controller_measured_position_m(measurement_v),
                                          controller_predicted_position_m());
     if (verdict != ehvalve::InnovationStatus::ok) ++innovation_alarms_;
-    return controller_tick(reference_m, measurement_v);
+    const float current_a = controller_tick(reference_m, measurement_v);
+    if (drift_tick(controller_integral_current_a(), controller_filtered_reference_m()))
+      ++drift_alarms_;
+    return current_a;
   }
   void reset_bumpless(float reference_m, float measurement_v, float current_a) noexcept {
     controller_reset(reference_m, measurement_v, current_a);
     innovation_reset();
+    drift_reset();
     innovation_alarms_ = 0;
+    drift_alarms_ = 0;
   }
   [[nodiscard]] unsigned innovation_alarms() const noexcept { return innovation_alarms_; }
+  [[nodiscard]] unsigned drift_alarms() const noexcept { return drift_alarms_; }
 
  private:
   unsigned innovation_alarms_ = 0;
+  unsigned drift_alarms_ = 0;
 };
 
 // A TickSink: a few samples as text, and whole-run figures (the checksums of the trajectory).
@@ -85,7 +95,7 @@ class Report {
     }
   }
 
-  void summary(unsigned innovation_alarms) noexcept {
+  void summary(unsigned innovation_alarms, unsigned drift_alarms) noexcept {
     const auto n = static_cast<float>(count_);
     write_(line_.text("summary ticks=")
                .integer(static_cast<std::int32_t>(count_))
@@ -94,6 +104,8 @@ class Report {
                .field("mean_current_reference_ua", sum_current_ / n, ua)
                .text(" innovation_alarms=")
                .integer(static_cast<std::int32_t>(innovation_alarms))
+               .text(" drift_alarms=")
+               .integer(static_cast<std::int32_t>(drift_alarms))
                .finish());
   }
 
@@ -144,7 +156,7 @@ int run_scenario(Write write) noexcept {
   ehvalve::ClosedLoop<float, Plant, MeasuredController> loop(plant, controller, reference);
   Report report(write);
   loop.run(reference, ticks, report);
-  report.summary(controller.innovation_alarms());
+  report.summary(controller.innovation_alarms(), controller.drift_alarms());
   return 0;
 }
 
