@@ -5,6 +5,7 @@
 #include <limits>
 #include <string>
 #include <support/allocation_counter.hpp>
+#include <type_traits>
 
 #include <catch2/catch.hpp>
 
@@ -111,8 +112,10 @@ TEST_CASE("the test allocates nothing and its steps are bounded", "[coil_identif
     }
   });
   CHECK(allocations == 0);
-  CHECK(steps <= p.max_periods());
-  CHECK(p.max_periods() - steps <= 2 * p.half_period + 1);  // tight within the aligning square
+  // One try (no position read, so no retry), the bound tight within the aligning square.
+  CHECK(steps <= p.max_periods_per_try());
+  CHECK(p.max_periods_per_try() - steps <= 2 * p.half_period + 1);
+  CHECK(p.max_periods() == p.attempts * p.max_periods_per_try());
   CHECK(id.done());
 }
 
@@ -139,50 +142,75 @@ TEST_CASE("on the full plant the test leaves the nominal spool on its stop and m
 }
 
 // A valve whose spring holds the spool on its stop with less than the test's current (I_0 0.9 A:
-// a lift-off near 0.3 A): the test lifts the spool, which the plant shows, and the drive, reading
-// its LVDT through the test, rejects the measurement and keeps the datasheet's L̂. Without that
-// check the moving spool's back-EMF biases L̂ (by +8 % here, a scratch run).
-TEST_CASE("a test current that lifts the spool off its stop fails the test in the full plant",
+// a lift-off near 0.35 A): the first try lifts the spool, which the plant shows; the drive,
+// reading its LVDT through the test, stops it and measures at half the current (0.2 A and its
+// ripple stay below the lift-off), so the L̂ is the coil's again.
+TEST_CASE("a test current that lifts the spool off its stop is retried at half the current",
           "[coil_identification]") {
   ehvalve::ValveParams<double> valve{};
   valve.spool.bias_current_a = 0.9;
   valve.coil.inductance_h = 23e-3;
   const ehvalve::ValvePlant<double> plant(valve, 7);
-  // The DC current 0.4 A, less w/2 through the play, holds the spring at -2.3 mm.
-  const double k = valve.spool.spring_stiffness_n_per_m();
-  const double floating_m = (valve.spool.force_per_current_n_per_a * (0.4 - 0.15)) / k -
-                            valve.spool.preload_deflection_m();
-  CHECK(plant.commissioning_travel_m() > 0.5 * (floating_m - valve.spool.min_position_m));
-  CHECK(plant.regulated_coil().regulator().params().inductance_h ==
-        Approx(valve.regulator.inductance_h).epsilon(0));
+  CHECK(plant.commissioning_travel_m() > 50e-6);
+  CHECK(plant.regulated_coil().regulator().params().inductance_h == Approx(23e-3).epsilon(3e-3));
   valve.coil_commissioning = ehvalve::CoilCommissioning::datasheet;
   CHECK(ehvalve::ValvePlant<double>(valve, 7).commissioning_travel_m() == Approx(0.0).margin(0));
 }
 
-TEMPLATE_TEST_CASE("a position reading beyond the travel allowed, or not finite, fails the test",
+TEMPLATE_TEST_CASE("a position reading beyond the travel allowed, or not finite, ends the try",
                    "[coil_identification]", float, double) {
   using S = TestType;
   const CurrentRegulatorParams<S> drive{};
-  const auto run = [&](S second_reading_m) {
-    ehvalve::Coil<S> model(coil<S>(1, 1, 0, 0), S(0), S(5e-6), 1);
-    CoilIdentification<S> id({}, drive);
+  // The test on a noiseless coil with the position read every period: at rest (-2.5 mm) but for
+  // `moved(k)` on period k of the run (counted over every try).
+  struct Run {
+    ehvalve::CoilEstimate<S> estimate;
+    S last_current_a;
+    unsigned periods;
+  };
+  const auto run = [&](unsigned attempts, auto moved) {
+    ehvalve::Coil<S> model(coil<S>(1, 1.1, 0, 0), S(0), S(5e-6), 1);
+    CoilIdentificationParams<S> p{};
+    p.attempts = attempts;
+    CoilIdentification<S> id(p, drive);
     S applied_v = S(0);
-    for (unsigned k = 0; !id.done(); ++k) {
-      id.note_position_m(k == 3000 ? second_reading_m : S(-2.5e-3));
+    unsigned k = 0;
+    for (; !id.done() && k < p.max_periods() + 10; ++k) {
+      id.note_position_m(S(-2.5e-3) + moved(k));
       const S next_v = id.step(model.sense());
       for (unsigned j = 0; j < per_period; ++j) model.step(applied_v, S(0));
       applied_v = next_v;
     }
-    return id.estimate();
+    return Run{id.estimate(), id.test_current_a(), k};
   };
-  CHECK(run(S(-2.5e-3 + 49e-6)).validation.ok());
-  CHECK(run(S(-2.5e-3 - 49e-6)).validation.ok());
-  CHECK(run(S(-2.5e-3 + 51e-6)).validation.field == std::string("test_current_a"));
-  CHECK(run(S(-2.5e-3 - 51e-6)).validation.field == std::string("test_current_a"));
-  CHECK(run(std::numeric_limits<S>::quiet_NaN()).validation.field == std::string("test_current_a"));
-  const auto moved = run(S(0));
-  CHECK(moved.inductance_h == Approx(drive.inductance_h).epsilon(0));
+  const auto at = [](unsigned when, S by) {
+    return [=](unsigned k) { return k == when ? by : S(0); };
+  };
+  // One try: within the travel it measures, beyond it (or NaN) it stops at once and fails.
+  CHECK(run(1, at(3000, S(49e-6))).estimate.validation.ok());
+  CHECK(run(1, at(3000, S(-49e-6))).estimate.validation.ok());
+  for (const S by : {S(51e-6), S(-51e-6), std::numeric_limits<S>::quiet_NaN()}) {
+    const Run r = run(1, at(3000, by));
+    CHECK(r.estimate.validation.field == std::string("test_current_a"));
+    CHECK(r.estimate.inductance_h == Approx(drive.inductance_h).epsilon(0));
+    CHECK(r.periods == 3001);  // the bridge off from the next period
+  }
+  // Three tries: one reading off the rest starts the test over at half the current, which then
+  // measures the coil as exactly as the first try would have.
+  const Run retried = run(3, at(3000, S(1e-3)));
+  REQUIRE(retried.estimate.validation.ok());
+  CHECK(retried.last_current_a == Approx(0.2).epsilon(1e-6));
+  CHECK(retried.estimate.inductance_h ==
+        Approx(22e-3).epsilon(std::is_same_v<S, float> ? 2e-4 : 2e-6));
+  CHECK(retried.periods > 3000 + 4400);
+  // A spool that moves on every try: three tries, then the failure, within the bound.
+  const Run always = run(3, [](unsigned k) { return k % 1000 > 600 ? S(1e-3) : S(0); });
+  CHECK(always.estimate.validation.field == std::string("test_current_a"));
+  CHECK(always.last_current_a == Approx(0.1).epsilon(1e-6));
   CoilIdentificationParams<S> bad{};
   bad.max_travel_m = S(0);
   CHECK(bad.validate(drive).field == std::string("max_travel_m"));
+  bad = {};
+  bad.attempts = 0;
+  CHECK(bad.validate(drive).field == std::string("attempts"));
 }

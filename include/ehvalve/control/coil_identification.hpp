@@ -18,10 +18,14 @@ namespace ehvalve {
 // fundamental of current and voltage at the square's frequency gives the coil's discrete model
 // i[k+1] = a·i[k] + b·u[k] exactly (H = I/U = b/(e^{jθ} - a) over whole periods of the periodic
 // steady state, θ = π/half_period), so L = T·R/(-ln(1 - b·R)). The sense noise averages out of
-// both; the datasheet's R̂ only sets the DC voltage.
+// both; the datasheet's R̂ only sets the DC voltage. Where the drive reads its position through
+// the test (note_position_m), a try that moves the spool off its rest is stopped and the test
+// starts over, bridge off first, at half the current and half the square (the same ripple ratio),
+// up to `attempts` tries.
 template <std::floating_point S>
 struct CoilIdentificationParams {
   S test_current_a = S(0.4);  // I_t: below the current that lifts the spool off its rest stop
+                              // (of the first try; each further one halves it)
   S square_v = S(6);          // ΔU, V: a current ripple of about ΔU/(2π·f·L) (50 mA at 20 mH)
   unsigned half_period = 10;  // PWM periods per half square: 1 kHz at 20 kHz, where ωL ≫ R
   unsigned offset_periods = 400;   // the bridge off; the second half's mean is the sense offset
@@ -31,11 +35,16 @@ struct CoilIdentificationParams {
   // reports its position (note_position_m): a spool that moves adds its back-EMF to the coil's
   // response, and a valve whose spring holds less than the test current must not open.
   S max_travel_m = S(50e-6);
+  unsigned attempts = 3;  // tries, each after one that moved the spool at half its current
 
-  // The PWM periods the test takes at most: the bridge off, the settling time and the measured
+  // The PWM periods one try takes at most: the bridge off, the settling time and the measured
   // squares, plus the one to align on a square.
-  [[nodiscard]] constexpr unsigned max_periods() const noexcept {
+  [[nodiscard]] constexpr unsigned max_periods_per_try() const noexcept {
     return offset_periods + settle_periods + 2 + (measured_squares + 1) * 2 * half_period;
+  }
+  // The PWM periods the whole test takes at most.
+  [[nodiscard]] constexpr unsigned max_periods() const noexcept {
+    return attempts * max_periods_per_try();
   }
 
   // Names the first bad field; `drive` is the regulator the result is for (its R̂, U_s, T).
@@ -45,6 +54,7 @@ struct CoilIdentificationParams {
     if (!is_finite(square_v)) return reject(Status::not_finite, "square_v");
     if (!is_finite(max_travel_m)) return reject(Status::not_finite, "max_travel_m");
     if (!(max_travel_m > S(0))) return reject(Status::out_of_range, "max_travel_m");
+    if (attempts < 1 || attempts > 16) return reject(Status::out_of_range, "attempts");
     if (!(test_current_a > S(0) && test_current_a <= drive.max_current_a))
       return reject(Status::out_of_range, "test_current_a");
     const S dc_v = drive.resistance_ohm * test_current_a;
@@ -83,7 +93,9 @@ class CoilIdentification {
       : validation_(p.validate(drive)),
         p_(p),
         drive_(drive),
-        dc_v_(drive.resistance_ohm * p.test_current_a) {
+        test_current_a_(p.test_current_a),
+        dc_v_(drive.resistance_ohm * p.test_current_a),
+        square_v_(p.square_v) {
     S c{}, s{};
     detail::series_cos_sin(S(3.141592653589793) / static_cast<S>(p.half_period), c, s);
     cos_step_ = c;
@@ -97,7 +109,9 @@ class CoilIdentification {
     const S measured = is_finite(measured_a) ? measured_a : S(0);
     const unsigned square = 2 * p_.half_period;
     if (period_ < p_.offset_periods) {
-      if (2 * period_ >= p_.offset_periods) {
+      // The offset from the first try's bridge-off phase only (the coil unpowered since start-up;
+      // after a try the current still decays through it).
+      if (attempt_ == 0 && 2 * period_ >= p_.offset_periods) {
         offset_sum_ += measured;
         ++offset_count_;
       }
@@ -129,30 +143,38 @@ class CoilIdentification {
     if (period_ > p_.offset_periods && !done()) {
       // The test voltage from the offset's end: +ΔU over the first half of each square.
       const unsigned k = period_ - p_.offset_periods - 1;
-      out = (k % square) < p_.half_period ? dc_v_ + p_.square_v : dc_v_ - p_.square_v;
+      out = (k % square) < p_.half_period ? dc_v_ + square_v_ : dc_v_ - square_v_;
     }
     last_v_ = out;
     return out;
   }
 
-  // The spool's measured position, m, as often as the drive has it (once per period at most; a
-  // drive without a position sensor does not call it): the first reading is the rest position,
-  // and one farther than max_travel_m from it (or not finite) fails the test at test_current_a.
+  // The spool's measured position, m, as often as the drive has it (once per period at most,
+  // before step(); a drive without a position sensor does not call it): the last reading with the
+  // bridge off is the rest position, and one farther than max_travel_m from it after (or none, or
+  // one not finite) ends the try: the test starts over at half the current, or after the last
+  // try fails at test_current_a and stops (done(), the bridge off).
   constexpr void note_position_m(S position_m) noexcept {
     if (done()) return;
-    if (!rest_known_) {
+    if (period_ <= p_.offset_periods) {
       rest_m_ = position_m;
       rest_known_ = is_finite(position_m);
-      moved_ = moved_ || !rest_known_;
       return;
     }
     const S travel = position_m - rest_m_;
-    if (!(travel <= p_.max_travel_m && travel >= -p_.max_travel_m)) moved_ = true;
+    if (rest_known_ && travel <= p_.max_travel_m && travel >= -p_.max_travel_m) return;
+    if (attempt_ + 1 < p_.attempts)
+      start_over();
+    else
+      moved_ = true;
   }
 
   [[nodiscard]] constexpr bool done() const noexcept {
-    return !validation_.ok() || measured_count_ >= p_.measured_squares * 2 * p_.half_period;
+    return !validation_.ok() || moved_ ||
+           measured_count_ >= p_.measured_squares * 2 * p_.half_period;
   }
+  // The present try's test current, A (the first's test_current_a, halved for each try after).
+  [[nodiscard]] constexpr S test_current_a() const noexcept { return test_current_a_; }
   [[nodiscard]] constexpr Validation validation() const noexcept { return validation_; }
 
   // What the test measured (call once done()).
@@ -173,7 +195,7 @@ class CoilIdentification {
     const S current = current_sum_ / n - offset;
     const S voltage = voltage_sum_ / n;
     // Less than a tenth of the test current: an open coil or a dead bridge.
-    if (!(current > S(0.1) * p_.test_current_a)) {
+    if (!(current > S(0.1) * test_current_a_)) {
       e.validation = reject(Status::out_of_range, "resistance_ohm");
       return e;
     }
@@ -205,10 +227,28 @@ class CoilIdentification {
   }
 
  private:
+  // A new try at half the current and half the square, from the bridge off (the spool returns to
+  // its rest, the current decays; the sense offset stays the first try's).
+  constexpr void start_over() noexcept {
+    ++attempt_;
+    test_current_a_ *= S(0.5);
+    dc_v_ *= S(0.5);
+    square_v_ *= S(0.5);
+    period_ = measured_count_ = 0;
+    current_sum_ = voltage_sum_ = S(0);
+    current_cos_ = current_sin_ = voltage_cos_ = voltage_sin_ = S(0);
+    cos_ = S(1);
+    sin_ = S(0);
+    last_v_ = S(0);
+    measuring_ = rest_known_ = false;
+  }
+
   Validation validation_;
   Params p_;
   CurrentRegulatorParams<S> drive_;
+  S test_current_a_;
   S dc_v_;
+  S square_v_;
   S cos_step_{}, sin_step_{};
   S cos_ = S(1), sin_ = S(0);
   unsigned period_ = 0, offset_count_ = 0, measured_count_ = 0;
@@ -216,9 +256,10 @@ class CoilIdentification {
   S current_cos_ = S(0), current_sin_ = S(0), voltage_cos_ = S(0), voltage_sin_ = S(0);
   S last_v_ = S(0);  // the last output: the voltage applied over the present period
   S rest_m_ = S(0);
+  unsigned attempt_ = 0;
   bool measuring_ = false;
   bool rest_known_ = false;
-  bool moved_ = false;
+  bool moved_ = false;  // the last try moved the spool: failed
 };
 
 // The regulator the drive runs after commissioning: its datasheet parameters with the measured
