@@ -11,6 +11,7 @@
 #include <benchmark/benchmark.h>
 
 #include <ehvalve/control/coil_identification.hpp>
+#include <ehvalve/plant/coil.hpp>
 
 namespace {
 
@@ -94,19 +95,48 @@ FlatCoilTest<S> flat_test(const ehvalve::CurrentRegulatorParams<S>& drive) {
           p.measured_squares * 2 * p.half_period};
 }
 
-// The block and the flat version agree on every voltage of a whole test, bit for bit.
+// The flat version's L̂ from its sums, the block's estimate() written out (no checks).
+template <class S>
+S flat_inductance_h(const FlatCoilTest<S>& f, S period_s) {
+  const S n = static_cast<S>(f.measured);
+  const S offset = f.offset_sum / static_cast<S>(f.offset_count);
+  const S r = (f.voltage_sum / n) / (f.current_sum / n - offset);
+  const S ir = f.current_cos, ii = -f.current_sin, ur = f.voltage_cos, ui = -f.voltage_sin;
+  const S b = f.sin_step / ((ui * ir - ur * ii) / (ir * ir + ii * ii));
+  const S y = b * r;
+  S term = y, log_sum = S(0);
+  for (int k = 1; k <= 40; ++k) {
+    log_sum += term / static_cast<S>(k);
+    term *= y;
+  }
+  return period_s * r / log_sum;
+}
+
+// The block and the flat version agree on every voltage of a whole test and on the L̂ of its
+// sums, bit for bit.
 template <class S>
 bool flat_matches_block() {
-  const CurrentRecord<S> rec;
   const ehvalve::CurrentRegulatorParams<S> drive{};
   ehvalve::CoilIdentification<S> id({}, drive);
   FlatCoilTest<S> flat = flat_test(drive);
-  for (std::size_t k = 0; !id.done() || !flat.done(); ++k) {
-    const S measured = rec.sample[k & 1023];
-    const S block_v = id.step(measured), flat_v = flat.step(measured);
+  // Each on its own copy of the plant's coil model (noiseless, 10 steps of 5 µs per period), the
+  // voltage of one period applied over the next.
+  ehvalve::CoilParams<S> coil{};
+  coil.sense_noise_a = S(0);
+  ehvalve::Coil<S> block_coil(coil, S(0), S(5e-6), 1), flat_coil(coil, S(0), S(5e-6), 1);
+  S block_applied = S(0), flat_applied = S(0);
+  while (!id.done() || !flat.done()) {
+    const S block_v = id.step(block_coil.sense()), flat_v = flat.step(flat_coil.sense());
     if (std::memcmp(&block_v, &flat_v, sizeof(S)) != 0 || id.done() != flat.done()) return false;
+    for (int j = 0; j < 10; ++j) {
+      block_coil.step(block_applied, S(0));
+      flat_coil.step(flat_applied, S(0));
+    }
+    block_applied = block_v;
+    flat_applied = flat_v;
   }
-  return true;
+  const S block_l = id.estimate().inductance_h, flat_l = flat_inductance_h(flat, drive.period_s());
+  return id.estimate().validation.ok() && std::memcmp(&block_l, &flat_l, sizeof(S)) == 0;
 }
 
 template <class S>

@@ -186,6 +186,11 @@ struct ValveOptions {
     if (!current_loop.empty())
       plant.inner_loop = current_loop == "ideal" ? InnerLoop::ideal : InnerLoop::regulated_coil;
     design.inner_loop = plant.inner_loop;
+    if (!coil_commissioning.empty() && plant.inner_loop == InnerLoop::ideal) {
+      error = "--coil-commissioning " + coil_commissioning +
+              ": the ideal inner loop (--current-loop ideal) has no coil to commission";
+      return false;
+    }
     if (!coil_commissioning.empty())
       design.coil_commissioning = coil_commissioning == "datasheet" ? CoilCommissioning::datasheet
                                                                     : CoilCommissioning::measured;

@@ -31,8 +31,8 @@ sensor_gain_error=-0.05:0.05, friction_scale=0.5:2 (F_c, F_st, sigma2), mass_sca
 kept), pressure_bar=20:100, friction.stribeck_velocity_m_per_s=2.5e-3:10e-3,
 spool.force_per_current_n_per_a=31.5:38.5, spring_scale=0.8:1.2 (K, mass kept), then for the
 regulated coil coil.temperature_c=-20:100 (R 2.95-4.59 ohm), spool.bias_current_a=1.35:1.65,
-coil.inductance_h=16e-3:24e-3, coil.supply_v=20:30 (the regulator keeps the design valve's R, L,
-U_s), or with --current-loop ideal current.delay_s=0.1e-3:0.3e-3, spool.bias_current_a=1.35:1.65.
+coil.inductance_h=16e-3:24e-3, coil.supply_v=20:30 (the regulator keeps the design valve's R and
+U_s and measures its L at power-up), or with --current-loop ideal current.delay_s=0.1e-3:0.3e-3, spool.bias_current_a=1.35:1.65.
 --spread takes these names or any valve key path (ehvalve-design valve --json lists them; an
 array element as path[k]); NAME=V fixes one. --shard K/N runs samples [(K-1) n/N, K n/N) of the same study; `ehvalve-sim merge` joins the
 shards' montecarlo.json into the study's, identical to one run's.

@@ -31,8 +31,9 @@ if(NOT EHVALVE_FW_INNER_LOOP MATCHES "^(ideal|regulated_coil)$")
   message(FATAL_ERROR "EHVALVE_FW_INNER_LOOP must be ideal or regulated_coil")
 endif()
 
-# The controller tick, the regulator tick and the innovation and drift monitors' ticks, each alone
-# in an object library: their symbols and disassembly are checked apart.
+# The controller tick, the regulator tick, the innovation and drift monitors' ticks and the coil's
+# commissioning step, each alone in an object library: their symbols and disassembly are checked
+# apart.
 add_library(fw_tick OBJECT src/controller_tick.cpp)
 target_link_libraries(fw_tick PRIVATE fw_options)
 add_library(fw_regulator OBJECT src/regulator_tick.cpp)
@@ -41,8 +42,10 @@ add_library(fw_innovation OBJECT src/innovation_tick.cpp)
 target_link_libraries(fw_innovation PRIVATE fw_options)
 add_library(fw_drift OBJECT src/drift_tick.cpp)
 target_link_libraries(fw_drift PRIVATE fw_options)
+add_library(fw_commissioning OBJECT src/commissioning_tick.cpp)
+target_link_libraries(fw_commissioning PRIVATE fw_options)
 set(scenario_sources src/scenario.cpp $<TARGET_OBJECTS:fw_tick> $<TARGET_OBJECTS:fw_regulator>
-  $<TARGET_OBJECTS:fw_innovation> $<TARGET_OBJECTS:fw_drift>)
+  $<TARGET_OBJECTS:fw_innovation> $<TARGET_OBJECTS:fw_drift> $<TARGET_OBJECTS:fw_commissioning>)
 if(EHVALVE_FW_INNER_LOOP STREQUAL "ideal")
   set_source_files_properties(src/scenario.cpp PROPERTIES COMPILE_DEFINITIONS EHVALVE_FW_REGULATED_COIL=0)
 endif()
@@ -118,3 +121,10 @@ add_test(NAME firmware_drift_symbols COMMAND ${CMAKE_COMMAND}
   -DNM=${EHVALVE_FW_NM} -DOBJDUMP=${EHVALVE_FW_OBJDUMP} -DIMAGE=$<TARGET_FILE:ehvalve-fw>
   -DTICK_OBJECT=$<TARGET_OBJECTS:fw_drift> -DTICK_SYMBOL=_ZN2fw10drift_tickEff
   -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_symbols.cmake)
+# The same for the commissioning test's translation unit (linked with the regulated coil only).
+if(EHVALVE_FW_INNER_LOOP STREQUAL "regulated_coil")
+  add_test(NAME firmware_commissioning_symbols COMMAND ${CMAKE_COMMAND}
+    -DNM=${EHVALVE_FW_NM} -DOBJDUMP=${EHVALVE_FW_OBJDUMP} -DIMAGE=$<TARGET_FILE:ehvalve-fw>
+    -DTICK_OBJECT=$<TARGET_OBJECTS:fw_commissioning> -DTICK_SYMBOL=_ZN2fw18commissioning_tickEf
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_symbols.cmake)
+endif()

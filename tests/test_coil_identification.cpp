@@ -115,14 +115,14 @@ TEST_CASE("the test allocates nothing and its steps are bounded", "[coil_identif
   // One try (no position read, so no retry), the bound tight within the aligning square.
   CHECK(steps <= p.max_periods_per_try());
   CHECK(p.max_periods_per_try() - steps <= 2 * p.half_period + 1);
-  CHECK(p.max_periods() == p.attempts * p.max_periods_per_try());
   CHECK(id.done());
 }
 
 // The plant runs the drive's test on a copy of the whole valve (plant/valve.hpp), spool free. On
-// the nominal valve the test's current (0.4 A and its ripple, against a lift-off near 0.8 A at
-// 20 bar and 0.58 A at 100 bar) leaves the spool on its rest stop, so the back-EMF is exactly 0
-// and the full plant must measure what the coil alone does, to the bit (the same noise stream).
+// the nominal valve the test's current (0.4 A and its ±75 mA ripple, against a lift-off of the
+// coil current near 0.87 A at 20 bar and 0.58 A at 100 bar) leaves the spool on its rest stop, so
+// the back-EMF is exactly 0 and the full plant must measure what the coil alone does, to the bit
+// (the same noise stream).
 TEST_CASE("on the full plant the test leaves the nominal spool on its stop and measures the coil",
           "[coil_identification]") {
   for (const double bar : {20.0, 100.0}) {
@@ -141,17 +141,19 @@ TEST_CASE("on the full plant the test leaves the nominal spool on its stop and m
   }
 }
 
-// A valve whose spring holds the spool on its stop with less than the test's current (I_0 0.9 A:
-// a lift-off near 0.35 A): the first try lifts the spool, which the plant shows; the drive,
-// reading its LVDT through the test, stops it and measures at half the current (0.2 A and its
-// ripple stay below the lift-off), so the L̂ is the coil's again.
+// A valve whose spring holds the spool on its stop with less than the test's current (I_0 0.9 A
+// at 20 bar: a lift-off of the coil current near 0.27 A): the first try lifts the spool, which
+// the plant shows (about 0.3 mm in all: the try stops at 50 µm, the decaying current carries it
+// on); the drive, reading its LVDT through the test, stops it and measures at half the current
+// (0.2 A and its ±37.5 mA ripple stay below the lift-off), so the L̂ is the coil's again.
 TEST_CASE("a test current that lifts the spool off its stop is retried at half the current",
           "[coil_identification]") {
   ehvalve::ValveParams<double> valve{};
   valve.spool.bias_current_a = 0.9;
   valve.coil.inductance_h = 23e-3;
   const ehvalve::ValvePlant<double> plant(valve, 7);
-  CHECK(plant.commissioning_travel_m() > 50e-6);
+  CHECK(plant.commissioning_travel_m() > 0.2e-3);
+  CHECK(plant.commissioning_travel_m() < 0.4e-3);
   CHECK(plant.regulated_coil().regulator().params().inductance_h == Approx(23e-3).epsilon(3e-3));
   valve.coil_commissioning = ehvalve::CoilCommissioning::datasheet;
   CHECK(ehvalve::ValvePlant<double>(valve, 7).commissioning_travel_m() == Approx(0.0).margin(0));
@@ -207,6 +209,8 @@ TEMPLATE_TEST_CASE("a position reading beyond the travel allowed, or not finite,
   const Run always = run(3, [](unsigned k) { return k % 1000 > 600 ? S(1e-3) : S(0); });
   CHECK(always.estimate.validation.field == std::string("test_current_a"));
   CHECK(always.last_current_a == Approx(0.1).epsilon(1e-6));
+  CHECK(always.periods <= CoilIdentificationParams<S>{}.max_periods());
+  CHECK(always.periods > 2 * 1000);  // the third try started
   CoilIdentificationParams<S> bad{};
   bad.max_travel_m = S(0);
   CHECK(bad.validate(drive).field == std::string("max_travel_m"));

@@ -56,6 +56,9 @@ code $innovation "innovation tick"
 drift=_ZN2fw10drift_tickEff
 sizes fw_drift "drift monitor"
 code $drift "drift tick"
+commissioning=_ZN2fw18commissioning_tickEf
+sizes fw_commissioning "commissioning test"
+code $commissioning "commissioning step"
 
 if $report; then
   # Every executed instruction of a tick, one per translation block (-singlestep), filtered to the
@@ -89,6 +92,9 @@ if $report; then
   trace "$image" $drift drift_tick 3000 100e-6
   trace "$image" _ZN2fw14regulator_tickEfff regulator_tick 6000 50e-6
   total "$image"
+  # The coil's commissioning test, one step per PWM period before the loops start (one try on the
+  # nominal valve: 4401 periods), in the regulator's place: not part of the loops' share.
+  trace "$image" $commissioning commissioning_tick 4401 50e-6
   # The same scenario with the paper's ideal inner loop (eq. 1): the controller's tick alone.
   ideal=build/firmware-ideal
   cmake -S firmware --preset firmware -B "$ideal" -DEHVALVE_FW_INNER_LOOP=ideal >/dev/null

@@ -9,8 +9,9 @@ MEMORY
   RAM   (rwx) : ORIGIN = 0x20000000, LENGTH = 128K
 }
 
-/* Room kept free for the stack below __stack_top (the stack grows down towards .bss). */
-__stack_size = 8K;
+/* Room kept free for the stack below __stack_top (the stack grows down towards .bss): the
+   scenario's plant and, while it is built, its commissioning bench (about 5 KB each) live there. */
+__stack_size = 16K;
 
 SECTIONS
 {

@@ -7,6 +7,7 @@
 #include <ehvalve/sim/closed_loop.hpp>
 #include <ehvalve/sim/reference.hpp>
 
+#include "commissioning_tick.hpp"
 #include "controller_tick.hpp"
 #include "drift_tick.hpp"
 #include "innovation_tick.hpp"
@@ -135,8 +136,9 @@ int run_scenario(Write write) noexcept {
   }
   controller_configure(params);
 
-  // The plant always carries the measured regulator; it runs only with the regulated coil.
-  using Plant = ehvalve::ValvePlant<float, MeasuredRegulator>;
+  // The plant always carries the measured regulator and commissioning test; they run only with
+  // the regulated coil (the test at construction, the regulator in the loop).
+  using Plant = ehvalve::ValvePlant<float, MeasuredRegulator, MeasuredCommissioning>;
   Plant plant(valve, seed);
   if (const auto v = plant.validation(); !v) {
     write(line.text("plant rejected: ").text(v.field).finish());

@@ -33,6 +33,7 @@ expect_error "substeps 1000 x long" "${run[@]}" --frequency 10 --substeps 0 --ou
 expect_error "frequency with step" "$sim" run --controller digital --reference step --stroke 0.4 --frequency 10 --out "$work/out"
 expect_error "unknown option" "${run[@]}" --frequency 10 --frobnicate --out "$work/out"
 expect_error "unknown commissioning" "${run[@]}" --frequency 10 --coil-commissioning guessed --out "$work/out"
+expect_error "commissioning, ideal loop" "${run[@]}" --frequency 10 --coil-commissioning datasheet --current-loop ideal --out "$work/out"
 expect_error "unknown controller" "$sim" run --controller pid --reference sine --stroke 0.1 --frequency 10 --out "$work/out"
 expect_error "missing valve file" "${run[@]}" --frequency 10 --valve "$work/none.json" --out "$work/out"
 echo '{"friction": {"coulomb_n": -1}}' >"$work/neg.json"

@@ -24,10 +24,10 @@ namespace ehvalve {
 // up to `attempts` tries.
 template <std::floating_point S>
 struct CoilIdentificationParams {
-  S test_current_a = S(0.4);  // I_t: below the current that lifts the spool off its rest stop
-                              // (of the first try; each further one halves it)
-  S square_v = S(6);          // ΔU, V: a current ripple of about ΔU/(2π·f·L) (50 mA at 20 mH)
-  unsigned half_period = 10;  // PWM periods per half square: 1 kHz at 20 kHz, where ωL ≫ R
+  S test_current_a = S(0.4);       // I_t: below the current that lifts the spool off its rest stop
+                                   // (of the first try; each further one halves it)
+  S square_v = S(6);               // ΔU, V: a current ripple of ±ΔU/(4·f·L) (±75 mA at 20 mH)
+  unsigned half_period = 10;       // PWM periods per half square: 1 kHz at 20 kHz, where ωL ≫ R
   unsigned offset_periods = 400;   // the bridge off; the second half's mean is the sense offset
   unsigned settle_periods = 2000;  // the test voltage on before measuring (≈ 17 L/R nominal)
   unsigned measured_squares = 100;
@@ -151,9 +151,11 @@ class CoilIdentification {
 
   // The spool's measured position, m, as often as the drive has it (once per period at most,
   // before step(); a drive without a position sensor does not call it): the last reading with the
-  // bridge off is the rest position, and one farther than max_travel_m from it after (or none, or
-  // one not finite) ends the try: the test starts over at half the current, or after the last
-  // try fails at test_current_a and stops (done(), the bridge off).
+  // bridge off is the try's rest position, and one farther than max_travel_m from it after (or
+  // none, or one not finite) ends the try: the test starts over at half the current, or after the
+  // last try fails at test_current_a and stops (done(), the bridge off). After a try that lifted
+  // the spool, the dead band's remanent force may hold it off its stop: the next try's rest is
+  // where it stays, and the test asks only that it not move while measuring.
   constexpr void note_position_m(S position_m) noexcept {
     if (done()) return;
     if (period_ <= p_.offset_periods) {

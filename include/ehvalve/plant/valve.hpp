@@ -43,7 +43,7 @@ struct PlantOptions {
 // place of the current regulator: it ignores the reference and returns the test's bridge voltage.
 // ValvePlant runs it on a copy of itself before the loops, so the spool is free: should the test's
 // current lift it off its rest stop, the back-EMF of its motion enters the response, and the
-// drive, which reads its LVDT through the test, rejects the measurement.
+// drive, which reads its LVDT through the test, stops that try (and tries at half the current).
 template <std::floating_point S>
 class CoilCommissioningBridge {
  public:
@@ -54,11 +54,27 @@ class CoilCommissioningBridge {
   }
   constexpr void reset(S /*reference_a*/, S /*voltage_v*/) noexcept {}
   [[nodiscard]] constexpr bool saturated() const noexcept { return false; }
-  [[nodiscard]] constexpr const CoilIdentification<S>& test() const noexcept { return test_; }
   constexpr void note_position_m(S position_m) noexcept { test_.note_position_m(position_m); }
+  [[nodiscard]] constexpr bool done() const noexcept { return test_.done(); }
+  [[nodiscard]] constexpr CoilEstimate<S> estimate() const noexcept { return test_.estimate(); }
+  // The PWM periods the whole test takes at most.
+  [[nodiscard]] static constexpr unsigned max_periods() noexcept {
+    return CoilIdentificationParams<S>{}.max_periods();
+  }
 
  private:
   CoilIdentification<S> test_;
+};
+
+// What ValvePlant runs its commissioning through: a regulator-shaped block that reads the position
+// and ends with an estimate (CoilCommissioningBridge; a firmware build may substitute a noinline
+// one, as it does the regulator).
+template <class B, class S>
+concept CoilCommissioningBlock = CurrentRegulatorBlock<B, S> && requires(B b, const B cb, S x) {
+  b.note_position_m(x);
+  { cb.done() } -> std::convertible_to<bool>;
+  { cb.estimate() } -> std::convertible_to<CoilEstimate<S>>;
+  { B::max_periods() } -> std::convertible_to<unsigned>;
 };
 
 // One sub-step [t_n, t_n+1): the spool, kicked by the lagged current at t_n (the staggered
@@ -73,9 +89,10 @@ class CoilCommissioningBridge {
 //   (10 sub-steps at the default 5 µs step and 20 kHz: two periods per tick, the first at the
 //   tick start) on the sensed current; its voltage takes effect at the next period boundary (one
 //   period of computation delay, in RegulatedCoil). A firmware build may substitute its own
-//   (noinline) regulator type.
+//   (noinline) regulator type, and its own commissioning block.
 // Constructed powered off: I = 0, c_b = -w/2, c = 0, resting on X_min.
-template <std::floating_point S, CurrentRegulatorBlock<S> Regulator = CurrentRegulator<S>>
+template <std::floating_point S, CurrentRegulatorBlock<S> Regulator = CurrentRegulator<S>,
+          CoilCommissioningBlock<S> Commissioning = CoilCommissioningBridge<S>>
 class ValvePlant {
  public:
   // Delay-line capacity in plant steps: tau = 0.2 ms fits down to h = 0.2 us (N = 500).
@@ -186,11 +203,11 @@ class ValvePlant {
   [[nodiscard]] constexpr const ValveParams<S>& params() const noexcept { return params_; }
 
  private:
-  template <std::floating_point T, CurrentRegulatorBlock<T> R>
+  template <std::floating_point T, CurrentRegulatorBlock<T> R, CoilCommissioningBlock<T> C>
   friend class ValvePlant;
 
   // The coil's sense noise from `coil_seed` (stream 3 of the plant's seed; the commissioning
-  // run's, stream 4).
+  // bench's, stream 4 of it).
   ValvePlant(const ValveParams<S>& params, const PlantOptions& options, std::uint64_t seed,
              std::uint64_t coil_seed) noexcept
       : params_(params),
@@ -216,32 +233,33 @@ class ValvePlant {
   // What the drive's commissioning found: the regulator it runs (valve.regulator with the L̂ its
   // test measured, or as given with CoilCommissioning::datasheet) and how far the test moved the
   // spool.
-  struct Commissioning {
+  struct CommissioningResult {
     CurrentRegulatorParams<S> regulator;
     S travel_m = S(0);
   };
   // The test runs on a copy of this plant (same physics, the coil's sense on its own noise
   // stream) powered off and resting on X_min, for the test's bounded number of PWM periods; the
   // drive reads its position through it (a moved spool fails the test: the datasheet's L̂).
-  static Commissioning commission(const ValveParams<S>& p, const PlantOptions& o,
-                                  std::uint64_t seed) noexcept {
+  static CommissioningResult commission(const ValveParams<S>& p, const PlantOptions& o,
+                                        std::uint64_t seed) noexcept {
     if (p.coil_commissioning != CoilCommissioning::measured ||
         p.inner_loop != InnerLoop::regulated_coil || !p.validate().ok())
       return {p.regulator};
     ValveParams<S> bench_valve = p;
     bench_valve.coil_commissioning = CoilCommissioning::datasheet;  // the bench runs the test
-    ValvePlant<S, CoilCommissioningBridge<S>> bench(bench_valve, o, seed, stream_seed(seed, 4));
-    const auto& test = bench.regulated_coil().regulator().test();
-    const std::size_t steps =
-        std::size_t(CoilIdentificationParams<S>{}.max_periods()) * steps_per_period(p);
+    // The coil's sense on stream 4, the rest of the bench's noise apart from the plant's (stream
+    // 5).
+    ValvePlant<S, Commissioning, Commissioning> bench(bench_valve, o, stream_seed(seed, 5),
+                                                      stream_seed(seed, 4));
+    Commissioning& test = bench.coil_.regulator();
+    const std::size_t steps = std::size_t(Commissioning::max_periods()) * steps_per_period(p);
     const S rest_m = bench.position_m();
     const unsigned per_period = steps_per_period(p);
     S travel_m = S(0);
     for (std::size_t k = 0; k < steps && !test.done(); ++k) {
       // The drive's position reading, once per PWM period: the LVDT at its nominal gain and bias.
       if (k % per_period == 0)
-        bench.coil_.regulator().note_position_m((bench.sensor_voltage_v() - p.sensor.bias_v) /
-                                                p.sensor.gain_v_per_m);
+        test.note_position_m((bench.sensor_voltage_v() - p.sensor.bias_v) / p.sensor.gain_v_per_m);
       (void)bench.substep(S(0));
       travel_m = std::max(travel_m, std::abs(bench.position_m() - rest_m));
     }
@@ -268,7 +286,7 @@ class ValvePlant {
 
   ValveParams<S> params_;
   PlantOptions options_;
-  Commissioning commissioning_;
+  CommissioningResult commissioning_;
   CurrentLoop<S, delay_capacity> current_;
   RegulatedCoil<S, Regulator> coil_;
   PlayOperator<S> play_;
