@@ -197,7 +197,13 @@ struct ValveOptions {
     plant.regulator = design.regulator;
     plant.coil_commissioning = design.coil_commissioning;
     if (const Validation v = plant.validate(); !v) {
-      error = "plant valve: " + validation_text(plant, v);
+      // The one cross-field check --substeps can fail: whole plant steps per PWM period.
+      if (substeps_option->count() > 0 && std::string_view(v.field) == "coil.pwm_frequency_hz")
+        error = typed(substeps_option) +
+                ": the plant step (T/substeps) must divide the coil's PWM period "
+                "(coil.pwm_frequency_hz)";
+      else
+        error = "plant valve: " + validation_text(plant, v);
       return false;
     }
     if (const Validation v = design.validate(); !v) {

@@ -25,6 +25,17 @@ inline CLI::Option* add_controller(CLI::App& app, ControllerKind& kind, bool req
   return o;
 }
 
+// The field the drive's commissioning test of the plant's coil fails at (a plant built with
+// noise seed 1; the regulator then keeps the datasheet's L̂), or empty where it passes or no test
+// runs (the datasheet's L̂ asked for, or the ideal inner loop).
+[[nodiscard]] inline std::string commissioning_failure(const ValveParams<double>& plant) {
+  if (plant.inner_loop == InnerLoop::ideal ||
+      plant.coil_commissioning == CoilCommissioning::datasheet)
+    return {};
+  const Validation v = ValvePlant<double>(plant, 1).commissioning_validation();
+  return v.ok() ? std::string() : std::string(v.field);
+}
+
 // "plant_valve" and "design_valve": every field of both, SI, nested as in a valve file.
 inline void write_valves(JsonWriter& json, const ValveParams<double>& plant,
                          const ValveParams<double>* design) {
@@ -34,6 +45,12 @@ inline void write_valves(JsonWriter& json, const ValveParams<double>& plant,
     json.null();
   else
     json.value(plant.coil_commissioning == CoilCommissioning::datasheet ? "datasheet" : "measured");
+  // Where the test fails, the field it names (the run used the datasheet's L̂); else null.
+  json.key("coil_commissioning_failed_at");
+  if (const std::string failed = commissioning_failure(plant); failed.empty())
+    json.null();
+  else
+    json.value(failed);
   json.key("plant_valve").raw(valve_json(plant).dump());
   json.key("design_valve");
   if (design != nullptr)

@@ -277,14 +277,19 @@ struct ReportCommand {
     if (!write_file_atomically(dir.path() / "report.json", json, error))
       return fail(sim_tool, error) - 1;
 
-    std::printf("inner loop: %s\n\n",
+    const std::string failed = commissioning_failure(plant);
+    std::printf("inner loop: %s%s%s\n\n",
                 plant.inner_loop == InnerLoop::ideal
                     ? "ideal (eq. 1's 0.2 ms delay; the paper's comparison)"
                 : plant.coil_commissioning == CoilCommissioning::datasheet
                     ? "regulated coil (the coil under the drive's current regulator, 1 kHz, its L "
                       "the datasheet's)"
+                : failed.empty()
+                    ? "regulated coil (the coil under the drive's current regulator, 1 kHz, its L "
+                      "measured at power-up)"
                     : "regulated coil (the coil under the drive's current regulator, 1 kHz, its L "
-                      "measured at power-up)");
+                      "the datasheet's: the commissioning test failed at ",
+                failed.c_str(), failed.empty() ? "" : ")");
     std::printf("%s\n%s\n", requirements_table(rows, all_controllers, pressures).c_str(),
                 figures_table(rows, all_controllers, pressures).c_str());
     std::printf("simulation: %zu runs on %u threads in %.2f s\n", order.size(), workers,

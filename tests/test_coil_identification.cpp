@@ -218,3 +218,40 @@ TEMPLATE_TEST_CASE("a position reading beyond the travel allowed, or not finite,
   bad.attempts = 0;
   CHECK(bad.validate(drive).field == std::string("attempts"));
 }
+
+// The test for a drive's settings fits what the bridge can apply and keeps the coil current off
+// zero, so it measures drives far from the nominal one as exactly as the nominal (a noiseless coil
+// equal to the drive's datasheet). With the nominal test a 6 V supply or a bridge without fast
+// decay cannot apply the square, and a 3 mH coil's ±0.5 A ripple would cut the current at zero.
+TEST_CASE("the test for a drive fits its supply, its bridge and its coil",
+          "[coil_identification]") {
+  const CurrentRegulatorParams<double> nominal{};
+  const auto fitted = CoilIdentificationParams<double>::for_drive(nominal);
+  CHECK(fitted.test_current_a == Approx(0.4).epsilon(0));
+  CHECK(fitted.square_v == Approx(6.0).epsilon(0));
+  struct Drive {
+    const char* what;
+    double supply_v, resistance_ohm, inductance_h;
+    bool fast_decay;
+  };
+  for (const Drive& d :
+       {Drive{"6 V supply", 6, 3.5, 20e-3, true}, Drive{"12 V, 8 ohm", 12, 8, 40e-3, true},
+        Drive{"30 ohm", 24, 30, 100e-3, true}, Drive{"3 mH", 24, 1.5, 3e-3, true},
+        Drive{"no fast decay", 24, 3.5, 20e-3, false}}) {
+    INFO(d.what);
+    CurrentRegulatorParams<double> drive{};
+    drive.supply_v = d.supply_v;
+    drive.resistance_ohm = d.resistance_ohm;
+    drive.inductance_h = d.inductance_h;
+    drive.fast_decay = d.fast_decay;
+    REQUIRE(drive.validate().ok());
+    const auto p = CoilIdentificationParams<double>::for_drive(drive);
+    REQUIRE(p.validate(drive).ok());
+    CoilParams<double> c = coil<double>(d.resistance_ohm / 3.5, d.inductance_h / 20e-3, 0, 0);
+    c.supply_v = d.supply_v;
+    const auto e = ehvalve::measure_coil(c, drive, 5e-6, per_period, 1);
+    REQUIRE(e.validation.ok());
+    CHECK(e.inductance_h == Approx(d.inductance_h).epsilon(1e-5));
+    CHECK(e.resistance_ohm == Approx(d.resistance_ohm).epsilon(1e-5));
+  }
+}

@@ -443,3 +443,24 @@ TEMPLATE_TEST_CASE(
   REQUIRE(worst_gain < 0.2);
   REQUIRE(worst_phase < 1.0);
 }
+
+// A drive that believes its supply higher than the coil's (60 V against 24 V) commands voltages
+// the bridge cannot apply: the voltage reported is the bridge's, within the coil's supply, and
+// counts as saturated whenever the command is beyond it.
+TEMPLATE_TEST_CASE("the coil's voltage is reported within its own supply, not the drive's",
+                   "[current_regulator]", float, double) {
+  using S = TestType;
+  CurrentRegulatorParams<S> r{};
+  r.supply_v = S(60);
+  RegulatedCoil<S> plant(quiet_coil<S>(), r, S(35), S(h), per_period, 3);
+  plant.reset(S(0.5));
+  int beyond = 0, saturated = 0;
+  for (int n = 0; n < static_cast<int>(5e-3 / h); ++n) {
+    (void)plant.substep(S(2.5), S(0));  // a 2 A step: the command stays far beyond 24 V at first
+    CHECK(std::abs(static_cast<double>(plant.voltage_v())) <= 24.0);
+    if (plant.voltage_v() >= S(24)) ++beyond;
+    if (plant.voltage_saturated()) ++saturated;
+  }
+  CHECK(beyond > 10 * static_cast<int>(per_period));  // the step held the bridge at 24 V
+  CHECK(saturated == beyond);
+}

@@ -8,7 +8,8 @@ constinit ehvalve::CoilIdentification<float> test{ehvalve::CoilIdentificationPar
 }  // namespace
 
 void commissioning_configure(const ehvalve::CurrentRegulatorParams<float>& drive) noexcept {
-  test = ehvalve::CoilIdentification<float>(ehvalve::CoilIdentificationParams<float>{}, drive);
+  test = ehvalve::CoilIdentification<float>(
+      ehvalve::CoilIdentificationParams<float>::for_drive(drive), drive);
 }
 
 float commissioning_tick(float measured_a) noexcept { return test.step(measured_a); }

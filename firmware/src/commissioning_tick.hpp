@@ -8,7 +8,7 @@
 
 namespace fw {
 
-// Starts a new test for a drive's regulator settings (the test's default parameters).
+// Starts a new test for a drive's regulator settings (CoilIdentificationParams::for_drive).
 void commissioning_configure(const ehvalve::CurrentRegulatorParams<float>& drive) noexcept;
 
 // One PWM period: the sensed current (A) to the bridge voltage of the next period (V). Never

@@ -37,6 +37,24 @@ struct CoilIdentificationParams {
   S max_travel_m = S(50e-6);
   unsigned attempts = 3;  // tries, each after one that moved the spool at half its current
 
+  // The test for a drive's settings: these defaults, with I_t at most the current half the supply
+  // drives through R̂, ΔU at most a quarter of the supply (and, on a bridge without fast decay, at
+  // most R̂·I_t), and the square's ripple ±ΔU/(4·f·L̂), f the square's frequency, at most I_t/2 so
+  // that the current never touches zero. The nominal drive keeps I_t 0.4 A and ΔU 6 V.
+  [[nodiscard]] static constexpr CoilIdentificationParams for_drive(
+      const CurrentRegulatorParams<S>& drive) noexcept {
+    CoilIdentificationParams p;
+    const S supply_current_a = S(0.5) * drive.supply_v / drive.resistance_ohm;
+    if (supply_current_a < p.test_current_a) p.test_current_a = supply_current_a;
+    if (S(0.25) * drive.supply_v < p.square_v) p.square_v = S(0.25) * drive.supply_v;
+    const S square_hz = drive.pwm_frequency_hz / static_cast<S>(2 * p.half_period);
+    const S ripple_v = S(2) * square_hz * drive.inductance_h * p.test_current_a;
+    if (ripple_v < p.square_v) p.square_v = ripple_v;
+    if (!drive.fast_decay && drive.resistance_ohm * p.test_current_a < p.square_v)
+      p.square_v = drive.resistance_ohm * p.test_current_a;
+    return p;
+  }
+
   // The PWM periods one try takes at most: the bridge off, the settling time and the measured
   // squares, plus the one to align on a square.
   [[nodiscard]] constexpr unsigned max_periods_per_try() const noexcept {

@@ -59,6 +59,7 @@ class Coil {
   constexpr void reset(S current_a) noexcept { current_a_ = current_a > S(0) ? current_a : S(0); }
 
   [[nodiscard]] constexpr S current_a() const noexcept { return current_a_; }
+  [[nodiscard]] constexpr S supply_v() const noexcept { return supply_v_; }
   [[nodiscard]] constexpr S resistance_ohm() const noexcept { return resistance_ohm_; }
   [[nodiscard]] constexpr S sense_offset_a() const noexcept { return sense_offset_a_; }
   // L/R, s.
@@ -88,12 +89,13 @@ class Coil {
 // What a drive measures of this coil at commissioning (control/coil_identification.hpp): the
 // test run on the coil model with its sense noise and offset, timed as RegulatedCoil times the
 // regulator (the voltage of one period's step applied over the next), the spool held on its rest
-// stop (no back-EMF). `drive` is the regulator's datasheet setting the test starts from.
+// stop (no back-EMF). `drive` is the regulator's datasheet setting the test starts from; the test
+// the one for that drive (CoilIdentificationParams::for_drive) unless given.
 template <std::floating_point S>
 [[nodiscard]] CoilEstimate<S> measure_coil(const CoilParams<S>& coil,
                                            const CurrentRegulatorParams<S>& drive, S step_s,
                                            unsigned steps_per_period, std::uint64_t seed,
-                                           const CoilIdentificationParams<S>& test = {}) noexcept {
+                                           const CoilIdentificationParams<S>& test) noexcept {
   Coil<S> model(coil, S(0), step_s, seed);
   CoilIdentification<S> id(test, drive);
   S applied_v = S(0);
@@ -103,6 +105,13 @@ template <std::floating_point S>
     applied_v = next_v;
   }
   return id.estimate();
+}
+template <std::floating_point S>
+[[nodiscard]] CoilEstimate<S> measure_coil(const CoilParams<S>& coil,
+                                           const CurrentRegulatorParams<S>& drive, S step_s,
+                                           unsigned steps_per_period, std::uint64_t seed) noexcept {
+  return measure_coil(coil, drive, step_s, steps_per_period, seed,
+                      CoilIdentificationParams<S>::for_drive(drive));
 }
 
 // The coil under a current regulator, timed as a drive runs it: at the first plant step of every
@@ -153,10 +162,17 @@ class RegulatedCoil {
   }
 
   [[nodiscard]] constexpr S current_a() const noexcept { return coil_.current_a(); }
-  // The bridge's mean voltage over the present period, V.
-  [[nodiscard]] constexpr S voltage_v() const noexcept { return applied_v_; }
-  // Whether that voltage is a regulator output clamped to a supply limit.
-  [[nodiscard]] constexpr bool voltage_saturated() const noexcept { return applied_saturated_; }
+  // The bridge's mean voltage over the present period, V: the regulator's command within the
+  // coil's own supply (which the drive's settings may overstate).
+  [[nodiscard]] constexpr S voltage_v() const noexcept {
+    return clamp_or_low(applied_v_, -coil_.supply_v(), coil_.supply_v());
+  }
+  // Whether that voltage is at a supply limit: the regulator's output clamped to the supply it
+  // knows, or its command beyond the coil's.
+  [[nodiscard]] constexpr bool voltage_saturated() const noexcept {
+    return applied_saturated_ ||
+           !(applied_v_ <= coil_.supply_v() && applied_v_ >= -coil_.supply_v());
+  }
   [[nodiscard]] constexpr const Coil<S>& coil() const noexcept { return coil_; }
   [[nodiscard]] constexpr const Regulator& regulator() const noexcept { return regulator_; }
   [[nodiscard]] constexpr Regulator& regulator() noexcept { return regulator_; }

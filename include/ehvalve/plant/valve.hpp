@@ -39,7 +39,7 @@ struct PlantOptions {
   }
 };
 
-// The drive's commissioning test (control/coil_identification.hpp, its default parameters) in the
+// The drive's commissioning test (control/coil_identification.hpp, for the drive's settings) in the
 // place of the current regulator: it ignores the reference and returns the test's bridge voltage.
 // ValvePlant runs it on a copy of itself before the loops, so the spool is free: should the test's
 // current lift it off its rest stop, the back-EMF of its motion enters the response, and the
@@ -48,7 +48,7 @@ template <std::floating_point S>
 class CoilCommissioningBridge {
  public:
   explicit constexpr CoilCommissioningBridge(const CurrentRegulatorParams<S>& drive) noexcept
-      : test_(CoilIdentificationParams<S>{}, drive) {}
+      : test_(CoilIdentificationParams<S>::for_drive(drive), drive) {}
   constexpr S step(S /*reference_a*/, S measured_a, S /*velocity*/) noexcept {
     return test_.step(measured_a);
   }
@@ -57,7 +57,7 @@ class CoilCommissioningBridge {
   constexpr void note_position_m(S position_m) noexcept { test_.note_position_m(position_m); }
   [[nodiscard]] constexpr bool done() const noexcept { return test_.done(); }
   [[nodiscard]] constexpr CoilEstimate<S> estimate() const noexcept { return test_.estimate(); }
-  // The PWM periods the whole test takes at most.
+  // The PWM periods the whole test takes at most (for_drive changes no period count).
   [[nodiscard]] static constexpr unsigned max_periods() noexcept {
     return CoilIdentificationParams<S>{}.max_periods();
   }
@@ -195,6 +195,11 @@ class ValvePlant {
   [[nodiscard]] constexpr S commissioning_travel_m() const noexcept {
     return commissioning_.travel_m;
   }
+  // The commissioning test's verdict: ok (or no test run), else the field it names (the regulator
+  // then runs at the datasheet's L̂).
+  [[nodiscard]] constexpr Validation commissioning_validation() const noexcept {
+    return commissioning_.validation;
+  }
   [[nodiscard]] constexpr const RegulatedCoil<S, Regulator>& regulated_coil() const noexcept {
     return coil_;
   }
@@ -236,6 +241,7 @@ class ValvePlant {
   struct CommissioningResult {
     CurrentRegulatorParams<S> regulator;
     S travel_m = S(0);
+    Validation validation{};  // the test's verdict (ok without a test)
   };
   // The test runs on a copy of this plant (same physics, the coil's sense on its own noise
   // stream) powered off and resting on X_min, for the test's bounded number of PWM periods; the
@@ -263,7 +269,8 @@ class ValvePlant {
       (void)bench.substep(S(0));
       travel_m = std::max(travel_m, std::abs(bench.position_m() - rest_m));
     }
-    return {commissioned_regulator(p.regulator, test.estimate()), travel_m};
+    const CoilEstimate<S> measured = test.estimate();
+    return {commissioned_regulator(p.regulator, measured), travel_m, measured.validation};
   }
   // Plant steps per PWM period (validate() checks it is whole when the coil is regulated).
   static unsigned steps_per_period(const ValveParams<S>& p) noexcept {
