@@ -3,6 +3,7 @@
 // fields; the others keep the valve it is read over (the nominal one). Tools only: the firmware
 // headers never see nlohmann-json.
 #pragma once
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <limits>
@@ -109,16 +110,43 @@ namespace valve_file_detail {
 }
 
 // `valve` with the fields given in JSON `text` (`source` names it in messages), validated; the
-// key paths given are appended to `given`.
+// key paths given are appended to `given`. A key given twice in one object is refused (JSON leaves
+// which one counts to the parser).
 [[nodiscard]] inline bool parse_valve_json(std::string_view text, std::string_view source,
                                            ValveParams<double>& valve, std::string& error,
                                            std::vector<std::string>* given = nullptr) {
   const std::string where = "valve file " + std::string(source) + ": ";
+  std::string duplicate;                       // the first key path given twice
+  std::vector<std::vector<std::string>> keys;  // the keys seen in each open object
+  std::vector<std::string> path;               // the key that opened each open object
+  std::string last_key;
+  const auto watch = [&](int, Json::parse_event_t event, Json& parsed) {
+    if (event == Json::parse_event_t::object_start) {
+      keys.emplace_back();
+      path.push_back(last_key);
+    } else if (event == Json::parse_event_t::object_end) {
+      keys.pop_back();
+      path.pop_back();
+    } else if (event == Json::parse_event_t::key) {
+      last_key = parsed.get<std::string>();
+      std::vector<std::string>& open = keys.back();
+      if (duplicate.empty() && std::find(open.begin(), open.end(), last_key) != open.end()) {
+        for (std::size_t i = 1; i < path.size(); ++i) duplicate += path[i] + ".";
+        duplicate += last_key;
+      }
+      open.push_back(last_key);
+    }
+    return true;
+  };
   Json j;
   try {
-    j = Json::parse(text);
+    j = Json::parse(text, watch);
   } catch (const Json::exception& e) {
     error = where + e.what();
+    return false;
+  }
+  if (!duplicate.empty()) {
+    error = where + "key " + duplicate + " is given twice";
     return false;
   }
   if (!j.is_object()) {

@@ -84,6 +84,10 @@ TEST_CASE("a valve file round-trips, fills from the nominal valve and names what
   };
   CHECK(rejected(R"({"friction": {"colomb_n": 1}})"));
   CHECK(error.find("unknown key friction.colomb_n") != std::string::npos);
+  CHECK(rejected(R"({"coil": {"inductance_h": 0.02, "inductance_h": 0.001}})"));
+  CHECK(error.find("key coil.inductance_h is given twice") != std::string::npos);
+  CHECK(rejected(R"({"coil": {"inductance_h": 0.02}, "coil": {"resistance_ohm": 4}})"));
+  CHECK(error.find("key coil is given twice") != std::string::npos);
   CHECK(rejected(R"({"frction": {"coulomb_n": 1}})"));
   CHECK(error.find("unknown key frction") != std::string::npos);
   CHECK(rejected(R"({"friction": 1})"));

@@ -39,6 +39,8 @@ expect_error "unknown controller" "$sim" run --controller pid --reference sine -
 expect_error "missing valve file" "${run[@]}" --frequency 10 --valve "$work/none.json" --out "$work/out"
 echo '{"friction": {"coulomb_n": -1}}' >"$work/neg.json"
 expect_error "valve value rejected" "${run[@]}" --frequency 10 --valve "$work/neg.json" --out "$work/out"
+echo '{"coil": {"inductance_h": 0.02, "inductance_h": 0.001}}' >"$work/twice.json"
+expect_error "valve key given twice" "${run[@]}" --frequency 10 --valve "$work/twice.json" --out "$work/out"
 echo '{"friction": {"colomb_n": 1}}' >"$work/typo.json"
 expect_error "valve unknown key" "${run[@]}" --frequency 10 --valve "$work/typo.json" --out "$work/out"
 echo '{"friction": {"coulomb_n": "1"}}' >"$work/type.json"
