@@ -247,8 +247,8 @@ class CoilIdentification {
   }
 
  private:
-  // A new try at half the current and half the square, from the bridge off (the spool returns to
-  // its rest, the current decays; the sense offset stays the first try's).
+  // A new try at half the current and half the square, from the bridge off (the current decays,
+  // the spool settles where the dead band leaves it; the sense offset stays the first try's).
   constexpr void start_over() noexcept {
     ++attempt_;
     test_current_a_ *= S(0.5);
