@@ -18,7 +18,9 @@ delay the phase is compared with. The plant is --valve, the design --design-valv
 nominal valve). Writes DIR/bode.json (replacing DIR only when complete): plant_valve,
 design_valve, points [{frequency_hz, magnitude, phase_deg (unwrapped)}], bandwidth_3db_hz,
 phase_90_hz (null when not crossed), max_magnitude_deviation_db (1 to 100 Hz; null without a
-point there), delay_s, delay_like (phase within +-10 deg of -360 f delay_s).
+point there), delay_s, delay_like (phase within +-10 deg of -360 f delay_s), phase_excess_deg
+(how far it strays from that line), phase_fit_delay_s and phase_fit_excess_deg (the delay whose
+line the phase is nearest over 1 to 100 Hz, and how far it strays from that one).
 )";
 
 // Simulated seconds of all the runs of a sweep, bounded before anything runs.
@@ -122,11 +124,14 @@ struct BodeCommand {
         !dir.commit(error))
       return fail(sim_tool, error) - 1;
     const Metrics m = sweep_metrics(sweep);
-    std::printf("%s %g %% stroke: -3 dB %s Hz, -90 deg %s Hz, max |dB| 1-100 Hz %s -> %s\n",
-                to_string(kind), stroke * 100, shown(m, "bandwidth_3db_hz", 1).c_str(),
-                shown(m, "phase_90_hz", 1).c_str(),
-                shown(m, "max_magnitude_deviation_db", 1).c_str(),
-                (dir.final_path() / "bode.json").string().c_str());
+    std::printf(
+        "%s %g %% stroke: -3 dB %s Hz, -90 deg %s Hz, max |dB| 1-100 Hz %s, phase %s deg off the "
+        "10 Hz delay %s ms (%s deg off %s ms, the nearest) -> %s\n",
+        to_string(kind), stroke * 100, shown(m, "bandwidth_3db_hz", 1).c_str(),
+        shown(m, "phase_90_hz", 1).c_str(), shown(m, "max_magnitude_deviation_db", 1).c_str(),
+        shown(m, "phase_excess_deg", 1).c_str(), shown(m, "delay_s", 1e3).c_str(),
+        shown(m, "phase_fit_excess_deg", 1).c_str(), shown(m, "phase_fit_delay_s", 1e3).c_str(),
+        (dir.final_path() / "bode.json").string().c_str());
     return 0;
   }
 };

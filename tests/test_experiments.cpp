@@ -177,14 +177,23 @@ TEST_CASE("a pure delay's sweep is flat and delay-like; its crossings are absent
   const Metrics m = sweep_metrics(s);
   CHECK(*find_metric(m, "max_magnitude_deviation_db") == Approx(0).margin(1e-12));
   CHECK(*find_metric(m, "delay_like") > 0.5);
+  CHECK(*find_metric(m, "phase_excess_deg") == Approx(0).margin(1e-9));
+  CHECK(*find_metric(m, "phase_fit_delay_s") == Approx(delay).margin(1e-12));
+  CHECK(*find_metric(m, "phase_fit_excess_deg") == Approx(0).margin(1e-9));
   CHECK_FALSE(find_metric(m, "bandwidth_3db_hz"));
   REQUIRE(find_metric(m, "phase_90_hz"));
   CHECK(*find_metric(m, "phase_90_hz") ==
         Approx(125).epsilon(0.01));  // -90° at 1/(4 tau), interpolated
   s.delay_s = 3e-3;
   CHECK(*find_metric(sweep_metrics(s), "delay_like") < 0.5);
+  double top_hz = 0;  // the sweep's last point in the band strays furthest
+  for (const auto& q : s.points) top_hz = q.frequency_hz <= 100 ? q.frequency_hz : top_hz;
+  CHECK(*find_metric(sweep_metrics(s), "phase_excess_deg") == Approx(360 * top_hz * 1e-3));
+  CHECK(*find_metric(sweep_metrics(s), "phase_fit_delay_s") == Approx(delay).margin(1e-12));
   s.delay_s.reset();
   CHECK_FALSE(find_metric(sweep_metrics(s), "delay_like"));
+  CHECK_FALSE(find_metric(sweep_metrics(s), "phase_excess_deg"));
+  CHECK(find_metric(sweep_metrics(s), "phase_fit_delay_s"));  // needs no 10 Hz run
 }
 
 TEST_CASE("the requirement verdicts flip at their limits", "[experiments]") {

@@ -166,6 +166,48 @@ TEMPLATE_TEST_CASE("sweep of a delayed first-order lag: -3 dB, -90°, delay-like
         Approx(10 * std::log10(1 + (100.0 / 150) * (100.0 / 150))).epsilon(1e-4));
 }
 
+TEMPLATE_TEST_CASE("the phase's nearest delay: minimax over the sweep, against the 10 Hz delay",
+                   "[metrics][frequency]", float, double) {
+  using S = TestType;
+  // A 2.5 ms delay with a phase ripple of 7°·cos(π/2·log10 f): +7° at 1 Hz, -7° at 100 Hz, less
+  // between. No other delay does better (the error alternates at the ends), so the nearest delay
+  // is 2.5 ms, 7° off; one 0.8 ms shorter is 360°·100 Hz·0.8 ms + 7° off, at 100 Hz.
+  std::vector<FrequencyPoint<S>> sweep;
+  for (int i = 0; i <= 40; ++i) {
+    const double f = std::pow(10.0, 2.0 * i / 40.0);
+    const double ripple = 7 * std::cos(std::numbers::pi / 2 * std::log10(f));
+    sweep.push_back({Status::ok, S(f), S(1), S(std::remainder(-360 * f * 2.5e-3 + ripple, 360.0))});
+  }
+  sweep.push_back({Status::ok, S(150), S(1), S(120)});  // beyond 100 Hz: left out
+  const auto view = std::span<const FrequencyPoint<S>>(sweep);
+  const auto fit = ehvalve::fit_phase_delay(view);
+  REQUIRE(fit.status == Status::ok);
+  CHECK(double(fit.delay_s) == Approx(2.5e-3).margin(2e-6));
+  CHECK(double(fit.excess_deg) == Approx(7).margin(0.02));
+  // the fit is the minimum: a microsecond either way strays further
+  CHECK(ehvalve::phase_excess_deg(view, fit.delay_s) ==
+        Approx(double(fit.excess_deg)).margin(1e-3));
+  CHECK(ehvalve::phase_excess_deg(view, fit.delay_s + S(2e-6)) > fit.excess_deg);
+  CHECK(ehvalve::phase_excess_deg(view, fit.delay_s - S(2e-6)) > fit.excess_deg);
+  CHECK(double(ehvalve::phase_excess_deg(view, S(1.7e-3))) ==
+        Approx(360 * 100 * 0.8e-3 + 7).margin(0.01));
+  CHECK(ehvalve::delay_like(view, fit.delay_s));
+  CHECK_FALSE(ehvalve::delay_like(view, fit.delay_s, S(100), S(6.9)));
+  CHECK_FALSE(ehvalve::delay_like(view, S(1.7e-3)));
+
+  // the delay stays in [0, max_delay_s]: a phase lead fits best at 0
+  std::vector<FrequencyPoint<S>> lead{{Status::ok, S(1), S(1), S(2)},
+                                      {Status::ok, S(50), S(1), S(20)}};
+  const auto at_zero = ehvalve::fit_phase_delay(std::span<const FrequencyPoint<S>>(lead));
+  CHECK(at_zero.delay_s == Approx(0).margin(1e-15));
+  CHECK(at_zero.excess_deg == Approx(20));
+  // a point not measured in the band: no fit, and no verdict
+  sweep[3].status = Status::out_of_range;
+  CHECK(ehvalve::fit_phase_delay(view).status == Status::out_of_range);
+  CHECK(std::isnan(ehvalve::phase_excess_deg(view, S(2.5e-3))));
+  CHECK_FALSE(ehvalve::delay_like(view, S(2.5e-3)));
+}
+
 TEMPLATE_TEST_CASE("slew of a first-order square response: t10-90 = tau ln 9", "[metrics][slew]",
                    float, double) {
   using S = TestType;

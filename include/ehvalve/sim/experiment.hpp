@@ -300,7 +300,9 @@ struct Sweep {
 };
 
 // bandwidth_3db_hz, phase_90_hz (null when not crossed), the largest |magnitude| deviation in dB
-// up to max_frequency_hz, the delay and whether the phase is delay-like up to max_frequency_hz.
+// up to max_frequency_hz, the delay, whether the phase is delay-like up to max_frequency_hz and
+// how far it strays from that delay's line; then the delay the phase is closest to
+// (fit_phase_delay) and how far it strays from that one.
 template <std::floating_point S>
 [[nodiscard]] Metrics sweep_metrics(const Sweep<S>& sweep, S max_frequency_hz = S(100)) {
   const std::span<const FrequencyPoint<S>> p(sweep.points);
@@ -311,15 +313,26 @@ template <std::floating_point S>
   bool all_ok = false;
   for (const FrequencyPoint<S>& q : p) all_ok = all_ok || !(q.frequency_hz > max_frequency_hz);
   for (const FrequencyPoint<S>& q : p) all_ok = all_ok && q.status == Status::ok;
-  std::optional<double> like;
-  if (sweep.delay_s && all_ok) like = delay_like(p, *sweep.delay_s, max_frequency_hz) ? 1.0 : 0.0;
+  std::optional<double> like, excess, fit_delay, fit_excess;
+  if (sweep.delay_s && all_ok) {
+    like = delay_like(p, *sweep.delay_s, max_frequency_hz) ? 1.0 : 0.0;
+    excess = double(phase_excess_deg(p, *sweep.delay_s, max_frequency_hz));
+  }
+  if (const PhaseDelayFit<S> fit = fit_phase_delay(p, max_frequency_hz);
+      all_ok && fit.status == Status::ok) {
+    fit_delay = double(fit.delay_s);
+    fit_excess = double(fit.excess_deg);
+  }
   return {{"bandwidth_3db_hz", crossing(bandwidth_3db(p))},
           {"phase_90_hz", crossing(phase_90(p))},
           {"max_magnitude_deviation_db",
            all_ok ? std::optional<double>(double(max_magnitude_deviation_db(p, max_frequency_hz)))
                   : std::nullopt},
           {"delay_s", sweep.delay_s ? std::optional<double>(double(*sweep.delay_s)) : std::nullopt},
-          {"delay_like", like, true}};
+          {"delay_like", like, true},
+          {"phase_excess_deg", excess},
+          {"phase_fit_delay_s", fit_delay},
+          {"phase_fit_excess_deg", fit_excess}};
 }
 
 }  // namespace ehvalve

@@ -7,6 +7,7 @@
 #include <complex>
 #include <concepts>
 #include <cstddef>
+#include <limits>
 #include <numbers>
 #include <span>
 #include <vector>
@@ -149,17 +150,79 @@ template <std::floating_point S>
       sweep, [&](std::size_t i) { return phase[i]; }, S(-90));
 }
 
+// The largest |phase + 360° f tau| over the sweep points up to max_frequency_hz, compared modulo
+// 360°: how far the phase strays from a delay tau's line. NaN if a point there was not measured.
+template <std::floating_point S>
+[[nodiscard]] S phase_excess_deg(std::span<const FrequencyPoint<S>> sweep, S delay_s,
+                                 S max_frequency_hz = S(100)) {
+  S worst = S(0);
+  for (const FrequencyPoint<S>& p : sweep) {
+    if (p.frequency_hz > max_frequency_hz) continue;
+    if (p.status != Status::ok) return std::numeric_limits<S>::quiet_NaN();
+    worst = std::max(
+        worst, std::abs(std::remainder(p.phase_deg + S(360) * p.frequency_hz * delay_s, S(360))));
+  }
+  return worst;
+}
+
 // docs/MODEL.md §5's "delay-like" phase: within ±tolerance_deg of -360° f tau_x at every sweep
 // point up to max_frequency_hz (compared modulo 360°).
 template <std::floating_point S>
 [[nodiscard]] bool delay_like(std::span<const FrequencyPoint<S>> sweep, S delay_s,
                               S max_frequency_hz = S(100), S tolerance_deg = S(10)) {
+  return phase_excess_deg(sweep, delay_s, max_frequency_hz) <= tolerance_deg;  // false on NaN
+}
+
+// The delay whose line -360° f tau the phase stays closest to, in the minimax sense, over the
+// sweep points up to max_frequency_hz, and its phase_excess_deg: which delay the phase is like,
+// whatever the 10 Hz delay. out_of_range: no point there, or one not measured.
+template <std::floating_point S>
+struct PhaseDelayFit {
+  Status status = Status::out_of_range;
+  S delay_s = S(0);
+  S excess_deg = S(0);
+};
+
+template <std::floating_point S>
+[[nodiscard]] PhaseDelayFit<S> fit_phase_delay(std::span<const FrequencyPoint<S>> sweep,
+                                               S max_frequency_hz = S(100),
+                                               S max_delay_s = S(10e-3)) {
+  PhaseDelayFit<S> out;
+  std::size_t n = 0;
   for (const FrequencyPoint<S>& p : sweep) {
-    if (p.frequency_hz > max_frequency_hz) continue;
-    const S d = std::remainder(p.phase_deg + S(360) * p.frequency_hz * delay_s, S(360));
-    if (p.status != Status::ok || std::abs(d) > tolerance_deg) return false;
+    if (p.frequency_hz > max_frequency_hz) break;
+    if (p.status != Status::ok) return out;
+    ++n;
   }
-  return true;
+  if (n == 0) return out;
+  const std::vector<S> phase = unwrapped_phase_deg(sweep.first(n));
+  // max_i |phase_i + 360 f_i tau| is convex and piecewise linear in tau: its minimum over
+  // [0, max_delay_s] lies at an end or where two of the lines ±(phase_i + 360 f_i tau) cross.
+  std::vector<S> candidates{S(0), max_delay_s};
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t j = i; j < n; ++j) {
+      const S fi = sweep[i].frequency_hz, fj = sweep[j].frequency_hz;
+      candidates.push_back(-(phase[i] + phase[j]) / (S(360) * (fi + fj)));
+      if (j != i) candidates.push_back((phase[j] - phase[i]) / (S(360) * (fi - fj)));
+    }
+  }
+  const auto excess = [&](S tau) {
+    S worst = S(0);
+    for (std::size_t i = 0; i < n; ++i)
+      worst = std::max(worst, std::abs(phase[i] + S(360) * sweep[i].frequency_hz * tau));
+    return worst;
+  };
+  out.status = Status::ok;
+  out.excess_deg = std::numeric_limits<S>::infinity();
+  for (const S c : candidates) {
+    if (!(c >= S(0) && c <= max_delay_s)) continue;
+    const S e = excess(c);
+    if (e < out.excess_deg) {
+      out.excess_deg = e;
+      out.delay_s = c;
+    }
+  }
+  return out;
 }
 
 // The largest |20 log10 |X/R|| over the sweep points up to max_frequency_hz (Table 3's ±1 dB).

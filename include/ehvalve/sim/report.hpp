@@ -194,7 +194,7 @@ struct Figure {
   bool measured;
 };
 
-inline constexpr std::array<Figure, 17> report_figures = {{
+inline constexpr std::array<Figure, 20> report_figures = {{
     {"coil voltage RMS, 70 % triangle [V]", "triangle_70", "coil_voltage_rms_v", 1, false},
     {"coil voltage at the supply, 70 % triangle [%]", "triangle_70", "voltage_saturated_share", 100,
      false},
@@ -211,6 +211,10 @@ inline constexpr std::array<Figure, 17> report_figures = {{
     {"I_ref max, 70 % triangle [A]", "triangle_70", "i_ref_max_a", 1, false},
     {"-3 dB, 5 % sine [Hz]", "sweep_5", "bandwidth_3db_hz", 1, false},
     {"-90 deg, 5 % sine [Hz]", "sweep_5", "phase_90_hz", 1, false},
+    {"5 % sine phase off the 10 Hz delay, 1-100 Hz [deg]", "sweep_5", "phase_excess_deg", 1, false},
+    {"delay the 5 % sine's phase is nearest, 1-100 Hz [ms]", "sweep_5", "phase_fit_delay_s", 1e3,
+     false},
+    {"5 % sine phase off that delay [deg]", "sweep_5", "phase_fit_excess_deg", 1, false},
     {"-3 dB, 90 % sine [Hz]", "sweep_90", "bandwidth_3db_hz", 1, false},
     {"-90 deg, 90 % sine [Hz]", "sweep_90", "phase_90_hz", 1, false},
     {"max |dB| 1-100 Hz, 90 % sine [dB]", "sweep_90", "max_magnitude_deviation_db", 1, false},
