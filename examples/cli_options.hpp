@@ -20,6 +20,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <ehvalve/design/gain_design.hpp>
 #include <ehvalve/plant/valve_params.hpp>
 
 #include "valve_file.hpp"
@@ -116,6 +117,34 @@ template <class Range>
 // ---------------------------------------------------------------------------------------------
 // The plant valve and the design valve.
 
+// Why the digital design for `design` (design_digital_controller_params) means nothing, in one
+// line naming the design valve's field, or "" when it is sound.
+[[nodiscard]] inline std::string design_error(const DigitalDesignVerdict<double>& d,
+                                              const ValveParams<double>& design) {
+  const Validation v = d.validation;
+  if (v) return "";
+  const std::string_view field = v.field;
+  if (field == "regulator.supply_v")
+    return "design valve: regulator.supply_v = " + field_text(design, field) +
+           " V cannot drive spool.bias_current_a = " + field_text(design, "spool.bias_current_a") +
+           " A through regulator.resistance_ohm = " +
+           field_text(design, "regulator.resistance_ohm") + " ohm";
+  if (v.status == Status::unstable)
+    return "design valve: no natural frequency from 20 Hz up gives the digital design valid gains "
+           "(the spool alone is faster than the loop can be made)";
+  return "design valve: the digital design's " + std::string(field) + " is " + to_string(v.status);
+}
+
+// A design that works but misses the asked margins, in one line, or "".
+[[nodiscard]] inline std::string design_warning(const DigitalDesignVerdict<double>& d) {
+  if (!d.validation || d.margins_kept) return "";
+  return "warning: design valve: no natural frequency keeps GM >= 6 dB and PM >= 35 deg inside "
+         "and beyond the lap; the nearest, " +
+         format(d.target.natural_frequency_hz, 3) + " Hz, keeps GM " +
+         format(d.margins.gain_margin_db, 2) + " dB, PM " + format(d.margins.phase_margin_deg, 2) +
+         " deg";
+}
+
 struct ValveOptions {
   std::string valve_file, design_file, current_loop, coil_commissioning;
   double pressure_bar = 20, design_pressure_bar = 20;
@@ -210,7 +239,23 @@ struct ValveOptions {
       error = "design valve: " + validation_text(design, v);
       return false;
     }
-    return true;
+    if (const double hot_ohm = plant.coil.resistance_at_temperature_ohm();
+        plant.inner_loop == InnerLoop::regulated_coil &&
+        !(plant.coil.supply_v > hot_ohm * plant.spool.bias_current_a))
+      std::fprintf(stderr,
+                   "warning: plant valve: coil.supply_v = %s V drives at most %s A through the "
+                   "coil's %s ohm at %s degC, not spool.bias_current_a = %s A: the spool cannot "
+                   "be held at its centre\n",
+                   format(plant.coil.supply_v).c_str(),
+                   format(plant.coil.supply_v / hot_ohm, 3).c_str(), format(hot_ohm, 3).c_str(),
+                   format(plant.coil.temperature_c).c_str(),
+                   format(plant.spool.bias_current_a).c_str());
+    DigitalDesignVerdict<double> verdict;
+    (void)design_digital_controller_params(design, &verdict);
+    error = design_error(verdict, design);
+    if (const std::string w = design_warning(verdict); error.empty() && !w.empty())
+      std::fprintf(stderr, "%s\n", w.c_str());
+    return error.empty();
   }
 };
 

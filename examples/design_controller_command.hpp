@@ -117,7 +117,7 @@ K_p / K_dp linearised at their outer slope, for the nominal valve (plant/valve_p
   analog    the analogue PIDD2 of eq. 10, continuous time;
   tustin    the same discretised at T by Tustin (the traditional conversion);
   digital   the EMC digital controller (predictor + eq. 31 law), as designed by
-            make_digital_controller for the valve at the given pressure.
+            design_digital_controller_params for the valve at the given pressure.
 --json keys: controller, parameters (every value used, SI units, names as in the library's
 Params structs), response [{frequency_hz, magnitude (A/V), phase_deg}]; for digital also
 sensor_noise {density_m_per_sqrt_hz (the valve's LVDT), current_rms_a and chatter_rms_a (what
@@ -175,7 +175,11 @@ that noise puts on I_ref through K, whole and less its 1 ms mean), a_rms_per_um_
       parameters.emplace_back("tick_s", p.tick_s);
       parameters.emplace_back("prewarp_hz", p.prewarp_hz);
     } else {
-      const auto p = make_digital_controller_params(valve);
+      DigitalDesignVerdict<double> verdict;
+      const auto p = design_digital_controller_params(valve, &verdict);
+      if (!verdict.validation) return fail(tool, design_error(verdict, valve));
+      if (const std::string w = design_warning(verdict); !w.empty())
+        std::fprintf(stderr, "%s: %s\n", std::string(tool).c_str(), w.c_str());
       detail::add_digital(parameters, p);
       parameters.emplace_back("pressure_drop_pa", valve.flow.pressure_drop_pa);
       noise =

@@ -206,6 +206,84 @@ TEMPLATE_TEST_CASE(
           Approx(static_cast<double>(jerk)).margin(0));
 }
 
+TEST_CASE("the design for a user's valve: the default where it keeps the margins, else the search",
+          "[gain_design]") {
+  using Verdict = ehvalve::DigitalDesignVerdict<double>;
+  const auto margins_at = [](const ValveParams<double>& valve, double fn) {
+    const auto v = ehvalve::drive_view(valve);
+    DigitalGainTarget<double> t;
+    t.natural_frequency_hz = fn;
+    return ehvalve::loop_margins(v, ehvalve::linearise(v, FlowRegion::inside_lap),
+                                 ehvalve::linearise(v, FlowRegion::beyond_lap), t);
+  };
+  // The nominal valve: the default target, bit for bit the default design.
+  {
+    const ValveParams<double> valve{};
+    Verdict d;
+    const auto p = ehvalve::design_digital_controller_params(valve, &d);
+    REQUIRE(d.validation.ok());
+    CHECK(d.margins_kept);
+    CHECK(d.target.natural_frequency_hz == Approx(43.4).epsilon(1e-15));
+    const auto q = ehvalve::make_digital_controller_params(valve);
+    CHECK(p.law.proportional.outer_slope == Approx(q.law.proportional.outer_slope).epsilon(0));
+    CHECK(p.law.rate == Approx(q.law.rate).epsilon(0));
+    CHECK(p.reference.jerk_lead_s == Approx(q.reference.jerk_lead_s).epsilon(0));
+  }
+  // A heavier, softer valve on which 43.4 Hz misses the margins: the fastest ω_n that keeps them.
+  {
+    ValveParams<double> valve{};
+    valve.spool.mass_kg = 0.25;
+    valve.spool.natural_frequency_hz = 35;
+    valve.spool.force_per_current_n_per_a = 50;
+    REQUIRE_FALSE(margins_at(valve, 43.4).keeps({}));
+    Verdict d;
+    (void)ehvalve::design_digital_controller_params(valve, &d);
+    REQUIRE(d.validation.ok());
+    CHECK(d.margins_kept);
+    ehvalve::Validation found;
+    CHECK(d.target.natural_frequency_hz ==
+          Approx(ehvalve::design_for_margins(valve, DigitalGainTarget<double>{}, {}, &found)
+                     .natural_frequency_hz)
+              .epsilon(0));
+    CHECK(found.ok());
+    CHECK_FALSE(margins_at(valve, d.target.natural_frequency_hz * 1.01).keeps({}));
+  }
+  // A light valve with an 80 Hz spring: slower targets ask for a negative K_dp slope, faster ones
+  // lose the margins; the design takes the nearest valid one and says it misses them.
+  {
+    ValveParams<double> valve{};
+    valve.spool.mass_kg = 0.05;
+    valve.spool.natural_frequency_hz = 80;
+    REQUIRE_FALSE(margins_at(valve, 43.4).gains_valid);
+    Verdict d;
+    const auto p = ehvalve::design_digital_controller_params(valve, &d);
+    REQUIRE(d.validation.ok());  // the parameters are valid (positive slope, rate ≥ 0)
+    CHECK(p.validate().ok());
+    CHECK_FALSE(d.margins_kept);
+    CHECK(d.margins.gains_valid);
+    const double share = d.margins.share_of({});
+    CHECK(share > 0.5);  // 57.4 Hz: GM 3.6 dB, PM 22°
+    CHECK(share < 1);
+    for (const double k : {1.01, 1.0 / 1.01, 1.1}) {
+      const auto m = margins_at(valve, d.target.natural_frequency_hz * k);
+      CHECK((!m.gains_valid || m.share_of({}) <= share));
+    }
+  }
+  // A coil the supply cannot drive to the bias current: named, whatever the gains.
+  {
+    ValveParams<double> valve{};
+    valve.regulator.resistance_ohm = 10;
+    valve.regulator.inductance_h = 0.05;
+    valve.regulator.supply_v = 12;
+    Verdict d;
+    (void)ehvalve::design_digital_controller_params(valve, &d);
+    CHECK(d.validation.status == ehvalve::Status::out_of_range);
+    CHECK(std::string(d.validation.field) == "regulator.supply_v");
+    valve.regulator.supply_v = 15.01;  // R̂·I_0 = 15 V
+    CHECK(ehvalve::design_valve_validation(valve).ok());
+  }
+}
+
 TEST_CASE("the float fit agrees with the double one", "[gain_design]") {
   const auto pf = ehvalve::make_digital_controller_params(ValveParams<float>{});
   const auto pd = ehvalve::make_digital_controller_params(ValveParams<double>{});

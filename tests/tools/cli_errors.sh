@@ -45,6 +45,9 @@ echo '{"friction": {"colomb_n": 1}}' >"$work/typo.json"
 expect_error "valve unknown key" "${run[@]}" --frequency 10 --valve "$work/typo.json" --out "$work/out"
 echo '{"friction": {"coulomb_n": "1"}}' >"$work/type.json"
 expect_error "valve wrong type" "${run[@]}" --frequency 10 --design-valve "$work/type.json" --out "$work/out"
+echo '{"regulator": {"resistance_ohm": 10, "inductance_h": 0.05, "supply_v": 12}}' >"$work/weak.json"
+expect_error "design valve: supply below R*I_0" "${run[@]}" --frequency 10 --design-valve "$work/weak.json" --out "$work/out"
+expect_error "design: supply below R*I_0" "$design" controller --controller digital --valve "$work/weak.json"
 echo '{"friction": ' >"$work/broken.json"
 expect_error "valve not JSON" "${run[@]}" --frequency 10 --valve "$work/broken.json" --out "$work/out"
 expect_error "bode fmax at Nyquist" "$sim" bode --controller digital --stroke 0.05 --fmax 5000 --out "$work/out"
@@ -69,5 +72,26 @@ expect_error "design: tick 1e300" "$design" predictor --gamma 0.4 0.4 0.04 0.04 
 expect_error "design: unknown subcommand" "$design" frobnicate --json
 expect_error "no subcommand" "$sim"
 expect_error "run: duration without a full period" "${run[@]}" --frequency 10 --duration 0.15 --out "$work/out"
+# Warned, not refused: a design that misses the margins (the nearest is used) and a plant coil
+# that cannot carry the bias current; one line on stderr, exit 0, the run written.
+expect_warning() {  # expect_warning DESCRIPTION PATTERN COMMAND...
+  local what=$1 pattern=$2; shift 2
+  cases=$((cases + 1))
+  rm -rf "$work/out"
+  "$@" >"$work/stdout" 2>"$work/stderr"
+  local rc=$? lines
+  lines=$(wc -l <"$work/stderr")
+  if [[ $rc -ne 0 || $lines -ne 1 || ! -e $work/out ]] || ! grep -q "$pattern" "$work/stderr"; then
+    echo "FAIL $what: exit $rc, $lines stderr lines"
+    sed 's/^/  | /' "$work/stderr" | head -5
+    failures=$((failures + 1))
+  else
+    echo "ok   $what: $(cat "$work/stderr")"
+  fi
+}
+echo '{"spool": {"mass_kg": 0.05, "natural_frequency_hz": 80}}' >"$work/fast.json"
+expect_warning "design misses the margins" "the nearest, 57.4 Hz" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/fast.json" --out "$work/out"
+echo '{"coil": {"resistance_ohm": 10, "inductance_h": 0.05, "supply_v": 12}}' >"$work/weak_coil.json"
+expect_warning "plant coil below the bias current" "coil.supply_v = 12 V drives at most 1.2 A" "${run[@]}" --frequency 10 --duration 0.3 --valve "$work/weak_coil.json" --out "$work/out"
 echo "$((cases - failures)) passed, $failures failed"
 [[ $failures -eq 0 ]]

@@ -89,4 +89,54 @@ template <class Controller = void, std::floating_point S>
       make_digital_controller_params<Controller>(valve, target));
 }
 
+// What a valve must allow before a design for it means anything: a regulator whose supply drives
+// more than the bias current through R̂ (U_s > R̂·I_0), else the coil cannot hold the spool at
+// its centre and the coil-shaped reference has no voltage to shape. Names the valve's field.
+template <std::floating_point S>
+[[nodiscard]] constexpr Validation design_valve_validation(const ValveParams<S>& valve) noexcept {
+  if (!(valve.regulator.supply_v > valve.regulator.resistance_ohm * valve.spool.bias_current_a))
+    return reject(Status::out_of_range, "regulator.supply_v");
+  return {};
+}
+
+// How design_digital_controller_params went: `validation` is design_valve_validation's, or
+// `unstable` at natural_frequency_hz when no ω_n gives valid gains, else the parameters' own;
+// the target used and its loop's margins, and whether they are the asked ones (MarginTarget).
+template <std::floating_point S>
+struct DigitalDesignVerdict {
+  Validation validation{};
+  DigitalGainTarget<S> target{};
+  DesignMargins<S> margins{};
+  bool margins_kept = false;
+};
+
+// THE DESIGN FOR A USER'S VALVE (what the tools run): make_digital_controller_params with the
+// default target where its gains are valid and its loop keeps the margins on this valve, as on
+// the nominal one; else the fastest ω_n that keeps them (design_for_margins); else, on a valve
+// where none does, the ω_n whose loop comes nearest (design_for_best_margins), which the verdict
+// tells. The parameters are returned either way.
+template <class Controller = void, std::floating_point S>
+[[nodiscard]] typename DesignedController<Controller, S>::Params design_digital_controller_params(
+    const ValveParams<S>& design_valve, DigitalDesignVerdict<S>* verdict = nullptr) {
+  const ValveParams<S> valve = drive_view(design_valve);
+  const auto inside = linearise(valve, FlowRegion::inside_lap);
+  const auto beyond = linearise(valve, FlowRegion::beyond_lap);
+  DigitalDesignVerdict<S> v;
+  v.validation = design_valve_validation(valve);
+  v.margins = loop_margins(valve, inside, beyond, v.target);
+  if (!v.margins.keeps({})) {
+    Validation found;
+    const DigitalGainTarget<S> fastest = design_for_margins(valve, v.target, {}, &found);
+    v.target = found ? fastest : design_for_best_margins(valve, v.target, {}, &v.margins);
+    if (found) v.margins = loop_margins(valve, inside, beyond, v.target);
+  }
+  v.margins_kept = v.margins.keeps({});
+  if (v.validation && !v.margins.gains_valid)
+    v.validation = reject(Status::unstable, "natural_frequency_hz");
+  auto p = make_digital_controller_params<Controller>(valve, v.target);
+  if (v.validation) v.validation = p.validate();
+  if (verdict) *verdict = v;
+  return p;
+}
+
 }  // namespace ehvalve

@@ -104,7 +104,7 @@ template <std::floating_point S, class F>
     TustinPidd2<S> c(tustin_params_for(valve));
     return f(c);
   }
-  DigitalController<S> c = make_digital_controller(valve);
+  DigitalController<S> c(design_digital_controller_params(valve));
   return f(c);
 }
 
@@ -172,7 +172,7 @@ template <std::floating_point S>
   if (!(frequency_hz * valve.tick_s < S(0.5))) return std::nullopt;
   if (kind == ControllerKind::tustin)
     return tustin_feedback_response(tustin_params_for(valve), frequency_hz);
-  return digital_feedback_response(make_digital_controller_params(valve), frequency_hz);
+  return digital_feedback_response(design_digital_controller_params(valve), frequency_hz);
 }
 
 }  // namespace ehvalve

@@ -139,7 +139,7 @@ template <std::floating_point S>
   FaultyValve<S> plant(e.valve, e.seed, faults);
   plant.reset_at(S(0));
   Supervisor<S> supervisor(
-      supervision, make_digital_controller_params(e.design_for_loop()));  // what the drive knows
+      supervision, design_digital_controller_params(e.design_for_loop()));  // what the drive knows
   SupervisorRecorder<S> recorder(supervisor, e.valve.tick_s, std::span<const double>(onsets));
   FaultedRun<S> out;
   out.trace = simulate<S>(plant, recorder, e.reference, e.ticks());
