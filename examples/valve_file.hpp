@@ -104,9 +104,41 @@ namespace valve_file_detail {
   return a.dump();
 }
 
-// "friction.coulomb_n = -1 is out of range" for a failed ValveParams::validate().
+// What a rule that involves other fields asks (ValveParams::validate), with their values, so
+// that a message names the field checked and what it was checked against; "" for the others.
+[[nodiscard]] inline std::string cross_field_rule(const ValveParams<double>& valve,
+                                                  std::string_view field) {
+  const auto f = [&](std::string_view path) {
+    return std::string(path) + " = " + field_text(valve, path);
+  };
+  if (field == "coil.pwm_frequency_hz")
+    return "a whole number of PWM periods per tick (" + f("tick_s") +
+           " s) and substeps a multiple of it (" + f("substeps") + ")";
+  if (field == "regulator.pwm_frequency_hz") return "equal to " + f("coil.pwm_frequency_hz");
+  if (field == "regulator.bandwidth_hz")
+    return "above 0 and at most a tenth of " + f("regulator.pwm_frequency_hz");
+  if (field == "regulator.disturbance_bandwidth_hz")
+    return "from 0 to " + f("regulator.bandwidth_hz");
+  if (field == "regulator.resistance_ohm")
+    return "above 0, below 1000 and at most regulator.inductance_h x regulator.pwm_frequency_hz "
+           "(" +
+           field_text(valve, "regulator.inductance_h") + " x " +
+           field_text(valve, "regulator.pwm_frequency_hz") + ")";
+  if (field == "spool.min_position_m") return "from -1 to 0 and below " + f("spool.max_position_m");
+  if (field == "spool.bias_current_a" || field == "hysteresis.dead_band_width_a")
+    return "at most " + f("current.max_current_a");
+  if (field == "friction.stiction_n") return "at least " + f("friction.coulomb_n");
+  if (field == "flow.lap_m")
+    return "from 0 to " + f("spool.max_position_m") + "; an underlapped spool is not modelled";
+  return "";
+}
+
+// "friction.coulomb_n = -1 is out of range" for a failed ValveParams::validate(), with what a
+// cross-field rule asks: "... is out of range (at least friction.coulomb_n = 0.5)".
 [[nodiscard]] inline std::string validation_text(const ValveParams<double>& valve, Validation v) {
-  return std::string(v.field) + " = " + field_text(valve, v.field) + " is " + to_string(v.status);
+  const std::string rule = v.status == Status::out_of_range ? cross_field_rule(valve, v.field) : "";
+  return std::string(v.field) + " = " + field_text(valve, v.field) + " is " + to_string(v.status) +
+         (rule.empty() ? "" : " (" + rule + ")");
 }
 
 // `valve` with the fields given in JSON `text` (`source` names it in messages), validated; the

@@ -99,9 +99,20 @@ TEST_CASE("a valve file round-trips, fills from the nominal valve and names what
   CHECK(rejected(R"({"sensor": {"ripple_amplitude_v": [1, 2]}})"));
   CHECK(error.find("expected an array of 3 numbers") != std::string::npos);
   CHECK(rejected(R"({"friction": {"coulomb_n": 2}})"));  // above the nominal stiction 0.8
-  CHECK(error.find("friction.stiction_n = 0.8 is out of range") != std::string::npos);
+  CHECK(
+      error.find("friction.stiction_n = 0.8 is out of range (at least friction.coulomb_n = 2.0)") !=
+      std::string::npos);
   CHECK(rejected(R"({"current": {"delay_s": -1e-3}})"));
   CHECK(error.find("current.delay_s = -0.001 is out of range") != std::string::npos);
+  CHECK(error.find("(") == std::string::npos);  // a range of its own: no other field to name
+  // A rule across fields names the field checked and what it was checked against.
+  CHECK(rejected(R"({"regulator": {"bandwidth_hz": 100}})"));
+  CHECK(error.find("regulator.disturbance_bandwidth_hz = 200.0 is out of range (from 0 to "
+                   "regulator.bandwidth_hz = 100.0)") != std::string::npos);
+  CHECK(rejected(
+      R"({"coil": {"pwm_frequency_hz": 16000}, "regulator": {"pwm_frequency_hz": 16000}})"));
+  CHECK(error.find("coil.pwm_frequency_hz = 16000.0 is out of range (a whole number of PWM periods "
+                   "per tick (tick_s = 0.0001 s)") != std::string::npos);
   CHECK(rejected("[1, 2]"));
   CHECK(rejected("{"));
 }
