@@ -151,6 +151,8 @@ struct ValveOptions {
   unsigned substeps = 20;
   CLI::Option* pressure = nullptr;
   CLI::Option* design_pressure = nullptr;
+  // What resolve() found: whether the valve files give the pressure drop themselves.
+  mutable bool plant_file_sets_dp = false, design_file_sets_dp = false;
   CLI::Option* substeps_option = nullptr;
 
   void add(CLI::App& app, bool monte_carlo = false) {
@@ -194,15 +196,19 @@ struct ValveOptions {
                              std::string& error, bool monte_carlo = false) const {
     plant = {};
     design = {};
-    if (!valve_file.empty() && !read_valve_file(valve_file, plant, error)) return false;
-    std::vector<std::string> design_given;
+    std::vector<std::string> plant_given, design_given;
+    if (!valve_file.empty() && !read_valve_file(valve_file, plant, error, &plant_given))
+      return false;
     if (!design_file.empty() && !read_valve_file(design_file, design, error, &design_given))
       return false;
+    const auto sets_dp = [](const std::vector<std::string>& given) {
+      return std::find(given.begin(), given.end(), "flow.pressure_drop_pa") != given.end();
+    };
+    plant_file_sets_dp = sets_dp(plant_given);
     if (pressure != nullptr && pressure->count() > 0)
       plant.flow.pressure_drop_pa = pressure_bar * 1e5;
     if (substeps_option->count() > 0) plant.substeps = substeps;
-    const bool design_file_sets_dp = std::find(design_given.begin(), design_given.end(),
-                                               "flow.pressure_drop_pa") != design_given.end();
+    design_file_sets_dp = sets_dp(design_given);
     if (design_pressure->count() > 0)
       design.flow.pressure_drop_pa = design_pressure_bar * 1e5;
     else if (!monte_carlo && !design_file_sets_dp)

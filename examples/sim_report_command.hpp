@@ -24,10 +24,10 @@ namespace ehvalve::cli {
 
 inline constexpr const char* report_footer = R"(
 The experiment set of the paper's Section 4 for the analog, tustin and digital controllers at 20
-and 100 bar (or at --pressure-bar alone): 50 % square, 70 % and 100 % triangles, 5 %, 70 % and
+and 100 bar (or at --pressure-bar alone, or at the --valve file's flow.pressure_drop_pa alone): 50 % square, 70 % and 100 % triangles, 5 %, 70 % and
 90 % sines at 10 Hz, and sine sweeps at 5 % and 90 % stroke from 1 to 300 Hz. The plant is
 --valve at each pressure, the design --design-valve (default the nominal valve) at the same
-pressure unless --design-pressure-bar. Prints Table 3 (each requirement met or not) and the other
+pressure unless --design-pressure-bar or the design valve file gives one. Prints Table 3 (each requirement met or not) and the other
 figures, and writes (DIR replaced only when complete)
   DIR/report.json     plant_valve, design_valve, rows [{controller, pressure_bar, experiment,
                       metrics..., measured}], requirements and comparisons with their verdicts
@@ -146,8 +146,11 @@ struct ReportCommand {
     c->callback([this] { result = run(); });
   }
 
-  [[nodiscard]] static std::vector<double> report_pressures(const ValveOptions& v) {
-    if (v.pressure->count() > 0) return {v.pressure_bar};
+  // --pressure-bar, else the --valve file's pressure drop, else the paper's two.
+  [[nodiscard]] static std::vector<double> report_pressures(const ValveOptions& v,
+                                                            const ValveParams<double>& plant) {
+    if (v.pressure->count() > 0 || v.plant_file_sets_dp)
+      return {plant.flow.pressure_drop_pa / 1e5};
     return {report_pressures_bar.begin(), report_pressures_bar.end()};
   }
 
@@ -155,16 +158,19 @@ struct ReportCommand {
     std::string error;
     ValveParams<double> plant, design;
     if (!valves.resolve(plant, design, error)) return fail(sim_tool, error);
-    // The design at a column's pressure: the plant's unless --design-pressure-bar.
+    // The design at a column's pressure: the plant's unless --design-pressure-bar or the
+    // --design-valve file gives its own.
     const auto design_at = [&](double p) {
-      return valves.design_pressure->count() > 0 ? design : design.at_pressure_bar(p);
+      return valves.design_pressure->count() > 0 || valves.design_file_sets_dp
+                 ? design
+                 : design.at_pressure_bar(p);
     };
     StagedDirectory dir;
     if (!dir.open(out, error)) return fail(sim_tool, error);
     for (const char* sub : {"traces", "psd", "bode"}) fs::create_directory(dir.path() / sub);
     const auto started = std::chrono::steady_clock::now();
 
-    const auto pressures = report_pressures(valves);
+    const auto pressures = report_pressures(valves, plant);
     const std::vector<double> frequencies =
         log_frequencies(1.0, 300.0, static_cast<std::size_t>(points));
     std::vector<TimeJob> time_jobs;
