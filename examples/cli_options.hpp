@@ -2,6 +2,7 @@
 // that name the option and the value as typed, the plant and design valve options, bounds on
 // simulated time, output directories that appear only complete, and the one-line error convention.
 #pragma once
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -129,20 +130,45 @@ template <class Range>
            " V cannot drive spool.bias_current_a = " + field_text(design, "spool.bias_current_a") +
            " A through regulator.resistance_ohm = " +
            field_text(design, "regulator.resistance_ohm") + " ohm";
-  if (v.status == Status::unstable)
-    return "design valve: no natural frequency from 20 Hz up gives the digital design valid gains "
-           "(the spool alone is faster than the loop can be made)";
+  if (field == "natural_frequency_hz")
+    return "design valve: no natural frequency from 20 Hz up gives the digital design valid gains";
   return "design valve: the digital design's " + std::string(field) + " is " + to_string(v.status);
 }
 
 // A design that works but misses the asked margins, in one line, or "".
-[[nodiscard]] inline std::string design_warning(const DigitalDesignVerdict<double>& d) {
+[[nodiscard]] inline std::string design_warning(const DigitalDesignVerdict<double>& d,
+                                                const ValveParams<double>& design) {
   if (!d.validation || d.margins_kept) return "";
-  return "warning: design valve: no natural frequency keeps GM >= 6 dB and PM >= 35 deg inside "
+  return "warning: design valve at " + format(design.flow.pressure_drop_pa / 1e5) +
+         " bar: no natural frequency keeps GM >= 6 dB and PM >= 35 deg inside "
          "and beyond the lap; the nearest, " +
          format(d.target.natural_frequency_hz, 3) + " Hz, keeps GM " +
          format(d.margins.gain_margin_db, 2) + " dB, PM " + format(d.margins.phase_margin_deg, 2) +
          " deg";
+}
+
+// Warnings of a command, printed by run_tool (one line each, after the tool's name) only when the
+// command succeeds, so that bad input stays one line on stderr.
+[[nodiscard]] inline std::vector<std::string>& cli_warnings() {
+  static std::vector<std::string> warnings;
+  return warnings;
+}
+
+inline void warn(std::string line) {
+  auto& w = cli_warnings();
+  if (std::find(w.begin(), w.end(), line) == w.end()) w.push_back(std::move(line));
+}
+
+// The digital design for `design` (design_digital_controller_params): false with `error` when it
+// means nothing, a warning when it misses the margins.
+[[nodiscard]] inline bool check_digital_design(const ValveParams<double>& design,
+                                               std::string& error) {
+  DigitalDesignVerdict<double> verdict;
+  (void)design_digital_controller_params(design, &verdict);
+  error = design_error(verdict, design);
+  if (!error.empty()) return false;
+  if (std::string w = design_warning(verdict, design); !w.empty()) warn(std::move(w));
+  return true;
 }
 
 struct ValveOptions {
@@ -248,20 +274,19 @@ struct ValveOptions {
     if (const double hot_ohm = plant.coil.resistance_at_temperature_ohm();
         plant.inner_loop == InnerLoop::regulated_coil &&
         !(plant.coil.supply_v > hot_ohm * plant.spool.bias_current_a))
-      std::fprintf(stderr,
-                   "warning: plant valve: coil.supply_v = %s V drives at most %s A through the "
-                   "coil's %s ohm at %s degC, not spool.bias_current_a = %s A: the spool cannot "
-                   "be held at its centre\n",
-                   format(plant.coil.supply_v).c_str(),
-                   format(plant.coil.supply_v / hot_ohm, 3).c_str(), format(hot_ohm, 3).c_str(),
-                   format(plant.coil.temperature_c).c_str(),
-                   format(plant.spool.bias_current_a).c_str());
-    DigitalDesignVerdict<double> verdict;
-    (void)design_digital_controller_params(design, &verdict);
-    error = design_error(verdict, design);
-    if (const std::string w = design_warning(verdict); error.empty() && !w.empty())
-      std::fprintf(stderr, "%s\n", w.c_str());
-    return error.empty();
+      warn("warning: plant valve: coil.supply_v = " + format(plant.coil.supply_v) +
+           " V drives at most " + format(plant.coil.supply_v / hot_ohm, 3) +
+           " A through the coil's " + format(hot_ohm, 3) + " ohm at " +
+           format(plant.coil.temperature_c) + " degC, not spool.bias_current_a = " +
+           format(plant.spool.bias_current_a) + " A: the spool cannot be held at its centre");
+    // A coil its supply cannot drive to I_0 is no valve to design any controller for.
+    if (!design_valve_validation(design)) {
+      DigitalDesignVerdict<double> verdict;
+      verdict.validation = design_valve_validation(design);
+      error = design_error(verdict, design);
+      return false;
+    }
+    return true;
   }
 };
 
@@ -375,6 +400,9 @@ int run_tool(std::string_view tool, const std::string& description,
     int result = 0;
     std::apply([&result](const auto&... c) { ((result = result != 0 ? result : c.result), ...); },
                commands);
+    if (result == 0)
+      for (const std::string& w : cli_warnings())
+        std::fprintf(stderr, "%s: %s\n", std::string(tool).c_str(), w.c_str());
     return result;
   } catch (const std::bad_alloc&) {
     return fail(tool, "out of memory (" + std::string(out_of_memory_hint) + ")") - 1;

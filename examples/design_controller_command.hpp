@@ -175,11 +175,8 @@ that noise puts on I_ref through K, whole and less its 1 ms mean), a_rms_per_um_
       parameters.emplace_back("tick_s", p.tick_s);
       parameters.emplace_back("prewarp_hz", p.prewarp_hz);
     } else {
-      DigitalDesignVerdict<double> verdict;
-      const auto p = design_digital_controller_params(valve, &verdict);
-      if (!verdict.validation) return fail(tool, design_error(verdict, valve));
-      if (const std::string w = design_warning(verdict); !w.empty())
-        std::fprintf(stderr, "%s: %s\n", std::string(tool).c_str(), w.c_str());
+      if (!check_digital_design(valve, error)) return fail(tool, error);
+      const auto p = designed_digital_params(valve);
       detail::add_digital(parameters, p);
       parameters.emplace_back("pressure_drop_pa", valve.flow.pressure_drop_pa);
       noise =

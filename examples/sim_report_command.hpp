@@ -149,8 +149,7 @@ struct ReportCommand {
   // --pressure-bar, else the --valve file's pressure drop, else the paper's two.
   [[nodiscard]] static std::vector<double> report_pressures(const ValveOptions& v,
                                                             const ValveParams<double>& plant) {
-    if (v.pressure->count() > 0 || v.plant_file_sets_dp)
-      return {plant.flow.pressure_drop_pa / 1e5};
+    if (v.pressure->count() > 0 || v.plant_file_sets_dp) return {plant.flow.pressure_drop_pa / 1e5};
     return {report_pressures_bar.begin(), report_pressures_bar.end()};
   }
 
@@ -171,6 +170,8 @@ struct ReportCommand {
     const auto started = std::chrono::steady_clock::now();
 
     const auto pressures = report_pressures(valves, plant);
+    for (const double p : pressures)
+      if (!check_digital_design(design_at(p), error)) return fail(sim_tool, error);
     const std::vector<double> frequencies =
         log_frequencies(1.0, 300.0, static_cast<std::size_t>(points));
     std::vector<TimeJob> time_jobs;

@@ -88,6 +88,8 @@ struct RunCommand {
       return fail(sim_tool, "--frequency is required for --reference " + reference);
     ValveParams<double> plant, design;
     if (!valves.resolve(plant, design, error)) return fail(sim_tool, error);
+    if (kind == ControllerKind::digital && !check_digital_design(design, error))
+      return fail(sim_tool, error);
     if (!step && !below_nyquist(frequency_option, frequency, plant.tick_s, error))
       return fail(sim_tool, error);
     std::vector<FaultSpec> specs;

@@ -111,10 +111,17 @@ namespace valve_file_detail {
   const auto f = [&](std::string_view path) {
     return std::string(path) + " = " + field_text(valve, path);
   };
+  const auto pwm_in_range = [&](std::string_view path) {
+    const double hz = Json::parse(field_text(valve, path)).get<double>();
+    return hz >= 100 && hz <= 1e6;
+  };
   if (field == "coil.pwm_frequency_hz")
-    return "a whole number of PWM periods per tick (" + f("tick_s") +
-           " s) and substeps a multiple of it (" + f("substeps") + ")";
-  if (field == "regulator.pwm_frequency_hz") return "equal to " + f("coil.pwm_frequency_hz");
+    return pwm_in_range(field)
+               ? "a whole number of PWM periods per tick (" + f("tick_s") +
+                     " s), and of plant steps per period (" + f("substeps") + " per tick)"
+               : "from 100 Hz to 1 MHz";
+  if (field == "regulator.pwm_frequency_hz")
+    return pwm_in_range(field) ? "equal to " + f("coil.pwm_frequency_hz") : "from 100 Hz to 1 MHz";
   if (field == "regulator.bandwidth_hz")
     return "above 0 and at most a tenth of " + f("regulator.pwm_frequency_hz");
   if (field == "regulator.disturbance_bandwidth_hz")
@@ -125,8 +132,8 @@ namespace valve_file_detail {
            field_text(valve, "regulator.inductance_h") + " x " +
            field_text(valve, "regulator.pwm_frequency_hz") + ")";
   if (field == "spool.min_position_m") return "from -1 to 0 and below " + f("spool.max_position_m");
-  if (field == "spool.bias_current_a" || field == "hysteresis.dead_band_width_a")
-    return "at most " + f("current.max_current_a");
+  if (field == "spool.bias_current_a") return "above 0 and at most " + f("current.max_current_a");
+  if (field == "hysteresis.dead_band_width_a") return "from 0 to " + f("current.max_current_a");
   if (field == "friction.stiction_n") return "at least " + f("friction.coulomb_n");
   if (field == "flow.lap_m")
     return "from 0 to " + f("spool.max_position_m") + "; an underlapped spool is not modelled";

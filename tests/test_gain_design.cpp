@@ -213,21 +213,30 @@ TEST_CASE("the design for a user's valve: the default where it keeps the margins
     const auto v = ehvalve::drive_view(valve);
     DigitalGainTarget<double> t;
     t.natural_frequency_hz = fn;
-    return ehvalve::loop_margins(v, ehvalve::linearise(v, FlowRegion::inside_lap),
-                                 ehvalve::linearise(v, FlowRegion::beyond_lap), t);
+    return ehvalve::digital_loop_margins(v, ehvalve::linearise(v, FlowRegion::inside_lap),
+                                         ehvalve::linearise(v, FlowRegion::beyond_lap), t);
   };
-  // The nominal valve: the default target, bit for bit the default design.
-  {
-    const ValveParams<double> valve{};
+  // The nominal valve at the report's pressures: the default target, bit for bit the default
+  // design.
+  for (const double bar : {20.0, 100.0}) {
+    const ValveParams<double> valve = ValveParams<double>{}.at_pressure_bar(bar);
     Verdict d;
     const auto p = ehvalve::design_digital_controller_params(valve, &d);
     REQUIRE(d.validation.ok());
     CHECK(d.margins_kept);
     CHECK(d.target.natural_frequency_hz == Approx(43.4).epsilon(1e-15));
-    const auto q = ehvalve::make_digital_controller_params(valve);
-    CHECK(p.law.proportional.outer_slope == Approx(q.law.proportional.outer_slope).epsilon(0));
-    CHECK(p.law.rate == Approx(q.law.rate).epsilon(0));
-    CHECK(p.reference.jerk_lead_s == Approx(q.reference.jerk_lead_s).epsilon(0));
+    // The same controller: the same current, tick by tick, on a reading that moves.
+    ehvalve::DigitalController<double> a(p), b(ehvalve::make_digital_controller_params(valve));
+    a.reset_bumpless(0, 0, 1.5);
+    b.reset_bumpless(0, 0, 1.5);
+    int differ = 0;
+    for (int k = 0; k < 2000; ++k) {
+      const double r = 0.3e-3 * std::sin(2 * std::numbers::pi * 10 * k * 1e-4);
+      const double v = 3300 * 0.9 * 0.3e-3 * std::sin(2 * std::numbers::pi * 10 * (k - 20) * 1e-4);
+      const double ia = a.step(r, v), ib = b.step(r, v);
+      differ += ia < ib || ia > ib ? 1 : 0;
+    }
+    CHECK(differ == 0);
   }
   // A heavier, softer valve on which 43.4 Hz misses the margins: the fastest ω_n that keeps them.
   {
@@ -261,12 +270,12 @@ TEST_CASE("the design for a user's valve: the default where it keeps the margins
     CHECK(p.validate().ok());
     CHECK_FALSE(d.margins_kept);
     CHECK(d.margins.gains_valid);
-    const double share = d.margins.share_of({});
+    const double share = d.margins.worst_margin_ratio({});
     CHECK(share > 0.5);  // 57.4 Hz: GM 3.6 dB, PM 22°
     CHECK(share < 1);
     for (const double k : {1.01, 1.0 / 1.01, 1.1}) {
       const auto m = margins_at(valve, d.target.natural_frequency_hz * k);
-      CHECK((!m.gains_valid || m.share_of({}) <= share));
+      CHECK((!m.gains_valid || m.worst_margin_ratio({}) <= share));
     }
   }
   // A coil the supply cannot drive to the bias current: named, whatever the gains.

@@ -7,7 +7,8 @@
 //                                 friction and flow-force feedforward;
 //   design/loop_check.hpp         the full sampled linear loop: stability and margins;
 //   design/feedforward_fit.hpp    its reference response and the fitted reference feedforward;
-//   design/margin_design.hpp      the fastest ω_n that keeps the margins (design_for_margins).
+//   design/margin_design.hpp      the fastest ω_n that keeps the margins, or the nearest
+//                                 (scan_margins, design_for_margins).
 // Host-side design maths (libm, Eigen fixed-size).
 #pragma once
 #include <concepts>
@@ -56,7 +57,8 @@ FeedforwardFit<S> fit_small_signal_lead(const ValveParams<S>& design_valve,
 
 // THE DEFAULT DIGITAL CONTROLLER for a valve: gains by pole placement on its linearisation inside
 // the lap (the flow stiffness is fed forward, the rest left to the integral) with the default
-// target (ω_n = 43.4 Hz for the nominal valve; call design_for_margins() for another valve), the
+// target (ω_n = 43.4 Hz for the nominal valve; design_digital_controller_params() below checks it
+// on another valve and searches where it misses the margins), the
 // fitted reference feedforward, and the blocks of DigitalController<S> (a dither for the dead
 // band, friction and flow-force feedforward); Controller designs another composition the same way,
 // e.g. DigitalController<S, PlayInverse<S>>.
@@ -112,23 +114,24 @@ struct DigitalDesignVerdict {
 
 // THE DESIGN FOR A USER'S VALVE (what the tools run): make_digital_controller_params with the
 // default target where its gains are valid and its loop keeps the margins on this valve, as on
-// the nominal one; else the fastest ω_n that keeps them (design_for_margins); else, on a valve
-// where none does, the ω_n whose loop comes nearest (design_for_best_margins), which the verdict
-// tells. The parameters are returned either way.
+// the nominal one; else the fastest ω_n that keeps them; else, on a valve where none does, the
+// ω_n with valid gains whose loop comes nearest (scan_margins), which the verdict tells. The
+// parameters are returned either way.
 template <class Controller = void, std::floating_point S>
 [[nodiscard]] typename DesignedController<Controller, S>::Params design_digital_controller_params(
     const ValveParams<S>& design_valve, DigitalDesignVerdict<S>* verdict = nullptr) {
   const ValveParams<S> valve = drive_view(design_valve);
-  const auto inside = linearise(valve, FlowRegion::inside_lap);
-  const auto beyond = linearise(valve, FlowRegion::beyond_lap);
   DigitalDesignVerdict<S> v;
   v.validation = design_valve_validation(valve);
-  v.margins = loop_margins(valve, inside, beyond, v.target);
+  v.margins = digital_loop_margins(valve, linearise(valve, FlowRegion::inside_lap),
+                                   linearise(valve, FlowRegion::beyond_lap), v.target);
   if (!v.margins.keeps({})) {
-    Validation found;
-    const DigitalGainTarget<S> fastest = design_for_margins(valve, v.target, {}, &found);
-    v.target = found ? fastest : design_for_best_margins(valve, v.target, {}, &v.margins);
-    if (found) v.margins = loop_margins(valve, inside, beyond, v.target);
+    const MarginScan<S> scan = scan_margins(valve, v.target);
+    v.target = scan.found ? scan.fastest : scan.nearest;
+    v.margins = scan.found
+                    ? digital_loop_margins(valve, linearise(valve, FlowRegion::inside_lap),
+                                           linearise(valve, FlowRegion::beyond_lap), v.target)
+                    : scan.nearest_margins;
   }
   v.margins_kept = v.margins.keeps({});
   if (v.validation && !v.margins.gains_valid)

@@ -1,8 +1,10 @@
-// Design for margins (docs/MODEL.md §4.3): design_for_margins() picks the fastest ω_n whose
-// sampled linear loop keeps GM ≥ 6 dB and PM ≥ 35° inside and beyond the lap, so that another
-// valve gets its gains without hand tuning. Host-side design maths (libm, Eigen fixed-size).
+// Design for margins (docs/MODEL.md §4.3): scan_margins() finds the fastest ω_n whose sampled
+// linear loop keeps GM ≥ 6 dB and PM ≥ 35° inside and beyond the lap, and the nearest where none
+// does, so that another valve gets its gains without hand tuning (design_for_margins() returns
+// the fastest). Host-side design maths (libm, Eigen fixed-size).
 #pragma once
 #include <algorithm>
+#include <cmath>
 #include <concepts>
 
 #include <ehvalve/design/controller_params.hpp>
@@ -25,103 +27,103 @@ struct MarginTarget {
 };
 
 // A target's sampled linear loop on a valve (drive_view'd, linearised inside and beyond the lap):
-// whether its gains are valid, and the smaller gain and phase margins of the two regions (an
-// unstable region counts as no margin at all).
+// whether its gains are valid and the loop stable in both regions, and the smaller gain and phase
+// margins of the two (not computed for invalid gains).
 template <std::floating_point S>
 struct DesignMargins {
   bool gains_valid = false;
+  bool stable = false;
   S gain_margin_db = S(0);
   S phase_margin_deg = S(0);
 
   [[nodiscard]] bool keeps(const MarginTarget<S>& m) const noexcept {
-    return gains_valid && gain_margin_db >= m.gain_margin_db &&
+    return gains_valid && stable && gain_margin_db >= m.gain_margin_db &&
            phase_margin_deg >= m.phase_margin_deg;
   }
-  // How much of the asked margins the worse of the two is (≥ 1: kept).
-  [[nodiscard]] S share_of(const MarginTarget<S>& m) const noexcept {
-    return std::min(gain_margin_db / m.gain_margin_db, phase_margin_deg / m.phase_margin_deg);
+  // The worse of GM/GM_asked and PM/PM_asked (≥ 1 where kept); -1 for invalid gains or an
+  // unstable loop, and for a NaN margin.
+  [[nodiscard]] S worst_margin_ratio(const MarginTarget<S>& m) const noexcept {
+    const S r = std::min(gain_margin_db / m.gain_margin_db, phase_margin_deg / m.phase_margin_deg);
+    return gains_valid && stable && !std::isnan(r) ? r : S(-1);
   }
 };
 
 template <std::floating_point S>
-[[nodiscard]] DesignMargins<S> loop_margins(const ValveParams<S>& valve,
-                                            const LinearValve<S>& inside,
-                                            const LinearValve<S>& beyond,
-                                            const DigitalGainTarget<S>& target) {
+[[nodiscard]] DesignMargins<S> digital_loop_margins(const ValveParams<S>& valve,
+                                                    const LinearValve<S>& inside,
+                                                    const LinearValve<S>& beyond,
+                                                    const DigitalGainTarget<S>& target) {
   DesignMargins<S> out;
   const auto g = design_digital_gains(inside, target);
   out.gains_valid = g.validation.ok();
+  if (!out.gains_valid) return out;
   const auto p = digital_controller_params(valve, g);
+  out.stable = true;
   bool first = true;
   for (const auto* v : {&inside, &beyond}) {
     const auto c = check_digital_loop(*v, p, ProportionalSlope::outer);
-    const S gm = c.stable() ? c.gain_margin_db : std::min(c.gain_margin_db, S(0));
-    const S pm = c.stable() ? c.phase_margin_deg : std::min(c.phase_margin_deg, S(0));
-    out.gain_margin_db = first ? gm : std::min(out.gain_margin_db, gm);
-    out.phase_margin_deg = first ? pm : std::min(out.phase_margin_deg, pm);
+    out.stable = out.stable && c.stable();
+    out.gain_margin_db = first ? c.gain_margin_db : std::min(out.gain_margin_db, c.gain_margin_db);
+    out.phase_margin_deg =
+        first ? c.phase_margin_deg : std::min(out.phase_margin_deg, c.phase_margin_deg);
     first = false;
   }
   return out;
 }
 
+// The ω_n scan of design_for_margins (from 20 Hz up in 1 % steps, the shape of `shape`), once:
+// the fastest target that keeps the margins (found: whether one does), and the target with valid
+// gains whose loop comes nearest them (DesignMargins::worst_margin_ratio) with its margins, for a
+// valve on which none keeps them (nearest_margins.gains_valid: whether any ω_n gives valid gains).
 template <std::floating_point S>
-[[nodiscard]] bool keeps_margins(const ValveParams<S>& valve, const LinearValve<S>& inside,
-                                 const LinearValve<S>& beyond, const DigitalGainTarget<S>& target,
-                                 const MarginTarget<S>& margins = {}) {
-  return loop_margins(valve, inside, beyond, target).keeps(margins);
-}
+struct MarginScan {
+  bool found = false;
+  DigitalGainTarget<S> fastest{};
+  DigitalGainTarget<S> nearest{};
+  DesignMargins<S> nearest_margins{};
+};
 
-// The target (ω_n from 20 Hz up in 1 % steps, the shape of `shape`) with valid gains whose loop
-// comes nearest the margins (DesignMargins::share_of), for a valve on which none keeps them; its
-// margins go to `margins_out`, whose gains_valid is false when no ω_n gives valid gains.
 template <std::floating_point S>
-[[nodiscard]] DigitalGainTarget<S> design_for_best_margins(
-    const ValveParams<S>& design_valve, const DigitalGainTarget<S>& shape = {},
-    const MarginTarget<S>& margins = {}, DesignMargins<S>* margins_out = nullptr) {
+[[nodiscard]] MarginScan<S> scan_margins(const ValveParams<S>& design_valve,
+                                         const DigitalGainTarget<S>& shape = {},
+                                         const MarginTarget<S>& margins = {}) {
   const ValveParams<S> valve = drive_view(design_valve);
   const auto inside = linearise(valve, FlowRegion::inside_lap);
   const auto beyond = linearise(valve, FlowRegion::beyond_lap);
-  DigitalGainTarget<S> best = shape;
-  DesignMargins<S> best_margins;
+  MarginScan<S> out;
+  out.fastest = out.nearest = shape;
   for (S fn = S(20); fn < S(0.1) / valve.tick_s; fn *= S(1.01)) {
     DigitalGainTarget<S> t = shape;
     t.natural_frequency_hz = fn;
-    const DesignMargins<S> m = loop_margins(valve, inside, beyond, t);
+    const DesignMargins<S> m = digital_loop_margins(valve, inside, beyond, t);
+    if (m.keeps(margins)) {
+      out.fastest = t;
+      out.found = true;
+    } else if (out.found) {
+      break;  // the margins shrink as ω_n grows: the last good one is the answer
+    }
     if (m.gains_valid &&
-        (!best_margins.gains_valid || m.share_of(margins) > best_margins.share_of(margins))) {
-      best = t;
-      best_margins = m;
+        (!out.nearest_margins.gains_valid ||
+         m.worst_margin_ratio(margins) > out.nearest_margins.worst_margin_ratio(margins))) {
+      out.nearest = t;
+      out.nearest_margins = m;
     }
   }
-  if (margins_out) *margins_out = best_margins;
-  return best;
+  return out;
 }
 
-// The fastest target (ω_n from 20 Hz up in 1 % steps, the shape of `shape`) whose loop keeps the
-// margins inside and beyond the lap: gains without hand tuning for another valve. The result's
-// validation is `unstable` when no ω_n ≥ 20 Hz keeps them.
+// The fastest target whose loop keeps the margins inside and beyond the lap (scan_margins):
+// gains without hand tuning for another valve. The result's validation is `unstable` when no
+// ω_n ≥ 20 Hz keeps them.
 template <std::floating_point S>
 [[nodiscard]] DigitalGainTarget<S> design_for_margins(const ValveParams<S>& design_valve,
                                                       const DigitalGainTarget<S>& shape = {},
                                                       const MarginTarget<S>& margins = {},
                                                       Validation* verdict = nullptr) {
-  const ValveParams<S> valve = drive_view(design_valve);
-  DigitalGainTarget<S> best = shape;
-  bool found = false;
-  const auto inside = linearise(valve, FlowRegion::inside_lap);
-  const auto beyond = linearise(valve, FlowRegion::beyond_lap);
-  for (S fn = S(20); fn < S(0.1) / valve.tick_s; fn *= S(1.01)) {
-    DigitalGainTarget<S> t = shape;
-    t.natural_frequency_hz = fn;
-    if (!keeps_margins(valve, inside, beyond, t, margins)) {
-      if (found) break;  // the margins shrink as ω_n grows: the last good one is the answer
-      continue;
-    }
-    best = t;
-    found = true;
-  }
-  if (verdict) *verdict = found ? Validation{} : reject(Status::unstable, "natural_frequency_hz");
-  return best;
+  const MarginScan<S> scan = scan_margins(design_valve, shape, margins);
+  if (verdict)
+    *verdict = scan.found ? Validation{} : reject(Status::unstable, "natural_frequency_hz");
+  return scan.found ? scan.fastest : shape;
 }
 
 }  // namespace ehvalve

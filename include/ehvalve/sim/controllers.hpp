@@ -11,6 +11,7 @@
 #include <concepts>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -89,6 +90,29 @@ template <std::floating_point S>
   return p;
 }
 
+// The digital design for `valve` (design_digital_controller_params), kept for the last few design
+// valves this thread asked for: a report or a Monte Carlo study designs the same valve for each of
+// its hundreds of runs, and a valve on which the default misses the margins costs a scan of ω_n.
+// A hit needs the same bytes, so every field is the same.
+template <std::floating_point S>
+[[nodiscard]] typename DigitalController<S>::Params designed_digital_params(
+    const ValveParams<S>& valve) {
+  static_assert(std::is_trivially_copyable_v<ValveParams<S>>);
+  struct Entry {
+    ValveParams<S> valve;
+    typename DigitalController<S>::Params params;
+  };
+  constexpr std::size_t size = 4;
+  thread_local std::array<std::optional<Entry>, size> cache;
+  thread_local std::size_t next = 0;
+  for (const std::optional<Entry>& e : cache)
+    if (e && std::memcmp(&e->valve, &valve, sizeof valve) == 0) return e->params;
+  const auto params = design_digital_controller_params(valve);
+  cache[next] = Entry{valve, params};
+  next = (next + 1) % size;
+  return params;
+}
+
 // The seam: builds controller `kind` from `valve`, the valve the controller is DESIGNED for (the
 // digital one by design/gain_design.hpp's factory; never pass the simulated plant unless the
 // drive is meant to know it exactly), and returns f(controller&); f is called with each type.
@@ -104,7 +128,7 @@ template <std::floating_point S, class F>
     TustinPidd2<S> c(tustin_params_for(valve));
     return f(c);
   }
-  DigitalController<S> c(design_digital_controller_params(valve));
+  DigitalController<S> c(designed_digital_params(valve));
   return f(c);
 }
 
@@ -172,7 +196,7 @@ template <std::floating_point S>
   if (!(frequency_hz * valve.tick_s < S(0.5))) return std::nullopt;
   if (kind == ControllerKind::tustin)
     return tustin_feedback_response(tustin_params_for(valve), frequency_hz);
-  return digital_feedback_response(design_digital_controller_params(valve), frequency_hz);
+  return digital_feedback_response(designed_digital_params(valve), frequency_hz);
 }
 
 }  // namespace ehvalve

@@ -138,8 +138,8 @@ template <std::floating_point S>
   for (const FaultSpec& f : faults) onsets.push_back(f.time_s);
   FaultyValve<S> plant(e.valve, e.seed, faults);
   plant.reset_at(S(0));
-  Supervisor<S> supervisor(
-      supervision, design_digital_controller_params(e.design_for_loop()));  // what the drive knows
+  Supervisor<S> supervisor(supervision,
+                           designed_digital_params(e.design_for_loop()));  // what the drive knows
   SupervisorRecorder<S> recorder(supervisor, e.valve.tick_s, std::span<const double>(onsets));
   FaultedRun<S> out;
   out.trace = simulate<S>(plant, recorder, e.reference, e.ticks());
