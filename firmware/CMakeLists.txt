@@ -44,8 +44,11 @@ add_library(fw_drift OBJECT src/drift_tick.cpp)
 target_link_libraries(fw_drift PRIVATE fw_options)
 add_library(fw_commissioning OBJECT src/commissioning_tick.cpp)
 target_link_libraries(fw_commissioning PRIVATE fw_options)
+add_library(fw_supervisor OBJECT src/supervisor_tick.cpp)
+target_link_libraries(fw_supervisor PRIVATE fw_options)
 set(scenario_sources src/scenario.cpp $<TARGET_OBJECTS:fw_tick> $<TARGET_OBJECTS:fw_regulator>
-  $<TARGET_OBJECTS:fw_innovation> $<TARGET_OBJECTS:fw_drift> $<TARGET_OBJECTS:fw_commissioning>)
+  $<TARGET_OBJECTS:fw_innovation> $<TARGET_OBJECTS:fw_drift> $<TARGET_OBJECTS:fw_commissioning>
+  $<TARGET_OBJECTS:fw_supervisor>)
 if(EHVALVE_FW_INNER_LOOP STREQUAL "ideal")
   set_source_files_properties(src/scenario.cpp PROPERTIES COMPILE_DEFINITIONS EHVALVE_FW_REGULATED_COIL=0)
 endif()
@@ -88,10 +91,10 @@ ExternalProject_Add(fw_host
 enable_testing()
 # The image runs in the emulator (CMAKE_CROSSCOMPILING_EMULATOR) and exits 0 through SYS_EXIT.
 add_test(NAME firmware_runs COMMAND ehvalve-fw)
-# The innovation and drift monitors judge every tick of the nominal valve's scenario: any verdict
-# but ok fails.
+# The innovation and drift monitors judge every tick of the nominal valve's scenario, and the
+# supervisor every tick of its second run: any verdict but ok, or a latched fault, fails.
 set_tests_properties(firmware_runs PROPERTIES TIMEOUT 120
-  FAIL_REGULAR_EXPRESSION "innovation_alarms=[1-9];drift_alarms=[1-9]")
+  FAIL_REGULAR_EXPRESSION "innovation_alarms=[1-9];drift_alarms=[1-9];supervisor_faulted=1")
 
 # Its output against the host float build's, field by field, within a tolerance per unit
 # (justified in cmake/compare_outputs.cmake).
@@ -120,6 +123,11 @@ add_test(NAME firmware_innovation_symbols COMMAND ${CMAKE_COMMAND}
 add_test(NAME firmware_drift_symbols COMMAND ${CMAKE_COMMAND}
   -DNM=${EHVALVE_FW_NM} -DOBJDUMP=${EHVALVE_FW_OBJDUMP} -DIMAGE=$<TARGET_FILE:ehvalve-fw>
   -DTICK_OBJECT=$<TARGET_OBJECTS:fw_drift> -DTICK_SYMBOL=_ZN2fw10drift_tickEff
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_symbols.cmake)
+# The same for the whole supervised tick's translation unit.
+add_test(NAME firmware_supervisor_symbols COMMAND ${CMAKE_COMMAND}
+  -DNM=${EHVALVE_FW_NM} -DOBJDUMP=${EHVALVE_FW_OBJDUMP} -DIMAGE=$<TARGET_FILE:ehvalve-fw>
+  -DTICK_OBJECT=$<TARGET_OBJECTS:fw_supervisor> -DTICK_SYMBOL=_ZN2fw15supervisor_tickEff
   -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_symbols.cmake)
 # The same for the commissioning test's translation unit (linked with the regulated coil only).
 if(EHVALVE_FW_INNER_LOOP STREQUAL "regulated_coil")

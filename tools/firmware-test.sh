@@ -56,6 +56,9 @@ code $innovation "innovation tick"
 drift=_ZN2fw10drift_tickEff
 sizes fw_drift "drift monitor"
 code $drift "drift tick"
+supervised=_ZN2fw15supervisor_tickEff
+sizes fw_supervisor "supervisor"
+code $supervised "supervised tick"
 commissioning=_ZN2fw18commissioning_tickEf
 sizes fw_commissioning "commissioning test"
 code $commissioning "commissioning step"
@@ -90,11 +93,20 @@ if $report; then
   trace "$image" $tick controller_tick 3000 100e-6
   trace "$image" $innovation innovation_tick 3000 100e-6
   trace "$image" $drift drift_tick 3000 100e-6
-  trace "$image" _ZN2fw14regulator_tickEfff regulator_tick 6000 50e-6
+  # Both runs' regulator (2 x 6000 PWM periods).
+  trace "$image" _ZN2fw14regulator_tickEfff regulator_tick 12000 50e-6
   total "$image"
   # The coil's commissioning test, one step per PWM period before the loops start (one try on the
-  # nominal valve: 4401 periods), in the regulator's place: not part of the loops' share.
-  trace "$image" $commissioning commissioning_tick 4401 50e-6
+  # nominal valve: 4401 periods, at each run's power-up), in the regulator's place: not part of
+  # the loops' share.
+  trace "$image" $commissioning commissioning_tick 8802 50e-6
+  # The second run: the whole supervised tick (measurement monitor, state machine, innovation
+  # monitor, controller, deviation and drift monitors), with the regulator, as a drive runs them.
+  grep '^regulator_tick ' "$build/shares.txt" >"$build/regulator-share.txt"
+  rm -f "$build/shares.txt"
+  trace "$image" $supervised supervisor_tick 3000 100e-6
+  cat "$build/regulator-share.txt" >>"$build/shares.txt"
+  total "$image"
   # The same scenario with the paper's ideal inner loop (eq. 1): the controller's tick alone.
   ideal=build/firmware-ideal
   cmake -S firmware --preset firmware -B "$ideal" -DEHVALVE_FW_INNER_LOOP=ideal >/dev/null

@@ -32,7 +32,7 @@ ONE_CYCLE = {
     "rsb", "rsbs", "adc", "adcs", "sbc", "sbcs", "cmp", "cmn", "tst", "teq", "and", "ands", "orr",
     "orrs", "eor", "eors", "bic", "bics", "orn", "lsl", "lsls", "lsr", "lsrs", "asr", "asrs", "ror",
     "rors", "ubfx", "sbfx", "bfi", "bfc", "clz", "rbit", "rev", "uxtb", "uxth", "sxtb", "sxth",
-    "it", "ite", "itt", "itte", "ittt", "itee", "ittee", "itet", "nop", "mul", "muls", "smull",
+    "nop", "mul", "muls", "smull",
     "umull", "smlal", "umlal", "ssat", "usat",
     "vabs", "vadd", "vsub", "vneg", "vmul", "vnmul", "vcmp", "vcmpe", "vcvt", "vmov", "vmrs",
     "vmsr", "vsel",
@@ -41,6 +41,9 @@ FIXED = {"mla": 2, "mls": 2, "sdiv": 12, "udiv": 12, "ldrd": 3, "strd": 3,
          "vmla": 3, "vmls": 3, "vnmla": 3, "vnmls": 3, "vfma": 3, "vfms": 3, "vfnma": 3,
          "vfnms": 3, "vdiv": 14, "vsqrt": 14, "vldr": 2, "vstr": 2}
 BRANCHES = {"b", "bl", "blx", "bx", "cbz", "cbnz"}
+# IT and its 14 variants (up to three more conditional instructions, each t or e): one cycle each.
+ONE_CYCLE |= {"it" + a + b + c for a in ("", "t", "e") for b in ("", "t", "e") for c in ("", "t", "e")
+              if not (a == "" and (b or c)) and not (b == "" and c)}
 
 
 def base_mnemonic(mnemonic):

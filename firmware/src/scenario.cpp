@@ -12,6 +12,7 @@
 #include "drift_tick.hpp"
 #include "innovation_tick.hpp"
 #include "regulator_tick.hpp"
+#include "supervisor_tick.hpp"
 #include "text_line.hpp"
 
 // The plant's inner loop: 1, the coil under the measured current regulator (the default); 0,
@@ -121,6 +122,33 @@ class Report {
   float window_coil_a_ = 0.0f;
 };
 
+// The supervised run: the same plant, reference and noise seed, with the whole supervised tick
+// (supervisor_tick) in the controller's place. Apart, so that its plant is not on the stack beside
+// the first run's. Prints the same samples and a summary with the fault latched (none).
+[[gnu::noinline]] int run_supervised(const ehvalve::ValveParams<float>& valve,
+                                     const fw::Controller::Params& params, Write write) noexcept {
+  TextLine line;
+  supervisor_configure(params);
+  using Plant = ehvalve::ValvePlant<float, MeasuredRegulator, MeasuredCommissioning>;
+  Plant plant(valve, seed);
+  plant.reset_at(0.0f);
+  const auto reference = ehvalve::Reference<float>::from_stroke(
+      ehvalve::Waveform::square, stroke, frequency_hz, valve.spool.max_position_m);
+  write(line.text("scenario: the same under the supervisor (every monitor on)").finish());
+  MeasuredSupervisor supervised;
+  ehvalve::ClosedLoop<float, Plant, MeasuredSupervisor> loop(plant, supervised, reference);
+  Report report(write);
+  loop.run(reference, ticks, report);
+  report.summary(0, 0);
+  const ehvalve::Fault fault = supervisor_fault();
+  write(line.text("supervisor_faulted=")
+            .integer(fault == ehvalve::Fault::none ? 0 : 1)
+            .text(" fault=")
+            .text(ehvalve::to_string(fault))
+            .finish());
+  return 0;
+}
+
 }  // namespace
 
 int run_scenario(Write write) noexcept {
@@ -159,7 +187,7 @@ int run_scenario(Write write) noexcept {
   Report report(write);
   loop.run(reference, ticks, report);
   report.summary(controller.innovation_alarms(), controller.drift_alarms());
-  return 0;
+  return run_supervised(valve, params, write);
 }
 
 }  // namespace fw
