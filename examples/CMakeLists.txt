@@ -45,7 +45,7 @@ if(EHVALVE_BUILD_TESTS)
     COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/montecarlo_shards.sh $<TARGET_FILE:ehvalve-sim>)
   add_test(NAME "tools: --coil-commissioning selects the regulator's L, and metrics.json says which"
     COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/coil_commissioning.sh $<TARGET_FILE:ehvalve-sim>)
-  add_test(NAME "tools: report runs at the paper's pressures, --pressure-bar or the valve file's"
+  add_test(NAME "tools: report runs at the paper's pressures or --pressure-bar, and warns of a file's unused one"
     COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/report_pressures.sh $<TARGET_FILE:ehvalve-sim>)
   # The build tree's binary plots with the source tree's script (the installed one: tools/test.sh).
   string(REGEX REPLACE "([][+.*?()^$|\\])" "\\\\\\1" source_script_regex

@@ -24,10 +24,11 @@ namespace ehvalve::cli {
 
 inline constexpr const char* report_footer = R"(
 The experiment set of the paper's Section 4 for the analog, tustin and digital controllers at 20
-and 100 bar (or at --pressure-bar alone, or at the --valve file's flow.pressure_drop_pa alone): 50 % square, 70 % and 100 % triangles, 5 %, 70 % and
+and 100 bar (or at --pressure-bar alone; a valve file's own pressure drop is not used, with a
+warning unless it is one of them): 50 % square, 70 % and 100 % triangles, 5 %, 70 % and
 90 % sines at 10 Hz, and sine sweeps at 5 % and 90 % stroke from 1 to 300 Hz. The plant is
 --valve at each pressure, the design --design-valve (default the nominal valve) at the same
-pressure unless --design-pressure-bar or the design valve file gives one. Prints Table 3 (each requirement met or not) and the other
+pressure unless --design-pressure-bar. Prints Table 3 (each requirement met or not) and the other
 figures, and writes (DIR replaced only when complete)
   DIR/report.json     plant_valve, design_valve, rows [{controller, pressure_bar, experiment,
                       metrics..., measured}], requirements and comparisons with their verdicts
@@ -146,30 +147,42 @@ struct ReportCommand {
     c->callback([this] { result = run(); });
   }
 
-  // --pressure-bar, else the --valve file's pressure drop, else the paper's two.
-  [[nodiscard]] static std::vector<double> report_pressures(const ValveOptions& v,
-                                                            const ValveParams<double>& plant) {
-    if (v.pressure->count() > 0 || v.plant_file_sets_dp) return {plant.flow.pressure_drop_pa / 1e5};
+  // --pressure-bar alone, else the paper's two.
+  [[nodiscard]] static std::vector<double> report_pressures(const ValveOptions& v) {
+    if (v.pressure->count() > 0) return {v.pressure_bar};
     return {report_pressures_bar.begin(), report_pressures_bar.end()};
+  }
+
+  // A valve file's pressure drop the columns do not use, in a warning (a file dumped by
+  // `ehvalve-design valve --json` gives one, which is the nominal 20 bar).
+  static void warn_unused_pressure(std::string_view which, const ValveParams<double>& valve,
+                                   const std::vector<double>& pressures, std::string_view option) {
+    const double bar = valve.flow.pressure_drop_pa / 1e5;
+    for (const double p : pressures)
+      if (std::abs(p - bar) <= 1e-9 * std::max(1.0, bar)) return;
+    warn("warning: the " + std::string(which) + " file's flow.pressure_drop_pa (" + format(bar) +
+         " bar) is not one of the report's pressures; give " + std::string(option) + " " +
+         format(bar) + " to run at it");
   }
 
   [[nodiscard]] int run() const {
     std::string error;
     ValveParams<double> plant, design;
     if (!valves.resolve(plant, design, error)) return fail(sim_tool, error);
-    // The design at a column's pressure: the plant's unless --design-pressure-bar or the
-    // --design-valve file gives its own.
+    // The design at a column's pressure: the plant's unless --design-pressure-bar.
     const auto design_at = [&](double p) {
-      return valves.design_pressure->count() > 0 || valves.design_file_sets_dp
-                 ? design
-                 : design.at_pressure_bar(p);
+      return valves.design_pressure->count() > 0 ? design : design.at_pressure_bar(p);
     };
+    const auto pressures = report_pressures(valves);
+    if (valves.plant_file_sets_dp && valves.pressure->count() == 0)
+      warn_unused_pressure("--valve", plant, pressures, "--pressure-bar");
+    if (valves.design_file_sets_dp && valves.design_pressure->count() == 0)
+      warn_unused_pressure("--design-valve", design, pressures, "--design-pressure-bar");
     StagedDirectory dir;
     if (!dir.open(out, error)) return fail(sim_tool, error);
     for (const char* sub : {"traces", "psd", "bode"}) fs::create_directory(dir.path() / sub);
     const auto started = std::chrono::steady_clock::now();
 
-    const auto pressures = report_pressures(valves, plant);
     for (const double p : pressures)
       if (!check_digital_design(design_at(p), error)) return fail(sim_tool, error);
     const std::vector<double> frequencies =
