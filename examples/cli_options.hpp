@@ -21,6 +21,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <ehvalve/design/digital_response.hpp>
 #include <ehvalve/design/gain_design.hpp>
 #include <ehvalve/plant/valve_params.hpp>
 
@@ -164,10 +165,22 @@ inline void warn(std::string line) {
 [[nodiscard]] inline bool check_digital_design(const ValveParams<double>& design,
                                                std::string& error) {
   DigitalDesignVerdict<double> verdict;
-  (void)design_digital_controller_params(design, &verdict);
+  const auto p = design_digital_controller_params(design, &verdict);
   error = design_error(verdict, design);
   if (!error.empty()) return false;
   if (std::string w = design_warning(verdict, design); !w.empty()) warn(std::move(w));
+  // The design does not adapt to the LVDT's noise: say when that noise alone, through it, puts
+  // more chatter on I_ref than a coil can follow (docs/MODEL.md §2.1's 10 mA).
+  const double chatter_a =
+      noise_to_current(p, design.sensor.noise_density_m_per_sqrt_hz, design.sensor.bandwidth_hz)
+          .chatter_rms_a;
+  if (chatter_a > 10e-3)
+    warn("warning: design valve at " + format(design.flow.pressure_drop_pa / 1e5) +
+         " bar: its sensor.noise_density_m_per_sqrt_hz = " +
+         field_text(design, "sensor.noise_density_m_per_sqrt_hz") + " puts " +
+         format(chatter_a * 1e3, 3) +
+         " mA RMS of chatter on I_ref through the design, above the 10 mA a coil can follow "
+         "(the design does not slow down for a noisier sensor)");
   return true;
 }
 

@@ -93,5 +93,7 @@ echo '{"spool": {"mass_kg": 0.05, "natural_frequency_hz": 80}}' >"$work/fast.jso
 expect_warning "design misses the margins" "the nearest, 57.4 Hz" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/fast.json" --out "$work/out"
 echo '{"coil": {"resistance_ohm": 10, "inductance_h": 0.05, "supply_v": 12}}' >"$work/weak_coil.json"
 expect_warning "plant coil below the bias current" "coil.supply_v = 12 V drives at most 1.2 A" "${run[@]}" --frequency 10 --duration 0.3 --valve "$work/weak_coil.json" --out "$work/out"
+echo '{"sensor": {"noise_density_m_per_sqrt_hz": 2e-7}}' >"$work/noisy.json"
+expect_warning "sensor noise beyond the chatter bound" "puts 21.4 mA RMS of chatter" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/noisy.json" --out "$work/out"
 echo "$((cases - failures)) passed, $failures failed"
 [[ $failures -eq 0 ]]
