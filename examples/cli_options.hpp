@@ -132,7 +132,8 @@ template <class Range>
            " A through regulator.resistance_ohm = " +
            field_text(design, "regulator.resistance_ohm") + " ohm";
   if (field == "natural_frequency_hz")
-    return "design valve: no natural frequency from 20 Hz up gives the digital design valid gains";
+    return "design valve: no natural frequency from 20 Hz up gives the digital design valid gains "
+           "and a stable loop";
   return "design valve: the digital design's " + std::string(field) + " is " + to_string(v.status);
 }
 
@@ -169,6 +170,21 @@ inline void warn(std::string line) {
   error = design_error(verdict, design);
   if (!error.empty()) return false;
   if (std::string w = design_warning(verdict, design); !w.empty()) warn(std::move(w));
+  // The dither the design adds, as the coil must carry it (docs/MODEL.md §4.3): a triangle of
+  // amplitude a at f_d on top of I_0 asks R̂·(I_0 + a) + 4·a·f_d·L̂ of the regulator's supply.
+  if (design.inner_loop == InnerLoop::regulated_coil) {
+    const auto& dither = p.law.dead_band.dither;
+    const auto& r = design.regulator;
+    const double f_hz = dither.frequency_hz(design.tick_s);
+    const double a = dither.amplitude_a * inner_loop_gain(design, f_hz);
+    const double need_v =
+        r.resistance_ohm * (design.spool.bias_current_a + a) + 4 * a * f_hz * r.inductance_h;
+    if (need_v > r.supply_v)
+      warn("warning: design valve: the dither (" + format(a * 1e3, 3) + " mA at " +
+           format(f_hz, 3) + " Hz in the coil, on " + format(design.spool.bias_current_a) +
+           " A) asks " + format(need_v, 3) + " V of regulator.supply_v = " + format(r.supply_v) +
+           " V: the bridge will sit at its supply");
+  }
   // The design does not adapt to the LVDT's noise: say when that noise alone, through it, puts
   // more chatter on I_ref than a coil can follow (docs/MODEL.md §2.1's 10 mA).
   const double chatter_a =
@@ -213,8 +229,9 @@ struct ValveOptions {
         app.add_option("--design-pressure-bar", design_pressure_bar,
                        monte_carlo ? "the dp the design assumes, bar; default the design valve's "
                                      "(the sampled dp stays unknown to it)"
-                                   : "the dp the design assumes, bar; default the plant's (a drive "
-                                     "configured for its system's pressure)")
+                                   : "the dp the design assumes, bar; default the design valve "
+                                     "file's, else the plant's (a drive configured for its "
+                                     "system's pressure)")
             ->check(real(0, 500, false, "bar"));
     app.add_option("--current-loop", current_loop,
                    "the inner loop: regulated_coil (default: the coil under the drive's current "

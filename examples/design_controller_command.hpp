@@ -176,9 +176,15 @@ that noise puts on I_ref through K, whole and less its 1 ms mean), a_rms_per_um_
       parameters.emplace_back("prewarp_hz", p.prewarp_hz);
     } else {
       if (!check_digital_design(valve, error)) return fail(tool, error);
-      const auto p = designed_digital_params(valve);
+      DigitalDesignVerdict<double> verdict;
+      const auto p = design_digital_controller_params(valve, &verdict);
       detail::add_digital(parameters, p);
       parameters.emplace_back("pressure_drop_pa", valve.flow.pressure_drop_pa);
+      // The gain target the design took on this valve and its sampled loop's margins (the worse
+      // of inside and beyond the lap).
+      parameters.emplace_back("design.natural_frequency_hz", verdict.target.natural_frequency_hz);
+      parameters.emplace_back("design.gain_margin_db", verdict.margins.gain_margin_db);
+      parameters.emplace_back("design.phase_margin_deg", verdict.margins.phase_margin_deg);
       noise =
           noise_to_current(p, valve.sensor.noise_density_m_per_sqrt_hz, valve.sensor.bandwidth_hz);
       noise_gain = noise_to_current(p, 1e-6, valve.sensor.bandwidth_hz).rms_a;

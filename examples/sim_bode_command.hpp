@@ -85,8 +85,6 @@ struct BodeCommand {
     if (fmax < fmin) return fail(sim_tool, typed(fmax_option) + " is below --fmin " + format(fmin));
     ValveParams<double> plant, design;
     if (!valves.resolve(plant, design, error)) return fail(sim_tool, error);
-    if (kind == ControllerKind::digital && !check_digital_design(design, error))
-      return fail(sim_tool, error);
     if (fmax_option->count() > 0 && !below_nyquist(fmax_option, fmax, plant.tick_s, error))
       return fail(sim_tool, error);
     if (!(fmax < 0.5 / plant.tick_s))
@@ -100,6 +98,9 @@ struct BodeCommand {
                                       format(max_sweep_seconds) +
                                       " s bound (raise --fmin or lower --points)"
                                 : error);
+    // Last: the design's ω_n scan can take seconds on a valve that misses the margins.
+    if (kind == ControllerKind::digital && !check_digital_design(design, error))
+      return fail(sim_tool, error);
     StagedDirectory dir;
     if (!dir.open(out, error)) return fail(sim_tool, error);
 

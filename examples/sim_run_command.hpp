@@ -88,8 +88,6 @@ struct RunCommand {
       return fail(sim_tool, "--frequency is required for --reference " + reference);
     ValveParams<double> plant, design;
     if (!valves.resolve(plant, design, error)) return fail(sim_tool, error);
-    if (kind == ControllerKind::digital && !check_digital_design(design, error))
-      return fail(sim_tool, error);
     if (!step && !below_nyquist(frequency_option, frequency, plant.tick_s, error))
       return fail(sim_tool, error);
     std::vector<FaultSpec> specs;
@@ -111,6 +109,9 @@ struct RunCommand {
       return fail(sim_tool, typed(duration_option) + " holds no whole period after the first of " +
                                 typed(frequency_option) + " (at least " + format(2 / frequency) +
                                 " s)");
+    // Last: the design's ω_n scan can take seconds on a valve that misses the margins.
+    if (kind == ControllerKind::digital && !check_digital_design(design, error))
+      return fail(sim_tool, error);
     StagedDirectory dir;
     if (!dir.open(out, error)) return fail(sim_tool, error);
 

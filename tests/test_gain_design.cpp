@@ -278,6 +278,17 @@ TEST_CASE("the design for a user's valve: the default where it keeps the margins
       CHECK((!m.gains_valid || m.worst_margin_ratio({}) <= share));
     }
   }
+  // A heavy, soft spool (10 kg, 5 Hz): valid gains only where the sampled loop is unstable.
+  {
+    ValveParams<double> valve{};
+    valve.spool.mass_kg = 10;
+    valve.spool.natural_frequency_hz = 5;
+    Verdict d;
+    (void)ehvalve::design_digital_controller_params(valve, &d);
+    CHECK(d.validation.status == ehvalve::Status::unstable);
+    CHECK(std::string(d.validation.field) == "natural_frequency_hz");
+    CHECK_FALSE(d.margins.stable);
+  }
   // A coil the supply cannot drive to the bias current: named, whatever the gains.
   {
     ValveParams<double> valve{};

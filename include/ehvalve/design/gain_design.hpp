@@ -102,7 +102,8 @@ template <std::floating_point S>
 }
 
 // How design_digital_controller_params went: `validation` is design_valve_validation's, or
-// `unstable` at natural_frequency_hz when no ω_n gives valid gains, else the parameters' own;
+// `unstable` at natural_frequency_hz when no ω_n gives valid gains and a stable sampled loop, else
+// the parameters' own;
 // the target used and its loop's margins, and whether they are the asked ones (MarginTarget).
 template <std::floating_point S>
 struct DigitalDesignVerdict {
@@ -134,7 +135,7 @@ template <class Controller = void, std::floating_point S>
                     : scan.nearest_margins;
   }
   v.margins_kept = v.margins.keeps({});
-  if (v.validation && !v.margins.gains_valid)
+  if (v.validation && !(v.margins.gains_valid && v.margins.stable))
     v.validation = reject(Status::unstable, "natural_frequency_hz");
   auto p = make_digital_controller_params<Controller>(valve, v.target);
   if (v.validation) v.validation = p.validate();

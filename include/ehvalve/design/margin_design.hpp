@@ -108,6 +108,8 @@ template <std::floating_point S>
       out.nearest = t;
       out.nearest_margins = m;
     }
+    // Past the first valid gains, a loop gone unstable only gets worse faster.
+    if (out.nearest_margins.gains_valid && m.gains_valid && !m.stable) break;
   }
   return out;
 }

@@ -14,6 +14,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <optional>
 #include <span>
 #include <string>
@@ -91,9 +92,10 @@ template <std::floating_point S>
 }
 
 // The digital design for `valve` (design_digital_controller_params), kept for the last few design
-// valves this thread asked for: a report or a Monte Carlo study designs the same valve for each of
-// its hundreds of runs, and a valve on which the default misses the margins costs a scan of ω_n.
-// A hit needs the same bytes, so every field is the same.
+// valves asked for: a report or a Monte Carlo study designs the same valve for each of its
+// hundreds of runs, on several threads, and a valve on which the default misses the margins costs
+// a scan of ω_n. A hit needs the same bytes, so every field is the same; the design is made under
+// the lock, so that threads asking for one valve wait for it instead of repeating it.
 template <std::floating_point S>
 [[nodiscard]] typename DigitalController<S>::Params designed_digital_params(
     const ValveParams<S>& valve) {
@@ -102,9 +104,11 @@ template <std::floating_point S>
     ValveParams<S> valve;
     typename DigitalController<S>::Params params;
   };
-  constexpr std::size_t size = 4;
-  thread_local std::array<std::optional<Entry>, size> cache;
-  thread_local std::size_t next = 0;
+  constexpr std::size_t size = 8;
+  static std::mutex lock;
+  static std::array<std::optional<Entry>, size> cache;
+  static std::size_t next = 0;
+  const std::lock_guard<std::mutex> guard(lock);
   for (const std::optional<Entry>& e : cache)
     if (e && std::memcmp(&e->valve, &valve, sizeof valve) == 0) return e->params;
   const auto params = design_digital_controller_params(valve);
