@@ -3,6 +3,7 @@
 // simulated time, output directories that appear only complete, and the one-line error convention.
 #pragma once
 #include <algorithm>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -12,6 +13,7 @@
 #include <limits>
 #include <new>
 #include <optional>
+#include <signal.h>
 #include <string>
 #include <string_view>
 #include <system_error>
@@ -37,8 +39,15 @@ inline constexpr std::string_view design_tool = "ehvalve-design";
 
 // Prints "tool: message" on stderr and returns the exit status for bad input.
 inline int fail(std::string_view tool, std::string_view message) {
-  std::fprintf(stderr, "%.*s: %.*s\n", static_cast<int>(tool.size()), tool.data(),
-               static_cast<int>(message.size()), message.data());
+  std::string line(message);  // one line whatever it quotes: a control character is escaped
+  for (std::size_t i = 0; i < line.size(); ++i)
+    if (static_cast<unsigned char>(line[i]) < 0x20) {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "\\x%02x", static_cast<unsigned char>(line[i]));
+      line.replace(i, 1, hex);
+      i += 3;
+    }
+  std::fprintf(stderr, "%.*s: %s\n", static_cast<int>(tool.size()), tool.data(), line.c_str());
   return 2;
 }
 
@@ -358,8 +367,9 @@ class StagedDirectory {
     fs::path parent = final_.has_parent_path() ? final_.parent_path() : fs::path(".");
     for (fs::path p = parent; !p.empty() && !fs::exists(p, ec); p = p.parent_path()) created_ = p;
     fs::create_directories(parent, ec);
-    const std::string tag = std::to_string(::getpid());
-    staging_ = parent / ("." + final_.filename().string() + ".tmp-" + tag);
+    const std::string prefix = "." + final_.filename().string() + ".tmp-";
+    remove_stale(parent, prefix);
+    staging_ = parent / (prefix + std::to_string(::getpid()));
     fs::remove_all(staging_, ec);
     if (!fs::create_directory(staging_, ec)) {
       error = "--out " + final_dir.string() + ": cannot create a directory in " + parent.string();
@@ -367,6 +377,23 @@ class StagedDirectory {
       return false;
     }
     return true;
+  }
+
+  // Staging directories of this output left by runs that were killed (their process is gone).
+  static void remove_stale(const fs::path& parent, const std::string& prefix) {
+    std::error_code ec;
+    for (fs::directory_iterator it(parent, ec), end; !ec && it != end; it.increment(ec)) {
+      const std::string name = it->path().filename().string();
+      if (name.size() <= prefix.size() || name.compare(0, prefix.size(), prefix) != 0) continue;
+      long pid = 0;
+      const char* first = name.data() + prefix.size();
+      const auto [rest, bad] = std::from_chars(first, name.data() + name.size(), pid);
+      if (bad != std::errc{} || rest != name.data() + name.size() || pid <= 0) continue;
+      if (::kill(static_cast<pid_t>(pid), 0) == -1 && errno == ESRCH) {
+        std::error_code ignored;
+        fs::remove_all(it->path(), ignored);
+      }
+    }
   }
 
   // Where to write now.

@@ -50,6 +50,8 @@ expect_error "design valve: supply below R*I_0" "${run[@]}" --frequency 10 --des
 expect_error "design: supply below R*I_0" "$design" controller --controller digital --valve "$work/weak.json"
 echo '{"spool": {"mass_kg": 10, "natural_frequency_hz": 5}}' >"$work/heavy.json"
 expect_error "design valve: no stable loop" "${run[@]}" --frequency 10 --design-valve "$work/heavy.json" --out "$work/out"
+printf '{"coil": {"bad\\nkey": 1}}' >"$work/newline.json"
+expect_error "valve key with a newline" "${run[@]}" --frequency 10 --valve "$work/newline.json" --out "$work/out"
 echo '{"friction": ' >"$work/broken.json"
 expect_error "valve not JSON" "${run[@]}" --frequency 10 --valve "$work/broken.json" --out "$work/out"
 expect_error "bode fmax at Nyquist" "$sim" bode --controller digital --stroke 0.05 --fmax 5000 --out "$work/out"
@@ -99,5 +101,16 @@ echo '{"sensor": {"noise_density_m_per_sqrt_hz": 2e-7}}' >"$work/noisy.json"
 expect_warning "sensor noise beyond the chatter bound" "puts 21.4 mA RMS of chatter" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/noisy.json" --out "$work/out"
 echo '{"coil": {"supply_v": 6}, "regulator": {"supply_v": 6}}' >"$work/six_volt.json"
 expect_warning "dither beyond the supply" "asks 16.7 V of regulator.supply_v = 6 V" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/six_volt.json" --out "$work/out"
+# A killed run's staging directory (its process gone) is removed by the next run to that output;
+# one of a live process is left alone.
+cases=$((cases + 1))
+mkdir -p "$work/st/.keep.tmp-999999999" "$work/st/.keep.tmp-$$"
+"${run[@]}" --frequency 10 --duration 0.3 --out "$work/st/keep" >/dev/null 2>&1
+if [[ -e $work/st/.keep.tmp-999999999 || ! -e $work/st/.keep.tmp-$$ || ! -e $work/st/keep ]]; then
+  echo "FAIL stale staging directory: $(ls -a "$work/st" | tr '\n' ' ')"
+  failures=$((failures + 1))
+else
+  echo "ok   stale staging directory removed, a live one kept"
+fi
 echo "$((cases - failures)) passed, $failures failed"
 [[ $failures -eq 0 ]]
