@@ -26,6 +26,7 @@
 #include <ehvalve/design/digital_response.hpp>
 #include <ehvalve/design/gain_design.hpp>
 #include <ehvalve/plant/valve_params.hpp>
+#include <ehvalve/sim/controllers.hpp>
 
 #include "valve_file.hpp"
 
@@ -128,11 +129,10 @@ template <class Range>
 // ---------------------------------------------------------------------------------------------
 // The plant valve and the design valve.
 
-// Why the digital design for `design` (design_digital_controller_params) means nothing, in one
-// line naming the design valve's field, or "" when it is sound.
-[[nodiscard]] inline std::string design_error(const DigitalDesignVerdict<double>& d,
-                                              const ValveParams<double>& design) {
-  const Validation v = d.validation;
+// Why a design for `design` means nothing, from the validation of its verdict
+// (design_digital_controller_params, design_valve_validation), in one line naming the design
+// valve's field, or "" when it is sound.
+[[nodiscard]] inline std::string design_error(Validation v, const ValveParams<double>& design) {
   if (v) return "";
   const std::string_view field = v.field;
   if (field == "regulator.supply_v")
@@ -175,8 +175,8 @@ inline void warn(std::string line) {
 [[nodiscard]] inline bool check_digital_design(const ValveParams<double>& design,
                                                std::string& error) {
   DigitalDesignVerdict<double> verdict;
-  const auto p = design_digital_controller_params(design, &verdict);
-  error = design_error(verdict, design);
+  const auto p = designed_digital_params(design, &verdict);  // the runs reuse it
+  error = design_error(verdict.validation, design);
   if (!error.empty()) return false;
   if (std::string w = design_warning(verdict, design); !w.empty()) warn(std::move(w));
   // The dither the design adds, as the coil must carry it (docs/MODEL.md §4.3): a triangle of
@@ -319,10 +319,8 @@ struct ValveOptions {
            format(plant.coil.temperature_c) + " degC, not spool.bias_current_a = " +
            format(plant.spool.bias_current_a) + " A: the spool cannot be held at its centre");
     // A coil its supply cannot drive to I_0 is no valve to design any controller for.
-    if (!design_valve_validation(design)) {
-      DigitalDesignVerdict<double> verdict;
-      verdict.validation = design_valve_validation(design);
-      error = design_error(verdict, design);
+    if (const Validation v = design_valve_validation(design); !v) {
+      error = design_error(v, design);
       return false;
     }
     return true;

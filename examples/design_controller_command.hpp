@@ -177,7 +177,7 @@ that noise puts on I_ref through K, whole and less its 1 ms mean), a_rms_per_um_
     } else {
       if (!check_digital_design(valve, error)) return fail(tool, error);
       DigitalDesignVerdict<double> verdict;
-      const auto p = design_digital_controller_params(valve, &verdict);
+      const auto p = designed_digital_params(valve, &verdict);
       detail::add_digital(parameters, p);
       parameters.emplace_back("pressure_drop_pa", valve.flow.pressure_drop_pa);
       // The gain target the design took on this valve and its sampled loop's margins (the worse

@@ -122,31 +122,26 @@ class Report {
   float window_coil_a_ = 0.0f;
 };
 
-// The supervised run: the same plant, reference and noise seed, with the whole supervised tick
-// (supervisor_tick) in the controller's place. Apart, so that its plant is not on the stack beside
-// the first run's. Prints the same samples and a summary with the fault latched (none).
-[[gnu::noinline]] int run_supervised(const ehvalve::ValveParams<float>& valve,
-                                     const fw::Controller::Params& params, Write write) noexcept {
-  TextLine line;
-  supervisor_configure(params);
+// One run of the scenario: the plant (it always carries the measured regulator and commissioning
+// test; they run only with the regulated coil: the test at construction, the regulator in the
+// loop), the reference, and `controller` in closed loop, its samples to `report`. A frame of its
+// own, so that two runs' plants are never on the stack together. False if the plant is rejected.
+template <class Controller>
+[[gnu::noinline]] bool run_loop(const ehvalve::ValveParams<float>& valve, Controller& controller,
+                                Report& report, Write write) noexcept {
   using Plant = ehvalve::ValvePlant<float, MeasuredRegulator, MeasuredCommissioning>;
   Plant plant(valve, seed);
+  if (const auto v = plant.validation(); !v) {
+    TextLine line;
+    write(line.text("plant rejected: ").text(v.field).finish());
+    return false;
+  }
   plant.reset_at(0.0f);
   const auto reference = ehvalve::Reference<float>::from_stroke(
       ehvalve::Waveform::square, stroke, frequency_hz, valve.spool.max_position_m);
-  write(line.text("scenario: the same under the supervisor (every monitor on)").finish());
-  MeasuredSupervisor supervised;
-  ehvalve::ClosedLoop<float, Plant, MeasuredSupervisor> loop(plant, supervised, reference);
-  Report report(write);
+  ehvalve::ClosedLoop<float, Plant, Controller> loop(plant, controller, reference);
   loop.run(reference, ticks, report);
-  report.summary(0, 0);
-  const ehvalve::Fault fault = supervisor_fault();
-  write(line.text("supervisor_faulted=")
-            .integer(fault == ehvalve::Fault::none ? 0 : 1)
-            .text(" fault=")
-            .text(ehvalve::to_string(fault))
-            .finish());
-  return 0;
+  return true;
 }
 
 }  // namespace
@@ -164,18 +159,6 @@ int run_scenario(Write write) noexcept {
   }
   controller_configure(params);
 
-  // The plant always carries the measured regulator and commissioning test; they run only with
-  // the regulated coil (the test at construction, the regulator in the loop).
-  using Plant = ehvalve::ValvePlant<float, MeasuredRegulator, MeasuredCommissioning>;
-  Plant plant(valve, seed);
-  if (const auto v = plant.validation(); !v) {
-    write(line.text("plant rejected: ").text(v.field).finish());
-    return 1;
-  }
-  plant.reset_at(0.0f);
-  const auto reference = ehvalve::Reference<float>::from_stroke(
-      ehvalve::Waveform::square, stroke, frequency_hz, valve.spool.max_position_m);
-
   write(line.text("scenario: EMC position controller, valve plant at 20 bar, 50 % square at 30 Hz, "
                   "inner loop ")
             .text(regulated ? "regulated coil" : "ideal")
@@ -183,11 +166,25 @@ int run_scenario(Write write) noexcept {
             .integer(static_cast<std::int32_t>(seed))
             .finish());
   MeasuredController controller;
-  ehvalve::ClosedLoop<float, Plant, MeasuredController> loop(plant, controller, reference);
   Report report(write);
-  loop.run(reference, ticks, report);
+  if (!run_loop(valve, controller, report, write)) return 1;
   report.summary(controller.innovation_alarms(), controller.drift_alarms());
-  return run_supervised(valve, params, write);
+
+  // The same run (plant, reference, noise seed) with the whole supervised tick (supervisor_tick)
+  // in the controller's place; the same samples, and the fault it latched (none).
+  supervisor_configure(params);
+  write(line.text("scenario: the same under the supervisor (every monitor on)").finish());
+  MeasuredSupervisor supervised;
+  Report supervised_report(write);
+  if (!run_loop(valve, supervised, supervised_report, write)) return 1;
+  supervised_report.summary(0, 0);
+  const ehvalve::Fault fault = supervisor_fault();
+  write(line.text("supervisor_faulted=")
+            .integer(fault == ehvalve::Fault::none ? 0 : 1)
+            .text(" fault=")
+            .text(ehvalve::to_string(fault))
+            .finish());
+  return 0;
 }
 
 }  // namespace fw

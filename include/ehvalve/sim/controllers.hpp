@@ -91,29 +91,36 @@ template <std::floating_point S>
   return p;
 }
 
-// The digital design for `valve` (design_digital_controller_params), kept for the last few design
-// valves asked for: a report or a Monte Carlo study designs the same valve for each of its
-// hundreds of runs, on several threads, and a valve on which the default misses the margins costs
-// a scan of ω_n. A hit needs the same bytes, so every field is the same; the design is made under
-// the lock, so that threads asking for one valve wait for it instead of repeating it.
+// The digital design for `valve` (design_digital_controller_params) and its verdict, kept for the
+// last few design valves asked for: a report or a Monte Carlo study designs the same valve for
+// each of its hundreds of runs, on several threads, and a valve on which the default misses the
+// margins costs a scan of ω_n. A hit needs the same bytes, so every field is the same; the design
+// is made under the lock, so that threads asking for one valve wait for it instead of repeating it.
 template <std::floating_point S>
 [[nodiscard]] typename DigitalController<S>::Params designed_digital_params(
-    const ValveParams<S>& valve) {
+    const ValveParams<S>& valve, DigitalDesignVerdict<S>* verdict = nullptr) {
   static_assert(std::is_trivially_copyable_v<ValveParams<S>>);
   struct Entry {
     ValveParams<S> valve;
     typename DigitalController<S>::Params params;
+    DigitalDesignVerdict<S> verdict;
   };
   constexpr std::size_t size = 8;
   static std::mutex lock;
   static std::array<std::optional<Entry>, size> cache;
   static std::size_t next = 0;
   const std::lock_guard<std::mutex> guard(lock);
-  for (const std::optional<Entry>& e : cache)
-    if (e && std::memcmp(&e->valve, &valve, sizeof valve) == 0) return e->params;
-  const auto params = design_digital_controller_params(valve);
-  cache[next] = Entry{valve, params};
+  for (const std::optional<Entry>& e : cache) {
+    if (e && std::memcmp(&e->valve, &valve, sizeof valve) == 0) {
+      if (verdict) *verdict = e->verdict;
+      return e->params;
+    }
+  }
+  DigitalDesignVerdict<S> v;
+  const auto params = design_digital_controller_params(valve, &v);
+  cache[next] = Entry{valve, params, v};
   next = (next + 1) % size;
+  if (verdict) *verdict = v;
   return params;
 }
 
