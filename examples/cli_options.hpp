@@ -253,7 +253,7 @@ struct ValveOptions {
         ->check(CLI::IsMember({"measured", "datasheet"}));
     substeps_option = app.add_option("--substeps", substeps,
                                      "plant steps per control tick, default the valve's (20: 5 us)")
-                          ->check(whole(1, 1000));
+                          ->check(whole(1, ValveParams<double>::max_substeps));
   }
 
   // The plant and the design valve: files over the nominal valve, then the options.

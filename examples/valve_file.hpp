@@ -140,10 +140,39 @@ namespace valve_file_detail {
   return "";
 }
 
-// "friction.coulomb_n = -1 is out of range" for a failed ValveParams::validate(), with what a
-// cross-field rule asks: "... is out of range (at least friction.coulomb_n = 0.5)".
+// What field's own interval asks ("above 0 and at most 0.01"), from the ranges() tables that
+// validate() checks; "" for a field none of them holds.
+[[nodiscard]] inline std::string range_rule(const ValveParams<double>& valve,
+                                            std::string_view field) {
+  if (field == "substeps")
+    return "a whole number from 1 to " + std::to_string(ValveParams<double>::max_substeps);
+  const auto number = [](double x) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.6g", x);
+    return std::string(text);
+  };
+  const auto rule = [&](const FieldRange<double>& r) {
+    const bool unbounded = r.high >= 1e30;
+    std::string out = (r.low_open ? "above " : unbounded ? "at least " : "from ") + number(r.low);
+    if (unbounded) return out;
+    if (!r.low_open && !r.high_open) return out + " to " + number(r.high);
+    return out + (r.high_open ? " and below " : " and at most ") + number(r.high);
+  };
+  for (const FieldRange<double>& r : valve.ranges())
+    if (field == r.name) return rule(r);
+  for (const FieldRange<double>& r : valve.coil.ranges())
+    if (field == r.name) return rule(r);
+  if (field.starts_with("regulator."))
+    for (const FieldRange<double>& r : valve.regulator.ranges())
+      if (field.substr(10) == r.name) return rule(r);
+  return "";
+}
+
+// "friction.coulomb_n = -1 is out of range (at least 0)" for a failed ValveParams::validate(),
+// with what the field's range or a cross-field rule asks: "(at least friction.coulomb_n = 0.5)".
 [[nodiscard]] inline std::string validation_text(const ValveParams<double>& valve, Validation v) {
-  const std::string rule = v.status == Status::out_of_range ? cross_field_rule(valve, v.field) : "";
+  std::string rule = v.status == Status::out_of_range ? cross_field_rule(valve, v.field) : "";
+  if (rule.empty() && v.status == Status::out_of_range) rule = range_rule(valve, v.field);
   return std::string(v.field) + " = " + field_text(valve, v.field) + " is " + to_string(v.status) +
          (rule.empty() ? "" : " (" + rule + ")");
 }
@@ -180,8 +209,23 @@ namespace valve_file_detail {
   Json j;
   try {
     j = Json::parse(text, watch);
+  } catch (const Json::out_of_range& e) {
+    // A number beyond a double (1e400): named by its key path, quoted as typed.
+    std::string field;
+    for (std::size_t i = 1; i < path.size(); ++i) field += path[i] + ".";
+    field += last_key;
+    const std::string what = e.what();
+    const std::size_t open = what.find('\''), close = what.rfind('\'');
+    const std::string typed =
+        open < close ? what.substr(open + 1, close - open - 1) : std::string("the number");
+    error = where + field + " = " + typed + " is out of range (beyond a double's 1.8e308)";
+    return false;
   } catch (const Json::exception& e) {
-    error = where + e.what();
+    // nlohmann's text without its "[json.exception.parse_error.101] " tag.
+    const std::string what = e.what();
+    const std::size_t tag =
+        what.starts_with("[json.exception.") ? what.find("] ") : std::string::npos;
+    error = where + (tag == std::string::npos ? what : what.substr(tag + 2));
     return false;
   }
   if (!duplicate.empty()) {

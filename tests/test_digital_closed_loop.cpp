@@ -1,6 +1,10 @@
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <numbers>
 #include <span>
+#include <thread>
+#include <vector>
 
 #include <catch2/catch.hpp>
 
@@ -177,4 +181,55 @@ TEST_CASE("5 % sine, 1-100 Hz, closed loop on the regulated coil: the magnitude 
   // NOT the ±1 dB requirement (1.5 dB, 3.1 before the jerk lead): docs/MODEL.md §9 says what
   // limits it.
   CHECK(worst_db <= 1.7);
+}
+
+TEST_CASE("the tools' design cache gives the design it would make, past its size, from two threads",
+          "[closed_loop]") {
+  // Nine design valves for a cache of eight: each asked twice per thread, in opposite orders, so
+  // that entries are evicted and made again while the other thread reads.
+  std::vector<ValveParams<double>> valves;
+  for (int bar = 0; bar <= 80; bar += 10)
+    valves.push_back(ValveParams<double>{}.at_pressure_bar(bar));
+  std::vector<ehvalve::DigitalDesignVerdict<double>> direct(valves.size());
+  std::vector<ehvalve::DigitalController<double>::Params> params;
+  for (std::size_t i = 0; i < valves.size(); ++i)
+    params.push_back(ehvalve::design_digital_controller_params(valves[i], &direct[i]));
+  // The same controller: the same current, tick by tick, on a reading that moves.
+  const auto same = [](const auto& p, const auto& q) {
+    ehvalve::DigitalController<double> a(p), b(q);
+    a.reset_bumpless(0, 0, 1.5);
+    b.reset_bumpless(0, 0, 1.5);
+    for (int k = 0; k < 500; ++k) {
+      const double r = 0.3e-3 * std::sin(2 * std::numbers::pi * 10 * k * 1e-4);
+      const double v = 3300 * 0.9 * 0.3e-3 * std::sin(2 * std::numbers::pi * 10 * (k - 20) * 1e-4);
+      const double ia = a.step(r, v), ib = b.step(r, v);
+      if (ia < ib || ia > ib) return false;
+    }
+    return true;
+  };
+  std::array<int, 2> wrong{};
+  const auto ask = [&](int thread) {
+    for (int pass = 0; pass < 2; ++pass) {
+      for (std::size_t n = 0; n < valves.size(); ++n) {
+        const std::size_t i = thread == 0 ? n : valves.size() - 1 - n;
+        ehvalve::DigitalDesignVerdict<double> verdict;
+        const auto p = ehvalve::designed_digital_params(valves[i], &verdict);
+        const auto equal = [](double a, double b) { return !(a < b || a > b); };
+        const bool agrees =
+            verdict.margins_kept == direct[i].margins_kept &&
+            equal(verdict.target.natural_frequency_hz, direct[i].target.natural_frequency_hz) &&
+            equal(verdict.margins.gain_margin_db, direct[i].margins.gain_margin_db) &&
+            equal(verdict.margins.phase_margin_deg, direct[i].margins.phase_margin_deg) &&
+            same(p, params[i]);
+        wrong[static_cast<std::size_t>(thread)] += agrees ? 0 : 1;
+      }
+    }
+  };
+  std::thread other(ask, 1);
+  ask(0);
+  other.join();
+  CHECK(wrong[0] == 0);
+  CHECK(wrong[1] == 0);
+  // Distinct valves give distinct designs (the cache does not answer one for another).
+  CHECK_FALSE(same(params[2], params[8]));
 }

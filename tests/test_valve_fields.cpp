@@ -103,8 +103,29 @@ TEST_CASE("a valve file round-trips, fills from the nominal valve and names what
       error.find("friction.stiction_n = 0.8 is out of range (at least friction.coulomb_n = 2.0)") !=
       std::string::npos);
   CHECK(rejected(R"({"current": {"delay_s": -1e-3}})"));
-  CHECK(error.find("current.delay_s = -0.001 is out of range") != std::string::npos);
-  CHECK(error.find("(") == std::string::npos);  // a range of its own: no other field to name
+  // A range of its own is quoted from the table validate() checks.
+  CHECK(error.find("current.delay_s = -0.001 is out of range (from 0 to 0.0005)") !=
+        std::string::npos);
+  CHECK(rejected(R"({"tick_s": 1.0})"));
+  CHECK(error.find("tick_s = 1.0 is out of range (above 0 and at most 0.01)") != std::string::npos);
+  CHECK(rejected(R"({"friction": {"viscous_n_s_per_m": -2}})"));
+  CHECK(error.find("(at least 0)") != std::string::npos);
+  CHECK(rejected(R"({"regulator": {"supply_v": 2e4}})"));
+  CHECK(error.find("regulator.supply_v = 20000.0 is out of range (above 0 and below 10000)") !=
+        std::string::npos);
+  CHECK(rejected(R"({"substeps": 0})"));
+  CHECK(error.find("substeps = 0 is out of range (a whole number from 1 to 1000)") !=
+        std::string::npos);
+  // A number beyond a double is named by its key path, as typed; a syntax error without
+  // nlohmann's exception tag.
+  CHECK(rejected(R"({"spool": {"mass_kg": 1e400}})"));
+  CHECK(error ==
+        "valve file f.json: spool.mass_kg = 1e400 is out of range (beyond a double's "
+        "1.8e308)");
+  CHECK(rejected(R"({"sensor": {"ripple_amplitude_v": [0, -1e999, 0]}})"));
+  CHECK(error.find("sensor.ripple_amplitude_v = -1e999 is out of range") != std::string::npos);
+  CHECK(rejected(R"({"friction": {"coulomb_n": 1,}})"));
+  CHECK(error.starts_with("valve file f.json: parse error at line 1"));
   // A rule across fields names the field checked and what it was checked against.
   CHECK(rejected(R"({"regulator": {"bandwidth_hz": 100}})"));
   CHECK(error.find("regulator.disturbance_bandwidth_hz = 200.0 is out of range (from 0 to "

@@ -2,8 +2,10 @@
 // from the drive's own coil values R̂, L̂ (datasheet or identified, never the simulated coil's),
 // with voltage saturation and explicit anti-windup. Firmware header: no libm, no heap.
 #pragma once
+#include <array>
 #include <concepts>
 
+#include <ehvalve/field_range.hpp>
 #include <ehvalve/numeric.hpp>
 #include <ehvalve/status.hpp>
 
@@ -89,42 +91,29 @@ struct CurrentRegulatorParams {
 
   [[nodiscard]] constexpr S period_s() const noexcept { return S(1) / pwm_frequency_hz; }
 
-  // Names the first bad field: positive R̂, L̂, U_s, f_PWM, I_max; the bandwidth in (0, f_PWM/10];
-  // T·R̂/L̂ <= 1 (the design's series); the disturbance bandwidth in [0, bandwidth].
+  // Each field's admissible interval (the bandwidth's and the disturbance bandwidth's upper ends
+  // are other fields), checked in this order by validate().
+  [[nodiscard]] constexpr std::array<FieldRange<S>, 8> ranges() const noexcept {
+    return {{
+        {"resistance_ohm", resistance_ohm, S(0), S(1e3), true, true},
+        {"inductance_h", inductance_h, S(0), S(10), true, true},
+        {"supply_v", supply_v, S(0), S(1e4), true, true},
+        {"pwm_frequency_hz", pwm_frequency_hz, S(100), S(1e6)},
+        {"bandwidth_hz", bandwidth_hz, S(0), pwm_frequency_hz / S(10), true},
+        {"max_current_a", max_current_a, S(0), S(1e3), true, true},
+        {"disturbance_bandwidth_hz", disturbance_bandwidth_hz, S(0), bandwidth_hz},
+        {"back_emf_v_per_m_per_s", back_emf_v_per_m_per_s, S(0), S(1e4), false, true},
+    }};
+  }
+
+  // Names the first bad field: ranges() in order, then T·R̂/L̂ <= 1 (the design's series) and
+  // the law.
   [[nodiscard]] constexpr Validation validate() const noexcept {
-    struct Rule {
-      S value;
-      const char* name;
-    };
-    const Rule finite[] = {{resistance_ohm, "resistance_ohm"},
-                           {inductance_h, "inductance_h"},
-                           {supply_v, "supply_v"},
-                           {pwm_frequency_hz, "pwm_frequency_hz"},
-                           {bandwidth_hz, "bandwidth_hz"},
-                           {max_current_a, "max_current_a"},
-                           {disturbance_bandwidth_hz, "disturbance_bandwidth_hz"},
-                           {back_emf_v_per_m_per_s, "back_emf_v_per_m_per_s"}};
-    for (const Rule& r : finite)
-      if (!is_finite(r.value)) return reject(Status::not_finite, r.name);
-    if (!(resistance_ohm > S(0) && resistance_ohm < S(1e3)))
-      return reject(Status::out_of_range, "resistance_ohm");
-    if (!(inductance_h > S(0) && inductance_h < S(10)))
-      return reject(Status::out_of_range, "inductance_h");
-    if (!(supply_v > S(0) && supply_v < S(1e4))) return reject(Status::out_of_range, "supply_v");
-    if (!(pwm_frequency_hz >= S(100) && pwm_frequency_hz <= S(1e6)))
-      return reject(Status::out_of_range, "pwm_frequency_hz");
-    if (!(bandwidth_hz > S(0) && bandwidth_hz * S(10) <= pwm_frequency_hz))
-      return reject(Status::out_of_range, "bandwidth_hz");
-    if (!(max_current_a > S(0) && max_current_a < S(1e3)))
-      return reject(Status::out_of_range, "max_current_a");
+    if (const Validation v = check_ranges(ranges()); !v) return v;
     if (!(resistance_ohm <= inductance_h * pwm_frequency_hz))
       return reject(Status::out_of_range, "resistance_ohm");
     if (law != CurrentRegulatorLaw::pi && law != CurrentRegulatorLaw::embedded_model)
       return reject(Status::out_of_range, "law");
-    if (!(disturbance_bandwidth_hz >= S(0) && disturbance_bandwidth_hz <= bandwidth_hz))
-      return reject(Status::out_of_range, "disturbance_bandwidth_hz");
-    if (!(back_emf_v_per_m_per_s >= S(0) && back_emf_v_per_m_per_s < S(1e4)))
-      return reject(Status::out_of_range, "back_emf_v_per_m_per_s");
     return {};
   }
 };

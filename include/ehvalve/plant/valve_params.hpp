@@ -8,6 +8,7 @@
 #include <numbers>
 
 #include <ehvalve/control/current_regulator.hpp>
+#include <ehvalve/field_range.hpp>
 #include <ehvalve/numeric.hpp>
 #include <ehvalve/status.hpp>
 
@@ -41,30 +42,22 @@ struct CoilParams {
   }
   [[nodiscard]] constexpr S period_s() const noexcept { return S(1) / pwm_frequency_hz; }
 
-  // Names the first field outside its physical range (or not finite).
-  [[nodiscard]] constexpr Validation validate() const noexcept {
-    struct Rule {
-      S value;
-      S low;
-      S high;
-      const char* name;
-    };
-    const Rule rules[] = {
-        {resistance_ohm, S(1e-3), S(1e3), "coil.resistance_ohm"},
-        {temperature_coefficient_per_k, S(0), S(0.01), "coil.temperature_coefficient_per_k"},
-        {temperature_c, S(-60), S(250), "coil.temperature_c"},
-        {inductance_h, S(1e-6), S(10), "coil.inductance_h"},
-        {supply_v, S(1), S(1e3), "coil.supply_v"},
-        {pwm_frequency_hz, S(100), S(1e6), "coil.pwm_frequency_hz"},
-        {sense_noise_a, S(0), S(1), "coil.sense_noise_a"},
-        {sense_offset_a, S(-1), S(1), "coil.sense_offset_a"},
-    };
-    for (const Rule& r : rules) {
-      if (!is_finite(r.value)) return reject(Status::not_finite, r.name);
-      if (!(r.value >= r.low && r.value <= r.high)) return reject(Status::out_of_range, r.name);
-    }
-    return {};
+  // Each field's admissible interval (closed), checked in this order by validate().
+  [[nodiscard]] constexpr std::array<FieldRange<S>, 8> ranges() const noexcept {
+    return {{
+        {"coil.resistance_ohm", resistance_ohm, S(1e-3), S(1e3)},
+        {"coil.temperature_coefficient_per_k", temperature_coefficient_per_k, S(0), S(0.01)},
+        {"coil.temperature_c", temperature_c, S(-60), S(250)},
+        {"coil.inductance_h", inductance_h, S(1e-6), S(10)},
+        {"coil.supply_v", supply_v, S(1), S(1e3)},
+        {"coil.pwm_frequency_hz", pwm_frequency_hz, S(100), S(1e6)},
+        {"coil.sense_noise_a", sense_noise_a, S(0), S(1)},
+        {"coil.sense_offset_a", sense_offset_a, S(-1), S(1)},
+    }};
   }
+
+  // Names the first field outside its physical range (or not finite).
+  [[nodiscard]] constexpr Validation validate() const noexcept { return check_ranges(ranges()); }
 };
 
 // Which inner loop the plant runs between I_ref and the coil current.
@@ -172,7 +165,8 @@ namespace detail {
 template <std::floating_point S>
 struct ValveParams {
   S tick_s = S(100e-6);    // T, 10 kHz
-  unsigned substeps = 20;  // plant steps per tick (5 us by default)
+  unsigned substeps = 20;  // plant steps per tick (5 us by default), 1 to max_substeps
+  static constexpr unsigned max_substeps = 1000;
   CurrentLoopParams<S> current{};
   HysteresisParams<S> hysteresis{};
   // The inner loop: regulated_coil (the default) the coil under the drive's regulator; ideal the
@@ -195,65 +189,60 @@ struct ValveParams {
     return p;
   }
 
+  // Each real field's admissible interval (the upper end 1e30 where none), checked in this
+  // order by validate(); the cross-field rules follow in validate().
+  [[nodiscard]] constexpr std::array<FieldRange<S>, 35> ranges() const noexcept;
+
   // Names the first field outside its physical range (or not finite).
   [[nodiscard]] constexpr Validation validate() const noexcept;
 };
 
 template <std::floating_point S>
+constexpr std::array<FieldRange<S>, 35> ValveParams<S>::ranges() const noexcept {
+  const S inf = S(1e30);  // no upper bound
+  return {{
+      {"tick_s", tick_s, S(0), S(1e-2), true},
+      {"current.delay_s", current.delay_s, S(0), S(0.5e-3)},
+      {"current.jitter_a", current.jitter_a, S(0), S(0.1)},
+      {"current.max_current_a", current.max_current_a, S(0), S(100), true},
+      {"current.slew_rate_a_per_s", current.slew_rate_a_per_s, S(0), inf},
+      {"hysteresis.dead_band_width_a", hysteresis.dead_band_width_a, S(0), current.max_current_a},
+      {"hysteresis.lag_time_constant_s", hysteresis.lag_time_constant_s, S(0), S(1), true},
+      {"spool.mass_kg", spool.mass_kg, S(0), S(100), true},
+      {"spool.natural_frequency_hz", spool.natural_frequency_hz, S(0), S(1e4), true},
+      {"spool.force_per_current_n_per_a", spool.force_per_current_n_per_a, S(0), S(1e4), true},
+      {"spool.bias_current_a", spool.bias_current_a, S(0), current.max_current_a, true},
+      {"spool.min_position_m", spool.min_position_m, S(-1), S(0)},
+      {"spool.max_position_m", spool.max_position_m, S(0), S(1), true},
+      {"friction.coulomb_n", friction.coulomb_n, S(0), inf},
+      {"friction.stiction_n", friction.stiction_n, friction.coulomb_n, inf},
+      {"friction.stribeck_velocity_m_per_s", friction.stribeck_velocity_m_per_s, S(0), inf, true},
+      {"friction.bristle_stiffness_n_per_m", friction.bristle_stiffness_n_per_m, S(0), inf, true},
+      {"friction.bristle_damping_n_s_per_m", friction.bristle_damping_n_s_per_m, S(0), inf},
+      {"friction.viscous_n_s_per_m", friction.viscous_n_s_per_m, S(0), inf},
+      {"flow.pressure_drop_pa", flow.pressure_drop_pa, S(0), S(500e5)},
+      {"flow.area_gradient_m", flow.area_gradient_m, S(0), S(1)},
+      {"flow.lap_m", flow.lap_m, S(0), spool.max_position_m},
+      {"flow.damping_length_m", flow.damping_length_m, S(0), S(1)},
+      {"flow.discharge_coefficient", flow.discharge_coefficient, S(0), S(1)},
+      {"flow.oil_density_kg_per_m3", flow.oil_density_kg_per_m3, S(0), S(2e3), true},
+      {"sensor.gain_v_per_m", sensor.gain_v_per_m, S(0), inf, true},
+      {"sensor.gain_error", sensor.gain_error, S(-0.5), S(0.5)},
+      {"sensor.bias_v", sensor.bias_v, -sensor.saturation_v, sensor.saturation_v},
+      {"sensor.bandwidth_hz", sensor.bandwidth_hz, S(0), inf, true},
+      {"sensor.saturation_v", sensor.saturation_v, S(0), inf, true},
+      {"sensor.noise_density_m_per_sqrt_hz", sensor.noise_density_m_per_sqrt_hz, S(0), S(1e-3)},
+      {"sensor.excitation_frequency_hz", sensor.excitation_frequency_hz, S(0), inf, true},
+      {"sensor.ripple_amplitude_v", sensor.ripple_amplitude_v[0], S(0), sensor.saturation_v},
+      {"sensor.ripple_amplitude_v", sensor.ripple_amplitude_v[1], S(0), sensor.saturation_v},
+      {"sensor.ripple_amplitude_v", sensor.ripple_amplitude_v[2], S(0), sensor.saturation_v},
+  }};
+}
+
+template <std::floating_point S>
 constexpr Validation ValveParams<S>::validate() const noexcept {
-  struct Rule {
-    S value;
-    S low;
-    S high;
-    bool low_open;
-    const char* name;
-  };
-  const S inf = S(1e30);
-  const Rule rules[] = {
-      {tick_s, S(0), S(1e-2), true, "tick_s"},
-      {current.delay_s, S(0), S(0.5e-3), false, "current.delay_s"},
-      {current.jitter_a, S(0), S(0.1), false, "current.jitter_a"},
-      {current.max_current_a, S(0), S(100), true, "current.max_current_a"},
-      {current.slew_rate_a_per_s, S(0), inf, false, "current.slew_rate_a_per_s"},
-      {hysteresis.dead_band_width_a, S(0), current.max_current_a, false,
-       "hysteresis.dead_band_width_a"},
-      {hysteresis.lag_time_constant_s, S(0), S(1), true, "hysteresis.lag_time_constant_s"},
-      {spool.mass_kg, S(0), S(100), true, "spool.mass_kg"},
-      {spool.natural_frequency_hz, S(0), S(1e4), true, "spool.natural_frequency_hz"},
-      {spool.force_per_current_n_per_a, S(0), S(1e4), true, "spool.force_per_current_n_per_a"},
-      {spool.bias_current_a, S(0), current.max_current_a, true, "spool.bias_current_a"},
-      {spool.min_position_m, S(-1), S(0), false, "spool.min_position_m"},
-      {spool.max_position_m, S(0), S(1), true, "spool.max_position_m"},
-      {friction.coulomb_n, S(0), inf, false, "friction.coulomb_n"},
-      {friction.stiction_n, friction.coulomb_n, inf, false, "friction.stiction_n"},
-      {friction.stribeck_velocity_m_per_s, S(0), inf, true, "friction.stribeck_velocity_m_per_s"},
-      {friction.bristle_stiffness_n_per_m, S(0), inf, true, "friction.bristle_stiffness_n_per_m"},
-      {friction.bristle_damping_n_s_per_m, S(0), inf, false, "friction.bristle_damping_n_s_per_m"},
-      {friction.viscous_n_s_per_m, S(0), inf, false, "friction.viscous_n_s_per_m"},
-      {flow.pressure_drop_pa, S(0), S(500e5), false, "flow.pressure_drop_pa"},
-      {flow.area_gradient_m, S(0), S(1), false, "flow.area_gradient_m"},
-      {flow.lap_m, S(0), spool.max_position_m, false, "flow.lap_m"},
-      {flow.damping_length_m, S(0), S(1), false, "flow.damping_length_m"},
-      {flow.discharge_coefficient, S(0), S(1), false, "flow.discharge_coefficient"},
-      {flow.oil_density_kg_per_m3, S(0), S(2e3), true, "flow.oil_density_kg_per_m3"},
-      {sensor.gain_v_per_m, S(0), inf, true, "sensor.gain_v_per_m"},
-      {sensor.gain_error, S(-0.5), S(0.5), false, "sensor.gain_error"},
-      {sensor.bias_v, -sensor.saturation_v, sensor.saturation_v, false, "sensor.bias_v"},
-      {sensor.bandwidth_hz, S(0), inf, true, "sensor.bandwidth_hz"},
-      {sensor.saturation_v, S(0), inf, true, "sensor.saturation_v"},
-      {sensor.noise_density_m_per_sqrt_hz, S(0), S(1e-3), false,
-       "sensor.noise_density_m_per_sqrt_hz"},
-      {sensor.excitation_frequency_hz, S(0), inf, true, "sensor.excitation_frequency_hz"},
-      {sensor.ripple_amplitude_v[0], S(0), sensor.saturation_v, false, "sensor.ripple_amplitude_v"},
-      {sensor.ripple_amplitude_v[1], S(0), sensor.saturation_v, false, "sensor.ripple_amplitude_v"},
-      {sensor.ripple_amplitude_v[2], S(0), sensor.saturation_v, false, "sensor.ripple_amplitude_v"},
-  };
-  for (const Rule& r : rules) {
-    if (!is_finite(r.value)) return reject(Status::not_finite, r.name);
-    const bool above_low = r.low_open ? r.value > r.low : r.value >= r.low;
-    if (!above_low || r.value > r.high) return reject(Status::out_of_range, r.name);
-  }
-  if (substeps == 0 || substeps > 1000) return reject(Status::out_of_range, "substeps");
+  if (const Validation v = check_ranges(ranges()); !v) return v;
+  if (substeps == 0 || substeps > max_substeps) return reject(Status::out_of_range, "substeps");
   if (spool.min_position_m >= spool.max_position_m)
     return reject(Status::out_of_range, "spool.min_position_m");
   if (inner_loop != InnerLoop::ideal && inner_loop != InnerLoop::regulated_coil)
