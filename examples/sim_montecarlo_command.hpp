@@ -38,8 +38,10 @@ array element as path[k]); NAME=V fixes one. --shard K/N runs samples [(K-1) n/N
 shards' montecarlo.json into the study's, identical to one run's.
 Writes DIR/montecarlo.json: plant_valve (the base), design_valve, spread {name: [low, high]},
 sweep_frequencies_hz, summary [{id, label, experiment, metric, bound, limit, met, runs, pass_rate,
-worst_value, worst_run}], all_met, all_pass_rate, runs [{index, sample, all_met, results [{id,
-value, met}], experiments {name: metrics}}]; with --worst N, DIR/worst/run<i>_<experiment>.csv.
+worst_value, worst_run}], all_met, all_pass_rate, runs [{index, sample, all_met, design (with
+--design-per-sample: validation, natural_frequency_hz, gain_margin_db, phase_margin_deg,
+margins_kept), results [{id, value, met}], experiments {name: metrics}}]; with --worst N,
+DIR/worst/run<i>_<experiment>.csv.
 )";
 
 // A sample in one line.
@@ -248,6 +250,17 @@ struct MonteCarloCommand {
     std::sort(worst_runs.begin(), worst_runs.end());
     for (const std::size_t i : worst_runs)
       std::printf("run %zu: %s\n", slice.first + i, sample_text(spread, samples[i]).c_str());
+    if (per_sample && kind == ControllerKind::digital) {
+      std::size_t kept = 0, invalid = 0;
+      for (const MonteCarloRun& r : results) {
+        if (r.design && !r.design->validation) ++invalid;
+        if (r.design && r.design->margins_kept) ++kept;
+      }
+      std::printf(
+          "designs per sample: %zu of %zu keep GM >= 6 dB and PM >= 35 deg, %zu miss "
+          "them, %zu have no valid design (runs[].design)\n",
+          kept, results.size(), results.size() - kept - invalid, invalid);
+    }
     std::printf("%zu runs on %u threads in %.2f s%s%s\n", samples.size(), workers, wall_s,
                 dir ? "; " : "",
                 dir ? (dir->final_path() / "montecarlo.json").string().c_str() : "");

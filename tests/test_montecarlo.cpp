@@ -443,6 +443,21 @@ TEST_CASE("runs do not depend on the worker count; the controller is the nominal
       analyse_run(run_closed_loop(exact, e), e.reference, valve.tick_s).metrics;
   CHECK(same_metrics(per_sample[0].rows.front().metrics, redesigned));
   CHECK_FALSE(same_metrics(redesigned, by_hand));
+  // Each per-sample run records its own design's verdict; a fixed design records none.
+  for (const MonteCarloRun& r : one) CHECK_FALSE(r.design.has_value());
+  REQUIRE(per_sample[0].design.has_value());
+  DigitalDesignVerdict<double> own_verdict;
+  (void)design_digital_controller_params(valve, &own_verdict);
+  CHECK(per_sample[0].design->validation.ok());
+  CHECK(per_sample[0].design->margins_kept == own_verdict.margins_kept);
+  CHECK(per_sample[0].design->target.natural_frequency_hz ==
+        Approx(own_verdict.target.natural_frequency_hz).epsilon(0));
+  CHECK(per_sample[0].design->margins.phase_margin_deg ==
+        Approx(own_verdict.margins.phase_margin_deg).epsilon(0));
+  const std::string json = monte_carlo_json(
+      MonteCarloSpread<double>{}, plan, std::span<const ValveSample<double>>(samples).first(1),
+      std::span<const MonteCarloRun>(per_sample), summarise(per_sample), [](JsonWriter&) {});
+  CHECK(json.find(R"("design":{"validation":"ok","natural_frequency_hz":)") != std::string::npos);
 }
 
 TEST_CASE("a zero-width spread at the nominal valve reproduces the nominal experiments",

@@ -66,6 +66,9 @@ struct MonteCarloRun {
   std::vector<Row> rows;
   std::array<Verdict, requirements.size()> verdicts{};
   bool all_met = false;
+  // The per-sample digital design's verdict (the target and margins it found on this valve);
+  // empty for a study with one fixed design or another controller.
+  std::optional<DigitalDesignVerdict<double>> design;
 };
 
 // The verdicts of `rows` against every requirement.
@@ -160,6 +163,18 @@ template <std::floating_point S, class OnRunDone>
                       {}});
     }
     runs[i] = judge(std::move(rows));
+    if (!study.design && kind == ControllerKind::digital) {
+      // The design its runs used (from the tools' cache, or made again once evicted).
+      DigitalDesignVerdict<S> v;
+      (void)designed_digital_params(sampled_valve(nominal, study.spread, samples[i]), &v);
+      runs[i].design = DigitalDesignVerdict<double>{
+          v.validation,
+          {},
+          {v.margins.gains_valid, v.margins.stable, double(v.margins.gain_margin_db),
+           double(v.margins.phase_margin_deg)},
+          v.margins_kept};
+      runs[i].design->target.natural_frequency_hz = double(v.target.natural_frequency_hz);
+    }
     const std::lock_guard<std::mutex> lock(progress);
     on_run_done(++done, samples.size());
   };
@@ -316,8 +331,9 @@ inline void write_summary(JsonWriter& json, const MonteCarloSummary& summary,
 
 // montecarlo.json: `extra` fields first, then spread {field: [low, high]}, sweep_frequencies_hz,
 // summary [{id, label, experiment, metric, bound, limit, met, runs, pass_rate, worst_value,
-// worst_run}], all_met, all_pass_rate, runs [{index, sample, all_met, results [{id, value, met}],
-// experiments {name: metrics}}]; run i is sample first_index + i of the study.
+// worst_run}], all_met, all_pass_rate, runs [{index, sample, all_met, design (per-sample digital
+// designs: validation, natural_frequency_hz, gain_margin_db, phase_margin_deg, margins_kept),
+// results [{id, value, met}], experiments {name: metrics}}]; run i is sample first_index + i.
 template <std::floating_point S, class Extra>
 [[nodiscard]] std::string monte_carlo_json(const MonteCarloSpread<S>& spread,
                                            const MonteCarloPlan& plan,
@@ -339,6 +355,17 @@ template <std::floating_point S, class Extra>
     json.begin_object().key("index").value(static_cast<double>(first_index + i)).key("sample");
     write_sample(json, spread, samples[i]);
     json.key("all_met").value(runs[i].all_met);
+    if (const auto& d = runs[i].design) {
+      json.key("design").begin_object().key("validation");
+      if (d->validation)
+        json.value("ok");
+      else
+        json.value(std::string(d->validation.field) + " " + to_string(d->validation.status));
+      json.key("natural_frequency_hz").value(d->target.natural_frequency_hz);
+      json.key("gain_margin_db").value(d->margins.gain_margin_db);
+      json.key("phase_margin_deg").value(d->margins.phase_margin_deg);
+      json.key("margins_kept").value(d->margins_kept).end_object();
+    }
     json.key("results").begin_array();
     for (std::size_t k = 0; k < requirements.size(); ++k) {
       json.begin_object().key("id").value(requirements[k].id);
