@@ -40,7 +40,11 @@ inline constexpr std::string_view design_tool = "ehvalve-design";
 
 // Prints "tool: message" on stderr and returns the exit status for bad input.
 inline int fail(std::string_view tool, std::string_view message) {
-  std::string line(message);  // one line whatever it quotes: a control character is escaped
+  // One line of bounded length whatever it quotes: a control character is escaped, and a value
+  // of a million characters is cut.
+  constexpr std::size_t max_chars = 1000;
+  std::string line(message.substr(0, max_chars));
+  if (message.size() > max_chars) line += "... (" + std::to_string(message.size()) + " characters)";
   for (std::size_t i = 0; i < line.size(); ++i)
     if (static_cast<unsigned char>(line[i]) < 0x20) {
       char hex[8];
@@ -107,6 +111,7 @@ template <class Range>
         const auto [ptr, ec] = std::from_chars(text.data(), end, v);
         if (ec != std::errc() || ptr != end) return "value " + text + " is not a whole number";
         if (v < low || v > high) return "value " + text + " is outside " + range;
+        text = std::to_string(v);  // decimal for CLI11, which reads a leading 0 as octal
         return {};
       },
       "integer in " + range);
@@ -163,6 +168,13 @@ template <class Range>
 [[nodiscard]] inline std::vector<std::string>& cli_warnings() {
   static std::vector<std::string> warnings;
   return warnings;
+}
+
+// The files a command reads (valve files, merged shards): an output directory that holds one
+// is refused, since replacing it would delete what the command was given.
+[[nodiscard]] inline std::vector<fs::path>& cli_inputs() {
+  static std::vector<fs::path> inputs;
+  return inputs;
 }
 
 inline void warn(std::string line) {
@@ -253,7 +265,7 @@ struct ValveOptions {
         ->check(CLI::IsMember({"measured", "datasheet"}));
     substeps_option = app.add_option("--substeps", substeps,
                                      "plant steps per control tick, default the valve's (20: 5 us)")
-                          ->check(whole(1, ValveParams<double>::max_substeps));
+                          ->transform(whole(1, ValveParams<double>::max_substeps));
   }
 
   // The plant and the design valve: files over the nominal valve, then the options.
@@ -261,6 +273,8 @@ struct ValveOptions {
                              std::string& error, bool monte_carlo = false) const {
     plant = {};
     design = {};
+    if (!valve_file.empty()) cli_inputs().emplace_back(valve_file);
+    if (!design_file.empty()) cli_inputs().emplace_back(design_file);
     std::vector<std::string> plant_given, design_given;
     if (!valve_file.empty() && !read_valve_file(valve_file, plant, error, &plant_given))
       return false;
@@ -342,10 +356,41 @@ inline constexpr double max_run_ticks = 2e6;
   return true;
 }
 
+// The plant steps `seconds` of simulation take (ticks x substeps), or an error naming `what` when
+// they exceed the bound: a bound on time, which --substeps multiplies (the bound's steps take
+// about half a minute on one core).
+inline constexpr double max_plant_steps = 4e8;
+
+[[nodiscard]] inline bool check_plant_steps(double seconds, const ValveParams<double>& plant,
+                                            std::string_view what, std::string& error) {
+  const double steps = seconds / plant.tick_s * plant.substeps;
+  if (!(steps <= max_plant_steps)) {
+    error = std::string(what) + " needs " + format(steps, 3) + " plant steps (" + format(seconds) +
+            " s at substeps = " + std::to_string(plant.substeps) + "), above the " +
+            format(max_plant_steps, 3) + "-step bound (lower --substeps)";
+    return false;
+  }
+  return true;
+}
+
 // ---------------------------------------------------------------------------------------------
 // An output directory that appears complete or not at all: the files are written into a
 // staging directory beside it, which replaces it on commit(); on failure (or an exception)
 // the staging directory and any parent created for it are removed.
+
+// `inner` is `outer` or below it (both made absolute and normalised).
+[[nodiscard]] inline bool is_within(const fs::path& inner, const fs::path& outer) {
+  std::error_code ec;
+  const fs::path a = fs::weakly_canonical(fs::absolute(inner, ec), ec);
+  const fs::path b = fs::weakly_canonical(fs::absolute(outer, ec), ec);
+  auto i = a.begin();
+  for (const fs::path& part : b) {
+    if (part.empty()) continue;  // a trailing separator
+    if (i == a.end() || *i != part) return false;
+    ++i;
+  }
+  return true;
+}
 
 class StagedDirectory {
  public:
@@ -355,6 +400,10 @@ class StagedDirectory {
   ~StagedDirectory() { discard(); }
 
   [[nodiscard]] bool open(const fs::path& final_dir, std::string& error) {
+    if (final_dir.empty()) {
+      error = "--out: an empty path";
+      return false;
+    }
     final_ = final_dir.lexically_normal();
     if (final_.filename().empty()) final_ = final_.parent_path();
     std::error_code ec;
@@ -362,6 +411,24 @@ class StagedDirectory {
       error = "--out " + final_dir.string() + " exists and is not a directory";
       return false;
     }
+    // Only an earlier output is replaced: a directory of other files is the user's.
+    if (fs::is_directory(final_, ec) && !fs::is_empty(final_, ec)) {
+      bool ours = false;
+      for (const char* file : {"metrics.json", "report.json", "bode.json", "montecarlo.json"})
+        ours = ours || fs::exists(final_ / file, ec);
+      if (!ours) {
+        error = "--out " + final_dir.string() +
+                " exists and holds no output of these tools (metrics.json, report.json, "
+                "bode.json or montecarlo.json): remove it or choose another";
+        return false;
+      }
+    }
+    for (const fs::path& input : cli_inputs())
+      if (is_within(input, final_)) {
+        error = "--out " + final_dir.string() + " holds the input " + input.string() +
+                ", which replacing it would delete";
+        return false;
+      }
     fs::path parent = final_.has_parent_path() ? final_.parent_path() : fs::path(".");
     for (fs::path p = parent; !p.empty() && !fs::exists(p, ec); p = p.parent_path()) created_ = p;
     fs::create_directories(parent, ec);
@@ -455,6 +522,9 @@ int run_tool(std::string_view tool, const std::string& description,
     int result = 0;
     std::apply([&result](const auto&... c) { ((result = result != 0 ? result : c.result), ...); },
                commands);
+    // A full disk or a closed pipe must not pass for a valve file written.
+    if (std::fflush(stdout) != 0 || std::ferror(stdout))
+      return fail(tool, "cannot write the standard output") - 1;
     if (result == 0)
       for (const std::string& w : cli_warnings())
         std::fprintf(stderr, "%s: %s\n", std::string(tool).c_str(), w.c_str());

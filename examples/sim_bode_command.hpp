@@ -70,12 +70,12 @@ struct BodeCommand {
                       ->check(real(0.1, 1e6, false, "Hz"));
     fmax_option = c->add_option("--fmax", fmax, "highest frequency, Hz, default 300; below Nyquist")
                       ->check(real(0.1, 1e6, false, "Hz"));
-    c->add_option("--points", points, "frequencies, default 30")->check(whole(1, 1000));
+    c->add_option("--points", points, "frequencies, default 30")->transform(whole(1, 1000));
     valves.add(*c);
-    c->add_option("--seed", seed, "base noise seed, default 1")->check(whole(0, 1ULL << 53));
+    c->add_option("--seed", seed, "base noise seed, default 1")->transform(whole(0, 1ULL << 53));
     c->add_option("--jobs", workers,
                   "worker threads, default the cores (results do not depend on it)")
-        ->check(whole(1, 256));
+        ->transform(whole(1, 256));
     c->add_option("--out", out, "output directory")->required();
     c->callback([this] { result = run(); });
   }
@@ -92,7 +92,8 @@ struct BodeCommand {
                   "--fmax (default 300 Hz) is at or above the loop's Nyquist limit; give --fmax");
     const std::vector<double> f = log_frequencies(fmin, fmax, static_cast<std::size_t>(points));
     if (const double s = sweep_seconds(f, plant.tick_s);
-        !(s <= max_sweep_seconds) || !check_ticks(s, plant.tick_s, "the sweep", error))
+        !(s <= max_sweep_seconds) || !check_ticks(s, plant.tick_s, "the sweep", error) ||
+        !check_plant_steps(s, plant, "the sweep", error))
       return fail(sim_tool, error.empty()
                                 ? "the sweep needs " + format(s) + " s of simulation, above the " +
                                       format(max_sweep_seconds) +

@@ -65,19 +65,21 @@ struct MonteCarloCommand {
   std::vector<std::string> spreads;
   std::string out, shard;
   ValveOptions valves;
-  CLI::Option *runs_option = nullptr, *pmin = nullptr, *pmax = nullptr, *spread_option = nullptr;
+  CLI::Option *runs_option = nullptr, *pmin = nullptr, *pmax = nullptr, *spread_option = nullptr,
+              *shard_option = nullptr;
   int result = 0;
 
   void add(CLI::App& app) {
     CLI::App* c = app.add_subcommand("montecarlo",
                                      "requirement pass rates of a design over a spread of valves");
     c->footer(montecarlo_footer);
-    runs_option = c->add_option("--runs", runs, "samples, default 100")->check(whole(1, 1000000));
+    runs_option =
+        c->add_option("--runs", runs, "samples, default 100")->transform(whole(1, 1000000));
     c->add_option("--seed", seed, "base seed of the samples and the noise, default 1")
-        ->check(whole(0, 1ULL << 53));
+        ->transform(whole(0, 1ULL << 53));
     c->add_option("--jobs", workers,
                   "worker threads, default the cores (results do not depend on it)")
-        ->check(whole(1, 256));
+        ->transform(whole(1, 256));
     add_controller(*c, kind, false);
     pmin = c->add_option("--pressure-bar-min", pressure_min, "lowest sampled dp, bar, default 20")
                ->check(real(0, 500, false, "bar"));
@@ -88,9 +90,11 @@ struct MonteCarloCommand {
         ->excludes(runs_option);
     spread_option = c->add_option("--spread", spreads, "NAME=LOW:HIGH or NAME=V ... (see below)");
     c->add_option("--points", points, "the report's sweep points from 1 to 300 Hz, default 30")
-        ->check(whole(2, 1000));
-    c->add_option("--worst", worst, "write the traces of the N worst valves")->check(whole(0, 100));
-    c->add_option("--shard", shard, "K/N: the K-th of N disjoint slices of the study");
+        ->transform(whole(2, 1000));
+    c->add_option("--worst", worst, "write the traces of the N worst valves")
+        ->transform(whole(0, 100));
+    shard_option =
+        c->add_option("--shard", shard, "K/N: the K-th of N disjoint slices of the study");
     c->add_option("--out", out, "output directory");
     valves.add(*c, true);
     c->add_flag("--design-per-sample", per_sample, "design each valve's controller from that valve")
@@ -151,7 +155,7 @@ struct MonteCarloCommand {
       return fail(sim_tool, std::string("--spread: at an end of the spread ") + v.field + " is " +
                                 to_string(v.status));
     std::size_t shard_k = 1, shard_n = 1;
-    if (!shard.empty()) {
+    if (shard_option->count() > 0) {
       const std::size_t slash = shard.find('/');
       const auto k = parse_number(shard.substr(0, slash));
       const auto n =
@@ -254,12 +258,16 @@ struct MonteCarloCommand {
       std::size_t kept = 0, invalid = 0;
       for (const MonteCarloRun& r : results) {
         if (r.design && !r.design->validation) ++invalid;
-        if (r.design && r.design->margins_kept) ++kept;
+        if (r.design && r.design->validation && r.design->margins_kept) ++kept;
       }
       std::printf(
           "designs per sample: %zu of %zu keep GM >= 6 dB and PM >= 35 deg, %zu miss "
           "them, %zu have no valid design (runs[].design)\n",
           kept, results.size(), results.size() - kept - invalid, invalid);
+      if (invalid > 0)
+        warn("warning: " + std::to_string(invalid) + " of " + std::to_string(results.size()) +
+             " samples have no valid design of their own (runs[].design.validation); their runs "
+             "use the nearest, which the tools refuse for a single valve");
     }
     std::printf("%zu runs on %u threads in %.2f s%s%s\n", samples.size(), workers, wall_s,
                 dir ? "; " : "",
@@ -332,6 +340,7 @@ struct MergeCommand {
   [[nodiscard]] int run() const {
     std::string error;
     std::vector<Json> shards;
+    for (const std::string& d : inputs) cli_inputs().emplace_back(d);
     for (const std::string& d : inputs) {
       std::ifstream in(fs::path(d) / "montecarlo.json", std::ios::binary);
       if (!in) return fail(sim_tool, d + ": no montecarlo.json");
@@ -340,8 +349,10 @@ struct MergeCommand {
       try {
         shards.push_back(Json::parse(text.str()));
       } catch (const Json::exception& e) {
-        return fail(sim_tool, d + "/montecarlo.json: " + e.what());
+        return fail(sim_tool, d + "/montecarlo.json: " + json_message(e));
       }
+      if (!shards.back().is_object())
+        return fail(sim_tool, d + "/montecarlo.json: not a montecarlo.json of this tool");
     }
     // The study's identity: every field but the shard's own.
     const auto identity = [](Json j) {
@@ -356,32 +367,47 @@ struct MergeCommand {
     for (std::size_t i = 1; i < shards.size(); ++i)
       if (identity(shards[i]) != study)
         return fail(sim_tool, inputs[i] + ": a shard of another study");
+    if (!study["study_runs"].is_number_unsigned())
+      return fail(sim_tool, inputs.front() + ": study_runs is not a whole number");
     const auto total = study["study_runs"].get<std::size_t>();
     std::map<std::size_t, Json> by_index;
-    for (std::size_t s = 0; s < shards.size(); ++s) {
-      for (const Json& run : shards[s]["runs"]) {
-        const auto i = run["index"].get<std::size_t>();
-        if (i >= total || !by_index.emplace(i, run).second)
-          return fail(sim_tool, inputs[s] + ": run " + std::to_string(i) +
-                                    " is out of the study or given twice");
+    std::map<std::size_t, MonteCarloRun> parsed;
+    std::size_t s = 0;  // the shard being read, for messages
+    try {
+      for (; s < shards.size(); ++s) {
+        for (const Json& run : shards[s].at("runs")) {
+          const Json& index = run.at("index");
+          if (!index.is_number_unsigned())
+            return fail(sim_tool,
+                        inputs[s] + ": a run's index " + index.dump() + " is not a whole number");
+          const auto i = index.get<std::size_t>();
+          if (i >= total || !by_index.emplace(i, run).second)
+            return fail(sim_tool, inputs[s] + ": run " + std::to_string(i) +
+                                      " is out of the study or given twice");
+          MonteCarloRun& r = parsed[i];
+          r.all_met = run.at("all_met").get<bool>();
+          const Json& results = run.at("results");
+          if (!results.is_array() || results.size() != requirements.size())
+            return fail(sim_tool, inputs[s] + ": run " + std::to_string(i) + " does not hold " +
+                                      std::to_string(requirements.size()) + " results");
+          for (std::size_t k = 0; k < requirements.size(); ++k) {
+            const Json& v = results.at(k);
+            if (v.at("id").get<std::string>() != requirements[k].id)
+              return fail(sim_tool, inputs[s] + ": results out of Table 3's order");
+            if (!v.at("value").is_null()) r.verdicts[k].value = v.at("value").get<double>();
+            r.verdicts[k].met = v.at("met").get<bool>();
+          }
+        }
       }
+    } catch (const Json::exception& e) {
+      return fail(sim_tool, inputs[s] + "/montecarlo.json: not a montecarlo.json of this tool (" +
+                                json_message(e) + ")");
     }
     if (by_index.size() != total)
       return fail(sim_tool, "the shards hold " + std::to_string(by_index.size()) +
                                 " of the study's " + std::to_string(total) + " runs");
-    std::vector<MonteCarloRun> runs;
-    for (const auto& [i, run] : by_index) {
-      MonteCarloRun r;
-      r.all_met = run["all_met"].get<bool>();
-      for (std::size_t k = 0; k < requirements.size(); ++k) {
-        const Json& v = run["results"].at(k);
-        if (v["id"].get<std::string>() != requirements[k].id)
-          return fail(sim_tool, "results out of Table 3's order");
-        if (!v["value"].is_null()) r.verdicts[k].value = v["value"].get<double>();
-        r.verdicts[k].met = v["met"].get<bool>();
-      }
-      runs.push_back(std::move(r));
-    }
+    std::vector<MonteCarloRun> runs;  // in index order, as one unsharded run holds them
+    for (auto& entry : parsed) runs.push_back(std::move(entry.second));
     const MonteCarloSummary summary = summarise(runs);
     // The one-run file: the same writer, from the study's fields and the runs as they are.
     JsonWriter json;

@@ -128,13 +128,13 @@ struct ReportCommand {
         "report", "the paper's experiments for the three controllers, Table 3 and the plots");
     c->footer(report_footer);
     c->add_option("--out", out, "output directory")->required();
-    c->add_option("--points", points, "sweep points, default 30")->check(whole(2, 1000));
+    c->add_option("--points", points, "sweep points, default 30")->transform(whole(2, 1000));
     c->add_option("--seed", seed,
                   "base noise seed, default 1; each experiment is seeded by its identity")
-        ->check(whole(0, 1ULL << 53));
+        ->transform(whole(0, 1ULL << 53));
     c->add_option("--jobs", workers,
                   "worker threads, default the cores (results do not depend on it)")
-        ->check(whole(1, 256));
+        ->transform(whole(1, 256));
     c->add_flag("--no-plots", no_plots, "skip the plots");
     const PlotScriptLookup found = default_plot_script();
     c->add_option("--plot-script", plot_script,
@@ -204,6 +204,7 @@ struct ReportCommand {
     // Longest first, so the pool ends together (results depend on the job, not on the order).
     std::vector<std::size_t> order(time_jobs.size() + point_jobs.size());
     std::vector<double> cost(order.size());
+    double total_s = 0;
     for (std::size_t i = 0; i < order.size(); ++i) {
       order[i] = i;
       const bool timed = i < time_jobs.size();
@@ -213,7 +214,9 @@ struct ReportCommand {
                                    : frequency_point_duration_s(point->frequency_hz, plant.tick_s);
       cost[i] =
           seconds * (c == ControllerKind::analog ? 2 : 1);  // the analogue runs at every plant step
+      total_s += seconds;
     }
+    if (!check_plant_steps(total_s, plant, "the report", error)) return fail(sim_tool, error);
     std::stable_sort(order.begin(), order.end(),
                      [&](std::size_t a, std::size_t b) { return cost[a] > cost[b]; });
 

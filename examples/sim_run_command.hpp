@@ -66,7 +66,7 @@ struct RunCommand {
     duration_option = c->add_option("--duration", duration, "s; default max(0.5 s, 5 periods)")
                           ->check(real(0, 200, true, "s"));
     valves.add(*c);
-    c->add_option("--seed", seed, "plant noise seed, default 1")->check(whole(0, 1ULL << 53));
+    c->add_option("--seed", seed, "plant noise seed, default 1")->transform(whole(0, 1ULL << 53));
     c->add_option("--fault", faults, "KIND@TIME[+DUR] ... faults injected (see below)");
     c->add_option("--out", out, "output directory")->required();
     c->add_flag("--timing", timing, "print the wall time of the loop and of the rest on stderr");
@@ -104,6 +104,17 @@ struct RunCommand {
                          : "5 periods of " + typed(frequency_option) + " (give --duration)",
                      error))
       return fail(sim_tool, error);
+    if (!check_plant_steps(
+            run_s, plant, duration_option->count() > 0 ? typed(duration_option) : "the run", error))
+      return fail(sim_tool, error);
+    if (!(run_s >= 2 * plant.tick_s))
+      return fail(sim_tool, typed(duration_option) + " is shorter than two ticks (" +
+                                format(2 * plant.tick_s) + " s)");
+    for (std::size_t k = 0; k < specs.size(); ++k)
+      if (!(specs[k].time_s < run_s))
+        return fail(sim_tool, "--fault " + faults[k] +
+                                  ": its onset is at or after the run's end (" + format(run_s) +
+                                  " s)");
     // The metrics of a periodic reference skip its first period and need a whole one after it.
     if (!step && !(run_s * frequency >= 2))
       return fail(sim_tool, typed(duration_option) + " holds no whole period after the first of " +

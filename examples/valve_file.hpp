@@ -4,7 +4,9 @@
 // headers never see nlohmann-json.
 #pragma once
 #include <algorithm>
+#include <cstdint>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -20,6 +22,14 @@
 namespace ehvalve::cli {
 
 using Json = nlohmann::ordered_json;
+
+// nlohmann's message without its "[json.exception.parse_error.101] " tag.
+[[nodiscard]] inline std::string json_message(const Json::exception& e) {
+  const std::string what = e.what();
+  const std::size_t tag =
+      what.starts_with("[json.exception.") ? what.find("] ") : std::string::npos;
+  return tag == std::string::npos ? what : what.substr(tag + 2);
+}
 
 namespace valve_file_detail {
 
@@ -221,11 +231,7 @@ namespace valve_file_detail {
     error = where + field + " = " + typed + " is out of range (beyond a double's 1.8e308)";
     return false;
   } catch (const Json::exception& e) {
-    // nlohmann's text without its "[json.exception.parse_error.101] " tag.
-    const std::string what = e.what();
-    const std::size_t tag =
-        what.starts_with("[json.exception.") ? what.find("] ") : std::string::npos;
-    error = where + (tag == std::string::npos ? what : what.substr(tag + 2));
+    error = where + json_message(e);
     return false;
   }
   if (!duplicate.empty()) {
@@ -249,10 +255,24 @@ namespace valve_file_detail {
   return true;
 }
 
-// Reads file `path` over `valve` (the fields it does not give stay), validated.
+// Reads file `path` over `valve` (the fields it does not give stay), validated. Only a regular
+// file of at most max_valve_file_bytes is read (a device or a FIFO would never end).
+inline constexpr std::uintmax_t max_valve_file_bytes = 1 << 20;  // a full valve file is ~2 KB
+
 [[nodiscard]] inline bool read_valve_file(const std::string& path, ValveParams<double>& valve,
                                           std::string& error,
                                           std::vector<std::string>* given = nullptr) {
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec)) {
+    error = "valve file " + path + ": not a regular file";
+    return false;
+  }
+  if (const std::uintmax_t bytes = std::filesystem::file_size(path, ec);
+      !ec && bytes > max_valve_file_bytes) {
+    error = "valve file " + path + ": " + std::to_string(bytes) + " bytes, above the " +
+            std::to_string(max_valve_file_bytes) + " a valve file may hold";
+    return false;
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     error = "valve file " + path + ": cannot be read";

@@ -80,6 +80,51 @@ expect_error "design: tick 1e300" "$design" predictor --gamma 0.4 0.4 0.04 0.04 
 expect_error "design: unknown subcommand" "$design" frobnicate --json
 expect_error "no subcommand" "$sim"
 expect_error "run: duration without a full period" "${run[@]}" --frequency 10 --duration 0.15 --out "$work/out"
+expect_error "valve file not a regular file" "${run[@]}" --frequency 10 --valve /dev/zero --out "$work/out"
+expect_error "run: steps beyond the bound" "${run[@]}" --frequency 10 --duration 200 --substeps 1000 --out "$work/out"
+expect_error "report: steps beyond the bound" "$sim" report --no-plots --substeps 1000 --out "$work/out"
+expect_error "run: duration below two ticks" "$sim" run --controller digital --reference step --stroke 0.4 --duration 5e-324 --out "$work/out"
+expect_error "fault after the run" "${run[@]}" --frequency 10 --duration 0.3 --fault sensor-nan@0.6 --out "$work/out"
+expect_error "fault with an empty duration" "${run[@]}" --frequency 10 --duration 0.3 --fault sensor-nan@0.1+ --out "$work/out"
+expect_error "empty shard" "${mc[@]}" --runs 2 --shard ""
+expect_error "empty out" "${run[@]}" --frequency 10 --duration 0.3 --out ""
+echo '{"hysteresis": {"lag_time_constant_s": 1e-300}}' >"$work/no_lag.json"
+expect_error "design valve: non-finite margins" "${run[@]}" --frequency 10 --design-valve "$work/no_lag.json" --out "$work/out"
+# What --out would replace: only an earlier output, never the command's own input.
+for what in user input; do
+  cases=$((cases + 1))
+  rm -rf "$work/keep" && mkdir -p "$work/keep"
+  if [[ $what == user ]]; then
+    echo notes >"$work/keep/notes.txt" && in=()
+  else
+    "${run[@]}" --frequency 10 --duration 0.3 --out "$work/keep" >/dev/null 2>&1
+    "$design" valve --json >"$work/keep/v.json" && in=(--valve "$work/keep/v.json")
+  fi
+  before=$(ls "$work/keep" | tr '\n' ' ')
+  "${run[@]}" --frequency 10 --duration 0.3 "${in[@]}" --out "$work/keep" >/dev/null 2>"$work/stderr"
+  rc=$?
+  if [[ $rc -eq 0 || $(wc -l <"$work/stderr") -ne 1 || $(ls "$work/keep" | tr '\n' ' ') != "$before" ]]; then
+    echo "FAIL --out over the $what's files: exit $rc, left $(ls "$work/keep" | tr '\n' ' ')"
+    failures=$((failures + 1))
+  else
+    echo "ok   --out over the $what's files: $(cat "$work/stderr")"
+  fi
+done
+# A standard output that cannot be written (a full disk) fails the command.
+cases=$((cases + 1))
+if "$design" valve --json >/dev/full 2>"$work/stderr" || [[ $(wc -l <"$work/stderr") -ne 1 ]]; then
+  echo "FAIL stdout to a full disk passed" && failures=$((failures + 1))
+else
+  echo "ok   stdout to a full disk: $(cat "$work/stderr")"
+fi
+# Integers are decimal as typed: 010 is ten, not CLI11's octal eight.
+cases=$((cases + 1))
+if "${run[@]}" --frequency 10 --duration 0.3 --seed 010 --out "$work/octal" >/dev/null 2>&1 &&
+  grep -q '"seed":10[,}]' "$work/octal/metrics.json"; then
+  echo "ok   --seed 010 is ten"
+else
+  echo "FAIL --seed 010: $(grep -o '"seed":[0-9]*' "$work/octal/metrics.json")" && failures=$((failures + 1))
+fi
 # Warned, not refused: a design that misses the margins (the nearest is used) and a plant coil
 # that cannot carry the bias current; one line on stderr, exit 0, the run written.
 expect_warning() {  # expect_warning DESCRIPTION PATTERN COMMAND...

@@ -27,6 +27,17 @@ if "$sim" merge "$work/other" "$work/shard2" "$work/shard3" --out "$work/bad" 2>
   echo "merge accepted a shard of another study"; exit 1
 fi
 [[ ! -e $work/bad ]]
+# A malformed shard is refused in one line naming it, never an exception's text.
+for mutation in 'r["runs"][0]["index"] = 1.5' 'r["runs"][0]["results"][0]["met"] = 3' 'del r["runs"][0]["results"]'; do
+  rm -rf "$work/mangled" && cp -r "$work/shard1" "$work/mangled"
+  python3 -c "import json, sys; p = sys.argv[1]; r = json.load(open(p)); $mutation; json.dump(r, open(p, 'w'))" \
+    "$work/mangled/montecarlo.json"
+  if "$sim" merge "$work/mangled" "$work/shard2" "$work/shard3" --out "$work/bad" 2>"$work/err" ||
+    [[ -e $work/bad || $(wc -l <"$work/err") -ne 1 ]] || ! grep -q "mangled" "$work/err" ||
+    grep -q "internal error" "$work/err"; then
+    echo "merge of a shard with $mutation: $(cat "$work/err")"; exit 1
+  fi
+done
 # The default spread of each inner loop, as montecarlo.json states it.
 "$sim" montecarlo --runs 1 --points 2 --seed 3 --jobs 2 --current-loop ideal --out "$work/ideal" >/dev/null 2>&1
 python3 - "$work/whole/montecarlo.json" "$work/ideal/montecarlo.json" <<'PY'

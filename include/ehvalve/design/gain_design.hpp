@@ -137,6 +137,10 @@ template <class Controller = void, std::floating_point S>
   v.margins_kept = v.margins.keeps({});
   if (v.validation && !(v.margins.gains_valid && v.margins.stable))
     v.validation = reject(Status::unstable, "natural_frequency_hz");
+  // A degenerate valve (a lag of 1e-300 s) can give NaN margins: no verdict, so no design.
+  if (v.validation &&
+      !(is_finite(v.margins.gain_margin_db) && is_finite(v.margins.phase_margin_deg)))
+    v.validation = reject(Status::not_finite, "gain_margin_db");
   auto p = make_digital_controller_params<Controller>(valve, v.target);
   if (v.validation) v.validation = p.validate();
   if (verdict) *verdict = v;

@@ -121,12 +121,13 @@ namespace faults_detail {
     return false;
   }
   std::string_view duration;
-  if (const auto plus = when.find('+'); plus != std::string_view::npos) {
+  const auto plus = when.find('+');
+  if (plus != std::string_view::npos) {
     duration = when.substr(plus + 1);
     when = when.substr(0, plus);
   }
   if (!faults_detail::number(when, f.time_s) ||
-      (!duration.empty() && !faults_detail::number(duration, f.duration_s))) {
+      (plus != std::string_view::npos && !faults_detail::number(duration, f.duration_s))) {
     error = faults_detail::quoted(text) + ": TIME and DURATION are seconds ≥ 0";
     return false;
   }
