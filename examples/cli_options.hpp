@@ -308,6 +308,12 @@ struct ValveOptions {
     if (!coil_commissioning.empty())
       design.coil_commissioning = coil_commissioning == "datasheet" ? CoilCommissioning::datasheet
                                                                     : CoilCommissioning::measured;
+    for (const std::string& key : plant_given)
+      if (key.starts_with("regulator.") && field_text(plant, key) != field_text(design, key))
+        warn("warning: the --valve file's " + key + " = " + field_text(plant, key) +
+             " is not used: the plant's coil runs under the drive's regulator, the design "
+             "valve's (" +
+             key + " = " + field_text(design, key) + "; give it in --design-valve)");
     plant.regulator = design.regulator;
     plant.coil_commissioning = design.coil_commissioning;
     if (const Validation v = plant.validate(); !v) {
@@ -316,6 +322,9 @@ struct ValveOptions {
         error = typed(substeps_option) +
                 ": the plant step (T/substeps) must divide the coil's PWM period "
                 "(coil.pwm_frequency_hz)";
+      else if (std::string_view(v.field).starts_with("regulator."))
+        error = "plant valve under the drive's regulator (the design valve's): " +
+                validation_text(plant, v);
       else
         error = "plant valve: " + validation_text(plant, v);
       return false;

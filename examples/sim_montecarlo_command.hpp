@@ -200,12 +200,15 @@ struct MonteCarloCommand {
     const auto elapsed = [&] {
       return std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
     };
+    // Progress on a terminal only: in a log or a pipe, stderr keeps to the one-line rule.
+    const bool progress = ::isatty(STDERR_FILENO) == 1;
     const std::vector<MonteCarloRun> results = run_monte_carlo(
         plan, study, std::span<const ValveSample<double>>(samples), seed, workers,
         [&](std::size_t done, std::size_t n) {
-          std::fprintf(stderr, "\rmontecarlo: %zu/%zu runs, %.1f s", done, n, elapsed());
+          if (progress)
+            std::fprintf(stderr, "\rmontecarlo: %zu/%zu runs, %.1f s", done, n, elapsed());
         });
-    std::fputc('\n', stderr);
+    if (progress) std::fputc('\n', stderr);
     const double wall_s = elapsed();
     const MonteCarloSummary summary = summarise(results);
     const std::string design_text =

@@ -51,6 +51,10 @@ namespace valve_file_detail {
   for (const auto& [key, value] : object.items()) {
     const std::string path = joined(prefix, key);
     if (value.is_object()) {
+      if (find_valve_field<double>(path) != nullptr) {
+        error = path + " = " + value.dump() + ": expected a number (SI units)";
+        return false;
+      }
       if (!is_object_path(path)) {
         error = "unknown key " + path + " (ehvalve-design valve --json lists every key)";
         return false;
@@ -144,7 +148,9 @@ namespace valve_file_detail {
   if (field == "spool.min_position_m") return "from -1 to 0 and below " + f("spool.max_position_m");
   if (field == "spool.bias_current_a") return "above 0 and at most " + f("current.max_current_a");
   if (field == "hysteresis.dead_band_width_a") return "from 0 to " + f("current.max_current_a");
-  if (field == "friction.stiction_n") return "at least " + f("friction.coulomb_n");
+  if (field == "friction.stiction_n") return "from " + f("friction.coulomb_n") + " to 1e+30";
+  if (field == "sensor.bias_v") return "from -sensor.saturation_v to " + f("sensor.saturation_v");
+  if (field == "sensor.ripple_amplitude_v") return "from 0 to " + f("sensor.saturation_v");
   if (field == "flow.lap_m")
     return "from 0 to " + f("spool.max_position_m") + "; an underlapped spool is not modelled";
   return "";
@@ -162,9 +168,7 @@ namespace valve_file_detail {
     return std::string(text);
   };
   const auto rule = [&](const FieldRange<double>& r) {
-    const bool unbounded = r.high >= 1e30;
-    std::string out = (r.low_open ? "above " : unbounded ? "at least " : "from ") + number(r.low);
-    if (unbounded) return out;
+    std::string out = (r.low_open ? "above " : "from ") + number(r.low);
     if (!r.low_open && !r.high_open) return out + " to " + number(r.high);
     return out + (r.high_open ? " and below " : " and at most ") + number(r.high);
   };

@@ -99,9 +99,9 @@ TEST_CASE("a valve file round-trips, fills from the nominal valve and names what
   CHECK(rejected(R"({"sensor": {"ripple_amplitude_v": [1, 2]}})"));
   CHECK(error.find("expected an array of 3 numbers") != std::string::npos);
   CHECK(rejected(R"({"friction": {"coulomb_n": 2}})"));  // above the nominal stiction 0.8
-  CHECK(
-      error.find("friction.stiction_n = 0.8 is out of range (at least friction.coulomb_n = 2.0)") !=
-      std::string::npos);
+  CHECK(error.find(
+            "friction.stiction_n = 0.8 is out of range (from friction.coulomb_n = 2.0 to 1e+30)") !=
+        std::string::npos);
   CHECK(rejected(R"({"current": {"delay_s": -1e-3}})"));
   // A range of its own is quoted from the table validate() checks.
   CHECK(error.find("current.delay_s = -0.001 is out of range (from 0 to 0.0005)") !=
@@ -109,7 +109,12 @@ TEST_CASE("a valve file round-trips, fills from the nominal valve and names what
   CHECK(rejected(R"({"tick_s": 1.0})"));
   CHECK(error.find("tick_s = 1.0 is out of range (above 0 and at most 0.01)") != std::string::npos);
   CHECK(rejected(R"({"friction": {"viscous_n_s_per_m": -2}})"));
-  CHECK(error.find("(at least 0)") != std::string::npos);
+  CHECK(error.find("(from 0 to 1e+30)") != std::string::npos);
+  CHECK(rejected(R"({"tick_s": {}})"));
+  CHECK(error.find("tick_s = {}: expected a number") != std::string::npos);
+  CHECK(rejected(R"({"sensor": {"saturation_v": 1e-300}})"));
+  CHECK(error.find("sensor.bias_v = 0.005 is out of range (from -sensor.saturation_v to "
+                   "sensor.saturation_v = 1e-300)") != std::string::npos);
   CHECK(rejected(R"({"regulator": {"supply_v": 2e4}})"));
   CHECK(error.find("regulator.supply_v = 20000.0 is out of range (above 0 and below 10000)") !=
         std::string::npos);

@@ -80,6 +80,8 @@ expect_error "design: tick 1e300" "$design" predictor --gamma 0.4 0.4 0.04 0.04 
 expect_error "design: unknown subcommand" "$design" frobnicate --json
 expect_error "no subcommand" "$sim"
 expect_error "run: duration without a full period" "${run[@]}" --frequency 10 --duration 0.15 --out "$work/out"
+echo '{"coil": {"pwm_frequency_hz": 10000}, "regulator": {"pwm_frequency_hz": 10000}}' >"$work/pwm10k.json"
+expect_error "plant PWM against the drive's regulator" "${run[@]}" --frequency 10 --valve "$work/pwm10k.json" --out "$work/out"
 expect_error "valve file not a regular file" "${run[@]}" --frequency 10 --valve /dev/zero --out "$work/out"
 expect_error "run: steps beyond the bound" "${run[@]}" --frequency 10 --duration 200 --substeps 1000 --out "$work/out"
 expect_error "report: steps beyond the bound" "$sim" report --no-plots --substeps 1000 --out "$work/out"
@@ -148,6 +150,8 @@ echo '{"coil": {"resistance_ohm": 10, "inductance_h": 0.05, "supply_v": 12}}' >"
 expect_warning "plant coil below the bias current" "coil.supply_v = 12 V drives at most 1.2 A" "${run[@]}" --frequency 10 --duration 0.3 --valve "$work/weak_coil.json" --out "$work/out"
 echo '{"sensor": {"noise_density_m_per_sqrt_hz": 2e-7}}' >"$work/noisy.json"
 expect_warning "sensor noise beyond the chatter bound" "puts 21.4 mA RMS of chatter" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/noisy.json" --out "$work/out"
+echo '{"regulator": {"bandwidth_hz": 500}}' >"$work/plant_regulator.json"
+expect_warning "plant valve's regulator unused" "regulator.bandwidth_hz = 500.0 is not used" "${run[@]}" --frequency 10 --duration 0.3 --valve "$work/plant_regulator.json" --out "$work/out"
 echo '{"coil": {"supply_v": 6}, "regulator": {"supply_v": 6}}' >"$work/six_volt.json"
 expect_warning "dither beyond the supply" "asks 16.7 V of regulator.supply_v = 6 V" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/six_volt.json" --out "$work/out"
 # A killed run's staging directory (its process gone) is removed by the next run to that output;
