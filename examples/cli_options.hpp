@@ -268,6 +268,15 @@ struct ValveOptions {
                           ->transform(whole(1, ValveParams<double>::max_substeps));
   }
 
+  // --design-pressure-bar where only the digital design uses a pressure drop (its flow-force
+  // feedforward): an error for the analogue and Tustin controllers, which would ignore it.
+  [[nodiscard]] bool check_controller(ControllerKind kind, std::string& error) const {
+    if (kind == ControllerKind::digital || design_pressure->count() == 0) return true;
+    error = typed(design_pressure) +
+            ": only the digital design uses the pressure (flow-force feedforward)";
+    return false;
+  }
+
   // The plant and the design valve: files over the nominal valve, then the options.
   [[nodiscard]] bool resolve(ValveParams<double>& plant, ValveParams<double>& design,
                              std::string& error, bool monte_carlo = false) const {

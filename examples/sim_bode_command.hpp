@@ -84,7 +84,8 @@ struct BodeCommand {
     std::string error;
     if (fmax < fmin) return fail(sim_tool, typed(fmax_option) + " is below --fmin " + format(fmin));
     ValveParams<double> plant, design;
-    if (!valves.resolve(plant, design, error)) return fail(sim_tool, error);
+    if (!valves.check_controller(kind, error) || !valves.resolve(plant, design, error))
+      return fail(sim_tool, error);
     if (fmax_option->count() > 0 && !below_nyquist(fmax_option, fmax, plant.tick_s, error))
       return fail(sim_tool, error);
     if (!(fmax < 0.5 / plant.tick_s))

@@ -147,7 +147,8 @@ struct MonteCarloCommand {
   [[nodiscard]] int run() const {
     std::string error;
     ValveParams<double> base, design;
-    if (!valves.resolve(base, design, error, true)) return fail(sim_tool, error);
+    if (!valves.check_controller(kind, error) || !valves.resolve(base, design, error, true))
+      return fail(sim_tool, error);
     if (!per_sample && !check_digital_design(design, error)) return fail(sim_tool, error);
     MonteCarloSpread<double> spread = default_spread<double>(base.inner_loop);
     if (!read_spread(spread, error)) return fail(sim_tool, error);

@@ -87,7 +87,8 @@ struct RunCommand {
     if (!step && frequency_option->count() == 0)
       return fail(sim_tool, "--frequency is required for --reference " + reference);
     ValveParams<double> plant, design;
-    if (!valves.resolve(plant, design, error)) return fail(sim_tool, error);
+    if (!valves.check_controller(kind, error) || !valves.resolve(plant, design, error))
+      return fail(sim_tool, error);
     if (!step && !below_nyquist(frequency_option, frequency, plant.tick_s, error))
       return fail(sim_tool, error);
     std::vector<FaultSpec> specs;
