@@ -87,14 +87,14 @@ template <class Range>
 // A real number in [low, high] ((low, high] with low_open); CLI11 reports
 // "--option: value V is outside ..." with V as typed.
 [[nodiscard]] inline CLI::Validator real(double low, double high, bool low_open = false,
-                                         std::string_view unit = "") {
+                                         std::string_view unit = "", bool high_open = false) {
   const std::string range = std::string(low_open ? "(" : "[") + format(low) + ", " + format(high) +
-                            "]" + (unit.empty() ? "" : " ") + std::string(unit);
+                            (high_open ? ")" : "]") + (unit.empty() ? "" : " ") + std::string(unit);
   return CLI::Validator(
       [=](std::string& text) -> std::string {
         const auto v = parse_number(text);
         if (!v) return "value " + text + " is not a finite number";
-        if ((low_open ? !(*v > low) : !(*v >= low)) || *v > high)
+        if ((low_open ? !(*v > low) : !(*v >= low)) || (high_open ? !(*v < high) : *v > high))
           return "value " + text + " is outside " + range;
         return {};
       },

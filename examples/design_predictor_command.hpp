@@ -110,15 +110,8 @@ struct CommonOptions {
         ->check(real(1, 1000, true));
     alpha = c.add_option("--alpha", in.requirements.attenuation,
                          "attenuation alpha of eq. 24 defining f_v, in (0, 1); default 0.1")
-                ->check(real(0, 1, true));
+                ->check(real(0, 1, true, "", true));
     c.add_flag("--json", in.json, "JSON instead of text");
-  }
-
-  // The open end of --alpha's range, which the validator's (0, 1] lets through.
-  [[nodiscard]] bool check(int& status) const {
-    if (in.requirements.attenuation < 1) return true;
-    status = fail(tool, "--alpha: value " + alpha->results().back() + " is outside (0, 1)");
-    return false;
   }
 };
 
@@ -364,9 +357,7 @@ f_max, say) is null.
   }
 
   [[nodiscard]] int run() const {
-    int status = 0;
     const detail::CommonInputs& in = common.in;
-    if (!common.check(status)) return status;
     const double f_max = nyquist_frequency_hz(in.tick_s);
     std::vector<double> f = frequencies;
     if (freq_option->count() == 0) {
@@ -407,8 +398,6 @@ and does not depend on the design at all.
   }
 
   [[nodiscard]] int run() const {
-    int status = 0;
-    if (!common.check(status)) return status;
     return detail::with_order(common.in.gamma.size(),
                               [&]<std::size_t N>() { return detail::report_bound<N>(common.in); });
   }

@@ -135,6 +135,12 @@ struct MonteCarloCommand {
         error = "--spread " + token + ": the high end is below the low end";
         return false;
       }
+      if (const ValveField<double>* f = find_valve_field<double>(name);
+          f != nullptr && f->kind == FieldKind::count) {
+        error = "--spread " + token + ": " + name +
+                " is a whole number of the loop's timing, not spread (give --substeps)";
+        return false;
+      }
       if (!spread.set(name, *lo, *hi)) {
         error = "--spread " + token + ": unknown name " + name +
                 " (a name of --help or a valve key path of ehvalve-design valve --json)";

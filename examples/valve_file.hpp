@@ -198,6 +198,10 @@ namespace valve_file_detail {
                                            ValveParams<double>& valve, std::string& error,
                                            std::vector<std::string>* given = nullptr) {
   const std::string where = "valve file " + std::string(source) + ": ";
+  if (const std::size_t nul = text.find('\0'); nul != std::string_view::npos) {
+    error = where + "a NUL byte at offset " + std::to_string(nul) + " (not a text file)";
+    return false;
+  }
   std::string duplicate;                       // the first key path given twice
   std::vector<std::vector<std::string>> keys;  // the keys seen in each open object
   std::vector<std::string> path;               // the key that opened each open object

@@ -129,6 +129,11 @@ TEST_CASE("a valve file round-trips, fills from the nominal valve and names what
         "1.8e308)");
   CHECK(rejected(R"({"sensor": {"ripple_amplitude_v": [0, -1e999, 0]}})"));
   CHECK(error.find("sensor.ripple_amplitude_v = -1e999 is out of range") != std::string::npos);
+  {
+    ValveParams<double> v;
+    CHECK_FALSE(cli::parse_valve_json(std::string_view("{}\0junk", 7), "f.json", v, error));
+    CHECK(error == "valve file f.json: a NUL byte at offset 2 (not a text file)");
+  }
   CHECK(rejected(R"({"friction": {"coulomb_n": 1,}})"));
   CHECK(error.starts_with("valve file f.json: parse error at line 1"));
   // A rule across fields names the field checked and what it was checked against.

@@ -83,6 +83,7 @@ expect_error "run: duration without a full period" "${run[@]}" --frequency 10 --
 echo '{"coil": {"pwm_frequency_hz": 10000}, "regulator": {"pwm_frequency_hz": 10000}}' >"$work/pwm10k.json"
 expect_error "plant PWM against the drive's regulator" "${run[@]}" --frequency 10 --valve "$work/pwm10k.json" --out "$work/out"
 expect_error "design pressure for analog" "$sim" run --controller analog --reference triangle --stroke 0.5 --frequency 10 --design-pressure-bar 30 --out "$work/out"
+expect_error "spread a whole number" "${mc[@]}" --runs 1 --spread substeps=1:1000
 expect_error "valve file not a regular file" "${run[@]}" --frequency 10 --valve /dev/zero --out "$work/out"
 expect_error "run: steps beyond the bound" "${run[@]}" --frequency 10 --duration 200 --substeps 1000 --out "$work/out"
 expect_error "report: steps beyond the bound" "$sim" report --no-plots --substeps 1000 --out "$work/out"
