@@ -40,11 +40,10 @@ inline constexpr std::string_view design_tool = "ehvalve-design";
 
 // Prints "tool: message" on stderr and returns the exit status for bad input.
 inline int fail(std::string_view tool, std::string_view message) {
-  // One line of bounded length whatever it quotes: a control character is escaped, and a value
-  // of a million characters is cut.
-  constexpr std::size_t max_chars = 1000;
-  std::string line(message.substr(0, max_chars));
-  if (message.size() > max_chars) line += "... (" + std::to_string(message.size()) + " characters)";
+  // One line of bounded length whatever it quotes: a control character is escaped, then a value
+  // of a million characters is cut (at a UTF-8 character's start).
+  constexpr std::size_t max_bytes = 1000;
+  std::string line(message);
   for (std::size_t i = 0; i < line.size(); ++i)
     if (static_cast<unsigned char>(line[i]) < 0x20) {
       char hex[8];
@@ -52,6 +51,11 @@ inline int fail(std::string_view tool, std::string_view message) {
       line.replace(i, 1, hex);
       i += 3;
     }
+  if (line.size() > max_bytes) {
+    std::size_t cut = max_bytes;
+    while (cut > 0 && (static_cast<unsigned char>(line[cut]) & 0xC0) == 0x80) --cut;
+    line = line.substr(0, cut) + "... (" + std::to_string(message.size()) + " bytes)";
+  }
   std::fprintf(stderr, "%.*s: %s\n", static_cast<int>(tool.size()), tool.data(), line.c_str());
   return 2;
 }
@@ -206,18 +210,19 @@ inline void warn(std::string line) {
            " A) asks " + format(need_v, 3) + " V of regulator.supply_v = " + format(r.supply_v) +
            " V: the bridge will sit at its supply");
   }
-  // The design does not adapt to the LVDT's noise: say when that noise alone, through it, puts
-  // more chatter on I_ref than a coil can follow (docs/MODEL.md §2.1's 10 mA).
+  // The design slows its predictor for a noisy LVDT only as far as the margins allow: say when
+  // that noise alone, through it, still puts more chatter on I_ref than a coil can follow.
   const double chatter_a =
       noise_to_current(p, design.sensor.noise_density_m_per_sqrt_hz, design.sensor.bandwidth_hz)
           .chatter_rms_a;
-  if (chatter_a > 10e-3)
+  if (chatter_a > max_noise_chatter_a<double>)
     warn("warning: design valve at " + format(design.flow.pressure_drop_pa / 1e5) +
          " bar: its sensor.noise_density_m_per_sqrt_hz = " +
          field_text(design, "sensor.noise_density_m_per_sqrt_hz") + " puts " +
-         format(chatter_a * 1e3, 3) +
-         " mA RMS of chatter on I_ref through the design, above the 10 mA a coil can follow "
-         "(the design does not slow down for a noisier sensor)");
+         format(chatter_a * 1e3, 3) + " mA RMS of chatter on I_ref through the design, above the " +
+         format(max_noise_chatter_a<double> * 1e3) + " mA a coil can follow (its predictor at " +
+         format(verdict.target.predictor_speed, 3) +
+         " of the default speed, as slow as the margins allow)");
   return true;
 }
 
@@ -376,16 +381,21 @@ inline constexpr double max_run_ticks = 2e6;
 
 // The plant steps `seconds` of simulation take (ticks x substeps), or an error naming `what` when
 // they exceed the bound: a bound on time, which --substeps multiplies (the bound's steps take
-// about half a minute on one core).
+// about half a minute on one core). A report or a Monte Carlo run is bounded by its own cost at
+// the nominal substeps where that is more, so that only --substeps can exceed it.
 inline constexpr double max_plant_steps = 4e8;
 
 [[nodiscard]] inline bool check_plant_steps(double seconds, const ValveParams<double>& plant,
-                                            std::string_view what, std::string& error) {
+                                            std::string_view what, std::string& error,
+                                            bool at_least_nominal_substeps = false) {
   const double steps = seconds / plant.tick_s * plant.substeps;
-  if (!(steps <= max_plant_steps)) {
+  const double nominal = seconds / plant.tick_s * ValveParams<double>{}.substeps;
+  const double bound =
+      at_least_nominal_substeps ? std::max(max_plant_steps, nominal) : max_plant_steps;
+  if (!(steps <= bound)) {
     error = std::string(what) + " needs " + format(steps, 3) + " plant steps (" + format(seconds) +
             " s at substeps = " + std::to_string(plant.substeps) + "), above the " +
-            format(max_plant_steps, 3) + "-step bound (lower --substeps)";
+            format(bound, 3) + "-step bound (lower --substeps)";
     return false;
   }
   return true;
@@ -429,15 +439,29 @@ class StagedDirectory {
       error = "--out " + final_dir.string() + " exists and is not a directory";
       return false;
     }
-    // Only an earlier output is replaced: a directory of other files is the user's.
+    // Only an earlier output is replaced: one of the tools' JSON files, and nothing but what the
+    // tools write; a directory holding anything else is the user's.
     if (fs::is_directory(final_, ec) && !fs::is_empty(final_, ec)) {
-      bool ours = false;
-      for (const char* file : {"metrics.json", "report.json", "bode.json", "montecarlo.json"})
-        ours = ours || fs::exists(final_ / file, ec);
-      if (!ours) {
-        error = "--out " + final_dir.string() +
-                " exists and holds no output of these tools (metrics.json, report.json, "
-                "bode.json or montecarlo.json): remove it or choose another";
+      constexpr std::string_view results[] = {"metrics.json", "report.json", "bode.json",
+                                              "montecarlo.json"};
+      constexpr std::string_view others[] = {"trace.csv", "feedback.csv", "traces", "psd",
+                                             "bode",      "plots",        "worst"};
+      bool has_result = false;
+      std::string foreign;
+      for (fs::directory_iterator it(final_, ec), end; !ec && it != end; it.increment(ec)) {
+        const std::string name = it->path().filename().string();
+        const auto named = [&](const auto& list) {
+          return std::find(std::begin(list), std::end(list), name) != std::end(list);
+        };
+        has_result = has_result || named(results);
+        if (!named(results) && !named(others) && foreign.empty()) foreign = name;
+      }
+      if (!has_result || !foreign.empty()) {
+        error = "--out " + final_dir.string() + " exists and is not an output of these tools (" +
+                (foreign.empty() ? std::string("no metrics.json, report.json, bode.json or "
+                                               "montecarlo.json")
+                                 : "it holds " + foreign) +
+                "): remove it or choose another";
         return false;
       }
     }
@@ -541,7 +565,7 @@ int run_tool(std::string_view tool, const std::string& description,
     std::apply([&result](const auto&... c) { ((result = result != 0 ? result : c.result), ...); },
                commands);
     // A full disk or a closed pipe must not pass for a valve file written.
-    if (std::fflush(stdout) != 0 || std::ferror(stdout))
+    if (result == 0 && (std::fflush(stdout) != 0 || std::ferror(stdout)))
       return fail(tool, "cannot write the standard output") - 1;
     if (result == 0)
       for (const std::string& w : cli_warnings())

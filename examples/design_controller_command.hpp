@@ -183,6 +183,7 @@ that noise puts on I_ref through K, whole and less its 1 ms mean), a_rms_per_um_
       // The gain target the design took on this valve and its sampled loop's margins (the worse
       // of inside and beyond the lap).
       parameters.emplace_back("design.natural_frequency_hz", verdict.target.natural_frequency_hz);
+      parameters.emplace_back("design.predictor_speed", verdict.target.predictor_speed);
       parameters.emplace_back("design.gain_margin_db", verdict.margins.gain_margin_db);
       parameters.emplace_back("design.phase_margin_deg", verdict.margins.phase_margin_deg);
       noise =

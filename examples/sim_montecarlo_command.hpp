@@ -66,7 +66,7 @@ struct MonteCarloCommand {
   std::string out, shard;
   ValveOptions valves;
   CLI::Option *runs_option = nullptr, *pmin = nullptr, *pmax = nullptr, *spread_option = nullptr,
-              *shard_option = nullptr;
+              *shard_option = nullptr, *out_option = nullptr;
   int result = 0;
 
   void add(CLI::App& app) {
@@ -95,7 +95,7 @@ struct MonteCarloCommand {
         ->transform(whole(0, 100));
     shard_option =
         c->add_option("--shard", shard, "K/N: the K-th of N disjoint slices of the study");
-    c->add_option("--out", out, "output directory");
+    out_option = c->add_option("--out", out, "output directory");
     valves.add(*c, true);
     c->add_flag("--design-per-sample", per_sample, "design each valve's controller from that valve")
         ->excludes("--design-valve")
@@ -184,8 +184,16 @@ struct MonteCarloCommand {
     if (slice.count == 0)
       return fail(sim_tool,
                   "--shard " + shard + ": no sample in this slice of " + std::to_string(total));
+    const MonteCarloPlan plan = requirement_plan(static_cast<std::size_t>(points));
+    double run_s = 0;  // one run of the study: its experiments and sweep points
+    for (const ExperimentSpec& e : plan.experiments) run_s += e.duration_s;
+    for (std::size_t s = 0; s < plan.sweeps.size(); ++s)
+      for (const double f : plan.sweep_frequencies_hz)
+        run_s += frequency_point_duration_s(f, base.tick_s);
+    if (!check_plant_steps(run_s, base, "a run of the study", error, true))
+      return fail(sim_tool, error);
     std::optional<StagedDirectory> dir;
-    if (!out.empty()) {
+    if (out_option->count() > 0) {
       dir.emplace();
       if (!dir->open(out, error)) return fail(sim_tool, error);
     } else if (worst > 0) {
@@ -200,7 +208,6 @@ struct MonteCarloCommand {
     } else {
       samples = draw_samples(spread, seed, slice.count, slice.first);
     }
-    const MonteCarloPlan plan = requirement_plan(static_cast<std::size_t>(points));
     MonteCarloStudy<double> study{kind, base, spread, design};
     if (per_sample) study.design.reset();
     const auto started = std::chrono::steady_clock::now();

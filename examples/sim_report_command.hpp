@@ -216,7 +216,7 @@ struct ReportCommand {
           seconds * (c == ControllerKind::analog ? 2 : 1);  // the analogue runs at every plant step
       total_s += seconds;
     }
-    if (!check_plant_steps(total_s, plant, "the report", error)) return fail(sim_tool, error);
+    if (!check_plant_steps(total_s, plant, "the report", error, true)) return fail(sim_tool, error);
     std::stable_sort(order.begin(), order.end(),
                      [&](std::size_t a, std::size_t b) { return cost[a] > cost[b]; });
 

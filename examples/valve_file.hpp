@@ -168,7 +168,7 @@ namespace valve_file_detail {
     return std::string(text);
   };
   const auto rule = [&](const FieldRange<double>& r) {
-    std::string out = (r.low_open ? "above " : "from ") + number(r.low);
+    std::string out = (r.low_open ? "above " : r.high_open ? "at least " : "from ") + number(r.low);
     if (!r.low_open && !r.high_open) return out + " to " + number(r.high);
     return out + (r.high_open ? " and below " : " and at most ") + number(r.high);
   };
@@ -236,7 +236,9 @@ namespace valve_file_detail {
     const std::size_t open = what.find('\''), close = what.rfind('\'');
     const std::string typed =
         open < close ? what.substr(open + 1, close - open - 1) : std::string("the number");
-    error = where + field + " = " + typed + " is out of range (beyond a double's 1.8e308)";
+    error = where + (find_valve_field<double>(field) == nullptr
+                         ? "unknown key " + field + " (ehvalve-design valve --json lists every key)"
+                         : field + " = " + typed + " is out of range (beyond a double's 1.8e308)");
     return false;
   } catch (const Json::exception& e) {
     error = where + json_message(e);

@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <complex>
 #include <numbers>
@@ -302,6 +303,76 @@ TEST_CASE("the design for a user's valve: the default where it keeps the margins
     valve.regulator.supply_v = 15.01;  // R̂·I_0 = 15 V
     CHECK(ehvalve::design_valve_validation(valve).ok());
   }
+}
+
+TEST_CASE("a noisy LVDT slows the predictor as far as the margins stay kept, and no further",
+          "[gain_design]") {
+  using Verdict = ehvalve::DigitalDesignVerdict<double>;
+  const auto chatter_of = [](const ValveParams<double>& valve, const auto& p) {
+    return ehvalve::noise_to_current(p, valve.sensor.noise_density_m_per_sqrt_hz,
+                                     valve.sensor.bandwidth_hz)
+        .chatter_rms_a;
+  };
+  // The nominal LVDT (4.3 mA) and a 2x noisier one (8.6 mA): the default speed, unchanged.
+  for (const double scale : {1.0, 2.0}) {
+    ValveParams<double> valve{};
+    valve.sensor.noise_density_m_per_sqrt_hz *= scale;
+    Verdict d;
+    const auto p = ehvalve::design_digital_controller_params(valve, &d);
+    CHECK_FALSE(d.target.predictor_speed < 1.0);
+    CHECK(d.noise_chatter_a == Approx(chatter_of(valve, p)).epsilon(1e-9));
+    CHECK(d.noise_chatter_a < ehvalve::max_noise_chatter_a<double>);
+  }
+  // 5x: the margins are lost before the chatter bound is met; the design stops at the last
+  // speed that keeps them, with less chatter than the default speed's.
+  ValveParams<double> valve{};
+  valve.sensor.noise_density_m_per_sqrt_hz *= 5;
+  Verdict d;
+  const auto p = ehvalve::design_digital_controller_params(valve, &d);
+  REQUIRE(d.validation.ok());
+  CHECK(d.margins_kept);
+  CHECK(d.target.predictor_speed < 0.9);
+  CHECK(d.target.predictor_speed > 0.7);
+  CHECK(d.noise_chatter_a == Approx(chatter_of(valve, p)).epsilon(1e-9));
+  DigitalGainTarget<double> faster = d.target, slower = d.target;
+  faster.predictor_speed = 1;
+  slower.predictor_speed *= 0.98;
+  const auto at_default = ehvalve::make_digital_controller_params(valve, faster);
+  CHECK(d.noise_chatter_a < 0.7 * chatter_of(valve, at_default));
+  CHECK(d.noise_chatter_a > ehvalve::max_noise_chatter_a<double>);
+  const auto v = ehvalve::drive_view(valve);
+  CHECK_FALSE(ehvalve::digital_loop_margins(v, ehvalve::linearise(v, FlowRegion::inside_lap),
+                                            ehvalve::linearise(v, FlowRegion::beyond_lap), slower)
+                  .keeps({}));
+  // The predictor in the parameters is the slowed one.
+  CHECK(std::abs(p.predictor.l_a - at_default.predictor.l_a) >
+        1e-6 * std::abs(at_default.predictor.l_a));
+}
+
+TEMPLATE_TEST_CASE("the slowed low-noise predictor: speed 1 is the constant design exactly",
+                   "[gain_design]", float, double) {
+  using S = TestType;
+  const auto same = [](S a, S b) { return !(a < b || a > b); };
+  const auto fixed = ehvalve::low_noise_predictor_gains<S>();
+  const auto one = ehvalve::low_noise_predictor_gains<S>(S(1));
+  CHECK(same(one.beta, fixed.beta));
+  CHECK(same(one.l_a, fixed.l_a));
+  CHECK(same(one.m_a, fixed.m_a));
+  CHECK(same(one.m_d[0], fixed.m_d[0]));
+  // Slower: the design of the scaled complementary eigenvalues.
+  const auto half = ehvalve::low_noise_predictor_gains<S>(S(0.5));
+  std::array<S, 4> gamma = ehvalve::low_noise_complementary_eigenvalues<S>();
+  for (S& g : gamma) g *= S(0.5);
+  const auto direct = ehvalve::design_predictor(gamma, std::array<S, 1>{});
+  REQUIRE(direct.ok());
+  CHECK(same(half.beta, direct.gains.beta));
+  CHECK(same(half.l_a, direct.gains.l_a));
+  CHECK(same(half.m_a, direct.gains.m_a));
+  CHECK_FALSE(same(half.l_a, fixed.l_a));
+  DigitalGainTarget<S> too_slow;
+  too_slow.predictor_speed = S(0.1);
+  CHECK(too_slow.validate().status == ehvalve::Status::out_of_range);
+  CHECK(std::string(too_slow.validate().field) == "predictor_speed");
 }
 
 TEST_CASE("the float fit agrees with the double one", "[gain_design]") {

@@ -92,13 +92,18 @@ expect_error "fault after the run" "${run[@]}" --frequency 10 --duration 0.3 --f
 expect_error "fault with an empty duration" "${run[@]}" --frequency 10 --duration 0.3 --fault sensor-nan@0.1+ --out "$work/out"
 expect_error "empty shard" "${mc[@]}" --runs 2 --shard ""
 expect_error "empty out" "${run[@]}" --frequency 10 --duration 0.3 --out ""
+expect_error "montecarlo: empty out" "$sim" montecarlo --runs 1 --points 2 --out ""
+expect_error "montecarlo: steps beyond the bound" "${mc[@]}" --runs 1 --points 300 --substeps 1000
 echo '{"hysteresis": {"lag_time_constant_s": 1e-300}}' >"$work/no_lag.json"
-expect_error "design valve: non-finite margins" "${run[@]}" --frequency 10 --design-valve "$work/no_lag.json" --out "$work/out"
+expect_error "design valve: a lag below a microsecond" "${run[@]}" --frequency 10 --design-valve "$work/no_lag.json" --out "$work/out"
 # What --out would replace: only an earlier output, never the command's own input.
-for what in user input; do
+for what in user mixed input; do
   cases=$((cases + 1))
   rm -rf "$work/keep" && mkdir -p "$work/keep"
   if [[ $what == user ]]; then
+    echo notes >"$work/keep/notes.txt" && in=()
+  elif [[ $what == mixed ]]; then  # an earlier output the user has added a file to
+    "${run[@]}" --frequency 10 --duration 0.3 --out "$work/keep" >/dev/null 2>&1
     echo notes >"$work/keep/notes.txt" && in=()
   else
     "${run[@]}" --frequency 10 --duration 0.3 --out "$work/keep" >/dev/null 2>&1
@@ -151,7 +156,7 @@ expect_warning "design misses the margins" "the nearest, 57.4 Hz" "${run[@]}" --
 echo '{"coil": {"resistance_ohm": 10, "inductance_h": 0.05, "supply_v": 12}}' >"$work/weak_coil.json"
 expect_warning "plant coil below the bias current" "coil.supply_v = 12 V drives at most 1.2 A" "${run[@]}" --frequency 10 --duration 0.3 --valve "$work/weak_coil.json" --out "$work/out"
 echo '{"sensor": {"noise_density_m_per_sqrt_hz": 2e-7}}' >"$work/noisy.json"
-expect_warning "sensor noise beyond the chatter bound" "puts 21.4 mA RMS of chatter" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/noisy.json" --out "$work/out"
+expect_warning "sensor noise beyond the chatter bound" "puts 14.1 mA RMS of chatter on I_ref through the design, above the 10 mA a coil can follow (its predictor at 0.817" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/noisy.json" --out "$work/out"
 echo '{"regulator": {"bandwidth_hz": 500}}' >"$work/plant_regulator.json"
 expect_warning "plant valve's regulator unused" "regulator.bandwidth_hz = 500.0 is not used" "${run[@]}" --frequency 10 --duration 0.3 --valve "$work/plant_regulator.json" --out "$work/out"
 echo '{"coil": {"supply_v": 6}, "regulator": {"supply_v": 6}}' >"$work/six_volt.json"

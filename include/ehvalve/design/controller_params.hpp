@@ -42,6 +42,15 @@ template <std::floating_point S>
 [[nodiscard]] constexpr PredictorGains<S, 4> low_noise_predictor_gains() noexcept {
   return compile_time_predictor_gains(low_noise_complementary_eigenvalues<S>());
 }
+// The same predictor slowed: its complementary eigenvalues times `speed` in [0.2, 1] (1 gives the
+// gains above exactly; a noisy LVDT's design, docs/MODEL.md §9).
+template <std::floating_point S>
+[[nodiscard]] constexpr PredictorGains<S, 4> low_noise_predictor_gains(S speed) noexcept {
+  if (!(speed < S(1))) return low_noise_predictor_gains<S>();
+  std::array<S, 4> gamma = low_noise_complementary_eigenvalues<S>();
+  for (S& g : gamma) g *= speed;
+  return design_predictor(gamma, std::array<S, 1>{}).gains;
+}
 
 // The inner loop's gain at f, from I_ref to the coil current: 1 for the ideal loop (eq. 1's
 // delay), the regulated coil's first-order τ_c otherwise (current_regulator.hpp).
@@ -169,7 +178,7 @@ template <class Controller = void, std::floating_point S>
   typename DesignedController<Controller, S>::Params p;
   p.tick_s = valve.tick_s;
   p.input = {valve.sensor.gain_v_per_m, valve.sensor.bias_v};
-  p.predictor = low_noise_predictor_gains<S>();
+  p.predictor = low_noise_predictor_gains<S>(g.predictor_speed);
   p.reference = reference;
   auto& law = p.law;
   law.bias_current_a = valve.spool.bias_current_a;

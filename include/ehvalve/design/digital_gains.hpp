@@ -67,6 +67,9 @@ struct DigitalGainTarget {
   S integral_pole_ratio = S(0.7);
   bool fold_delays = true;  // fold τ, τ_s and one tick into the lag of the design model
   ReferenceFeedforward feedforward = ReferenceFeedforward::fitted;
+  // The low-noise predictor's complementary eigenvalues scaled by this, in [0.2, 1]: below 1 a
+  // slower predictor, which passes less LVDT noise to I_ref and costs phase margin.
+  S predictor_speed = S(1);
 
   [[nodiscard]] constexpr Validation validate() const noexcept {
     if (!is_finite(natural_frequency_hz)) return reject(Status::not_finite, "natural_frequency_hz");
@@ -78,6 +81,9 @@ struct DigitalGainTarget {
       return reject(Status::out_of_range, "damping_ratio");
     if (!(real_pole_ratio > S(0))) return reject(Status::out_of_range, "real_pole_ratio");
     if (!(integral_pole_ratio > S(0))) return reject(Status::out_of_range, "integral_pole_ratio");
+    if (!(predictor_speed >= S(0.2) && predictor_speed <= S(1)))
+      return reject(is_finite(predictor_speed) ? Status::out_of_range : Status::not_finite,
+                    "predictor_speed");
     return {};
   }
 };
@@ -96,6 +102,7 @@ struct DigitalGains {
   S integral = S(0);                   // K_di, per tick
   S rate = S(0);                       // K_dv, per (m/tick)
   S acceleration = S(0);               // K_da, per (m/tick²)
+  S predictor_speed = S(1);            // the target's, for the predictor of the parameters
   Validation validation{};
 };
 
@@ -194,7 +201,10 @@ template <std::floating_point S>
     g.validation = bad;
     return g;
   }
-  return place_digital_gains(v, target_poles(target), target.fold_delays, target.feedforward);
+  DigitalGains<S> g =
+      place_digital_gains(v, target_poles(target), target.fold_delays, target.feedforward);
+  g.predictor_speed = target.predictor_speed;
+  return g;
 }
 
 // THE SECOND OPTION, emulation of the analogue PIDD² at low frequency (docs/MODEL.md §4.3): with

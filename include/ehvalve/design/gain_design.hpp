@@ -11,12 +11,14 @@
 //                                 (scan_margins, design_for_margins).
 // Host-side design maths (libm, Eigen fixed-size).
 #pragma once
+#include <cmath>
 #include <concepts>
 #include <cstddef>
 #include <numbers>
 
 #include <ehvalve/design/controller_params.hpp>
 #include <ehvalve/design/digital_gains.hpp>
+#include <ehvalve/design/digital_response.hpp>
 #include <ehvalve/design/feedforward_fit.hpp>
 #include <ehvalve/design/linear_valve.hpp>
 #include <ehvalve/design/loop_check.hpp>
@@ -103,21 +105,29 @@ template <std::floating_point S>
 
 // How design_digital_controller_params went: `validation` is design_valve_validation's, or
 // `unstable` at natural_frequency_hz when no ω_n gives valid gains and a stable sampled loop, else
-// the parameters' own;
-// the target used and its loop's margins, and whether they are the asked ones (MarginTarget).
+// the parameters' own; the target used (its ω_n and predictor speed) and its loop's margins,
+// whether they are the asked ones (MarginTarget), and the chatter the valve's LVDT noise alone
+// puts on I_ref through the design (noise_to_current).
 template <std::floating_point S>
 struct DigitalDesignVerdict {
   Validation validation{};
   DigitalGainTarget<S> target{};
   DesignMargins<S> margins{};
   bool margins_kept = false;
+  S noise_chatter_a = S(0);
 };
+
+// The chatter a coil can follow (docs/MODEL.md §2.1): I_ref less its 1 ms mean, A RMS.
+template <std::floating_point S>
+inline constexpr S max_noise_chatter_a = S(10e-3);
 
 // THE DESIGN FOR A USER'S VALVE (what the tools run): make_digital_controller_params with the
 // default target where its gains are valid and its loop keeps the margins on this valve, as on
 // the nominal one; else the fastest ω_n that keeps them; else, on a valve where none does, the
-// ω_n with valid gains whose loop comes nearest (scan_margins), which the verdict tells. The
-// parameters are returned either way.
+// ω_n with valid gains whose loop comes nearest (scan_margins), which the verdict tells. Where the
+// valve's LVDT noise alone would put more than max_noise_chatter_a on I_ref, the predictor is
+// slowed (DigitalGainTarget::predictor_speed) as far as the margins stay kept. The parameters are
+// returned either way.
 template <class Controller = void, std::floating_point S>
 [[nodiscard]] typename DesignedController<Controller, S>::Params design_digital_controller_params(
     const ValveParams<S>& design_valve, DigitalDesignVerdict<S>* verdict = nullptr) {
@@ -135,11 +145,33 @@ template <class Controller = void, std::floating_point S>
                     : scan.nearest_margins;
   }
   v.margins_kept = v.margins.keeps({});
+  // A noisy LVDT: the predictor slowed in 2 % steps until the noise puts at most
+  // max_noise_chatter_a on I_ref, as long as the margins stay kept (docs/MODEL.md §9).
+  const auto inside = linearise(valve, FlowRegion::inside_lap);
+  const auto chatter = [&](const DigitalGainTarget<S>& t) {
+    return noise_to_current(digital_controller_params(valve, design_digital_gains(inside, t)),
+                            valve.sensor.noise_density_m_per_sqrt_hz, valve.sensor.bandwidth_hz)
+        .chatter_rms_a;
+  };
+  v.noise_chatter_a = chatter(v.target);
+  if (v.margins_kept && v.noise_chatter_a > max_noise_chatter_a<S>) {
+    const auto beyond = linearise(valve, FlowRegion::beyond_lap);
+    for (S k = S(0.98); k >= S(0.2); k *= S(0.98)) {
+      DigitalGainTarget<S> t = v.target;
+      t.predictor_speed = k;
+      const DesignMargins<S> m = digital_loop_margins(valve, inside, beyond, t);
+      if (!m.keeps({})) break;
+      v.target = t;
+      v.margins = m;
+      v.noise_chatter_a = chatter(t);
+      if (v.noise_chatter_a <= max_noise_chatter_a<S>) break;
+    }
+  }
   if (v.validation && !(v.margins.gains_valid && v.margins.stable))
     v.validation = reject(Status::unstable, "natural_frequency_hz");
-  // A degenerate valve (a lag of 1e-300 s) can give NaN margins: no verdict, so no design.
+  // NaN margins are no verdict (an infinite one is a loop without that crossover).
   if (v.validation &&
-      !(is_finite(v.margins.gain_margin_db) && is_finite(v.margins.phase_margin_deg)))
+      (std::isnan(v.margins.gain_margin_db) || std::isnan(v.margins.phase_margin_deg)))
     v.validation = reject(Status::not_finite, "gain_margin_db");
   auto p = make_digital_controller_params<Controller>(valve, v.target);
   if (v.validation) v.validation = p.validate();

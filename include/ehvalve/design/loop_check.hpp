@@ -90,6 +90,11 @@ template <std::floating_point S, std::size_t Order, class... Blocks>
     const S f = f_lo * std::pow(f_hi / f_lo, S(i) / S(points));
     const std::complex<S> l =
         digital_feedback_response(p, f, at) * sampled_response(plant, f, v.tick_s);
+    if (!is_finite(l.real()) || !is_finite(l.imag())) {
+      // A degenerate model (a lag of 1e-300 s) has no frequency response: no verdict, unstable.
+      out.spectral_radius = std::numeric_limits<S>::infinity();
+      return out;
+    }
     if (i > 0) {
       const S m0 = std::abs(prev), m1 = std::abs(l);
       if ((m0 - S(1)) * (m1 - S(1)) <= S(0)) {  // gain crossover

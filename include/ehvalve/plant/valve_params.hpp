@@ -207,7 +207,9 @@ constexpr std::array<FieldRange<S>, 35> ValveParams<S>::ranges() const noexcept 
       {"current.max_current_a", current.max_current_a, S(0), S(100), true},
       {"current.slew_rate_a_per_s", current.slew_rate_a_per_s, S(0), inf},
       {"hysteresis.dead_band_width_a", hysteresis.dead_band_width_a, S(0), current.max_current_a},
-      {"hysteresis.lag_time_constant_s", hysteresis.lag_time_constant_s, S(0), S(1), true},
+      // Below a microsecond (the plant's step is 5 µs) the lag is none, and its sampled model
+      // underflows (1e-300 s gave a zero plant response and a loop check without crossovers).
+      {"hysteresis.lag_time_constant_s", hysteresis.lag_time_constant_s, S(1e-6), S(1)},
       {"spool.mass_kg", spool.mass_kg, S(0), S(100), true},
       {"spool.natural_frequency_hz", spool.natural_frequency_hz, S(0), S(1e4), true},
       {"spool.force_per_current_n_per_a", spool.force_per_current_n_per_a, S(0), S(1e4), true},
