@@ -19,5 +19,6 @@
 #include <ehvalve/control/supervisor.hpp>
 #include <ehvalve/control/triangle_dither.hpp>
 #include <ehvalve/control/two_slope_gain.hpp>
+#include <ehvalve/field_range.hpp>
 #include <ehvalve/numeric.hpp>
 #include <ehvalve/status.hpp>
