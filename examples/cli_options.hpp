@@ -439,28 +439,49 @@ class StagedDirectory {
       error = "--out " + final_dir.string() + " exists and is not a directory";
       return false;
     }
+    if (fs::is_symlink(final_, ec)) {
+      error = "--out " + final_dir.string() + " is a symbolic link (give the directory itself)";
+      return false;
+    }
+    if (is_within(fs::current_path(ec), final_)) {
+      error = "--out " + final_dir.string() + " holds the working directory";
+      return false;
+    }
     // Only an earlier output is replaced: one of the tools' JSON files, and nothing but what the
-    // tools write; a directory holding anything else is the user's.
+    // tools write (their files at the top, and in their folders files of the kinds they write);
+    // a directory holding anything else is the user's.
     if (fs::is_directory(final_, ec) && !fs::is_empty(final_, ec)) {
-      constexpr std::string_view results[] = {"metrics.json", "report.json", "bode.json",
-                                              "montecarlo.json"};
-      constexpr std::string_view others[] = {"trace.csv", "feedback.csv", "traces", "psd",
-                                             "bode",      "plots",        "worst"};
+      struct Entry {
+        std::string_view name;
+        bool result;                // one of the JSON files every output holds one of
+        std::string_view contents;  // a folder: the extension of its files; "" a file
+      };
+      constexpr Entry ours[] = {
+          {"metrics.json", true, ""},    {"report.json", true, ""}, {"bode.json", true, ""},
+          {"montecarlo.json", true, ""}, {"trace.csv", false, ""},  {"feedback.csv", false, ""},
+          {"traces", false, ".csv"},     {"psd", false, ".csv"},    {"bode", false, ".json"},
+          {"plots", false, ".png"},      {"worst", false, ".csv"}};
       bool has_result = false;
       std::string foreign;
       for (fs::directory_iterator it(final_, ec), end; !ec && it != end; it.increment(ec)) {
         const std::string name = it->path().filename().string();
-        const auto named = [&](const auto& list) {
-          return std::find(std::begin(list), std::end(list), name) != std::end(list);
-        };
-        has_result = has_result || named(results);
-        if (!named(results) && !named(others) && foreign.empty()) foreign = name;
+        const Entry* e = nullptr;
+        for (const Entry& o : ours)
+          if (o.name == name) e = &o;
+        bool fits = e != nullptr && !it->is_symlink(ec) &&
+                    (e->contents.empty() ? it->is_regular_file(ec) : it->is_directory(ec));
+        if (fits && !e->contents.empty())
+          for (fs::directory_iterator f(it->path(), ec); fits && !ec && f != end; f.increment(ec))
+            fits = f->is_regular_file(ec) && !f->is_symlink(ec) &&
+                   f->path().extension() == e->contents;
+        if (fits) has_result = has_result || e->result;
+        if (!fits && foreign.empty()) foreign = name;
       }
       if (!has_result || !foreign.empty()) {
         error = "--out " + final_dir.string() + " exists and is not an output of these tools (" +
                 (foreign.empty() ? std::string("no metrics.json, report.json, bode.json or "
                                                "montecarlo.json")
-                                 : "it holds " + foreign) +
+                                 : foreign + " is not what they write") +
                 "): remove it or choose another";
         return false;
       }

@@ -359,10 +359,16 @@ struct MergeCommand {
     std::vector<Json> shards;
     for (const std::string& d : inputs) cli_inputs().emplace_back(d);
     for (const std::string& d : inputs) {
+      std::error_code ec;
+      if (!fs::is_regular_file(fs::path(d) / "montecarlo.json", ec))
+        return fail(sim_tool, d + ": no montecarlo.json (as a regular file)");
       std::ifstream in(fs::path(d) / "montecarlo.json", std::ios::binary);
       if (!in) return fail(sim_tool, d + ": no montecarlo.json");
       std::ostringstream text;
       text << in.rdbuf();
+      if (json_depth(text.str()) > max_json_depth)
+        return fail(sim_tool, d + "/montecarlo.json: nested deeper than " +
+                                  std::to_string(max_json_depth) + " levels");
       try {
         shards.push_back(Json::parse(text.str()));
       } catch (const Json::exception& e) {

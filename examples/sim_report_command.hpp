@@ -167,6 +167,12 @@ struct ReportCommand {
 
   [[nodiscard]] int run() const {
     std::string error;
+    if (!plot_script.empty()) {
+      std::error_code ec;
+      if (!fs::is_regular_file(plot_script, ec))
+        return fail(sim_tool, "--plot-script " + plot_script + ": not a regular file");
+      cli_inputs().emplace_back(plot_script);
+    }
     ValveParams<double> plant, design;
     if (!valves.resolve(plant, design, error)) return fail(sim_tool, error);
     // The design at a column's pressure: the plant's unless --design-pressure-bar.

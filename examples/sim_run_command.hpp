@@ -111,11 +111,17 @@ struct RunCommand {
     if (!(run_s >= 2 * plant.tick_s))
       return fail(sim_tool, typed(duration_option) + " is shorter than two ticks (" +
                                 format(2 * plant.tick_s) + " s)");
-    for (std::size_t k = 0; k < specs.size(); ++k)
-      if (!(specs[k].time_s < run_s))
+    // A fault acts from a tick on, for at least one tick: its onset no later than the last tick.
+    const double last_tick_s = run_s - plant.tick_s * (1 + 1e-9);
+    for (std::size_t k = 0; k < specs.size(); ++k) {
+      if (!(specs[k].time_s <= last_tick_s))
         return fail(sim_tool, "--fault " + faults[k] +
-                                  ": its onset is at or after the run's end (" + format(run_s) +
-                                  " s)");
+                                  ": its onset is after the run's last tick (" +
+                                  format(last_tick_s) + " s)");
+      if (!(specs[k].duration_s >= plant.tick_s * (1 - 1e-9)))
+        return fail(sim_tool, "--fault " + faults[k] + ": it lasts less than one tick (" +
+                                  format(plant.tick_s) + " s)");
+    }
     // The metrics of a periodic reference skip its first period and need a whole one after it.
     if (!step && !(run_s * frequency >= 2))
       return fail(sim_tool, typed(duration_option) + " holds no whole period after the first of " +

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <set>
 #include <sstream>
 #include <string>
 #include <string_view>
@@ -30,6 +31,31 @@ using Json = nlohmann::ordered_json;
       what.starts_with("[json.exception.") ? what.find("] ") : std::string::npos;
   return tag == std::string::npos ? what : what.substr(tag + 2);
 }
+
+// The deepest nesting of objects and arrays in JSON `text` (strings skipped): checked before a
+// parse, whose recursion a file of 80000 brackets overflowed.
+[[nodiscard]] inline std::size_t json_depth(std::string_view text) {
+  std::size_t depth = 0, deepest = 0;
+  bool in_string = false, escaped = false;
+  for (const char c : text) {
+    if (in_string) {
+      if (escaped)
+        escaped = false;
+      else if (c == '\\')
+        escaped = true;
+      else if (c == '"')
+        in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '{' || c == '[') {
+      deepest = std::max(deepest, ++depth);
+    } else if ((c == '}' || c == ']') && depth > 0) {
+      --depth;
+    }
+  }
+  return deepest;
+}
+inline constexpr std::size_t max_json_depth = 64;
 
 namespace valve_file_detail {
 
@@ -202,9 +228,13 @@ namespace valve_file_detail {
     error = where + "a NUL byte at offset " + std::to_string(nul) + " (not a text file)";
     return false;
   }
-  std::string duplicate;                       // the first key path given twice
-  std::vector<std::vector<std::string>> keys;  // the keys seen in each open object
-  std::vector<std::string> path;               // the key that opened each open object
+  if (json_depth(text) > max_json_depth) {
+    error = where + "nested deeper than " + std::to_string(max_json_depth) + " levels";
+    return false;
+  }
+  std::string duplicate;                    // the first key path given twice
+  std::vector<std::set<std::string>> keys;  // the keys seen in each open object
+  std::vector<std::string> path;            // the key that opened each open object
   std::string last_key;
   const auto watch = [&](int, Json::parse_event_t event, Json& parsed) {
     if (event == Json::parse_event_t::object_start) {
@@ -215,12 +245,10 @@ namespace valve_file_detail {
       path.pop_back();
     } else if (event == Json::parse_event_t::key) {
       last_key = parsed.get<std::string>();
-      std::vector<std::string>& open = keys.back();
-      if (duplicate.empty() && std::find(open.begin(), open.end(), last_key) != open.end()) {
+      if (!keys.back().insert(last_key).second && duplicate.empty()) {
         for (std::size_t i = 1; i < path.size(); ++i) duplicate += path[i] + ".";
         duplicate += last_key;
       }
-      open.push_back(last_key);
     }
     return true;
   };

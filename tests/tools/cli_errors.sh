@@ -89,6 +89,13 @@ expect_error "run: steps beyond the bound" "${run[@]}" --frequency 10 --duration
 expect_error "report: steps beyond the bound" "$sim" report --no-plots --substeps 1000 --out "$work/out"
 expect_error "run: duration below two ticks" "$sim" run --controller digital --reference step --stroke 0.4 --duration 5e-324 --out "$work/out"
 expect_error "fault after the run" "${run[@]}" --frequency 10 --duration 0.3 --fault sensor-nan@0.6 --out "$work/out"
+expect_error "fault after the last tick" "${run[@]}" --frequency 10 --duration 0.3 --fault sensor-nan@0.29995 --out "$work/out"
+expect_error "fault shorter than a tick" "${run[@]}" --frequency 10 --duration 0.3 --fault sensor-stuck@0.1+5e-5 --out "$work/out"
+expect_error "fault of zero duration" "${run[@]}" --frequency 10 --duration 0.3 --fault sensor-nan@0.1+0 --out "$work/out"
+python3 -c "open('$work/deep.json', 'w').write('{\"coil\": ' + '[' * 80000 + ']' * 80000 + '}')"
+expect_error "valve file nested 80000 deep" "${run[@]}" --frequency 10 --valve "$work/deep.json" --out "$work/out"
+ln -sfn "$work" "$work/link"
+expect_error "out a symbolic link" "${run[@]}" --frequency 10 --duration 0.3 --out "$work/link"
 expect_error "fault with an empty duration" "${run[@]}" --frequency 10 --duration 0.3 --fault sensor-nan@0.1+ --out "$work/out"
 expect_error "empty shard" "${mc[@]}" --runs 2 --shard ""
 expect_error "empty out" "${run[@]}" --frequency 10 --duration 0.3 --out ""
@@ -97,7 +104,7 @@ expect_error "montecarlo: steps beyond the bound" "${mc[@]}" --runs 1 --points 3
 echo '{"hysteresis": {"lag_time_constant_s": 1e-300}}' >"$work/no_lag.json"
 expect_error "design valve: a lag below a microsecond" "${run[@]}" --frequency 10 --design-valve "$work/no_lag.json" --out "$work/out"
 # What --out would replace: only an earlier output, never the command's own input.
-for what in user mixed input; do
+for what in user mixed nested input; do
   cases=$((cases + 1))
   rm -rf "$work/keep" && mkdir -p "$work/keep"
   if [[ $what == user ]]; then
@@ -105,6 +112,9 @@ for what in user mixed input; do
   elif [[ $what == mixed ]]; then  # an earlier output the user has added a file to
     "${run[@]}" --frequency 10 --duration 0.3 --out "$work/keep" >/dev/null 2>&1
     echo notes >"$work/keep/notes.txt" && in=()
+  elif [[ $what == nested ]]; then  # ... or a folder with a file of another kind
+    "${run[@]}" --frequency 10 --duration 0.3 --out "$work/keep" >/dev/null 2>&1
+    mkdir "$work/keep/traces" && echo notes >"$work/keep/traces/notes.txt" && in=()
   else
     "${run[@]}" --frequency 10 --duration 0.3 --out "$work/keep" >/dev/null 2>&1
     "$design" valve --json >"$work/keep/v.json" && in=(--valve "$work/keep/v.json")
