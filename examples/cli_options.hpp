@@ -81,10 +81,21 @@ template <class Range>
 
 // The whole token as a finite number, or nothing ("1e-3" yes; "1e-3x", "nan", "inf", "" no).
 [[nodiscard]] inline std::optional<double> parse_number(std::string_view text) {
+  if (text.size() > 1 && text[0] == '+' && text[1] != '-' && text[1] != '+')
+    text.remove_prefix(1);  // "+10" is ten (from_chars takes no sign but '-')
   double v = 0;
   const char* end = text.data() + text.size();
   const auto [ptr, ec] = std::from_chars(text.data(), end, v);
   if (ec != std::errc() || ptr != end || !std::isfinite(v)) return std::nullopt;
+  return v;
+}
+
+// A whole number written as decimal digits only ("010" is ten), or nullopt.
+[[nodiscard]] inline std::optional<std::uint64_t> parse_whole(std::string_view text) {
+  std::uint64_t v = 0;
+  const char* end = text.data() + text.size();
+  const auto [ptr, ec] = std::from_chars(text.data(), end, v);
+  if (text.empty() || ec != std::errc() || ptr != end) return std::nullopt;
   return v;
 }
 
@@ -110,10 +121,12 @@ template <class Range>
   const std::string range = "[" + std::to_string(low) + ", " + std::to_string(high) + "]";
   return CLI::Validator(
       [=](std::string& text) -> std::string {
-        std::uint64_t v = 0;
-        const char* end = text.data() + text.size();
-        const auto [ptr, ec] = std::from_chars(text.data(), end, v);
-        if (ec != std::errc() || ptr != end) return "value " + text + " is not a whole number";
+        const auto parsed = parse_whole(text);
+        const bool digits =
+            !text.empty() && text.find_first_not_of("0123456789") == std::string::npos;
+        if (!parsed)
+          return "value " + text + (digits ? " is outside " + range : " is not a whole number");
+        const std::uint64_t v = *parsed;
         if (v < low || v > high) return "value " + text + " is outside " + range;
         text = std::to_string(v);  // decimal for CLI11, which reads a leading 0 as octal
         return {};
@@ -393,9 +406,9 @@ inline constexpr double max_plant_steps = 4e8;
   const double bound =
       at_least_nominal_substeps ? std::max(max_plant_steps, nominal) : max_plant_steps;
   if (!(steps <= bound)) {
-    error = std::string(what) + " needs " + format(steps, 3) + " plant steps (" + format(seconds) +
-            " s at substeps = " + std::to_string(plant.substeps) + "), above the " +
-            format(bound, 3) + "-step bound (lower --substeps)";
+    error = std::string(what) + " needs " + format(steps, 10) + " plant steps (" +
+            format(seconds, 10) + " s at substeps = " + std::to_string(plant.substeps) +
+            "), above the " + format(bound, 3) + "-step bound (lower --substeps)";
     return false;
   }
   return true;

@@ -99,7 +99,7 @@ struct BodeCommand {
                                 ? "the sweep needs " + format(s) + " s of simulation, above the " +
                                       format(max_sweep_seconds) +
                                       " s bound (raise --fmin or lower --points)"
-                                : error);
+                                : error + " (or raise --fmin, lower --points)");
     // Last: the design's ω_n scan can take seconds on a valve that misses the margins.
     if (kind == ControllerKind::digital && !check_digital_design(design, error))
       return fail(sim_tool, error);

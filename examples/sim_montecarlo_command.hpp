@@ -164,12 +164,12 @@ struct MonteCarloCommand {
     std::size_t shard_k = 1, shard_n = 1;
     if (shard_option->count() > 0) {
       const std::size_t slash = shard.find('/');
-      const auto k = parse_number(shard.substr(0, slash));
+      const auto k = parse_whole(shard.substr(0, slash));
       const auto n =
-          slash == std::string::npos ? std::nullopt : parse_number(shard.substr(slash + 1));
-      if (!k || !n || *k < 1 || *n < 1 || *k > *n || *n > 1e6 || std::floor(*k) < *k ||
-          std::floor(*n) < *n)
-        return fail(sim_tool, "--shard " + shard + ": expected K/N with 1 <= K <= N");
+          slash == std::string::npos ? std::nullopt : parse_whole(shard.substr(slash + 1));
+      if (!k || !n || *k < 1 || *k > *n || *n > 1000000)
+        return fail(sim_tool, "--shard '" + shard +
+                                  "': expected K/N, whole numbers with 1 <= K <= N <= 1000000");
       shard_k = static_cast<std::size_t>(*k);
       shard_n = static_cast<std::size_t>(*n);
     }

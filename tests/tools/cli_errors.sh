@@ -98,6 +98,7 @@ ln -sfn "$work" "$work/link"
 expect_error "out a symbolic link" "${run[@]}" --frequency 10 --duration 0.3 --out "$work/link"
 expect_error "fault with an empty duration" "${run[@]}" --frequency 10 --duration 0.3 --fault sensor-nan@0.1+ --out "$work/out"
 expect_error "empty shard" "${mc[@]}" --runs 2 --shard ""
+expect_error "shard in exponent form" "${mc[@]}" --runs 2 --shard 1/1e1
 expect_error "empty out" "${run[@]}" --frequency 10 --duration 0.3 --out ""
 expect_error "montecarlo: empty out" "$sim" montecarlo --runs 1 --points 2 --out ""
 expect_error "montecarlo: steps beyond the bound" "${mc[@]}" --runs 1 --points 300 --substeps 1000
