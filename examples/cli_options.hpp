@@ -225,9 +225,7 @@ inline void warn(std::string line) {
   }
   // The design slows its predictor for a noisy LVDT only as far as the margins allow: say when
   // that noise alone, through it, still puts more chatter on I_ref than a coil can follow.
-  const double chatter_a =
-      noise_to_current(p, design.sensor.noise_density_m_per_sqrt_hz, design.sensor.bandwidth_hz)
-          .chatter_rms_a;
+  const double chatter_a = verdict.noise_chatter_a;  // noise_to_current of the design
   if (chatter_a > max_noise_chatter_a<double>)
     warn("warning: design valve at " + format(design.flow.pressure_drop_pa / 1e5) +
          " bar: its sensor.noise_density_m_per_sqrt_hz = " +
