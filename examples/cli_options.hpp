@@ -154,14 +154,16 @@ template <class Range>
 // Why a design for `design` means nothing, from the validation of its verdict
 // (design_digital_controller_params, design_valve_validation), in one line naming the design
 // valve's field, or "" when it is sound.
-[[nodiscard]] inline std::string design_error(Validation v, const ValveParams<double>& design) {
+[[nodiscard]] inline std::string design_error(Validation v, const ValveParams<double>& design,
+                                              const TypedValues* typed = nullptr) {
   if (v) return "";
   const std::string_view field = v.field;
   if (field == "regulator.supply_v")
-    return "design valve: regulator.supply_v = " + field_text(design, field) +
-           " V cannot drive spool.bias_current_a = " + field_text(design, "spool.bias_current_a") +
+    return "design valve: regulator.supply_v = " + quoted(design, field, typed) +
+           " V cannot drive spool.bias_current_a = " +
+           quoted(design, "spool.bias_current_a", typed) +
            " A through regulator.resistance_ohm = " +
-           field_text(design, "regulator.resistance_ohm") + " ohm";
+           quoted(design, "regulator.resistance_ohm", typed) + " ohm";
   if (field == "natural_frequency_hz")
     return "design valve: no natural frequency from 20 Hz up gives the digital design valid gains "
            "and a stable loop";
@@ -202,10 +204,11 @@ inline void warn(std::string line) {
 // The digital design for `design` (design_digital_controller_params): false with `error` when it
 // means nothing, a warning when it misses the margins.
 [[nodiscard]] inline bool check_digital_design(const ValveParams<double>& design,
-                                               std::string& error) {
+                                               std::string& error,
+                                               const TypedValues* typed = nullptr) {
   DigitalDesignVerdict<double> verdict;
   const auto p = designed_digital_params(design, &verdict);  // the runs reuse it
-  error = design_error(verdict.validation, design);
+  error = design_error(verdict.validation, design, typed);
   if (!error.empty()) return false;
   if (std::string w = design_warning(verdict, design); !w.empty()) warn(std::move(w));
   // The dither the design adds, as the coil must carry it (docs/MODEL.md §4.3): a triangle of
@@ -229,7 +232,7 @@ inline void warn(std::string line) {
   if (chatter_a > max_noise_chatter_a<double>)
     warn("warning: design valve at " + format(design.flow.pressure_drop_pa / 1e5) +
          " bar: its sensor.noise_density_m_per_sqrt_hz = " +
-         field_text(design, "sensor.noise_density_m_per_sqrt_hz") + " puts " +
+         quoted(design, "sensor.noise_density_m_per_sqrt_hz", typed) + " puts " +
          format(chatter_a * 1e3, 3) + " mA RMS of chatter on I_ref through the design, above the " +
          format(max_noise_chatter_a<double> * 1e3) + " mA a coil can follow (its predictor at " +
          format(verdict.target.predictor_speed, 3) +
@@ -245,6 +248,8 @@ struct ValveOptions {
   CLI::Option* design_pressure = nullptr;
   // What resolve() found: whether the valve files give the pressure drop themselves.
   mutable bool plant_file_sets_dp = false, design_file_sets_dp = false;
+  // The design valve file's values as typed, for the design's messages.
+  mutable TypedValues design_typed;
   CLI::Option* substeps_option = nullptr;
 
   void add(CLI::App& app, bool monte_carlo = false) {
@@ -300,19 +305,20 @@ struct ValveOptions {
     design = {};
     if (!valve_file.empty()) cli_inputs().emplace_back(valve_file);
     if (!design_file.empty()) cli_inputs().emplace_back(design_file);
-    std::vector<std::string> plant_given, design_given;
+    TypedValues plant_given, design_given;
     if (!valve_file.empty() && !read_valve_file(valve_file, plant, error, &plant_given))
       return false;
     if (!design_file.empty() && !read_valve_file(design_file, design, error, &design_given))
       return false;
-    const auto sets_dp = [](const std::vector<std::string>& given) {
-      return std::find(given.begin(), given.end(), "flow.pressure_drop_pa") != given.end();
+    const auto sets_dp = [](const TypedValues& given) {
+      return given.contains("flow.pressure_drop_pa");
     };
     plant_file_sets_dp = sets_dp(plant_given);
     if (pressure != nullptr && pressure->count() > 0)
       plant.flow.pressure_drop_pa = pressure_bar * 1e5;
     if (substeps_option->count() > 0) plant.substeps = substeps;
     design_file_sets_dp = sets_dp(design_given);
+    design_typed = design_given;
     if (design_pressure->count() > 0)
       design.flow.pressure_drop_pa = design_pressure_bar * 1e5;
     else if (!monte_carlo && !design_file_sets_dp)
@@ -333,13 +339,17 @@ struct ValveOptions {
     if (!coil_commissioning.empty())
       design.coil_commissioning = coil_commissioning == "datasheet" ? CoilCommissioning::datasheet
                                                                     : CoilCommissioning::measured;
-    for (const std::string& key : plant_given)
+    for (const auto& [key, text] : plant_given)
       if (key.starts_with("regulator.") && field_text(plant, key) != field_text(design, key))
-        warn("warning: the --valve file's " + key + " = " + field_text(plant, key) +
+        warn("warning: the --valve file's " + key + " = " + text +
              " is not used: the plant's coil runs under the drive's regulator, the design "
              "valve's (" +
-             key + " = " + field_text(design, key) + "; give it in --design-valve)");
+             key + " = " + quoted(design, key, &design_given) + "; give it in --design-valve)");
     plant.regulator = design.regulator;
+    // The plant's values as its file typed them, its regulator's as the design valve's file did.
+    TypedValues plant_typed = plant_given;
+    for (const auto& [key, text] : design_given)
+      if (key.starts_with("regulator.")) plant_typed[key] = text;
     plant.coil_commissioning = design.coil_commissioning;
     if (const Validation v = plant.validate(); !v) {
       // The one cross-field check --substeps can fail: whole plant steps per PWM period.
@@ -349,13 +359,13 @@ struct ValveOptions {
                 "(coil.pwm_frequency_hz)";
       else if (std::string_view(v.field).starts_with("regulator."))
         error = "plant valve under the drive's regulator (the design valve's): " +
-                validation_text(plant, v);
+                validation_text(plant, v, &plant_typed);
       else
-        error = "plant valve: " + validation_text(plant, v);
+        error = "plant valve: " + validation_text(plant, v, &plant_typed);
       return false;
     }
     if (const Validation v = design.validate(); !v) {
-      error = "design valve: " + validation_text(design, v);
+      error = "design valve: " + validation_text(design, v, &design_given);
       return false;
     }
     if (const double hot_ohm = plant.coil.resistance_at_temperature_ohm();
@@ -368,7 +378,7 @@ struct ValveOptions {
            format(plant.spool.bias_current_a) + " A: the spool cannot be held at its centre");
     // A coil its supply cannot drive to I_0 is no valve to design any controller for.
     if (const Validation v = design_valve_validation(design); !v) {
-      error = design_error(v, design);
+      error = design_error(v, design, &design_given);
       return false;
     }
     return true;

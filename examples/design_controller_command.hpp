@@ -145,7 +145,9 @@ that noise puts on I_ref through K, whole and less its 1 ms mean), a_rms_per_um_
     constexpr std::string_view tool = design_tool;
     std::string error;
     ValveParams<double> valve;
-    if (!valve_file.empty() && !read_valve_file(valve_file, valve, error)) return fail(tool, error);
+    TypedValues file_typed;
+    if (!valve_file.empty() && !read_valve_file(valve_file, valve, error, &file_typed))
+      return fail(tool, error);
     if (pressure_option->count() > 0 && kind != ControllerKind::digital)
       return fail(tool, typed(pressure_option) +
                             ": only the digital design uses the pressure (flow-force feedforward)");
@@ -175,7 +177,7 @@ that noise puts on I_ref through K, whole and less its 1 ms mean), a_rms_per_um_
       parameters.emplace_back("tick_s", p.tick_s);
       parameters.emplace_back("prewarp_hz", p.prewarp_hz);
     } else {
-      if (!check_digital_design(valve, error)) return fail(tool, error);
+      if (!check_digital_design(valve, error, &file_typed)) return fail(tool, error);
       DigitalDesignVerdict<double> verdict;
       const auto p = designed_digital_params(valve, &verdict);
       detail::add_digital(parameters, p);

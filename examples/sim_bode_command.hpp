@@ -101,7 +101,8 @@ struct BodeCommand {
                                       " s bound (raise --fmin or lower --points)"
                                 : error + " (or raise --fmin, lower --points)");
     // Last: the design's ω_n scan can take seconds on a valve that misses the margins.
-    if (kind == ControllerKind::digital && !check_digital_design(design, error))
+    if (kind == ControllerKind::digital &&
+        !check_digital_design(design, error, &valves.design_typed))
       return fail(sim_tool, error);
     StagedDirectory dir;
     if (!dir.open(out, error)) return fail(sim_tool, error);

@@ -155,7 +155,8 @@ struct MonteCarloCommand {
     ValveParams<double> base, design;
     if (!valves.check_controller(kind, error) || !valves.resolve(base, design, error, true))
       return fail(sim_tool, error);
-    if (!per_sample && !check_digital_design(design, error)) return fail(sim_tool, error);
+    if (!per_sample && !check_digital_design(design, error, &valves.design_typed))
+      return fail(sim_tool, error);
     MonteCarloSpread<double> spread = default_spread<double>(base.inner_loop);
     if (!read_spread(spread, error)) return fail(sim_tool, error);
     if (const Validation v = spread.valid_for(base); !v)

@@ -190,7 +190,8 @@ struct ReportCommand {
     const auto started = std::chrono::steady_clock::now();
 
     for (const double p : pressures)
-      if (!check_digital_design(design_at(p), error)) return fail(sim_tool, error);
+      if (!check_digital_design(design_at(p), error, &valves.design_typed))
+        return fail(sim_tool, error);
     const std::vector<double> frequencies =
         log_frequencies(1.0, 300.0, static_cast<std::size_t>(points));
     std::vector<TimeJob> time_jobs;

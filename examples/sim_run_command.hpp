@@ -128,7 +128,8 @@ struct RunCommand {
                                 typed(frequency_option) + " (at least " + format(2 / frequency) +
                                 " s)");
     // Last: the design's ω_n scan can take seconds on a valve that misses the margins.
-    if (kind == ControllerKind::digital && !check_digital_design(design, error))
+    if (kind == ControllerKind::digital &&
+        !check_digital_design(design, error, &valves.design_typed))
       return fail(sim_tool, error);
     StagedDirectory dir;
     if (!dir.open(out, error)) return fail(sim_tool, error);

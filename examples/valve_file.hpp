@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <set>
 #include <sstream>
 #include <string>
@@ -57,6 +58,10 @@ using Json = nlohmann::ordered_json;
 }
 inline constexpr std::size_t max_json_depth = 64;
 
+// The values a valve file gave, by key path, as typed ("1e3", not the 1000.0 read): what its
+// messages quote.
+using TypedValues = std::map<std::string, std::string, std::less<>>;
+
 namespace valve_file_detail {
 
 [[nodiscard]] inline std::string joined(std::string_view prefix, std::string_view key) {
@@ -71,27 +76,38 @@ namespace valve_file_detail {
   return false;
 }
 
+// `value` at `path` for a message: as typed where it is a number or an array of numbers.
+[[nodiscard]] inline std::string shown(const Json& value, const std::string& path,
+                                       const TypedValues& typed) {
+  bool numbers = value.is_number() || value.is_array();
+  for (const Json& e : value.is_array() ? value : Json::array()) numbers = numbers && e.is_number();
+  const auto it = typed.find(path);
+  return numbers && it != typed.end() ? it->second : value.dump();
+}
+
+// Reads `object` (the file's, or its part at key path `prefix`) into `valve`; the fields read are
+// added to `given` with their text as typed.
 [[nodiscard]] inline bool read_object(const Json& object, std::string_view prefix,
-                                      ValveParams<double>& valve, std::string& error,
-                                      std::vector<std::string>* given) {
+                                      const TypedValues& typed, ValveParams<double>& valve,
+                                      std::string& error, TypedValues* given) {
   for (const auto& [key, value] : object.items()) {
     const std::string path = joined(prefix, key);
     if (value.is_object()) {
       if (find_valve_field<double>(path) != nullptr) {
-        error = path + " = " + value.dump() + ": expected a number (SI units)";
+        error = path + " = " + shown(value, path, typed) + ": expected a number (SI units)";
         return false;
       }
       if (!is_object_path(path)) {
         error = "unknown key " + path + " (ehvalve-design valve --json lists every key)";
         return false;
       }
-      if (!read_object(value, path, valve, error, given)) return false;
+      if (!read_object(value, path, typed, valve, error, given)) return false;
       continue;
     }
     const ValveField<double>* f = find_valve_field<double>(path);
     if (f == nullptr) {
       error = is_object_path(path)
-                  ? path + " = " + value.dump() + ": expected an object"
+                  ? path + " = " + shown(value, path, typed) + ": expected an object"
                   : "unknown key " + path + " (ehvalve-design valve --json lists every key)";
       return false;
     }
@@ -99,7 +115,7 @@ namespace valve_file_detail {
     switch (f->kind) {
       case FieldKind::number:
         if (!is_real(value)) {
-          error = path + " = " + value.dump() + ": expected a number (SI units)";
+          error = path + " = " + shown(value, path, typed) + ": expected a number (SI units)";
           return false;
         }
         f->number(valve) = value.get<double>();
@@ -107,7 +123,7 @@ namespace valve_file_detail {
       case FieldKind::count:
         if (!value.is_number_unsigned() ||
             value.get<unsigned long long>() > std::numeric_limits<unsigned>::max()) {
-          error = path + " = " + value.dump() + ": expected a whole number";
+          error = path + " = " + shown(value, path, typed) + ": expected a whole number";
           return false;
         }
         f->count(valve) = static_cast<unsigned>(value.get<unsigned long long>());
@@ -116,7 +132,7 @@ namespace valve_file_detail {
         bool ok = value.is_array() && value.size() == f->size;
         for (std::size_t k = 0; ok && k < f->size; ++k) ok = is_real(value[k]);
         if (!ok) {
-          error = path + " = " + value.dump() + ": expected an array of " +
+          error = path + " = " + shown(value, path, typed) + ": expected an array of " +
                   std::to_string(f->size) + " numbers";
           return false;
         }
@@ -124,12 +140,101 @@ namespace valve_file_detail {
         break;
       }
     }
-    if (given != nullptr) given->push_back(path);
+    if (given != nullptr) (*given)[path] = shown(value, path, typed);
   }
   return true;
 }
 
 }  // namespace valve_file_detail
+
+// One pass over a valve file's JSON through nlohmann's SAX interface, before it is read: each
+// number as typed, by key path ("1e3", "[0, 2e-3, 0]" for an array), for messages; the first key
+// given twice in one object (JSON leaves which one counts to the parser); and a message for the
+// first error, naming the key path where it can.
+class ValveFileScan {
+ public:
+  using number_integer_t = Json::number_integer_t;
+  using number_unsigned_t = Json::number_unsigned_t;
+  using number_float_t = Json::number_float_t;
+  using string_t = Json::string_t;
+  using binary_t = Json::binary_t;
+
+  bool null() { return true; }
+  bool boolean(bool) { return true; }
+  bool number_integer(number_integer_t v) { return number(std::to_string(v)); }
+  bool number_unsigned(number_unsigned_t v) { return number(std::to_string(v)); }
+  bool number_float(number_float_t, const string_t& typed) { return number(typed); }
+  bool string(string_t&) { return true; }
+  bool binary(binary_t&) { return true; }
+  bool start_object(std::size_t) {
+    open_.push_back({value_path(), false, {}, {}});
+    return true;
+  }
+  bool key(string_t& key) {
+    Open& o = open_.back();
+    o.key = key;
+    if (o.keys.insert(key).second) return true;
+    error_ = "key " + value_path() + " is given twice";
+    return false;
+  }
+  bool end_object() {
+    open_.pop_back();
+    return true;
+  }
+  bool start_array(std::size_t) {
+    const std::string path = value_path();
+    typed_[path] = "[";
+    open_.push_back({path, true, {}, {}});
+    return true;
+  }
+  bool end_array() {
+    typed_[open_.back().path] += "]";
+    open_.pop_back();
+    return true;
+  }
+  bool parse_error(std::size_t, const std::string& token, const Json::exception& e) {
+    constexpr int number_overflow = 406;  // nlohmann's out_of_range.406: beyond a double (1e400)
+    const std::string field = value_path();
+    if (e.id != number_overflow)
+      error_ = json_message(e);
+    else if (find_valve_field<double>(field) == nullptr)
+      error_ = "unknown key " + field + " (ehvalve-design valve --json lists every key)";
+    else
+      error_ = field + " = " + token + " is out of range (beyond a double's 1.8e308)";
+    return false;
+  }
+
+  // Why the scan stopped.
+  [[nodiscard]] const std::string& error() const noexcept { return error_; }
+  // The numbers as typed, by key path.
+  [[nodiscard]] const TypedValues& typed() const noexcept { return typed_; }
+
+ private:
+  struct Open {  // an object or an array not yet closed
+    std::string path;
+    bool array;
+    std::set<std::string> keys;  // an object's keys so far
+    std::string key;             // its last
+  };
+  // The key path of the value that comes next (an array's element: the array's).
+  [[nodiscard]] std::string value_path() const {
+    if (open_.empty()) return "";
+    const Open& o = open_.back();
+    return o.array ? o.path : valve_file_detail::joined(o.path, o.key);
+  }
+  bool number(const std::string& typed) {
+    std::string& text = typed_[value_path()];
+    if (!open_.empty() && open_.back().array)
+      text += (text.size() > 1 ? ", " : "") + typed;
+    else
+      text = typed;
+    return true;
+  }
+
+  std::vector<Open> open_;
+  TypedValues typed_;
+  std::string error_;
+};
 
 // The value of field `path` as JSON text (for messages), "?" for an unknown path.
 [[nodiscard]] inline std::string field_text(const ValveParams<double>& valve,
@@ -144,12 +249,35 @@ namespace valve_file_detail {
   return a.dump();
 }
 
+// The value of field `path` for a message: as a valve file typed it (`typed`, from
+// parse_valve_json) while the field still holds that value (an option may have replaced it),
+// else field_text.
+[[nodiscard]] inline std::string quoted(const ValveParams<double>& valve, std::string_view path,
+                                        const TypedValues* typed) {
+  const std::string text = field_text(valve, path);
+  const auto it = typed == nullptr ? TypedValues::const_iterator{} : typed->find(path);
+  if (typed == nullptr || it == typed->end()) return text;
+  const auto numbers = [](const Json& j) {
+    std::vector<double> out;
+    for (const Json& e : j.is_array() ? j : Json::array({j}))
+      out.push_back(e.is_number() ? e.get<double>() : std::numeric_limits<double>::quiet_NaN());
+    return out;
+  };
+  const Json as_typed = Json::parse(it->second, nullptr, false);
+  const Json as_read = Json::parse(text, nullptr, false);
+  return !as_typed.is_discarded() && !as_read.is_discarded() &&
+                 numbers(as_typed) == numbers(as_read)
+             ? it->second
+             : text;
+}
+
 // What a rule that involves other fields asks (ValveParams::validate), with their values, so
 // that a message names the field checked and what it was checked against; "" for the others.
 [[nodiscard]] inline std::string cross_field_rule(const ValveParams<double>& valve,
-                                                  std::string_view field) {
+                                                  std::string_view field,
+                                                  const TypedValues* typed = nullptr) {
   const auto f = [&](std::string_view path) {
-    return std::string(path) + " = " + field_text(valve, path);
+    return std::string(path) + " = " + quoted(valve, path, typed);
   };
   const auto pwm_in_range = [&](std::string_view path) {
     const double hz = Json::parse(field_text(valve, path)).get<double>();
@@ -169,8 +297,8 @@ namespace valve_file_detail {
   if (field == "regulator.resistance_ohm")
     return "above 0, below 1000 and at most regulator.inductance_h x regulator.pwm_frequency_hz "
            "(" +
-           field_text(valve, "regulator.inductance_h") + " x " +
-           field_text(valve, "regulator.pwm_frequency_hz") + ")";
+           quoted(valve, "regulator.inductance_h", typed) + " x " +
+           quoted(valve, "regulator.pwm_frequency_hz", typed) + ")";
   if (field == "spool.min_position_m") return "from -1 to 0 and below " + f("spool.max_position_m");
   if (field == "spool.bias_current_a") return "above 0 and at most " + f("current.max_current_a");
   if (field == "hysteresis.dead_band_width_a") return "from 0 to " + f("current.max_current_a");
@@ -210,19 +338,22 @@ namespace valve_file_detail {
 
 // "friction.coulomb_n = -1 is out of range (at least 0)" for a failed ValveParams::validate(),
 // with what the field's range or a cross-field rule asks: "(at least friction.coulomb_n = 0.5)".
-[[nodiscard]] inline std::string validation_text(const ValveParams<double>& valve, Validation v) {
-  std::string rule = v.status == Status::out_of_range ? cross_field_rule(valve, v.field) : "";
+// Values are quoted as `typed` (parse_valve_json's) gives them.
+[[nodiscard]] inline std::string validation_text(const ValveParams<double>& valve, Validation v,
+                                                 const TypedValues* typed = nullptr) {
+  std::string rule =
+      v.status == Status::out_of_range ? cross_field_rule(valve, v.field, typed) : "";
   if (rule.empty() && v.status == Status::out_of_range) rule = range_rule(valve, v.field);
-  return std::string(v.field) + " = " + field_text(valve, v.field) + " is " + to_string(v.status) +
-         (rule.empty() ? "" : " (" + rule + ")");
+  return std::string(v.field) + " = " + quoted(valve, v.field, typed) + " is " +
+         to_string(v.status) + (rule.empty() ? "" : " (" + rule + ")");
 }
 
 // `valve` with the fields given in JSON `text` (`source` names it in messages), validated; the
-// key paths given are appended to `given`. A key given twice in one object is refused (JSON leaves
-// which one counts to the parser).
+// fields given are added to `given` with their values as typed. A key given twice in one object
+// is refused (JSON leaves which one counts to the parser).
 [[nodiscard]] inline bool parse_valve_json(std::string_view text, std::string_view source,
                                            ValveParams<double>& valve, std::string& error,
-                                           std::vector<std::string>* given = nullptr) {
+                                           TypedValues* given = nullptr) {
   const std::string where = "valve file " + std::string(source) + ": ";
   if (const std::size_t nul = text.find('\0'); nul != std::string_view::npos) {
     error = where + "a NUL byte at offset " + std::to_string(nul) + " (not a text file)";
@@ -232,61 +363,23 @@ namespace valve_file_detail {
     error = where + "nested deeper than " + std::to_string(max_json_depth) + " levels";
     return false;
   }
-  std::string duplicate;                    // the first key path given twice
-  std::vector<std::set<std::string>> keys;  // the keys seen in each open object
-  std::vector<std::string> path;            // the key that opened each open object
-  std::string last_key;
-  const auto watch = [&](int, Json::parse_event_t event, Json& parsed) {
-    if (event == Json::parse_event_t::object_start) {
-      keys.emplace_back();
-      path.push_back(last_key);
-    } else if (event == Json::parse_event_t::object_end) {
-      keys.pop_back();
-      path.pop_back();
-    } else if (event == Json::parse_event_t::key) {
-      last_key = parsed.get<std::string>();
-      if (!keys.back().insert(last_key).second && duplicate.empty()) {
-        for (std::size_t i = 1; i < path.size(); ++i) duplicate += path[i] + ".";
-        duplicate += last_key;
-      }
-    }
-    return true;
-  };
-  Json j;
-  try {
-    j = Json::parse(text, watch);
-  } catch (const Json::out_of_range& e) {
-    // A number beyond a double (1e400): named by its key path, quoted as typed.
-    std::string field;
-    for (std::size_t i = 1; i < path.size(); ++i) field += path[i] + ".";
-    field += last_key;
-    const std::string what = e.what();
-    const std::size_t open = what.find('\''), close = what.rfind('\'');
-    const std::string typed =
-        open < close ? what.substr(open + 1, close - open - 1) : std::string("the number");
-    error = where + (find_valve_field<double>(field) == nullptr
-                         ? "unknown key " + field + " (ehvalve-design valve --json lists every key)"
-                         : field + " = " + typed + " is out of range (beyond a double's 1.8e308)");
-    return false;
-  } catch (const Json::exception& e) {
-    error = where + json_message(e);
+  ValveFileScan scan;
+  if (!Json::sax_parse(text, &scan)) {
+    error = where + scan.error();
     return false;
   }
-  if (!duplicate.empty()) {
-    error = where + "key " + duplicate + " is given twice";
-    return false;
-  }
+  const Json j = Json::parse(text);  // the scan passed: a valid document
   if (!j.is_object()) {
     error = where + "expected a JSON object with the fields of ValveParams";
     return false;
   }
   ValveParams<double> v = valve;
-  if (!valve_file_detail::read_object(j, "", v, error, given)) {
+  if (!valve_file_detail::read_object(j, "", scan.typed(), v, error, given)) {
     error = where + error;
     return false;
   }
   if (const Validation ok = v.validate(); !ok) {
-    error = where + validation_text(v, ok);
+    error = where + validation_text(v, ok, &scan.typed());
     return false;
   }
   valve = v;
@@ -298,8 +391,7 @@ namespace valve_file_detail {
 inline constexpr std::uintmax_t max_valve_file_bytes = 1 << 20;  // a full valve file is ~2 KB
 
 [[nodiscard]] inline bool read_valve_file(const std::string& path, ValveParams<double>& valve,
-                                          std::string& error,
-                                          std::vector<std::string>* given = nullptr) {
+                                          std::string& error, TypedValues* given = nullptr) {
   std::error_code ec;
   if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec)) {
     error = "valve file " + path + ": not a regular file";

@@ -69,12 +69,12 @@ TEST_CASE("a valve file round-trips, fills from the nominal valve and names what
     CHECK(cli::field_text(back, f.path) == cli::field_text(mine, f.path));
 
   ValveParams<double> partial;
-  std::vector<std::string> given;
+  cli::TypedValues given;
   REQUIRE(
-      cli::parse_valve_json(R"({"friction": {"coulomb_n": 0.7}})", "t", partial, error, &given));
+      cli::parse_valve_json(R"({"friction": {"coulomb_n": 7e-1}})", "t", partial, error, &given));
   CHECK(partial.friction.coulomb_n == Approx(0.7));
   CHECK(partial.friction.stiction_n == Approx(ValveParams<double>{}.friction.stiction_n));
-  CHECK(given == std::vector<std::string>{"friction.coulomb_n"});
+  CHECK(given == cli::TypedValues{{"friction.coulomb_n", "7e-1"}});
 
   const auto rejected = [&](const char* text) {
     ValveParams<double> v;
@@ -100,11 +100,11 @@ TEST_CASE("a valve file round-trips, fills from the nominal valve and names what
   CHECK(error.find("expected an array of 3 numbers") != std::string::npos);
   CHECK(rejected(R"({"friction": {"coulomb_n": 2}})"));  // above the nominal stiction 0.8
   CHECK(error.find(
-            "friction.stiction_n = 0.8 is out of range (from friction.coulomb_n = 2.0 to 1e+30)") !=
+            "friction.stiction_n = 0.8 is out of range (from friction.coulomb_n = 2 to 1e+30)") !=
         std::string::npos);
   CHECK(rejected(R"({"current": {"delay_s": -1e-3}})"));
   // A range of its own is quoted from the table validate() checks.
-  CHECK(error.find("current.delay_s = -0.001 is out of range (from 0 to 0.0005)") !=
+  CHECK(error.find("current.delay_s = -1e-3 is out of range (from 0 to 0.0005)") !=
         std::string::npos);
   CHECK(rejected(R"({"tick_s": 1.0})"));
   CHECK(error.find("tick_s = 1.0 is out of range (above 0 and at most 0.01)") != std::string::npos);
@@ -116,7 +116,7 @@ TEST_CASE("a valve file round-trips, fills from the nominal valve and names what
   CHECK(error.find("sensor.bias_v = 0.005 is out of range (from -sensor.saturation_v to "
                    "sensor.saturation_v = 1e-300)") != std::string::npos);
   CHECK(rejected(R"({"regulator": {"supply_v": 2e4}})"));
-  CHECK(error.find("regulator.supply_v = 20000.0 is out of range (above 0 and below 10000)") !=
+  CHECK(error.find("regulator.supply_v = 2e4 is out of range (above 0 and below 10000)") !=
         std::string::npos);
   CHECK(rejected(R"({"substeps": 0})"));
   CHECK(error.find("substeps = 0 is out of range (a whole number from 1 to 1000)") !=
@@ -139,11 +139,43 @@ TEST_CASE("a valve file round-trips, fills from the nominal valve and names what
   // A rule across fields names the field checked and what it was checked against.
   CHECK(rejected(R"({"regulator": {"bandwidth_hz": 100}})"));
   CHECK(error.find("regulator.disturbance_bandwidth_hz = 200.0 is out of range (from 0 to "
-                   "regulator.bandwidth_hz = 100.0)") != std::string::npos);
+                   "regulator.bandwidth_hz = 100)") != std::string::npos);
   CHECK(rejected(
       R"({"coil": {"pwm_frequency_hz": 16000}, "regulator": {"pwm_frequency_hz": 16000}})"));
-  CHECK(error.find("coil.pwm_frequency_hz = 16000.0 is out of range (a whole number of PWM periods "
+  CHECK(error.find("coil.pwm_frequency_hz = 16000 is out of range (a whole number of PWM periods "
                    "per tick (tick_s = 0.0001 s)") != std::string::npos);
+  // Values are quoted as typed, arrays too.
+  CHECK(rejected(R"({"substeps": 2.50})"));
+  CHECK(error == "valve file f.json: substeps = 2.50: expected a whole number");
+  CHECK(rejected(R"({"sensor": {"ripple_amplitude_v": [0, 2E-3]}})"));
+  CHECK(error.find("sensor.ripple_amplitude_v = [0, 2E-3]: expected an array of 3") !=
+        std::string::npos);
+  CHECK(rejected(R"({"sensor": {"ripple_amplitude_v": [0, "x", 1]}})"));
+  CHECK(error.find(R"(sensor.ripple_amplitude_v = [0,"x",1]: expected)") != std::string::npos);
+  CHECK(rejected(R"({"spool": {"mass_kg": -1.50e-3}})"));
+  CHECK(error.find("spool.mass_kg = -1.50e-3 is out of range") != std::string::npos);
   CHECK(rejected("[1, 2]"));
   CHECK(rejected("{"));
+}
+
+TEST_CASE("a message quotes a field as its file typed it while the field holds that value") {
+  ValveParams<double> valve;
+  valve.flow.pressure_drop_pa = 1e7;
+  valve.sensor.ripple_amplitude_v = {0, 2e-3, 0};
+  const cli::TypedValues typed{{"flow.pressure_drop_pa", "100e5"},
+                               {"sensor.ripple_amplitude_v", "[0, 2E-3, 0.0]"},
+                               {"substeps", "20"}};
+  CHECK(cli::quoted(valve, "flow.pressure_drop_pa", &typed) == "100e5");
+  CHECK(cli::quoted(valve, "sensor.ripple_amplitude_v", &typed) == "[0, 2E-3, 0.0]");
+  CHECK(cli::quoted(valve, "substeps", &typed) == "20");
+  // Replaced since (an option, the plant's regulator): the value held, not the file's text.
+  valve.flow.pressure_drop_pa = 2e6;
+  valve.sensor.ripple_amplitude_v[2] = 1e-3;
+  valve.substeps = 10;
+  CHECK(cli::quoted(valve, "flow.pressure_drop_pa", &typed) == "2000000.0");
+  CHECK(cli::quoted(valve, "sensor.ripple_amplitude_v", &typed) ==
+        cli::field_text(valve, "sensor.ripple_amplitude_v"));
+  CHECK(cli::quoted(valve, "substeps", &typed) == "10");
+  CHECK(cli::quoted(valve, "spool.mass_kg", &typed) == cli::field_text(valve, "spool.mass_kg"));
+  CHECK(cli::quoted(valve, "spool.mass_kg", nullptr) == cli::field_text(valve, "spool.mass_kg"));
 }

@@ -39,6 +39,12 @@ expect_error "unknown controller" "$sim" run --controller pid --reference sine -
 expect_error "missing valve file" "${run[@]}" --frequency 10 --valve "$work/none.json" --out "$work/out"
 echo '{"friction": {"coulomb_n": -1}}' >"$work/neg.json"
 expect_error "valve value rejected" "${run[@]}" --frequency 10 --valve "$work/neg.json" --out "$work/out"
+# The value is quoted as the file typed it, not as read (1.5 would be -1.5).
+echo '{"friction": {"coulomb_n": -1.50e0}}' >"$work/typed.json"
+expect_error "valve value as typed" "${run[@]}" --frequency 10 --valve "$work/typed.json" --out "$work/out"
+if ! grep -q "friction.coulomb_n = -1.50e0 is out of range (from 0 to 1e+30)" "$work/stderr"; then
+  echo "FAIL valve value as typed: $(cat "$work/stderr")" && failures=$((failures + 1))
+fi
 echo '{"coil": {"inductance_h": 0.02, "inductance_h": 0.001}}' >"$work/twice.json"
 expect_error "valve key given twice" "${run[@]}" --frequency 10 --valve "$work/twice.json" --out "$work/out"
 echo '{"friction": {"colomb_n": 1}}' >"$work/typo.json"
@@ -169,7 +175,7 @@ expect_warning "plant coil below the bias current" "coil.supply_v = 12 V drives 
 echo '{"sensor": {"noise_density_m_per_sqrt_hz": 2e-7}}' >"$work/noisy.json"
 expect_warning "sensor noise beyond the chatter bound" "puts 14.1 mA RMS of chatter on I_ref through the design, above the 10 mA a coil can follow (its predictor at 0.817" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/noisy.json" --out "$work/out"
 echo '{"regulator": {"bandwidth_hz": 500}}' >"$work/plant_regulator.json"
-expect_warning "plant valve's regulator unused" "regulator.bandwidth_hz = 500.0 is not used" "${run[@]}" --frequency 10 --duration 0.3 --valve "$work/plant_regulator.json" --out "$work/out"
+expect_warning "plant valve's regulator unused" "regulator.bandwidth_hz = 500 is not used" "${run[@]}" --frequency 10 --duration 0.3 --valve "$work/plant_regulator.json" --out "$work/out"
 echo '{"coil": {"supply_v": 6}, "regulator": {"supply_v": 6}}' >"$work/six_volt.json"
 expect_warning "dither beyond the supply" "asks 16.7 V of regulator.supply_v = 6 V" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/six_volt.json" --out "$work/out"
 # A killed run's staging directory (its process gone) is removed by the next run to that output;
