@@ -183,6 +183,47 @@ TEST_CASE("5 % sine, 1-100 Hz, closed loop on the regulated coil: the magnitude 
   CHECK(worst_db <= 1.7);
 }
 
+namespace {
+// The controller as flashed: designed and run in float, seen by the double plant.
+struct FloatController {
+  ehvalve::DigitalController<float> c;
+  double step(double r_m, double y_v) { return double(c.step(float(r_m), float(y_v))); }
+  [[nodiscard]] double dither_a() const { return double(c.dither_a()); }
+  void reset_bumpless(double r_m, double y_v, double i_a) {
+    c.reset_bumpless(float(r_m), float(y_v), float(i_a));
+  }
+};
+}  // namespace
+
+TEST_CASE("in float, as flashed, the controller gives the double's figures on the same plant",
+          "[closed_loop]") {
+  // The report runs the double controller; the drive runs the float one, designed on it. Over
+  // 0.6 s of the 70 % triangle the two agree to about 2e-4 of each figure (rounding only: the
+  // integral, the predictor's state and the design keep their digits in float).
+  for (const double bar : {20.0, 100.0}) {
+    const auto valve = ValveParams<double>{}.at_pressure_bar(bar);
+    const auto r = ehvalve::Reference<double>::from_stroke(Waveform::triangle, 0.7, 10,
+                                                           valve.spool.max_position_m);
+    const auto figures = [&](auto& controller) {
+      ehvalve::ValvePlant<double> plant(valve, 1);
+      plant.reset_at(0);
+      const auto t = ehvalve::simulate<double>(plant, controller, r, 6000);
+      const auto tr = ehvalve::tracking(view(t.r_m), view(t.x_m), 1e-4, 0.1);
+      return std::array<double, 4>{tr.delay.delay_s, tr.residual.max_abs, tr.residual.rms,
+                                   chatter_a(t)};
+    };
+    ehvalve::DigitalController<double> in_double(ehvalve::designed_digital_params(valve));
+    FloatController in_float{ehvalve::DigitalController<float>(
+        ehvalve::designed_digital_params(ValveParams<float>{}.at_pressure_bar(float(bar))))};
+    const auto d = figures(in_double), f = figures(in_float);
+    for (std::size_t k = 0; k < d.size(); ++k) {
+      INFO(bar << " bar, figure " << k << " (delay, max, RMS, chatter): double " << d[k]
+               << ", float " << f[k]);
+      CHECK(std::abs(f[k] - d[k]) <= 1e-3 * d[k]);
+    }
+  }
+}
+
 TEST_CASE("the tools' design cache gives the design it would make, past its size, from two threads",
           "[closed_loop]") {
   // Nine design valves for a cache of eight: each asked twice per thread, in opposite orders, so
