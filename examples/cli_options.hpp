@@ -226,14 +226,18 @@ inline void warn(std::string line) {
            " A) asks " + format(need_v, 3) + " V of regulator.supply_v = " + format(r.supply_v) +
            " V: the bridge will sit at its supply");
   }
-  // The design slows its predictor for a noisy LVDT only as far as the margins allow: say when
-  // that noise alone, through it, still puts more chatter on I_ref than a coil can follow.
+  // The design slows its predictor for a noisy LVDT or a coarse ADC only as far as the margins
+  // allow: say when they alone, through it, still put more chatter on I_ref than a coil can follow.
   const double chatter_a = verdict.noise_chatter_a;  // noise_to_current of the design
+  const bool rounded = design.sensor.resolution_v > 0;
   if (chatter_a > max_noise_chatter_a<double>)
     warn("warning: design valve at " + format(design.flow.pressure_drop_pa / 1e5) +
          " bar: its sensor.noise_density_m_per_sqrt_hz = " +
-         quoted(design, "sensor.noise_density_m_per_sqrt_hz", typed) + " puts " +
-         format(chatter_a * 1e3, 3) + " mA RMS of chatter on I_ref through the design, above the " +
+         quoted(design, "sensor.noise_density_m_per_sqrt_hz", typed) +
+         (rounded ? " and sensor.resolution_v = " + quoted(design, "sensor.resolution_v", typed)
+                  : std::string()) +
+         (rounded ? " put " : " puts ") + format(chatter_a * 1e3, 3) +
+         " mA RMS of chatter on I_ref through the design, above the " +
          format(max_noise_chatter_a<double> * 1e3) + " mA a coil can follow (its predictor at " +
          format(verdict.target.predictor_speed, 3) +
          " of the default speed, as slow as the margins allow)");

@@ -188,8 +188,8 @@ that noise puts on I_ref through K, whole and less its 1 ms mean), a_rms_per_um_
       parameters.emplace_back("design.predictor_speed", verdict.target.predictor_speed);
       parameters.emplace_back("design.gain_margin_db", verdict.margins.gain_margin_db);
       parameters.emplace_back("design.phase_margin_deg", verdict.margins.phase_margin_deg);
-      noise =
-          noise_to_current(p, valve.sensor.noise_density_m_per_sqrt_hz, valve.sensor.bandwidth_hz);
+      noise = noise_to_current(p, valve.sensor.noise_density_m_per_sqrt_hz,
+                               valve.sensor.bandwidth_hz, 10, valve.sensor.resolution_v);
       noise_gain = noise_to_current(p, 1e-6, valve.sensor.bandwidth_hz).rms_a;
     }
 
@@ -227,6 +227,8 @@ that noise puts on I_ref through K, whole and less its 1 ms mean), a_rms_per_um_
             .begin_object()
             .key("density_m_per_sqrt_hz")
             .value(density)
+            .key("resolution_v")
+            .value(valve.sensor.resolution_v)
             .key("current_rms_a")
             .value(noise->rms_a)
             .key("chatter_rms_a")
@@ -247,11 +249,14 @@ that noise puts on I_ref through K, whole and less its 1 ms mean), a_rms_per_um_
                   format(p.phase_deg, 4).c_str());
     if (noise) {
       const double density = valve.sensor.noise_density_m_per_sqrt_hz;
+      const double q = valve.sensor.resolution_v;
       std::printf(
-          "\nSensor noise %s m/sqrt(Hz) on I_ref: %s A RMS (%s A RMS less its 1 ms mean), "
+          "\nSensor noise %s m/sqrt(Hz)%s on I_ref: %s A RMS (%s A RMS less its 1 ms mean), "
           "%s A RMS per um/sqrt(Hz)\n",
-          format(density).c_str(), format(noise->rms_a, 4).c_str(),
-          format(noise->chatter_rms_a, 4).c_str(), format(noise_gain, 4).c_str());
+          format(density).c_str(),
+          q > 0 ? (" and its reading's step " + format(q) + " V").c_str() : "",
+          format(noise->rms_a, 4).c_str(), format(noise->chatter_rms_a, 4).c_str(),
+          format(noise_gain, 4).c_str());
     }
     std::printf("\nParameters (SI):\n");
     for (const auto& [key, value] : parameters)

@@ -144,6 +144,32 @@ TEMPLATE_TEST_CASE("measurement is the tick mean; the current is held from the n
   }
 }
 
+TEMPLATE_TEST_CASE("the drive reads the tick mean rounded to its ADC step", "[closed_loop]", float,
+                   double) {
+  using S = TestType;
+  // The scripted currents ignore the readings: both runs move the plant alike.
+  const auto readings = [](S resolution_v) {
+    LagPlant<S> plant;
+    plant.x = S(0.3e-3);
+    plant.p.sensor.resolution_v = resolution_v;
+    ScriptedTick<S> ctrl{{S(1.2), S(1.9), S(1.5), S(2.4), S(0.7)}, {}, {}, {}};
+    const ehvalve::Reference<S> ref{ehvalve::Waveform::sine, S(1e-3), S(50), S(0)};
+    (void)ehvalve::simulate<S>(plant, ctrl, ref, 40);
+    return ctrl.measurements;
+  };
+  const S q = S(20) / S(4096);  // 12 bits over +-10 V
+  const std::vector<S> exact = readings(S(0)), rounded = readings(q);
+  REQUIRE(rounded.size() == exact.size());
+  S largest = S(0);
+  for (std::size_t k = 0; k < exact.size(); ++k) {
+    const S steps = rounded[k] / q;
+    CHECK(std::abs(steps - std::round(steps)) <= S(1e-4));    // a whole number of steps
+    CHECK(std::abs(rounded[k] - exact[k]) <= S(0.5001) * q);  // the nearest
+    largest = std::max(largest, std::abs(rounded[k] - exact[k]));
+  }
+  CHECK(largest > S(0.1) * q);  // it rounded
+}
+
 TEMPLATE_TEST_CASE(
     "a bumpless controller is reset once with r(0), V(0) and the equilibrium current",
     "[closed_loop]", float, double) {

@@ -46,6 +46,43 @@ TEST_CASE("the design's noise-to-current figure matches the controller driven by
   REQUIRE(predicted.rms_a >= predicted.chatter_rms_a);
 }
 
+// The ADC step's share: the same controller fed the tick mean rounded to 12 bits over +-10 V
+// (4.9 mV, 1.5 µm: about the LVDT noise's own 1.1 µm RMS after its lag, so the rounding error is
+// close to white), against the figure with q²/12 per tick added.
+TEST_CASE("the ADC step's share of the noise-to-current figure matches the rounded readings",
+          "[digital_response]") {
+  using S = double;
+  ehvalve::ValveParams<S> valve{};
+  using Linear = ehvalve::DigitalController<S, ehvalve::NoDeadBandCompensation<S>>;
+  const auto p = ehvalve::make_digital_controller_params<Linear>(valve);
+  const S q = 20.0 / 4096;
+  const auto exact = ehvalve::noise_to_current(p, valve.sensor.noise_density_m_per_sqrt_hz,
+                                               valve.sensor.bandwidth_hz);
+  const auto predicted = ehvalve::noise_to_current(p, valve.sensor.noise_density_m_per_sqrt_hz,
+                                                   valve.sensor.bandwidth_hz, 10, q);
+  auto sensor = valve.sensor;
+  sensor.gain_error = S(0);
+  sensor.ripple_amplitude_v.fill(S(0));
+  ehvalve::Lvdt<S> lvdt(sensor, valve.step_s(), 11);
+  lvdt.reset(S(0));
+  ehvalve::IntegrateAndDump<S> mean(lvdt.output_v());
+  Linear c(p);
+  const auto read = [q](S v) { return q * std::round(v / q); };
+  c.reset_bumpless(S(0), read(lvdt.output_v()), S(1.5));
+  std::vector<S> current;
+  S v = read(lvdt.output_v());
+  for (int k = 0; k < 60000; ++k) {
+    current.push_back(c.step(S(0), v));
+    for (unsigned j = 0; j < valve.substeps; ++j) mean.accumulate(lvdt.step(S(0)));
+    v = read(mean.dump());
+  }
+  const S simulated = ehvalve::current_chatter_rms_a<S>(current, {}, 2000);
+  INFO("chatter: exact reading " << exact.chatter_rms_a << " A, rounded " << simulated
+                                 << " A, predicted " << predicted.chatter_rms_a << " A");
+  REQUIRE(predicted.chatter_rms_a > S(1.15) * exact.chatter_rms_a);  // the step counts
+  REQUIRE(simulated == Approx(predicted.chatter_rms_a).epsilon(0.04));
+}
+
 // The bound the default design keeps on its noise-to-current gain (ehvalve-design controller
 // reports it): A RMS on I_ref per µm/√Hz of white LVDT noise, with the dither and the feedforward
 // (which the reference drives) outside the feedback path.

@@ -349,6 +349,44 @@ TEST_CASE("a noisy LVDT slows the predictor as far as the margins stay kept, and
         1e-6 * std::abs(at_default.predictor.l_a));
 }
 
+TEST_CASE("a coarse ADC slows the predictor as a noisy LVDT does; a fine one costs nothing",
+          "[gain_design]") {
+  using Verdict = ehvalve::DigitalDesignVerdict<double>;
+  const auto design = [](int bits) {
+    ValveParams<double> valve{};
+    valve.sensor.resolution_v = 20.0 / std::pow(2.0, bits);  // over +-10 V
+    Verdict d;
+    (void)ehvalve::design_digital_controller_params(valve, &d);
+    REQUIRE(d.validation.ok());
+    REQUIRE(d.margins_kept);
+    return d;
+  };
+  Verdict exact;
+  (void)ehvalve::design_digital_controller_params(ValveParams<double>{}, &exact);
+  // 12 bits (1.5 µm a step): 4.3 -> 5.1 mA, the default speed kept.
+  const Verdict twelve = design(12);
+  CHECK_FALSE(twelve.target.predictor_speed < 1.0);
+  CHECK(twelve.noise_chatter_a == Approx(5.09e-3).epsilon(0.01));
+  CHECK(twelve.noise_chatter_a > 1.15 * exact.noise_chatter_a);
+  // 10 bits (5.9 µm): 11.8 mA at the default speed; slowed until it is within the bound.
+  const Verdict ten = design(10);
+  CHECK(ten.target.predictor_speed < 0.95);
+  CHECK(ten.target.predictor_speed > 0.9);
+  CHECK(ten.noise_chatter_a <= ehvalve::max_noise_chatter_a<double>);
+  CHECK(ten.noise_chatter_a > 0.95 * ehvalve::max_noise_chatter_a<double>);
+  ValveParams<double> valve{};
+  valve.sensor.resolution_v = 20.0 / 1024;
+  DigitalGainTarget<double> fast = ten.target;
+  fast.predictor_speed = 1;
+  const double at_default =
+      ehvalve::noise_to_current(ehvalve::make_digital_controller_params(valve, fast),
+                                valve.sensor.noise_density_m_per_sqrt_hz, valve.sensor.bandwidth_hz,
+                                10, valve.sensor.resolution_v)
+          .chatter_rms_a;
+  INFO("10 bits at the default speed: " << at_default << " A");
+  CHECK(at_default > 1.1 * ehvalve::max_noise_chatter_a<double>);
+}
+
 TEMPLATE_TEST_CASE("the slowed low-noise predictor: speed 1 is the constant design exactly",
                    "[gain_design]", float, double) {
   using S = TestType;

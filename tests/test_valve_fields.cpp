@@ -44,7 +44,7 @@ TEMPLATE_TEST_CASE("every real field is reached by its key path and validate() n
       ++reals;
     }
   }
-  CHECK(reals == 51);  // 48 numbers and the 3 ripple harmonics: every rule of validate()
+  CHECK(reals == 52);  // 49 numbers and the 3 ripple harmonics: every rule of validate()
   ValveParams<S> v;
   CHECK(valve_number(v, "friction") == nullptr);
   CHECK(valve_number(v, "substeps") == nullptr);

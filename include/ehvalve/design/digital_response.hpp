@@ -49,9 +49,11 @@ template <std::floating_point S, std::size_t Order, class... Blocks>
 
 // What white LVDT noise puts on I_ref through K(z) (the design's noise-to-current gain): the noise
 // is input-referred, one-sided density A_n (m/√Hz), passes the LVDT's first-order lag (f_s) and the
-// tick mean (sinc(fT), every alias folded onto [0, 1/(2T)]) and the input stage's K_s. `rms_a` is
-// the whole RMS current; `chatter_rms_a` what remains of it after subtracting the centred mean of
-// `window_ticks` ticks (the chatter figure of sim/current_metrics.hpp, 10 ticks = 1 ms).
+// tick mean (sinc(fT), every alias folded onto [0, 1/(2T)]) and the input stage's K_s. The drive's
+// ADC step q on the tick mean adds white noise of q²/12 per tick (the signal busy over many
+// steps). `rms_a` is the whole RMS current; `chatter_rms_a` what remains of it after subtracting
+// the centred mean of `window_ticks` ticks (the chatter figure of sim/current_metrics.hpp, 10
+// ticks = 1 ms).
 template <std::floating_point S>
 struct NoiseCurrent {
   S rms_a;
@@ -61,8 +63,9 @@ struct NoiseCurrent {
 template <std::floating_point S, std::size_t Order, class... Blocks>
 [[nodiscard]] NoiseCurrent<S> noise_to_current(
     const PositionControllerParams<S, Order, Blocks...>& p, S noise_density_m_per_sqrt_hz,
-    S sensor_bandwidth_hz, unsigned window_ticks = 10) noexcept {
+    S sensor_bandwidth_hz, unsigned window_ticks = 10, S resolution_v = S(0)) noexcept {
   const S t = p.tick_s;
+  const S rounding_v2_per_hz = resolution_v * resolution_v * t / S(6);  // q²/12 over 1/(2T)
   const S nyquist = S(0.5) / t;
   const S density_v = noise_density_m_per_sqrt_hz * p.input.sensor_gain_v_per_m;
   constexpr int points = 1000, images = 12;
@@ -78,7 +81,7 @@ template <std::floating_point S, std::size_t Order, class... Blocks>
       const S lag = fa / sensor_bandwidth_hz;
       folded += density_v * density_v * sinc * sinc / (S(1) + lag * lag);
     }
-    const S power = std::norm(digital_feedback_response(p, f)) * folded * df;
+    const S power = std::norm(digital_feedback_response(p, f)) * (folded + rounding_v2_per_hz) * df;
     // 1 - (centred mean over the window): the mean of z^j, j = -window/2 … window/2 - 1.
     std::complex<S> mean(S(0), S(0));
     const int half = static_cast<int>(window_ticks / 2);

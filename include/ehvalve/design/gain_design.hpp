@@ -106,8 +106,8 @@ template <std::floating_point S>
 // How design_digital_controller_params went: `validation` is design_valve_validation's, or
 // `unstable` at natural_frequency_hz when no ω_n gives valid gains and a stable sampled loop, else
 // the parameters' own; the target used (its ω_n and predictor speed) and its loop's margins,
-// whether they are the asked ones (MarginTarget), and the chatter the valve's LVDT noise alone
-// puts on I_ref through the design (noise_to_current).
+// whether they are the asked ones (MarginTarget), and the chatter the valve's LVDT noise and the
+// drive's ADC step alone put on I_ref through the design (noise_to_current).
 template <std::floating_point S>
 struct DigitalDesignVerdict {
   Validation validation{};
@@ -125,9 +125,9 @@ inline constexpr S max_noise_chatter_a = S(10e-3);
 // default target where its gains are valid and its loop keeps the margins on this valve, as on
 // the nominal one; else the fastest ω_n that keeps them; else, on a valve where none does, the
 // ω_n with valid gains whose loop comes nearest (scan_margins), which the verdict tells. Where the
-// valve's LVDT noise alone would put more than max_noise_chatter_a on I_ref, the predictor is
-// slowed (DigitalGainTarget::predictor_speed) as far as the margins stay kept. The parameters are
-// returned either way.
+// valve's LVDT noise and ADC step alone would put more than max_noise_chatter_a on I_ref, the
+// predictor is slowed (DigitalGainTarget::predictor_speed) as far as the margins stay kept. The
+// parameters are returned either way.
 template <class Controller = void, std::floating_point S>
 [[nodiscard]] typename DesignedController<Controller, S>::Params design_digital_controller_params(
     const ValveParams<S>& design_valve, DigitalDesignVerdict<S>* verdict = nullptr) {
@@ -145,12 +145,13 @@ template <class Controller = void, std::floating_point S>
                     : scan.nearest_margins;
   }
   v.margins_kept = v.margins.keeps({});
-  // A noisy LVDT: the predictor slowed in 2 % steps until the noise puts at most
+  // A noisy LVDT or a coarse ADC: the predictor slowed in 2 % steps until the noise puts at most
   // max_noise_chatter_a on I_ref, as long as the margins stay kept (docs/MODEL.md §9).
   const auto inside = linearise(valve, FlowRegion::inside_lap);
   const auto chatter = [&](const DigitalGainTarget<S>& t) {
     return noise_to_current(digital_controller_params(valve, design_digital_gains(inside, t)),
-                            valve.sensor.noise_density_m_per_sqrt_hz, valve.sensor.bandwidth_hz)
+                            valve.sensor.noise_density_m_per_sqrt_hz, valve.sensor.bandwidth_hz, 10,
+                            valve.sensor.resolution_v)
         .chatter_rms_a;
   };
   v.noise_chatter_a = chatter(v.target);

@@ -137,7 +137,8 @@ struct FlowForceParams {
 };
 
 // LVDT (eq. 7): first-order low-pass, gain K_s(1 + dK_s), bias, saturation; input-referred
-// white noise of one-sided density A_n and ripple at harmonics k*f_s of the excitation.
+// white noise of one-sided density A_n and ripple at harmonics k*f_s of the excitation; and the
+// drive's reading of it, the tick mean rounded to its ADC's step q (0: exact).
 template <std::floating_point S>
 struct SensorParams {
   static constexpr std::size_t ripple_harmonics = 3;
@@ -149,6 +150,7 @@ struct SensorParams {
   S noise_density_m_per_sqrt_hz = S(0.04e-6);  // A_n, input-referred (times K_s in volts)
   S excitation_frequency_hz = S(4800);         // f_s, "close to 5 kHz"
   std::array<S, ripple_harmonics> ripple_amplitude_v = {S(10e-3), S(3e-3), S(1e-3)};  // E_k
+  S resolution_v = S(0);  // q, e.g. 20 V / 2^12 = 4.88 mV for 12 bits over +-10 V
 };
 
 namespace detail {
@@ -191,14 +193,14 @@ struct ValveParams {
 
   // Each real field's admissible interval (the upper end 1e30 where none), checked in this
   // order by validate(); the cross-field rules follow in validate().
-  [[nodiscard]] constexpr std::array<FieldRange<S>, 35> ranges() const noexcept;
+  [[nodiscard]] constexpr std::array<FieldRange<S>, 36> ranges() const noexcept;
 
   // Names the first field outside its physical range (or not finite).
   [[nodiscard]] constexpr Validation validate() const noexcept;
 };
 
 template <std::floating_point S>
-constexpr std::array<FieldRange<S>, 35> ValveParams<S>::ranges() const noexcept {
+constexpr std::array<FieldRange<S>, 36> ValveParams<S>::ranges() const noexcept {
   const S inf = S(1e30);  // no upper bound
   return {{
       {"tick_s", tick_s, S(0), S(1e-2), true},
@@ -238,6 +240,7 @@ constexpr std::array<FieldRange<S>, 35> ValveParams<S>::ranges() const noexcept 
       {"sensor.ripple_amplitude_v", sensor.ripple_amplitude_v[0], S(0), sensor.saturation_v},
       {"sensor.ripple_amplitude_v", sensor.ripple_amplitude_v[1], S(0), sensor.saturation_v},
       {"sensor.ripple_amplitude_v", sensor.ripple_amplitude_v[2], S(0), sensor.saturation_v},
+      {"sensor.resolution_v", sensor.resolution_v, S(0), S(1)},
   }};
 }
 

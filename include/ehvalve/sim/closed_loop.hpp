@@ -3,6 +3,7 @@
 // Host-side: the loop itself neither allocates nor dispatches virtually; a sink may allocate.
 #pragma once
 #include <algorithm>
+#include <cmath>
 #include <concepts>
 #include <cstddef>
 #include <initializer_list>
@@ -117,7 +118,8 @@ struct Trace {
 // Runs controller C against plant P (both referenced, not copied) from the plant's present state,
 // which is t = 0. Timing (docs/MODEL.md §1): the measurement of tick k is the mean of V_m over
 // [t_{k-1}, t_k) (plant/anti_aliasing.hpp's trapezoidal integrate-and-dump of the plant-step
-// samples); at k = 0, with no past tick, it is the plant's present sensor voltage. I_ref(k) =
+// samples), rounded to the drive's ADC step where the sensor has one (sensor.resolution_v); at
+// k = 0, with no past tick, it is the plant's present sensor voltage. I_ref(k) =
 // step(r(t_k), that mean) is held over the N plant steps of [t_k, t_{k+1}). A substep controller is
 // instead called before every plant step with r(t) and the latest sensor voltage. A
 // BumplessController is reset at construction with r(0), the first measurement and the plant's
@@ -135,8 +137,9 @@ class ClosedLoop {
         substeps_(plant.params().substeps),
         gain_v_per_m_(plant.params().sensor.gain_v_per_m),
         bias_v_(plant.params().sensor.bias_v),
+        resolution_v_(resolution_of(plant)),
         anti_aliasing_(static_cast<S>(plant.sensor_voltage_v())),
-        measurement_v_(static_cast<S>(plant.sensor_voltage_v())),
+        measurement_v_(read(static_cast<S>(plant.sensor_voltage_v()))),
         peak_speed_m_per_s_(abs_of(plant.velocity_m_per_s())) {
     if constexpr (BumplessController<C, S>) {
       controller_.reset_bumpless(static_cast<S>(reference(S(0))), measurement_v_,
@@ -184,7 +187,7 @@ class ClosedLoop {
         }
       }
       sink.record(sample);
-      measurement_v_ = anti_aliasing_.dump();
+      measurement_v_ = read(anti_aliasing_.dump());
       peak_speed_m_per_s_ = peak;
     }
   }
@@ -193,6 +196,18 @@ class ClosedLoop {
   [[nodiscard]] S time_s() const noexcept { return static_cast<S>(tick_) * tick_s_; }
 
  private:
+  // The drive's ADC step on the tick mean, where the plant's sensor has one (0: exact).
+  static S resolution_of(const P& plant) noexcept {
+    if constexpr (requires { plant.params().sensor.resolution_v; })
+      return static_cast<S>(plant.params().sensor.resolution_v);
+    return S(0);
+  }
+  // What the drive reads of the tick mean: one conversion, rounded to the ADC's step.
+  [[nodiscard]] S read(S mean_v) const noexcept {
+    using std::round;
+    return resolution_v_ > S(0) ? resolution_v_ * round(mean_v / resolution_v_) : mean_v;
+  }
+
   // The coil's voltage and its saturation over this tick's plant steps, where the plant has a coil.
   void watch_voltage(unsigned substep) noexcept {
     if constexpr (requires(const P& p) {
@@ -215,6 +230,7 @@ class ClosedLoop {
   S tick_s_, step_s_;
   unsigned substeps_;
   S gain_v_per_m_, bias_v_;
+  S resolution_v_;
   IntegrateAndDump<S> anti_aliasing_;
   S measurement_v_;       // the tick-mean voltage the next step() receives
   S peak_speed_m_per_s_;  // max |ẋ| over the last tick's plant steps

@@ -120,6 +120,7 @@ template <std::floating_point S>
           "sensor.ripple_amplitude_v",
           [](V& v) -> S* { return v.sensor.ripple_amplitude_v.data(); },
           SensorParams<S>::ripple_harmonics),
+      number<S>("sensor.resolution_v", [](V& v) -> S& { return v.sensor.resolution_v; }),
   };
   return table;
 }
