@@ -339,9 +339,23 @@ TEST_CASE("a delay at the edge of the search interval is not met; a band without
   CHECK_FALSE(v.met);
   CHECK(v.at_bound);
   const std::vector<Row> rows = {edge};
-  CHECK(
-      requirements_table(rows, all_controllers, report_pressures_bar).find("not met (at bound)") !=
-      std::string::npos);
+  const std::string table = requirements_table(rows, all_controllers, report_pressures_bar);
+  CHECK(table.find("not met (at bound)") != std::string::npos);
+  // That cell (digital, 20 bar) is wider than the 14 columns of the others: its column widens,
+  // so every line's next column (digital, 100 bar) starts where the header's does.
+  std::vector<std::string> lines;
+  for (std::size_t at = 0, end; (end = table.find('\n', at)) != std::string::npos; at = end + 1)
+    lines.push_back(table.substr(at, end - at));
+  REQUIRE(lines.size() > 3);
+  const std::size_t start = lines[0].rfind("digital");
+  REQUIRE(start != std::string::npos);
+  CHECK(lines[0].find("digital") + 14 < start);  // widened
+  for (const std::string& line : lines) {
+    INFO(line);
+    CHECK(line.size() > start);
+    CHECK(line[start - 1] == ' ');
+    CHECK(line[start] != ' ');
+  }
   // A record that lags by more than the search interval: the fit sits on its edge.
   const auto ref = Reference<double>::from_stroke(Waveform::triangle, 0.7, 10, 1.25e-3);
   const Metrics late = analyse_run(delayed_copy(ref, 5000, 150, 1e-4), ref, 1e-4).metrics;

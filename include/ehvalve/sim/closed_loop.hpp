@@ -142,7 +142,10 @@ class ClosedLoop {
         measurement_v_(read(static_cast<S>(plant.sensor_voltage_v()))),
         peak_speed_m_per_s_(abs_of(plant.velocity_m_per_s())) {
     if constexpr (BumplessController<C, S>) {
-      controller_.reset_bumpless(static_cast<S>(reference(S(0))), measurement_v_,
+      // An analogue (substep) controller has no ADC: it starts from the voltage itself.
+      const S start_v =
+          TickController<C, S> ? measurement_v_ : static_cast<S>(plant.sensor_voltage_v());
+      controller_.reset_bumpless(static_cast<S>(reference(S(0))), start_v,
                                  static_cast<S>(plant.equilibrium_current_a()));
     }
   }

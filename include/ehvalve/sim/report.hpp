@@ -234,21 +234,39 @@ namespace experiments_detail {
   return out;
 }
 
-// The two header lines (controller, pressure) over a label column of `label_width`.
-[[nodiscard]] inline std::string table_header(std::string_view title, std::size_t label_width,
-                                              std::size_t cell_width,
-                                              std::span<const ControllerKind> controllers,
-                                              std::span<const double> pressures_bar) {
-  std::string line1 = padded(title, label_width), line2 = padded("", label_width);
+// Rows of cells, the first of each its label, laid out in columns as wide as their widest cell
+// and a space (a label column at least `label_width`, the others `cell_width`), so that a figure
+// wider than its column ("1.09e+03 not met") moves the column instead of the next cell.
+[[nodiscard]] inline std::string laid_out(const std::vector<std::vector<std::string>>& rows,
+                                          std::size_t label_width, std::size_t cell_width) {
+  std::vector<std::size_t> width;
+  for (const auto& row : rows)
+    for (std::size_t c = 0; c < row.size(); ++c) {
+      if (width.size() <= c) width.push_back(c == 0 ? label_width : cell_width);
+      width[c] = std::max(width[c], row[c].size() + 1);
+    }
+  std::string out;
+  for (const auto& row : rows) {
+    for (std::size_t c = 0; c < row.size(); ++c) out += padded(row[c], width[c]);
+    out += '\n';
+  }
+  return out;
+}
+
+// The two header rows (controller, pressure) of a table titled `title`.
+[[nodiscard]] inline std::vector<std::vector<std::string>> table_header(
+    std::string_view title, std::span<const ControllerKind> controllers,
+    std::span<const double> pressures_bar) {
+  std::vector<std::string> line1{std::string(title)}, line2{""};
   for (const ControllerKind c : controllers) {
     for (const double p : pressures_bar) {
-      line1 += padded(to_string(c), cell_width);
+      line1.emplace_back(to_string(c));
       char buffer[32];
       std::snprintf(buffer, sizeof buffer, "%g bar", p);
-      line2 += padded(buffer, cell_width);
+      line2.emplace_back(buffer);
     }
   }
-  return line1 + "\n" + line2 + "\n";
+  return {line1, line2};
 }
 }  // namespace experiments_detail
 
@@ -258,66 +276,58 @@ namespace experiments_detail {
 [[nodiscard]] inline std::string requirements_table(std::span<const Row> rows,
                                                     std::span<const ControllerKind> controllers,
                                                     std::span<const double> pressures_bar) {
-  using experiments_detail::padded;
-  constexpr std::size_t label_width = 52, cell_width = 14;
-  std::string out = experiments_detail::table_header("requirement (Table 3)", label_width,
-                                                     cell_width, controllers, pressures_bar);
+  auto table =
+      experiments_detail::table_header("requirement (Table 3)", controllers, pressures_bar);
   for (const Requirement& req : requirements) {
-    out += padded(req.label, label_width);
+    std::vector<std::string> line{std::string(req.label)};
     for (const ControllerKind c : controllers) {
       for (const double p : pressures_bar) {
         const Verdict v = evaluate(req, find_row(rows, c, p, req.experiment));
         const std::string figure = req.metric == "delay_like"
                                        ? (v.value ? (v.met ? "yes" : "no") : "n/a")
                                        : experiments_detail::number_text(v.value, req.scale);
-        out += padded(figure + (v.met        ? " met"
-                                : v.at_bound ? " not met (at bound)"
-                                             : " not met"),
-                      cell_width);
+        line.push_back(figure + (v.met ? " met" : v.at_bound ? " not met (at bound)" : " not met"));
       }
     }
-    out += '\n';
+    table.push_back(std::move(line));
   }
   for (const Comparison& cmp : comparisons_with_tustin) {
-    out += padded(std::string(cmp.label) + " (digital)", label_width);
+    std::vector<std::string> line{std::string(cmp.label) + " (digital)"};
     for (const ControllerKind c : controllers) {
       for (const double p : pressures_bar) {
         if (c != ControllerKind::digital) {
-          out += padded("-", cell_width);
+          line.emplace_back("-");
           continue;
         }
         const Verdict v = compare(cmp, find_row(rows, c, p, cmp.experiment),
                                   find_row(rows, ControllerKind::tustin, p, cmp.experiment));
-        out += padded(v.met ? "met" : "not met", cell_width);
+        line.emplace_back(v.met ? "met" : "not met");
       }
     }
-    out += '\n';
+    table.push_back(std::move(line));
   }
-  return out;
+  return experiments_detail::laid_out(table, 52, 14);
 }
 
 // The other figures, same columns, numbers only.
 [[nodiscard]] inline std::string figures_table(std::span<const Row> rows,
                                                std::span<const ControllerKind> controllers,
                                                std::span<const double> pressures_bar) {
-  using experiments_detail::padded;
-  constexpr std::size_t label_width = 52, cell_width = 14;
-  std::string out =
-      experiments_detail::table_header("other figures (true position unless said)", label_width,
-                                       cell_width, controllers, pressures_bar);
+  auto table = experiments_detail::table_header("other figures (true position unless said)",
+                                                controllers, pressures_bar);
   for (const Figure& f : report_figures) {
-    out += padded(f.label, label_width);
+    std::vector<std::string> line{std::string(f.label)};
     for (const ControllerKind c : controllers) {
       for (const double p : pressures_bar) {
         const Row* row = find_row(rows, c, p, f.experiment);
         const std::optional<double> v =
             row ? find_metric(f.measured ? row->measured : row->metrics, f.metric) : std::nullopt;
-        out += padded(experiments_detail::number_text(v, f.scale), cell_width);
+        line.push_back(experiments_detail::number_text(v, f.scale));
       }
     }
-    out += '\n';
+    table.push_back(std::move(line));
   }
-  return out;
+  return experiments_detail::laid_out(table, 52, 14);
 }
 
 // report.json's rows and verdicts: {"rows": [{controller, pressure_bar, experiment, metrics…,
