@@ -4,6 +4,7 @@
 #include <complex>
 #include <numbers>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -385,6 +386,48 @@ TEST_CASE("a coarse ADC slows the predictor as a noisy LVDT does; a fine one cos
           .chatter_rms_a;
   INFO("10 bits at the default speed: " << at_default << " A");
   CHECK(at_default > 1.1 * ehvalve::max_noise_chatter_a<double>);
+}
+
+// What a drive runs at start-up: the tools' design, in float, on valves where it scans for the
+// margins or slows its predictor, takes the choices the double design takes.
+TEST_CASE("the design for a user's valve makes the same choices in float", "[gain_design]") {
+  const auto both = [](auto&& edit) {
+    ValveParams<double> vd{};
+    ValveParams<float> vf{};
+    edit(vd);
+    edit(vf);
+    ehvalve::DigitalDesignVerdict<double> d;
+    ehvalve::DigitalDesignVerdict<float> f;
+    (void)ehvalve::design_digital_controller_params(vd, &d);
+    (void)ehvalve::design_digital_controller_params(vf, &f);
+    CHECK(f.validation.ok() == d.validation.ok());
+    CHECK(f.margins_kept == d.margins_kept);
+    // The same scan step and predictor step (2 % apart); the figures to float's rounding
+    // (measured within 1e-5).
+    CHECK(double(f.target.natural_frequency_hz) ==
+          Approx(d.target.natural_frequency_hz).epsilon(1e-4));
+    CHECK(std::abs(double(f.target.predictor_speed) - d.target.predictor_speed) <= 1e-5);
+    CHECK(double(f.margins.gain_margin_db) == Approx(d.margins.gain_margin_db).epsilon(1e-4));
+    CHECK(double(f.margins.phase_margin_deg) == Approx(d.margins.phase_margin_deg).epsilon(1e-4));
+    CHECK(double(f.noise_chatter_a) == Approx(d.noise_chatter_a).epsilon(1e-4));
+    return d;
+  };
+  // A heavier, softer valve: the fastest ω_n that keeps the margins.
+  const auto scanned = both([](auto& v) {
+    using S = std::remove_cvref_t<decltype(v.tick_s)>;
+    v.spool.mass_kg = S(0.25);
+    v.spool.natural_frequency_hz = S(35);
+    v.spool.force_per_current_n_per_a = S(50);
+  });
+  CHECK(scanned.target.natural_frequency_hz < 43);
+  // A 5x noisier LVDT and a 10-bit ADC: the predictor slowed.
+  const auto noisy = both([](auto& v) { v.sensor.noise_density_m_per_sqrt_hz *= 5; });
+  CHECK(noisy.target.predictor_speed < 0.9);
+  const auto coarse = both([](auto& v) {
+    using S = std::remove_cvref_t<decltype(v.tick_s)>;
+    v.sensor.resolution_v = S(20.0 / 1024);
+  });
+  CHECK(coarse.target.predictor_speed < 0.95);
 }
 
 TEMPLATE_TEST_CASE("the slowed low-noise predictor: speed 1 is the constant design exactly",
