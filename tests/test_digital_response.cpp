@@ -8,35 +8,46 @@
 #include <ehvalve/plant/lvdt.hpp>
 #include <ehvalve/sim/current_metrics.hpp>
 
-// noise_to_current (frequency domain: K(z), the LVDT lag, the tick mean and its aliases) against
-// the controller itself fed, in the time domain, by the LVDT plant model's noise at rest.
-TEST_CASE("the design's noise-to-current figure matches the controller driven by LVDT noise",
-          "[digital_response]") {
-  using S = double;
-  ehvalve::ValveParams<S> valve{};
-  // The linear feedback alone: the default design without its dither.
-  using Linear = ehvalve::DigitalController<S, ehvalve::NoDeadBandCompensation<S>>;
-  auto p = ehvalve::make_digital_controller_params<Linear>(valve);
-  const auto predicted = ehvalve::noise_to_current(p, valve.sensor.noise_density_m_per_sqrt_hz,
-                                                   valve.sensor.bandwidth_hz);
+namespace {
+using S = double;
+// The linear feedback alone: the default design without its dither.
+using Linear = ehvalve::DigitalController<S, ehvalve::NoDeadBandCompensation<S>>;
+
+// The chatter of controller `p` at rest, fed in the time domain the tick mean of the LVDT plant
+// model's noise (no ripple, no gain error), read through the drive's ADC of step q (0: exact).
+S chatter_on_lvdt_noise(
+    const ehvalve::DigitalControllerParams<S, ehvalve::NoDeadBandCompensation<S>>& p,
+    const ehvalve::ValveParams<S>& valve, S q = S(0)) {
   auto sensor = valve.sensor;
   sensor.gain_error = S(0);
   sensor.ripple_amplitude_v.fill(S(0));
   ehvalve::Lvdt<S> lvdt(sensor, valve.step_s(), 11);
   lvdt.reset(S(0));
   ehvalve::IntegrateAndDump<S> mean(lvdt.output_v());
+  const auto read = [q](S v) { return q > S(0) ? q * std::round(v / q) : v; };
   Linear c(p);
-  c.reset_bumpless(S(0), lvdt.output_v(), S(1.5));
+  S v = read(lvdt.output_v());
+  c.reset_bumpless(S(0), v, S(1.5));
   std::vector<S> current;
-  S v = lvdt.output_v();
   for (int k = 0; k < 60000; ++k) {
     current.push_back(c.step(S(0), v));
     for (unsigned j = 0; j < valve.substeps; ++j) mean.accumulate(lvdt.step(S(0)));
-    v = mean.dump();
+    v = read(mean.dump());
   }
-  const S simulated = ehvalve::current_chatter_rms_a<S>(current, {}, 2000);
+  return ehvalve::current_chatter_rms_a<S>(current, {}, 2000);
+}
+}  // namespace
+
+// noise_to_current (frequency domain: K(z), the LVDT lag, the tick mean and its aliases) against
+// the controller itself fed, in the time domain, by the LVDT plant model's noise at rest.
+TEST_CASE("the design's noise-to-current figure matches the controller driven by LVDT noise",
+          "[digital_response]") {
+  ehvalve::ValveParams<S> valve{};
+  auto p = ehvalve::make_digital_controller_params<Linear>(valve);
+  const auto predicted = ehvalve::noise_to_current(p, valve.sensor.noise_density_m_per_sqrt_hz,
+                                                   valve.sensor.bandwidth_hz);
   REQUIRE(predicted.chatter_rms_a > S(1e-3));  // a few mA: the figure is not trivially zero
-  REQUIRE(simulated == Approx(predicted.chatter_rms_a).epsilon(0.04));
+  REQUIRE(chatter_on_lvdt_noise(p, valve) == Approx(predicted.chatter_rms_a).epsilon(0.04));
   // The default's low-noise predictor against the paper's Table 2 one: several times less.
   auto paper = p;
   paper.predictor = ehvalve::paper_predictor_gains<S>();
@@ -51,32 +62,14 @@ TEST_CASE("the design's noise-to-current figure matches the controller driven by
 // close to white), against the figure with q²/12 per tick added.
 TEST_CASE("the ADC step's share of the noise-to-current figure matches the rounded readings",
           "[digital_response]") {
-  using S = double;
   ehvalve::ValveParams<S> valve{};
-  using Linear = ehvalve::DigitalController<S, ehvalve::NoDeadBandCompensation<S>>;
   const auto p = ehvalve::make_digital_controller_params<Linear>(valve);
   const S q = 20.0 / 4096;
   const auto exact = ehvalve::noise_to_current(p, valve.sensor.noise_density_m_per_sqrt_hz,
                                                valve.sensor.bandwidth_hz);
   const auto predicted = ehvalve::noise_to_current(p, valve.sensor.noise_density_m_per_sqrt_hz,
                                                    valve.sensor.bandwidth_hz, 10, q);
-  auto sensor = valve.sensor;
-  sensor.gain_error = S(0);
-  sensor.ripple_amplitude_v.fill(S(0));
-  ehvalve::Lvdt<S> lvdt(sensor, valve.step_s(), 11);
-  lvdt.reset(S(0));
-  ehvalve::IntegrateAndDump<S> mean(lvdt.output_v());
-  Linear c(p);
-  const auto read = [q](S v) { return q * std::round(v / q); };
-  c.reset_bumpless(S(0), read(lvdt.output_v()), S(1.5));
-  std::vector<S> current;
-  S v = read(lvdt.output_v());
-  for (int k = 0; k < 60000; ++k) {
-    current.push_back(c.step(S(0), v));
-    for (unsigned j = 0; j < valve.substeps; ++j) mean.accumulate(lvdt.step(S(0)));
-    v = read(mean.dump());
-  }
-  const S simulated = ehvalve::current_chatter_rms_a<S>(current, {}, 2000);
+  const S simulated = chatter_on_lvdt_noise(p, valve, q);
   INFO("chatter: exact reading " << exact.chatter_rms_a << " A, rounded " << simulated
                                  << " A, predicted " << predicted.chatter_rms_a << " A");
   REQUIRE(predicted.chatter_rms_a > S(1.15) * exact.chatter_rms_a);  // the step counts
