@@ -223,8 +223,8 @@ inline void warn(std::string line) {
     if (need_v > r.supply_v)
       warn("warning: design valve: the dither (" + format(a * 1e3, 3) + " mA at " +
            format(f_hz, 3) + " Hz in the coil, on " + format(design.spool.bias_current_a) +
-           " A) asks " + format(need_v, 3) + " V of regulator.supply_v = " + format(r.supply_v) +
-           " V: the bridge will sit at its supply");
+           " A) asks " + format(need_v, 3) + " V of regulator.supply_v = " +
+           quoted(design, "regulator.supply_v", typed) + " V: the bridge will sit at its supply");
   }
   // The design slows its predictor for a noisy LVDT or a coarse ADC only as far as the margins
   // allow: say when they alone, through it, still put more chatter on I_ref than a coil can follow.
@@ -343,17 +343,23 @@ struct ValveOptions {
     if (!coil_commissioning.empty())
       design.coil_commissioning = coil_commissioning == "datasheet" ? CoilCommissioning::datasheet
                                                                     : CoilCommissioning::measured;
+    // The drive's own: its regulator, and the ADC it reads the LVDT through.
+    const auto drives = [](std::string_view key) {
+      return key.starts_with("regulator.") || key == "sensor.resolution_v";
+    };
     for (const auto& [key, text] : plant_given)
-      if (key.starts_with("regulator.") && field_text(plant, key) != field_text(design, key))
-        warn("warning: the --valve file's " + key + " = " + text +
-             " is not used: the plant's coil runs under the drive's regulator, the design "
-             "valve's (" +
-             key + " = " + quoted(design, key, &design_given) + "; give it in --design-valve)");
+      if (drives(key) && field_text(plant, key) != field_text(design, key))
+        warn("warning: the --valve file's " + key + " = " + text + " is not used: " +
+             (key.starts_with("regulator.") ? "the plant's coil runs under the drive's regulator"
+                                            : "the plant's LVDT is read through the drive's ADC") +
+             ", the design valve's (" + key + " = " + quoted(design, key, &design_given) +
+             "; give it in --design-valve)");
     plant.regulator = design.regulator;
-    // The plant's values as its file typed them, its regulator's as the design valve's file did.
+    plant.sensor.resolution_v = design.sensor.resolution_v;
+    // The plant's values as its file typed them, the drive's as the design valve's file did.
     TypedValues plant_typed = plant_given;
     for (const auto& [key, text] : design_given)
-      if (key.starts_with("regulator.")) plant_typed[key] = text;
+      if (drives(key)) plant_typed[key] = text;
     plant.coil_commissioning = design.coil_commissioning;
     if (const Validation v = plant.validate(); !v) {
       // The one cross-field check --substeps can fail: whole plant steps per PWM period.
@@ -375,7 +381,7 @@ struct ValveOptions {
     if (const double hot_ohm = plant.coil.resistance_at_temperature_ohm();
         plant.inner_loop == InnerLoop::regulated_coil &&
         !(plant.coil.supply_v > hot_ohm * plant.spool.bias_current_a))
-      warn("warning: plant valve: coil.supply_v = " + format(plant.coil.supply_v) +
+      warn("warning: plant valve: coil.supply_v = " + quoted(plant, "coil.supply_v", &plant_typed) +
            " V drives at most " + format(plant.coil.supply_v / hot_ohm, 3) +
            " A through the coil's " + format(hot_ohm, 3) + " ohm at " +
            format(plant.coil.temperature_c) + " degC, not spool.bias_current_a = " +

@@ -121,7 +121,8 @@ namespace valve_file_detail {
         f->number(valve) = value.get<double>();
         break;
       case FieldKind::count:
-        if (!value.is_number_unsigned() ||
+        // -0 is a signed zero to the parser: a whole number all the same.
+        if (!value.is_number_integer() || value.get<long long>() < 0 ||
             value.get<unsigned long long>() > std::numeric_limits<unsigned>::max()) {
           error = path + " = " + shown(value, path, typed) + ": expected a whole number";
           return false;
@@ -159,15 +160,16 @@ class ValveFileScan {
   using string_t = Json::string_t;
   using binary_t = Json::binary_t;
 
-  bool null() { return true; }
-  bool boolean(bool) { return true; }
-  bool number_integer(number_integer_t v) { return number(std::to_string(v)); }
-  bool number_unsigned(number_unsigned_t v) { return number(std::to_string(v)); }
-  bool number_float(number_float_t, const string_t& typed) { return number(typed); }
-  bool string(string_t&) { return true; }
-  bool binary(binary_t&) { return true; }
+  bool null() { return value(); }
+  bool boolean(bool) { return value(); }
+  bool number_integer(number_integer_t v) { return value() && number(std::to_string(v)); }
+  bool number_unsigned(number_unsigned_t v) { return value() && number(std::to_string(v)); }
+  bool number_float(number_float_t, const string_t& typed) { return value() && number(typed); }
+  bool string(string_t&) { return value(); }
+  bool binary(binary_t&) { return value(); }
   bool start_object(std::size_t) {
-    open_.push_back({value_path(), false, {}, {}});
+    if (!value(false)) return false;
+    open_.push_back({value_path(), false, {}, {}, 0});
     return true;
   }
   bool key(string_t& key) {
@@ -182,9 +184,10 @@ class ValveFileScan {
     return true;
   }
   bool start_array(std::size_t) {
+    if (!value()) return false;
     const std::string path = value_path();
     typed_[path] = "[";
-    open_.push_back({path, true, {}, {}});
+    open_.push_back({path, true, {}, {}, 0});
     return true;
   }
   bool end_array() {
@@ -195,12 +198,16 @@ class ValveFileScan {
   bool parse_error(std::size_t, const std::string& token, const Json::exception& e) {
     constexpr int number_overflow = 406;  // nlohmann's out_of_range.406: beyond a double (1e400)
     const std::string field = value_path();
+    const bool element = !open_.empty() && open_.back().array;
     if (e.id != number_overflow)
       error_ = json_message(e);
+    else if (!element && valve_file_detail::is_object_path(field))
+      error_ = field + " = " + token + ": expected an object";
     else if (find_valve_field<double>(field) == nullptr)
       error_ = "unknown key " + field + " (ehvalve-design valve --json lists every key)";
     else
-      error_ = field + " = " + token + " is out of range (beyond a double's 1.8e308)";
+      error_ = field + (element ? "[" + std::to_string(open_.back().elements) + "]" : "") + " = " +
+               token + " is out of range (beyond a double's 1.8e308)";
     return false;
   }
 
@@ -215,12 +222,25 @@ class ValveFileScan {
     bool array;
     std::set<std::string> keys;  // an object's keys so far
     std::string key;             // its last
+    std::size_t elements;        // an array's elements so far
   };
   // The key path of the value that comes next (an array's element: the array's).
   [[nodiscard]] std::string value_path() const {
     if (open_.empty()) return "";
     const Open& o = open_.back();
     return o.array ? o.path : valve_file_detail::joined(o.path, o.key);
+  }
+  // A value starts: an array's element is counted; a field (not an object) given twice, once
+  // nested and once by a dotted key ({"sensor": {"bias_v": 0}, "sensor.bias_v": 1}), is refused.
+  bool value(bool field = true) {
+    if (open_.empty()) return true;
+    if (open_.back().array) {
+      ++open_.back().elements;
+      return true;
+    }
+    if (!field || fields_.insert(value_path()).second) return true;
+    error_ = "key " + value_path() + " is given twice";
+    return false;
   }
   bool number(const std::string& typed) {
     std::string& text = typed_[value_path()];
@@ -232,6 +252,7 @@ class ValveFileScan {
   }
 
   std::vector<Open> open_;
+  std::set<std::string> fields_;  // the key paths of the values given, nested or dotted
   TypedValues typed_;
   std::string error_;
 };
@@ -305,6 +326,7 @@ class ValveFileScan {
   if (field == "friction.stiction_n") return "from " + f("friction.coulomb_n") + " to 1e+30";
   if (field == "sensor.bias_v") return "from -sensor.saturation_v to " + f("sensor.saturation_v");
   if (field == "sensor.ripple_amplitude_v") return "from 0 to " + f("sensor.saturation_v");
+  if (field == "sensor.resolution_v") return "0 for an exact reading, else from 1e-9 to 1";
   if (field == "flow.lap_m")
     return "from 0 to " + f("spool.max_position_m") + "; an underlapped spool is not modelled";
   return "";

@@ -3,6 +3,7 @@
 // docs/MODEL.md §2.
 #include <cmath>
 #include <cstddef>
+#include <utility>
 #include <vector>
 
 #include <catch2/catch.hpp>
@@ -168,6 +169,17 @@ TEMPLATE_TEST_CASE("the drive reads the tick mean rounded to its ADC step", "[cl
     largest = std::max(largest, std::abs(rounded[k] - exact[k]));
   }
   CHECK(largest > S(0.1) * q);  // it rounded
+  // An analogue controller has no ADC: it and the trace see the voltages themselves.
+  const auto analogue = [](S resolution_v) {
+    LagPlant<S> plant;
+    plant.x = S(0.3e-3);
+    plant.p.sensor.resolution_v = resolution_v;
+    ScriptedSubstep<S> ctrl;
+    const ehvalve::Reference<S> ref{ehvalve::Waveform::sine, S(1e-3), S(50), S(0)};
+    const Trace<S> t = ehvalve::simulate<S>(plant, ctrl, ref, 40);
+    return std::pair{ctrl.voltages, t.y_m};
+  };
+  CHECK(analogue(q) == analogue(S(0)));
 }
 
 TEMPLATE_TEST_CASE(

@@ -128,7 +128,7 @@ TEST_CASE("a valve file round-trips, fills from the nominal valve and names what
         "valve file f.json: spool.mass_kg = 1e400 is out of range (beyond a double's "
         "1.8e308)");
   CHECK(rejected(R"({"sensor": {"ripple_amplitude_v": [0, -1e999, 0]}})"));
-  CHECK(error.find("sensor.ripple_amplitude_v = -1e999 is out of range") != std::string::npos);
+  CHECK(error.find("sensor.ripple_amplitude_v[1] = -1e999 is out of range") != std::string::npos);
   {
     ValveParams<double> v;
     CHECK_FALSE(cli::parse_valve_json(std::string_view("{}\0junk", 7), "f.json", v, error));
@@ -152,6 +152,26 @@ TEST_CASE("a valve file round-trips, fills from the nominal valve and names what
         std::string::npos);
   CHECK(rejected(R"({"sensor": {"ripple_amplitude_v": [0, "x", 1]}})"));
   CHECK(error.find(R"(sensor.ripple_amplitude_v = [0,"x",1]: expected)") != std::string::npos);
+  CHECK(rejected(R"({"sensor": {"resolution_v": 1e-320}})"));
+  CHECK(error.find("sensor.resolution_v = 1e-320 is out of range (0 for an exact reading, else "
+                   "from 1e-9 to 1)") != std::string::npos);
+  CHECK(rejected(R"({"sensor": 1e400})"));
+  CHECK(error == "valve file f.json: sensor = 1e400: expected an object");
+  CHECK(rejected(R"({"sensor": {"ripple_amplitude_v": [0, 1e400, 0]}})"));
+  CHECK(error.find("sensor.ripple_amplitude_v[1] = 1e400 is out of range") != std::string::npos);
+  // One field by two spellings, nested and dotted: given twice.
+  CHECK(rejected(R"({"sensor": {"bias_v": 0}, "sensor.bias_v": 1e-3})"));
+  CHECK(error.find("key sensor.bias_v is given twice") != std::string::npos);
+  CHECK(rejected(R"({"substeps": 2, "substeps": 4})"));
+  CHECK(error.find("key substeps is given twice") != std::string::npos);
+  {
+    ValveParams<double> v;
+    REQUIRE(cli::parse_valve_json(R"({"substeps": 10, "sensor.bias_v": 2e-3})", "f", v, error));
+    CHECK(v.substeps == 10);
+    CHECK(v.sensor.bias_v == Approx(2e-3).epsilon(0));
+    CHECK_FALSE(cli::parse_valve_json(R"({"substeps": -0})", "f", v, error));  // 0 steps
+    CHECK(error.find("substeps = 0 is out of range") != std::string::npos);
+  }
   CHECK(rejected(R"({"spool": {"mass_kg": -1.50e-3}})"));
   CHECK(error.find("spool.mass_kg = -1.50e-3 is out of range") != std::string::npos);
   CHECK(rejected("[1, 2]"));

@@ -39,7 +39,7 @@ expect_error "unknown controller" "$sim" run --controller pid --reference sine -
 expect_error "missing valve file" "${run[@]}" --frequency 10 --valve "$work/none.json" --out "$work/out"
 echo '{"friction": {"coulomb_n": -1}}' >"$work/neg.json"
 expect_error "valve value rejected" "${run[@]}" --frequency 10 --valve "$work/neg.json" --out "$work/out"
-# The value is quoted as the file typed it, not as read (1.5 would be -1.5).
+# The value is quoted as the file typed it, not as read (-1.50e0 would show as -1.5).
 echo '{"friction": {"coulomb_n": -1.50e0}}' >"$work/typed.json"
 expect_error "valve value as typed" "${run[@]}" --frequency 10 --valve "$work/typed.json" --out "$work/out"
 if ! grep -q "friction.coulomb_n = -1.50e0 is out of range (from 0 to 1e+30)" "$work/stderr"; then
@@ -60,6 +60,8 @@ printf '{"coil": {"bad\\nkey": 1}}' >"$work/newline.json"
 expect_error "valve key with a newline" "${run[@]}" --frequency 10 --valve "$work/newline.json" --out "$work/out"
 echo '{"spool": {"mass_kg": 1e400}}' >"$work/overflow.json"
 expect_error "valve number beyond a double" "${run[@]}" --frequency 10 --valve "$work/overflow.json" --out "$work/out"
+echo '{"sensor": {"resolution_v": 1e-320}}' >"$work/tiny_step.json"
+expect_error "valve ADC step below a nanovolt" "${run[@]}" --frequency 10 --design-valve "$work/tiny_step.json" --out "$work/out"
 echo '{"substeps": 0}' >"$work/nosteps.json"
 expect_error "valve substeps 0" "${run[@]}" --frequency 10 --valve "$work/nosteps.json" --out "$work/out"
 echo '{"friction": ' >"$work/broken.json"
@@ -175,6 +177,7 @@ expect_warning "plant coil below the bias current" "coil.supply_v = 12 V drives 
 echo '{"sensor": {"noise_density_m_per_sqrt_hz": 2e-7}}' >"$work/noisy.json"
 expect_warning "sensor noise beyond the chatter bound" "puts 14.1 mA RMS of chatter on I_ref through the design, above the 10 mA a coil can follow (its predictor at 0.817" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/noisy.json" --out "$work/out"
 echo '{"sensor": {"resolution_v": 0.01953125}}' >"$work/ten_bits.json"
+expect_warning "a plant file's ADC unused" "sensor.resolution_v = 0.01953125 is not used: the plant's LVDT is read through the drive's ADC" "${run[@]}" --frequency 10 --duration 0.3 --valve "$work/ten_bits.json" --out "$work/out"
 expect_warning "a 10-bit ADC beyond the chatter bound" "and sensor.resolution_v = 0.01953125 put 11.5 mA RMS of chatter" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/ten_bits.json" --pressure-bar 100 --out "$work/out"
 echo '{"regulator": {"bandwidth_hz": 500}}' >"$work/plant_regulator.json"
 expect_warning "plant valve's regulator unused" "regulator.bandwidth_hz = 500 is not used" "${run[@]}" --frequency 10 --duration 0.3 --valve "$work/plant_regulator.json" --out "$work/out"

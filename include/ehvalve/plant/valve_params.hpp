@@ -150,7 +150,7 @@ struct SensorParams {
   S noise_density_m_per_sqrt_hz = S(0.04e-6);  // A_n, input-referred (times K_s in volts)
   S excitation_frequency_hz = S(4800);         // f_s, "close to 5 kHz"
   std::array<S, ripple_harmonics> ripple_amplitude_v = {S(10e-3), S(3e-3), S(1e-3)};  // E_k
-  S resolution_v = S(0);  // q, e.g. 20 V / 2^12 = 4.88 mV for 12 bits over +-10 V
+  S resolution_v = S(0);  // q, 0 or 1 nV-1 V; e.g. 20 V / 2^12 = 4.88 mV for 12 bits over ±10 V
 };
 
 namespace detail {
@@ -169,6 +169,7 @@ struct ValveParams {
   S tick_s = S(100e-6);    // T, 10 kHz
   unsigned substeps = 20;  // plant steps per tick (5 us by default), 1 to max_substeps
   static constexpr unsigned max_substeps = 1000;
+  static constexpr S min_resolution_v = S(1e-9);  // sensor.resolution_v: 0 or at least this
   CurrentLoopParams<S> current{};
   HysteresisParams<S> hysteresis{};
   // The inner loop: regulated_coil (the default) the coil under the drive's regulator; ideal the
@@ -291,6 +292,9 @@ constexpr Validation ValveParams<S>::validate() const noexcept {
           -mismatch < S(1e-6) * coil.pwm_frequency_hz))
       return reject(Status::out_of_range, "regulator.pwm_frequency_hz");
   }
+  // An ADC step of less than a nanovolt is no ADC (and V/q would overflow): 0 reads exactly.
+  if (sensor.resolution_v > S(0) && sensor.resolution_v < min_resolution_v)
+    return reject(Status::out_of_range, "sensor.resolution_v");
   return {};
 }
 

@@ -119,7 +119,7 @@ struct Trace {
 // which is t = 0. Timing (docs/MODEL.md §1): the measurement of tick k is the mean of V_m over
 // [t_{k-1}, t_k) (plant/anti_aliasing.hpp's trapezoidal integrate-and-dump of the plant-step
 // samples), rounded to the drive's ADC step where the sensor has one (sensor.resolution_v); at
-// k = 0, with no past tick, it is the plant's present sensor voltage. I_ref(k) =
+// k = 0, with no past tick, it is the plant's present sensor voltage (rounded alike). I_ref(k) =
 // step(r(t_k), that mean) is held over the N plant steps of [t_k, t_{k+1}). A substep controller is
 // instead called before every plant step with r(t) and the latest sensor voltage. A
 // BumplessController is reset at construction with r(0), the first measurement and the plant's
@@ -139,13 +139,10 @@ class ClosedLoop {
         bias_v_(plant.params().sensor.bias_v),
         resolution_v_(resolution_of(plant)),
         anti_aliasing_(static_cast<S>(plant.sensor_voltage_v())),
-        measurement_v_(read(static_cast<S>(plant.sensor_voltage_v()))),
+        measurement_v_(first_reading(plant)),
         peak_speed_m_per_s_(abs_of(plant.velocity_m_per_s())) {
     if constexpr (BumplessController<C, S>) {
-      // An analogue (substep) controller has no ADC: it starts from the voltage itself.
-      const S start_v =
-          TickController<C, S> ? measurement_v_ : static_cast<S>(plant.sensor_voltage_v());
-      controller_.reset_bumpless(static_cast<S>(reference(S(0))), start_v,
+      controller_.reset_bumpless(static_cast<S>(reference(S(0))), measurement_v_,
                                  static_cast<S>(plant.equilibrium_current_a()));
     }
   }
@@ -190,7 +187,8 @@ class ClosedLoop {
         }
       }
       sink.record(sample);
-      measurement_v_ = read(anti_aliasing_.dump());
+      measurement_v_ = anti_aliasing_.dump();
+      if constexpr (TickController<C, S>) measurement_v_ = read(measurement_v_);
       peak_speed_m_per_s_ = peak;
     }
   }
@@ -205,10 +203,16 @@ class ClosedLoop {
       return static_cast<S>(plant.params().sensor.resolution_v);
     return S(0);
   }
-  // What the drive reads of the tick mean: one conversion, rounded to the ADC's step.
+  // What a digital controller reads of the tick mean: one conversion, rounded to the ADC's step.
+  // An analogue (substep) controller has no ADC: its measurements are the voltages themselves.
   [[nodiscard]] S read(S mean_v) const noexcept {
     using std::round;
     return resolution_v_ > S(0) ? resolution_v_ * round(mean_v / resolution_v_) : mean_v;
+  }
+  [[nodiscard]] S first_reading(const P& plant) const noexcept {
+    const S v = static_cast<S>(plant.sensor_voltage_v());
+    if constexpr (TickController<C, S>) return read(v);
+    return v;
   }
 
   // The coil's voltage and its saturation over this tick's plant steps, where the plant has a coil.
