@@ -168,7 +168,8 @@ TEMPLATE_TEST_CASE("the drive reads the tick mean rounded to its ADC step", "[cl
     CHECK(std::abs(rounded[k] - exact[k]) <= S(0.5001) * q);  // the nearest
     largest = std::max(largest, std::abs(rounded[k] - exact[k]));
   }
-  CHECK(largest > S(0.1) * q);  // it rounded
+  CHECK(largest > S(0.1) * q);         // it rounded
+  CHECK(readings(S(1e-12)) == exact);  // below a nanovolt: no ADC (a spread from 0 may sample it)
   // An analogue controller has no ADC: it and the trace see the voltages themselves.
   const auto analogue = [](S resolution_v) {
     LagPlant<S> plant;

@@ -197,10 +197,18 @@ class ClosedLoop {
   [[nodiscard]] S time_s() const noexcept { return static_cast<S>(tick_) * tick_s_; }
 
  private:
-  // The drive's ADC step on the tick mean, where the plant's sensor has one (0: exact).
+  // The drive's ADC step on the tick mean, where the plant's sensor has one (0: exact). A step
+  // below the valve's min_resolution_v, which validate() refuses but a Monte Carlo spread from 0
+  // may sample, reads exactly too: V/q would overflow near 1e-308 V.
   static S resolution_of(const P& plant) noexcept {
-    if constexpr (requires { plant.params().sensor.resolution_v; })
-      return static_cast<S>(plant.params().sensor.resolution_v);
+    if constexpr (requires {
+                    plant.params().sensor.resolution_v;
+                    plant.params().min_resolution_v;
+                  }) {
+      const auto& p = plant.params();
+      const S q = static_cast<S>(p.sensor.resolution_v);
+      return q >= static_cast<S>(p.min_resolution_v) ? q : S(0);
+    }
     return S(0);
   }
   // What a digital controller reads of the tick mean: one conversion, rounded to the ADC's step.
