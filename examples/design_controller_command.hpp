@@ -188,8 +188,7 @@ that noise puts on I_ref through K, whole and less its 1 ms mean), a_rms_per_um_
       parameters.emplace_back("design.predictor_speed", verdict.target.predictor_speed);
       parameters.emplace_back("design.gain_margin_db", verdict.margins.gain_margin_db);
       parameters.emplace_back("design.phase_margin_deg", verdict.margins.phase_margin_deg);
-      noise = noise_to_current(p, valve.sensor.noise_density_m_per_sqrt_hz,
-                               valve.sensor.bandwidth_hz, 10, valve.sensor.resolution_v);
+      noise = noise_to_current(p, valve.sensor);
       noise_gain = noise_to_current(p, 1e-6, valve.sensor.bandwidth_hz).rms_a;
     }
 

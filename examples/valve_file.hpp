@@ -150,7 +150,8 @@ namespace valve_file_detail {
 
 // One pass over a valve file's JSON through nlohmann's SAX interface, before it is read: each
 // number as typed, by key path ("1e3", "[0, 2e-3, 0]" for an array), for messages; the first key
-// given twice in one object (JSON leaves which one counts to the parser); and a message for the
+// path given twice, in one object or nested and dotted (JSON leaves which one counts to the
+// parser); and a message for the
 // first error, naming the key path where it can.
 class ValveFileScan {
  public:
@@ -168,16 +169,13 @@ class ValveFileScan {
   bool string(string_t&) { return value(); }
   bool binary(binary_t&) { return value(); }
   bool start_object(std::size_t) {
-    if (!value(false)) return false;
-    open_.push_back({value_path(), false, {}, {}, 0});
+    if (!value()) return false;
+    open_.push_back({value_path(), false, {}, 0});
     return true;
   }
   bool key(string_t& key) {
-    Open& o = open_.back();
-    o.key = key;
-    if (o.keys.insert(key).second) return true;
-    error_ = "key " + value_path() + " is given twice";
-    return false;
+    open_.back().key = key;
+    return true;
   }
   bool end_object() {
     open_.pop_back();
@@ -187,7 +185,7 @@ class ValveFileScan {
     if (!value()) return false;
     const std::string path = value_path();
     typed_[path] = "[";
-    open_.push_back({path, true, {}, {}, 0});
+    open_.push_back({path, true, {}, 0});
     return true;
   }
   bool end_array() {
@@ -220,9 +218,8 @@ class ValveFileScan {
   struct Open {  // an object or an array not yet closed
     std::string path;
     bool array;
-    std::set<std::string> keys;  // an object's keys so far
-    std::string key;             // its last
-    std::size_t elements;        // an array's elements so far
+    std::string key;       // an object's last key
+    std::size_t elements;  // an array's elements so far
   };
   // The key path of the value that comes next (an array's element: the array's).
   [[nodiscard]] std::string value_path() const {
@@ -230,15 +227,15 @@ class ValveFileScan {
     const Open& o = open_.back();
     return o.array ? o.path : valve_file_detail::joined(o.path, o.key);
   }
-  // A value starts: an array's element is counted; a field (not an object) given twice, once
-  // nested and once by a dotted key ({"sensor": {"bias_v": 0}, "sensor.bias_v": 1}), is refused.
-  bool value(bool field = true) {
+  // A value starts: an array's element is counted; a key path given twice, in one object or once
+  // nested and once dotted ({"sensor": {"bias_v": 0}, "sensor.bias_v": 1}), is refused.
+  bool value() {
     if (open_.empty()) return true;
     if (open_.back().array) {
       ++open_.back().elements;
       return true;
     }
-    if (!field || fields_.insert(value_path()).second) return true;
+    if (paths_.insert(value_path()).second) return true;
     error_ = "key " + value_path() + " is given twice";
     return false;
   }
@@ -252,7 +249,7 @@ class ValveFileScan {
   }
 
   std::vector<Open> open_;
-  std::set<std::string> fields_;  // the key paths of the values given, nested or dotted
+  std::set<std::string> paths_;  // the key paths of the values given, nested or dotted
   TypedValues typed_;
   std::string error_;
 };
@@ -371,8 +368,8 @@ class ValveFileScan {
 }
 
 // `valve` with the fields given in JSON `text` (`source` names it in messages), validated; the
-// fields given are added to `given` with their values as typed. A key given twice in one object
-// is refused (JSON leaves which one counts to the parser).
+// fields given are added to `given` with their values as typed. A key path given twice is
+// refused (JSON leaves which one counts to the parser).
 [[nodiscard]] inline bool parse_valve_json(std::string_view text, std::string_view source,
                                            ValveParams<double>& valve, std::string& error,
                                            TypedValues* given = nullptr) {

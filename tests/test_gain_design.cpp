@@ -380,9 +380,7 @@ TEST_CASE("a coarse ADC slows the predictor as a noisy LVDT does; a fine one cos
   DigitalGainTarget<double> fast = ten.target;
   fast.predictor_speed = 1;
   const double at_default =
-      ehvalve::noise_to_current(ehvalve::make_digital_controller_params(valve, fast),
-                                valve.sensor.noise_density_m_per_sqrt_hz, valve.sensor.bandwidth_hz,
-                                10, valve.sensor.resolution_v)
+      ehvalve::noise_to_current(ehvalve::make_digital_controller_params(valve, fast), valve.sensor)
           .chatter_rms_a;
   INFO("10 bits at the default speed: " << at_default << " A");
   CHECK(at_default > 1.1 * ehvalve::max_noise_chatter_a<double>);

@@ -11,6 +11,7 @@
 
 #include <ehvalve/control/position_controller.hpp>
 #include <ehvalve/design/predictor_response.hpp>
+#include <ehvalve/plant/valve_params.hpp>
 
 namespace ehvalve {
 
@@ -92,6 +93,16 @@ template <std::floating_point S, std::size_t Order, class... Blocks>
     chatter += std::norm(S(1) - mean) * power;
   }
   return {std::sqrt(total), std::sqrt(chatter)};
+}
+
+// The same for a valve's sensor as the drive reads it: its LVDT's noise density and lag, and the
+// drive's ADC step.
+template <std::floating_point S, std::size_t Order, class... Blocks>
+[[nodiscard]] NoiseCurrent<S> noise_to_current(
+    const PositionControllerParams<S, Order, Blocks...>& p, const SensorParams<S>& sensor,
+    unsigned window_ticks = 10) noexcept {
+  return noise_to_current(p, sensor.noise_density_m_per_sqrt_hz, sensor.bandwidth_hz, window_ticks,
+                          sensor.resolution_v);
 }
 
 }  // namespace ehvalve

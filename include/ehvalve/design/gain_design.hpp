@@ -150,8 +150,7 @@ template <class Controller = void, std::floating_point S>
   const auto inside = linearise(valve, FlowRegion::inside_lap);
   const auto chatter = [&](const DigitalGainTarget<S>& t) {
     return noise_to_current(digital_controller_params(valve, design_digital_gains(inside, t)),
-                            valve.sensor.noise_density_m_per_sqrt_hz, valve.sensor.bandwidth_hz, 10,
-                            valve.sensor.resolution_v)
+                            valve.sensor)
         .chatter_rms_a;
   };
   v.noise_chatter_a = chatter(v.target);
