@@ -19,6 +19,7 @@
 #include <system_error>
 #include <tuple>
 #include <unistd.h>
+#include <utility>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -194,6 +195,37 @@ template <class Range>
 [[nodiscard]] inline std::vector<fs::path>& cli_inputs() {
   static std::vector<fs::path> inputs;
   return inputs;
+}
+
+// List options whose values are one list (a predictor's eigenvalues, its l_d): CLI11 joins the
+// values of two occurrences into one list, which would be a different design, so such an option
+// is refused when given twice. Entries are (subcommand, option).
+[[nodiscard]] inline std::vector<std::pair<std::string, std::string>>& list_options_given_once() {
+  static std::vector<std::pair<std::string, std::string>> options;
+  return options;
+}
+
+inline CLI::Option* given_once(const CLI::App& subcommand, CLI::Option* option) {
+  list_options_given_once().emplace_back(subcommand.get_name(), option->get_name());
+  return option;
+}
+
+// The message for such an option given twice in `argv` (subcommand first), empty when none is.
+[[nodiscard]] inline std::string list_option_given_twice(int argc, char** argv) {
+  if (argc < 2) return {};
+  for (const auto& [subcommand, option] : list_options_given_once()) {
+    if (subcommand != argv[1]) continue;
+    int count = 0;
+    for (int k = 2; k < argc; ++k) {
+      const std::string_view token = argv[k];
+      if (token == "--") break;
+      if (token == option || (token.starts_with(option) && token[option.size()] == '=')) ++count;
+    }
+    if (count > 1)
+      return option + " is given " + (count == 2 ? "twice" : std::to_string(count) + " times") +
+             ": give its values once, in one list (the lists would be joined)";
+  }
+  return {};
 }
 
 inline void warn(std::string line) {
@@ -603,6 +635,8 @@ int run_tool(std::string_view tool, const std::string& description,
     app.require_subcommand(1, 1);
     std::tuple<Commands...> commands;
     std::apply([&app](auto&... c) { (c.add(app), ...); }, commands);
+    if (const std::string twice = list_option_given_twice(argc, argv); !twice.empty())
+      return fail(tool, twice);
     try {
       app.parse(argc, argv);
     } catch (const CLI::CallForHelp&) {

@@ -93,7 +93,8 @@ struct CommonOptions {
   CLI::Option* alpha = nullptr;
 
   void add(CLI::App& c, bool gamma_required) {
-    CLI::Option* g =
+    CLI::Option* g = given_once(
+        c,
         c.add_option("--gamma", in.gamma,
                      gamma_required
                          ? "complementary eigenvalues gamma_k = 1 - lambda_k, each in [1e-9, 1]; "
@@ -101,7 +102,7 @@ struct CommonOptions {
                            "has no drift state, 5..8 add drift states"
                          : "complementary eigenvalues of the design, in [1e-9, 1] (3 to 8 of "
                            "them); default the paper's 0.4 0.4 0.04 0.04")
-            ->check(real(1e-9, 1));  // below 1e-9, 1 - gamma rounds to 1: a marginal design
+            ->check(real(1e-9, 1)));  // below 1e-9, 1 - gamma rounds to 1: a marginal design
     if (gamma_required) g->required();
     c.add_option("--tick", in.tick_s, "control tick T, s (f_max = 1/(2T)); default 100e-6")
         ->check(real(1e-7, 1, false, "s"));
@@ -344,11 +345,13 @@ acceleration: {magnitude, phase_deg}}]. A value that does not exist (no -3 dB po
 f_max, say) is null.
 )");
     common.add(*c, true);
-    c->add_option("--ld", ld,
-                  "the free gain(s) l_d, one per drift state (order - 3), in 1/tick^2 per m of "
-                  "model error; default 0. Each must lie in its admissible interval (printed), "
-                  "the paper's [c1 - beta*l_a, c0/beta] at order 4")
-        ->check(finite());
+    given_once(
+        *c,
+        c->add_option("--ld", ld,
+                      "the free gain(s) l_d, one per drift state (order - 3), in 1/tick^2 per m of "
+                      "model error; default 0. Each must lie in its admissible interval (printed), "
+                      "the paper's [c1 - beta*l_a, c0/beta] at order 4")
+            ->check(finite()));
     freq_option = c->add_option("--freq", frequencies,
                                 "frequencies for the responses, Hz, in (0, f_max]; default 20 "
                                 "log-spaced from 1 Hz to f_max")

@@ -38,7 +38,8 @@ figures, and writes (DIR replaced only when complete)
   DIR/feedback.csv    the controllers' feedback K = -dI_ref/dV_m (Fig. 6)
   DIR/plots/*.png     Figs. 6 and 9-13 (matplotlib, by plot_report.py and /usr/bin/python3; the
                       script installed in share/ehvalve beside the tool's bin/, or the source
-                      tree's examples/plot_report.py for the build tree's binary)
+                      tree's examples/plot_report.py for the build tree's binary); plots that
+                      cannot be drawn leave the data written, one line on stderr and exit 1
 )";
 
 struct PointJob {
@@ -331,24 +332,27 @@ struct ReportCommand {
       const PlotScriptLookup found =
           plot_script.empty() ? default_plot_script() : PlotScriptLookup{plot_script, {}};
       const std::string& script = found.script;
-      const int status =
-          script.empty() ? -1
-                         : run_plot_script("/usr/bin/python3", script, dir.final_path().string());
-      if (status < 0)
-        std::printf(
-            "plots: not drawn, no plotting script (%s; give --plot-script FILE); the data are in "
-            "%s\n",
-            found.missing.c_str(), dir.final_path().string().c_str());
-      else if (status == 0)
+      const std::string data = dir.final_path().string();
+      const int status = script.empty() ? -1 : run_plot_script("/usr/bin/python3", script, data);
+      // The report is written; plots asked for and not drawn fail the command (exit 1) with one
+      // line on stderr, so that a script or CI does not take a report without plots for one.
+      if (status == 0) {
         std::printf("plots: %s\n", (dir.final_path() / "plots").string().c_str());
-      else if (status == 3)
-        std::printf(
-            "plots: not drawn, numpy or matplotlib is missing (install python3-numpy "
-            "python3-matplotlib); the data are in %s\n",
-            dir.final_path().string().c_str());
-      else
-        std::printf("plots: not drawn (%s %s exited with %d); the data are in %s\n",
-                    "/usr/bin/python3", script.c_str(), status, dir.final_path().string().c_str());
+      } else if (status < 0) {
+        return fail(sim_tool, "plots not drawn, no plotting script (" + found.missing +
+                                  "; give --plot-script FILE); the data are in " + data) -
+               1;
+      } else if (status == 3) {
+        return fail(sim_tool,
+                    "plots not drawn, numpy or matplotlib is missing (install python3-numpy "
+                    "python3-matplotlib); the data are in " +
+                        data) -
+               1;
+      } else {
+        return fail(sim_tool, "plots not drawn (/usr/bin/python3 " + script + " exited with " +
+                                  std::to_string(status) + "); the data are in " + data) -
+               1;
+      }
     }
     std::printf("wall time: %.2f s\n",
                 std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());

@@ -86,6 +86,13 @@ expect_error "design: gamma 1e-300" "$design" predictor --gamma 1e-300 0.4 0.04 
 expect_error "design: alpha near 1" "$design" bound --alpha 0.999999
 expect_error "design: tick 1e300" "$design" predictor --gamma 0.4 0.4 0.04 0.04 --tick 1e300
 expect_error "design: unknown subcommand" "$design" frobnicate --json
+# A list option given twice would be one list of both (an order-4 design of two order-2 halves).
+expect_error "design: gamma given twice" "$design" predictor --gamma 0.4 0.4 --gamma 0.04 0.04
+if ! grep -q "ehvalve-design: --gamma is given twice: give its values once" "$work/stderr"; then
+  echo "FAIL gamma given twice: $(cat "$work/stderr")" && failures=$((failures + 1))
+fi
+expect_error "design: gamma= given twice" "$design" bound --gamma=0.4 --gamma 0.4 0.04 0.04
+expect_error "design: ld given twice" "$design" predictor --gamma 0.4 0.4 0.04 0.04 0.04 --ld 0 --ld 0
 expect_error "no subcommand" "$sim"
 expect_error "run: duration without a full period" "${run[@]}" --frequency 10 --duration 0.15 --out "$work/out"
 echo '{"coil": {"pwm_frequency_hz": 10000}, "regulator": {"pwm_frequency_hz": 10000}}' >"$work/pwm10k.json"
@@ -183,6 +190,18 @@ echo '{"regulator": {"bandwidth_hz": 500}}' >"$work/plant_regulator.json"
 expect_warning "plant valve's regulator unused" "regulator.bandwidth_hz = 500 is not used" "${run[@]}" --frequency 10 --duration 0.3 --valve "$work/plant_regulator.json" --out "$work/out"
 echo '{"coil": {"supply_v": 6}, "regulator": {"supply_v": 6}}' >"$work/six_volt.json"
 expect_warning "dither beyond the supply" "asks 16.7 V of regulator.supply_v = 6 V" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/six_volt.json" --out "$work/out"
+# Plots asked for and not drawn fail the report (exit 1, one line) and leave its data written.
+cases=$((cases + 1))
+printf 'import sys\nsys.exit(1)\n' >"$work/failing_plot.py"
+rm -rf "$work/out"
+"$sim" report --points 2 --plot-script "$work/failing_plot.py" --out "$work/out" >/dev/null 2>"$work/stderr"
+rc=$?
+if [[ $rc -ne 1 || $(wc -l <"$work/stderr") -ne 1 || ! -f $work/out/report.json ]] ||
+  ! grep -q "plots not drawn (/usr/bin/python3 $work/failing_plot.py exited with 1); the data are in" "$work/stderr"; then
+  echo "FAIL failing plot script: exit $rc, $(cat "$work/stderr")" && failures=$((failures + 1))
+else
+  echo "ok   failing plot script: $(cat "$work/stderr")"
+fi
 # A killed run's staging directory (its process gone) is removed by the next run to that output;
 # one of a live process is left alone.
 cases=$((cases + 1))

@@ -21,20 +21,26 @@ help=$("$sim" report --help)
 grep -qF -- "default $script " <<<"$help" || fail "report --help does not name $script: $(grep -F -- --plot-script <<<"$help")"
 
 # A small report: the plots are drawn by the installed script (or it reports matplotlib missing,
-# exit 3, which only the script gives; a missing script makes python exit 2).
-out=$("$sim" report --out "$work/report" --points 2 --jobs 2)
-plots=$(grep '^plots:' <<<"$out") || fail "no plots line in: $out"
-case "$plots" in
-  "plots: $work/report/plots" | *"numpy or matplotlib is missing"*) ;;
-  *) fail "$plots" ;;
-esac
+# exit 3, which only the script gives and the tool reports with exit 1; a missing script makes
+# python exit 2).
+status=0
+out=$("$sim" report --out "$work/report" --points 2 --jobs 2 2>"$work/stderr") || status=$?
+if [[ $status -eq 0 ]]; then
+  plots=$(grep '^plots:' <<<"$out") || fail "no plots line in: $out"
+  [[ $plots == "plots: $work/report/plots" ]] || fail "$plots"
+else
+  [[ $status -eq 1 ]] && grep -qF "numpy or matplotlib is missing" "$work/stderr" ||
+    fail "the report exits with $status: $(cat "$work/stderr")"
+fi
 
 # Without the installed script the help and the run say so, and the data are still written.
 rm "$script"
 grep -qF -- "default none ($script is missing)" <<<"$("$sim" report --help)" ||
   fail "report --help does not say that $script is missing"
-out=$("$sim" report --out "$work/report2" --points 2 --jobs 2)
-grep -qF "plots: not drawn, no plotting script ($script is missing; give --plot-script FILE)" <<<"$out" ||
-  fail "the run without the script does not say so: $(grep '^plots:' <<<"$out")"
+status=0
+"$sim" report --out "$work/report2" --points 2 --jobs 2 >/dev/null 2>"$work/stderr" || status=$?
+[[ $status -eq 1 ]] || fail "the run without the script exits with $status, not 1"
+grep -qF "ehvalve-sim: plots not drawn, no plotting script ($script is missing; give --plot-script FILE)" "$work/stderr" ||
+  fail "the run without the script does not say so: $(cat "$work/stderr")"
 test -f "$work/report2/report.json" || fail "no report.json without the script"
 echo "installed_plot_script: the installed ehvalve-sim plots with $prefix/share/ehvalve/plot_report.py (moved prefix)"
