@@ -258,6 +258,38 @@ inline void warn(std::string line) {
            " A) asks " + format(need_v, 3) + " V of regulator.supply_v = " +
            quoted(design, "regulator.supply_v", typed) + " V: the bridge will sit at its supply");
   }
+  // A dither too weak to break the spool loose (docs/MODEL.md §9): small signals stick and slip.
+  const auto& dither = p.law.dead_band.dither;
+  const double dither_force_n = dither_force_ripple_n(design, dither);
+  if (dither.amplitude_a > 0 && dither_force_n < design.friction.stiction_n)
+    warn("warning: design valve: the dither shakes the spool with " + format(dither_force_n, 3) +
+         " N at " + format(dither.frequency_hz(design.tick_s), 3) +
+         " Hz, below its breakaway force friction.stiction_n = " +
+         quoted(design, "friction.stiction_n", typed) +
+         " N: small signals (a 5 % sine) may stick and slip");
+  // The current range must hold the spool at either end of its stroke: the spring's and the flow
+  // force's current at ±X_max, the play's w/2 and the dither's peak, around I_0.
+  {
+    const auto lin = linearise(design, FlowRegion::inside_lap);  // the spring alone
+    const auto& q = p.law.flow_force;
+    const double x_max = design.spool.max_position_m;
+    const double hold_a =
+        lin.stiffness_n_per_m * x_max / design.spool.force_per_current_n_per_a +
+        q.current_per_position_a_per_m * std::max(0.0, x_max - q.lap_m) +
+        0.5 * design.hysteresis.dead_band_width_a +
+        dither.amplitude_a * inner_loop_gain(design, dither.frequency_hz(design.tick_s));
+    const double i_0 = design.spool.bias_current_a, i_max = p.law.max_current_a;
+    const bool up = i_0 + hold_a > i_max;
+    if (up || i_0 - hold_a < 0)
+      warn("warning: design valve at " + format(design.flow.pressure_drop_pa / 1e5) +
+           " bar: holding the spool at " + (up ? "+" : "-") +
+           "spool.max_position_m = " + quoted(design, "spool.max_position_m", typed) +
+           " m takes spool.bias_current_a = " + quoted(design, "spool.bias_current_a", typed) +
+           (up ? " A + " : " A - ") + format(hold_a, 3) +
+           " A (spring, flow force, half the dead band, the dither's peak), " +
+           (up ? "above the drive's current limit of " + format(i_max, 3) + " A"
+               : std::string("below 0 A")));
+  }
   // The design slows its predictor for a noisy LVDT or a coarse ADC only as far as the margins
   // allow: say when they alone, through it, still put more chatter on I_ref than a coil can follow.
   const double chatter_a = verdict.noise_chatter_a;  // noise_to_current of the design
@@ -379,13 +411,24 @@ struct ValveOptions {
     const auto drives = [](std::string_view key) {
       return key.starts_with("regulator.") || key == "sensor.resolution_v";
     };
-    for (const auto& [key, text] : plant_given)
-      if (drives(key) && field_text(plant, key) != field_text(design, key))
-        warn("warning: the --valve file's " + key + " = " + text + " is not used: " +
-             (key.starts_with("regulator.") ? "the plant's coil runs under the drive's regulator"
-                                            : "the plant's LVDT is read through the drive's ADC") +
-             ", the design valve's (" + key + " = " + quoted(design, key, &design_given) +
-             "; give it in --design-valve)");
+    // One line for the regulator's fields, one for the ADC's.
+    for (const bool regulator : {true, false}) {
+      std::string given, used;
+      std::size_t count = 0;
+      for (const auto& [key, text] : plant_given)
+        if (drives(key) && key.starts_with("regulator.") == regulator &&
+            field_text(plant, key) != field_text(design, key)) {
+          given += (count == 0 ? "" : ", ") + key + " = " + text;
+          used += (count++ == 0 ? "" : ", ") + key + " = " + quoted(design, key, &design_given);
+        }
+      if (count > 0)
+        warn("warning: the --valve file's " + given + (count == 1 ? " is" : " are") +
+             " not used: " +
+             (regulator ? "the plant's coil runs under the drive's regulator"
+                        : "the plant's LVDT is read through the drive's ADC") +
+             ", the design valve's (" + used + "; give " + (count == 1 ? "it" : "them") +
+             " in --design-valve)");
+    }
     plant.regulator = design.regulator;
     plant.sensor.resolution_v = design.sensor.resolution_v;
     // The plant's values as its file typed them, the drive's as the design valve's file did.

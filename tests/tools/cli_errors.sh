@@ -188,6 +188,12 @@ expect_warning "a plant file's ADC unused" "sensor.resolution_v = 0.01953125 is 
 expect_warning "a 10-bit ADC beyond the chatter bound" "and sensor.resolution_v = 0.01953125 put 11.5 mA RMS of chatter" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/ten_bits.json" --pressure-bar 100 --out "$work/out"
 echo '{"regulator": {"bandwidth_hz": 500}}' >"$work/plant_regulator.json"
 expect_warning "plant valve's regulator unused" "regulator.bandwidth_hz = 500 is not used" "${run[@]}" --frequency 10 --duration 0.3 --valve "$work/plant_regulator.json" --out "$work/out"
+echo '{"regulator": {"bandwidth_hz": 500, "inductance_h": 0.03}}' >"$work/plant_regulator2.json"
+expect_warning "plant valve's regulator unused, one line" "regulator.bandwidth_hz = 500, regulator.inductance_h = 0.03 are not used" "${run[@]}" --frequency 10 --duration 0.3 --valve "$work/plant_regulator2.json" --out "$work/out"
+echo '{"friction": {"coulomb_n": 1.25, "stiction_n": 2.0}}' >"$work/sticky.json"
+expect_warning "dither below the breakaway force" "the dither shakes the spool with 0.964 N at 500 Hz, below its breakaway force friction.stiction_n = 2.0 N" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/sticky.json" --out "$work/out"
+echo '{"spool": {"bias_current_a": 2.7}}' >"$work/high_bias.json"
+expect_warning "current range short of the stroke" "holding the spool at +spool.max_position_m = 0.00125 m takes spool.bias_current_a = 2.7 A + 0.839 A .*above the drive's current limit of 3 A" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/high_bias.json" --out "$work/out"
 echo '{"coil": {"supply_v": 6}, "regulator": {"supply_v": 6}}' >"$work/six_volt.json"
 expect_warning "dither beyond the supply" "asks 16.7 V of regulator.supply_v = 6 V" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/six_volt.json" --out "$work/out"
 # Plots asked for and not drawn fail the report (exit 1, one line) and leave its data written.

@@ -78,13 +78,14 @@ template <std::floating_point S>
   return d;
 }
 
-// The spool's velocity ripple under a dither, m/s: the peak of its fundamental at f_d, with the
+// The force ripple a dither puts on the spool, N: the peak of its fundamental at f_d, with the
 // coil current a triangle of the dither's amplitude times the inner loop's gain, through the play
-// of width w (its output the triangle moved by w/2 towards the centre and held at the turns), the
-// lag τ_a, and the spool's mass, spring and damping inside the lap. 0 when the play does not move.
+// of width w (its output the triangle moved by w/2 towards the centre and held at the turns) and
+// the lag τ_a. 0 when the play does not move. Below the breakaway force F_st the dither cannot
+// shake a stuck spool loose (docs/MODEL.md §9).
 template <std::floating_point S>
-[[nodiscard]] S dither_velocity_ripple_m_per_s(const ValveParams<S>& valve,
-                                               const TriangleDitherParams<S>& dither) noexcept {
+[[nodiscard]] S dither_force_ripple_n(const ValveParams<S>& valve,
+                                      const TriangleDitherParams<S>& dither) noexcept {
   const S f = dither.frequency_hz(valve.tick_s);
   const S a = dither.amplitude_a * inner_loop_gain(valve, f);
   const S half_w = S(0.5) * valve.hysteresis.dead_band_width_a;
@@ -106,9 +107,18 @@ template <std::floating_point S>
   const S current_a = S(2) / static_cast<S>(n) * std::hypot(cos_sum, sin_sum);
   const auto lin = linearise(valve, FlowRegion::inside_lap);
   const S w = S(2) * std::numbers::pi_v<S> * f;
-  const S force_n =
-      lin.force_per_current_n_per_a * current_a / std::hypot(S(1), w * lin.lag_time_constant_s);
-  return force_n / std::hypot(lin.damping_n_s_per_m, w * lin.mass_kg - lin.stiffness_n_per_m / w);
+  return lin.force_per_current_n_per_a * current_a / std::hypot(S(1), w * lin.lag_time_constant_s);
+}
+
+// The spool's velocity ripple under a dither, m/s: the peak of its fundamental at f_d, the force
+// ripple above through the spool's mass, spring and damping inside the lap.
+template <std::floating_point S>
+[[nodiscard]] S dither_velocity_ripple_m_per_s(const ValveParams<S>& valve,
+                                               const TriangleDitherParams<S>& dither) noexcept {
+  const auto lin = linearise(valve, FlowRegion::inside_lap);
+  const S w = S(2) * std::numbers::pi_v<S> * dither.frequency_hz(valve.tick_s);
+  return dither_force_ripple_n(valve, dither) /
+         std::hypot(lin.damping_n_s_per_m, w * lin.mass_kg - lin.stiffness_n_per_m / w);
 }
 
 // The friction feedforward's smoothing velocity v_s under a dither (friction_compensation.hpp):
@@ -182,7 +192,8 @@ template <class Controller = void, std::floating_point S>
   p.reference = reference;
   auto& law = p.law;
   law.bias_current_a = valve.spool.bias_current_a;
-  law.max_current_a = valve.current.max_current_a;
+  // The drive's current range: its regulator's (the regulated coil) and the current loop's.
+  law.max_current_a = std::min(valve.current.max_current_a, valve.regulator.max_current_a);
   law.length_to_current_a_per_m = g.length_to_current_a_per_m;
   law.feedforward = g.feedforward;
   law.reference_rate = g.reference_rate;
