@@ -165,6 +165,10 @@ template <class Range>
            quoted(design, "spool.bias_current_a", typed) +
            " A through regulator.resistance_ohm = " +
            quoted(design, "regulator.resistance_ohm", typed) + " ohm";
+  if (field == "bias_current_a")  // the law's: I_0 above the drive's limit
+    return "design valve: spool.bias_current_a = " + quoted(design, "spool.bias_current_a", typed) +
+           " A is above the drive's current limit regulator.max_current_a = " +
+           quoted(design, "regulator.max_current_a", typed) + " A";
   if (field == "natural_frequency_hz")
     return "design valve: no natural frequency from 20 Hz up gives the digital design valid gains "
            "and a stable loop";
@@ -188,6 +192,14 @@ template <class Range>
 [[nodiscard]] inline std::vector<std::string>& cli_warnings() {
   static std::vector<std::string> warnings;
   return warnings;
+}
+
+// Prints the warnings and forgets them: by run_tool, and by a command whose output is written
+// before it fails (a report without its plots).
+inline void print_warnings(std::string_view tool) {
+  for (const std::string& w : cli_warnings())
+    std::fprintf(stderr, "%.*s: %s\n", static_cast<int>(tool.size()), tool.data(), w.c_str());
+  cli_warnings().clear();
 }
 
 // The files a command reads (valve files, merged shards): an output directory that holds one
@@ -267,28 +279,49 @@ inline void warn(std::string line) {
          " Hz, below its breakaway force friction.stiction_n = " +
          quoted(design, "friction.stiction_n", typed) +
          " N: small signals (a 5 % sine) may stick and slip");
-  // The current range must hold the spool at either end of its stroke: the spring's and the flow
-  // force's current at ±X_max, the play's w/2 and the dither's peak, around I_0.
+  // The back-EMF under the regulator loads the spool (back_emf_load), which the margins' linear
+  // model leaves out: beyond about 15 % of the spring at ω_n the loop degrades (docs/MODEL.md §9).
+  if (const auto load = back_emf_load(drive_view(design)); !load.none()) {
+    const double f_hz = verdict.target.natural_frequency_hz;
+    const double share = std::abs(load.stiffness(f_hz)) /
+                         linearise(design, FlowRegion::inside_lap).stiffness_n_per_m;
+    if (share > 0.15)
+      warn("warning: design valve at " + format(design.flow.pressure_drop_pa / 1e5) +
+           " bar: the coil's back-EMF under the regulator (spool.force_per_"
+           "current_n_per_a = " +
+           quoted(design, "spool.force_per_current_n_per_a", typed) +
+           " N/A) loads the spool with " + format(100 * share, 3) +
+           " % of its spring at the design's " + format(f_hz, 3) +
+           " Hz, which its margins leave out: the loop may ring or hunt");
+  }
+  // The current range must hold the spool at either end of its stroke: about I_0, the spring's
+  // and the flow force's current at ±X_max and the dither's peak on I_ref (the dither keeps the
+  // play open, so its mean needs no w/2).
   {
     const auto lin = linearise(design, FlowRegion::inside_lap);  // the spring alone
     const auto& q = p.law.flow_force;
     const double x_max = design.spool.max_position_m;
-    const double hold_a =
-        lin.stiffness_n_per_m * x_max / design.spool.force_per_current_n_per_a +
-        q.current_per_position_a_per_m * std::max(0.0, x_max - q.lap_m) +
-        0.5 * design.hysteresis.dead_band_width_a +
-        dither.amplitude_a * inner_loop_gain(design, dither.frequency_hz(design.tick_s));
+    const double hold_a = lin.stiffness_n_per_m * x_max / design.spool.force_per_current_n_per_a +
+                          q.current_per_position_a_per_m * std::max(0.0, x_max - q.lap_m) +
+                          dither.amplitude_a;
     const double i_0 = design.spool.bias_current_a, i_max = p.law.max_current_a;
-    const bool up = i_0 + hold_a > i_max;
-    if (up || i_0 - hold_a < 0)
+    const char* limit = design.drive_max_current_a() < design.current.max_current_a
+                            ? "regulator.max_current_a"
+                            : "current.max_current_a";
+    const auto end = [&](bool up) {
+      return (up ? "+" : "-") + quoted(design, "spool.max_position_m", typed) + " m takes " +
+             format(up ? i_0 + hold_a : i_0 - hold_a, 4) +
+             " A (spool.bias_current_a = " + quoted(design, "spool.bias_current_a", typed) +
+             (up ? " A + " : " A - ") + format(hold_a, 4) +
+             " A of spring, flow force and dither), " +
+             (up ? std::string("above ") + limit + " = " + quoted(design, limit, typed) + " A"
+                 : std::string("below 0 A"));
+    };
+    const bool up = i_0 + hold_a > i_max, down = i_0 - hold_a < 0;
+    if (up || down)
       warn("warning: design valve at " + format(design.flow.pressure_drop_pa / 1e5) +
-           " bar: holding the spool at " + (up ? "+" : "-") +
-           "spool.max_position_m = " + quoted(design, "spool.max_position_m", typed) +
-           " m takes spool.bias_current_a = " + quoted(design, "spool.bias_current_a", typed) +
-           (up ? " A + " : " A - ") + format(hold_a, 3) +
-           " A (spring, flow force, half the dead band, the dither's peak), " +
-           (up ? "above the drive's current limit of " + format(i_max, 3) + " A"
-               : std::string("below 0 A")));
+           " bar: holding the spool at " + (up ? end(true) : end(false)) +
+           (up && down ? "; at " + end(false) : std::string()));
   }
   // The design slows its predictor for a noisy LVDT or a coarse ADC only as far as the margins
   // allow: say when they alone, through it, still put more chatter on I_ref than a coil can follow.
@@ -429,6 +462,12 @@ struct ValveOptions {
              ", the design valve's (" + used + "; give " + (count == 1 ? "it" : "them") +
              " in --design-valve)");
     }
+    // The regulator's back-EMF feedforward needs a velocity, which the simulated drive does not
+    // give it (measured and left off, docs/MODEL.md §2.1).
+    if (design.regulator.back_emf_v_per_m_per_s > 0)
+      warn("warning: design valve: regulator.back_emf_v_per_m_per_s = " +
+           quoted(design, "regulator.back_emf_v_per_m_per_s", &design_given) +
+           " is not used: the simulated drive feeds its regulator no spool velocity");
     plant.regulator = design.regulator;
     plant.sensor.resolution_v = design.sensor.resolution_v;
     // The plant's values as its file typed them, the drive's as the design valve's file did.
@@ -696,9 +735,7 @@ int run_tool(std::string_view tool, const std::string& description,
     // A full disk or a closed pipe must not pass for a valve file written.
     if (result == 0 && (std::fflush(stdout) != 0 || std::ferror(stdout)))
       return fail(tool, "cannot write the standard output") - 1;
-    if (result == 0)
-      for (const std::string& w : cli_warnings())
-        std::fprintf(stderr, "%s: %s\n", std::string(tool).c_str(), w.c_str());
+    if (result == 0) print_warnings(tool);
     return result;
   } catch (const std::bad_alloc&) {
     return fail(tool, "out of memory (" + std::string(out_of_memory_hint) + ")") - 1;

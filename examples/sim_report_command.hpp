@@ -335,7 +335,9 @@ struct ReportCommand {
       const std::string data = dir.final_path().string();
       const int status = script.empty() ? -1 : run_plot_script("/usr/bin/python3", script, data);
       // The report is written; plots asked for and not drawn fail the command (exit 1) with one
-      // line on stderr, so that a script or CI does not take a report without plots for one.
+      // line on stderr (after the data's warnings), so that a script or CI does not take a report
+      // without plots for one.
+      if (status != 0) print_warnings(sim_tool);  // the data are written: their warnings hold
       if (status == 0) {
         std::printf("plots: %s\n", (dir.final_path() / "plots").string().c_str());
       } else if (status < 0) {

@@ -325,7 +325,8 @@ class ValveFileScan {
   if (field == "sensor.ripple_amplitude_v") return "from 0 to " + f("sensor.saturation_v");
   if (field == "sensor.resolution_v") return "0 for an exact reading, else from 1e-9 to 1";
   if (field == "flow.lap_m")
-    return "from 0 to " + f("spool.max_position_m") + "; an underlapped spool is not modelled";
+    return "from 0 to below " + f("spool.max_position_m") +
+           "; an underlapped spool is not modelled";
   return "";
 }
 

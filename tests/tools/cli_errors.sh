@@ -190,10 +190,24 @@ echo '{"regulator": {"bandwidth_hz": 500}}' >"$work/plant_regulator.json"
 expect_warning "plant valve's regulator unused" "regulator.bandwidth_hz = 500 is not used" "${run[@]}" --frequency 10 --duration 0.3 --valve "$work/plant_regulator.json" --out "$work/out"
 echo '{"regulator": {"bandwidth_hz": 500, "inductance_h": 0.03}}' >"$work/plant_regulator2.json"
 expect_warning "plant valve's regulator unused, one line" "regulator.bandwidth_hz = 500, regulator.inductance_h = 0.03 are not used" "${run[@]}" --frequency 10 --duration 0.3 --valve "$work/plant_regulator2.json" --out "$work/out"
+echo '{"regulator": {"back_emf_v_per_m_per_s": 35}}' >"$work/back_emf.json"
+expect_warning "regulator's back-EMF feedforward unused" "regulator.back_emf_v_per_m_per_s = 35 is not used: the simulated drive feeds its regulator no spool velocity" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/back_emf.json" --out "$work/out"
+echo '{"flow": {"lap_m": 0.00125}}' >"$work/no_opening.json"
+expect_error "valve lap as wide as the stroke" "${run[@]}" --frequency 10 --design-valve "$work/no_opening.json" --out "$work/out"
+if ! grep -q "flow.lap_m = 0.00125 is out of range (from 0 to below spool.max_position_m = 0.00125" "$work/stderr"; then
+  echo "FAIL lap as wide as the stroke: $(cat "$work/stderr")" && failures=$((failures + 1))
+fi
+echo '{"regulator": {"max_current_a": 1.4}}' >"$work/low_limit.json"
+expect_error "design valve: bias above the regulator's limit" "$design" controller --controller digital --valve "$work/low_limit.json"
+if ! grep -q "spool.bias_current_a = 1.5 A is above the drive's current limit regulator.max_current_a = 1.4 A" "$work/stderr"; then
+  echo "FAIL bias above the regulator's limit: $(cat "$work/stderr")" && failures=$((failures + 1))
+fi
 echo '{"friction": {"coulomb_n": 1.25, "stiction_n": 2.0}}' >"$work/sticky.json"
 expect_warning "dither below the breakaway force" "the dither shakes the spool with 0.964 N at 500 Hz, below its breakaway force friction.stiction_n = 2.0 N" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/sticky.json" --out "$work/out"
+echo '{"spool": {"force_per_current_n_per_a": 100}}' >"$work/strong.json"
+expect_warning "a strong solenoid's back-EMF" "at 20 bar: the coil's back-EMF under the regulator (spool.force_per_current_n_per_a = 100 N/A) loads the spool with 66.1 % of its spring at the design's 43.4 Hz" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/strong.json" --out "$work/out"
 echo '{"spool": {"bias_current_a": 2.7}}' >"$work/high_bias.json"
-expect_warning "current range short of the stroke" "holding the spool at +spool.max_position_m = 0.00125 m takes spool.bias_current_a = 2.7 A + 0.839 A .*above the drive's current limit of 3 A" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/high_bias.json" --out "$work/out"
+expect_warning "current range short of the stroke" "holding the spool at +0.00125 m takes 3.419 A (spool.bias_current_a = 2.7 A + 0.7186 A of spring, flow force and dither), above current.max_current_a = 3.0 A" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/high_bias.json" --out "$work/out"
 echo '{"coil": {"supply_v": 6}, "regulator": {"supply_v": 6}}' >"$work/six_volt.json"
 expect_warning "dither beyond the supply" "asks 16.7 V of regulator.supply_v = 6 V" "${run[@]}" --frequency 10 --duration 0.3 --design-valve "$work/six_volt.json" --out "$work/out"
 # Plots asked for and not drawn fail the report (exit 1, one line) and leave its data written.

@@ -154,7 +154,7 @@ template <std::floating_point S>
     const ValveParams<S>& valve, const CoilShapedReference<S>& shape = {}) noexcept {
   ReferenceFilterParams<S> f;
   const S phi_per_kg = valve.spool.force_per_current_n_per_a / valve.spool.mass_kg;
-  const S i_max = valve.regulator.max_current_a;
+  const S i_max = valve.drive_max_current_a();
   const S i_0 = valve.spool.bias_current_a;
   const S reach_a = i_max - i_0 < i_0 ? i_max - i_0 : i_0;
   const S max_acceleration = shape.acceleration_share * phi_per_kg * reach_a;
@@ -192,8 +192,7 @@ template <class Controller = void, std::floating_point S>
   p.reference = reference;
   auto& law = p.law;
   law.bias_current_a = valve.spool.bias_current_a;
-  // The drive's current range: its regulator's (the regulated coil) and the current loop's.
-  law.max_current_a = std::min(valve.current.max_current_a, valve.regulator.max_current_a);
+  law.max_current_a = valve.drive_max_current_a();
   law.length_to_current_a_per_m = g.length_to_current_a_per_m;
   law.feedforward = g.feedforward;
   law.reference_rate = g.reference_rate;

@@ -185,6 +185,14 @@ struct ValveParams {
 
   [[nodiscard]] constexpr S step_s() const noexcept { return tick_s / static_cast<S>(substeps); }
 
+  // The drive's current limit, A: the current loop's, and on the regulated coil its regulator's.
+  [[nodiscard]] constexpr S drive_max_current_a() const noexcept {
+    return inner_loop == InnerLoop::regulated_coil &&
+                   regulator.max_current_a < current.max_current_a
+               ? regulator.max_current_a
+               : current.max_current_a;
+  }
+
   // The same valve at another pressure drop, in bar.
   [[nodiscard]] constexpr ValveParams at_pressure_bar(S bar) const noexcept {
     ValveParams p = *this;
@@ -227,7 +235,7 @@ constexpr std::array<FieldRange<S>, 36> ValveParams<S>::ranges() const noexcept 
       {"friction.viscous_n_s_per_m", friction.viscous_n_s_per_m, S(0), inf},
       {"flow.pressure_drop_pa", flow.pressure_drop_pa, S(0), S(500e5)},
       {"flow.area_gradient_m", flow.area_gradient_m, S(0), S(1)},
-      {"flow.lap_m", flow.lap_m, S(0), spool.max_position_m},
+      {"flow.lap_m", flow.lap_m, S(0), spool.max_position_m, false, true},  // a valve that opens
       {"flow.damping_length_m", flow.damping_length_m, S(0), S(1)},
       {"flow.discharge_coefficient", flow.discharge_coefficient, S(0), S(1)},
       {"flow.oil_density_kg_per_m3", flow.oil_density_kg_per_m3, S(0), S(2e3), true},

@@ -71,12 +71,12 @@ inline constexpr std::array<ControllerKind, 3> all_controllers = {
 }
 
 // The analogue design (Table 1 and baseline/analog_design.hpp's time constants) with the valve's
-// I_0, I_max and nominal sensor K_s, b_0.
+// I_0, the drive's I_max and the nominal sensor K_s, b_0.
 template <std::floating_point S>
 [[nodiscard]] AnalogPidd2Params<S> analog_params_for(const ValveParams<S>& valve) noexcept {
   AnalogPidd2Params<S> p;
   p.bias_current_a = valve.spool.bias_current_a;
-  p.max_current_a = valve.current.max_current_a;
+  p.max_current_a = valve.drive_max_current_a();
   p.sensor_gain_v_per_m = valve.sensor.gain_v_per_m;
   p.sensor_bias_v = valve.sensor.bias_v;
   return p;
