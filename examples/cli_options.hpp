@@ -279,12 +279,12 @@ inline void warn(std::string line) {
          " Hz, below its breakaway force friction.stiction_n = " +
          quoted(design, "friction.stiction_n", typed) +
          " N: small signals (a 5 % sine) may stick and slip");
+  const double spring_n_per_m = linearise(design, FlowRegion::inside_lap).stiffness_n_per_m;
   // The back-EMF under the regulator loads the spool (back_emf_load), which the margins' linear
   // model leaves out: beyond about 15 % of the spring at ω_n the loop degrades (docs/MODEL.md §9).
   if (const auto load = back_emf_load(drive_view(design)); !load.none()) {
     const double f_hz = verdict.target.natural_frequency_hz;
-    const double share = std::abs(load.stiffness(f_hz)) /
-                         linearise(design, FlowRegion::inside_lap).stiffness_n_per_m;
+    const double share = std::abs(load.stiffness(f_hz)) / spring_n_per_m;
     if (share > 0.15)
       warn("warning: design valve at " + format(design.flow.pressure_drop_pa / 1e5) +
            " bar: the coil's back-EMF under the regulator (spool.force_per_"
@@ -298,10 +298,9 @@ inline void warn(std::string line) {
   // and the flow force's current at ±X_max and the dither's peak on I_ref (the dither keeps the
   // play open, so its mean needs no w/2).
   {
-    const auto lin = linearise(design, FlowRegion::inside_lap);  // the spring alone
     const auto& q = p.law.flow_force;
     const double x_max = design.spool.max_position_m;
-    const double hold_a = lin.stiffness_n_per_m * x_max / design.spool.force_per_current_n_per_a +
+    const double hold_a = spring_n_per_m * x_max / design.spool.force_per_current_n_per_a +
                           q.current_per_position_a_per_m * std::max(0.0, x_max - q.lap_m) +
                           dither.amplitude_a;
     const double i_0 = design.spool.bias_current_a, i_max = p.law.max_current_a;

@@ -93,8 +93,11 @@ TEMPLATE_TEST_CASE("the default design smooths its friction feedforward over the
   const S ripple = ehvalve::dither_velocity_ripple_m_per_s(valve, p.law.dead_band.dither);
   CHECK(double(p.law.friction.velocity_scale_m_per_s) ==
         Approx(0.6 * double(ripple)).epsilon(1e-6));
-  // float and double designs agree.
+  // float and double designs agree, the dither's force as well.
   const ValveParams<double> valve_d{};
+  CHECK(double(ehvalve::dither_force_ripple_n(valve, p.law.dead_band.dither)) ==
+        Approx(ehvalve::dither_force_ripple_n(valve_d, ehvalve::default_dither(valve_d)))
+            .epsilon(1e-5));
   CHECK(double(ripple) ==
         Approx(ehvalve::dither_velocity_ripple_m_per_s(valve_d, ehvalve::default_dither(valve_d)))
             .epsilon(1e-5));
@@ -120,4 +123,8 @@ TEMPLATE_TEST_CASE("the law's current limit is the drive's: the regulator's and 
   valve.current.max_current_a = S(2.5);
   CHECK(double(ehvalve::make_digital_controller_params(valve).law.max_current_a) ==
         Approx(2.5).epsilon(1e-7));
+  // The ideal inner loop has no regulator: its limit does not apply.
+  valve.inner_loop = ehvalve::InnerLoop::ideal;
+  valve.regulator.max_current_a = S(2);
+  CHECK(double(valve.drive_max_current_a()) == Approx(2.5).epsilon(1e-7));
 }
